@@ -1,0 +1,32 @@
+# friction_walk: the commands a user needs. See README.md.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+.PHONY: help setup test pytest rostest demo bench clean
+
+help:
+	@echo "make demo   - set up if needed, then stand the robot in PyBullet and write out/demo/stand.png"
+	@echo "make test   - set up if needed, then run every test (pytest + rostest)"
+	@echo "make setup  - install Debian packages, the .venv and build the catkin workspace (idempotent)"
+	@echo "make bench  - print the benchmark figures"
+	@echo "make clean  - remove .venv, .catkin_ws and outputs"
+
+setup:
+	@tools/setup.sh
+
+test: setup
+	@tools/run_tests.sh
+
+pytest: setup
+	@tools/run_tests.sh pytest
+
+rostest: setup
+	@tools/run_tests.sh rostest
+
+demo: setup
+	@launch_scripts/friction_walk stand --duration 5 --out out/demo
+
+bench: setup
+	@source launch_scripts/env.sh && for b in bench/bench_*.py; do python "$$b" || exit 1; done
+
+clean:
+	rm -rf .venv .catkin_ws out

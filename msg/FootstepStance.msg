@@ -1,0 +1,7 @@
+# One stance of a footstep plan (DESIGN.md section 6: plan.json "stances").
+# A foot not in contact has *_in_contact = false and its pose is to be ignored.
+bool left_in_contact
+geometry_msgs/Pose2D left     # sole frame x [m], y [m], theta = yaw [rad] in the map frame
+bool right_in_contact
+geometry_msgs/Pose2D right
+float64[2] timing             # p = (dt, dt') [s]: time to midstance and from midstance onwards

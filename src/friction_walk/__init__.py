@@ -1,0 +1,8 @@
+"""friction_walk: see the friction of the ground from vision and plan biped walking on it.
+
+The library implements Brandão et al., "Material Recognition CNNs and Hierarchical Planning for
+Biped Robot Locomotion on Slippery Terrain". It imports no ROS module outside
+``friction_walk.ros``, so every algorithm runs and is tested without a ROS master.
+"""
+
+__version__ = "0.1.0"

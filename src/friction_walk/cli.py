@@ -1,0 +1,104 @@
+"""The ``friction_walk`` command line. Each subcommand is a thin shell over a library call.
+
+Errors of the library (``FrictionWalkError``) end the command with a one-line message and exit
+code 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from friction_walk.errors import FrictionWalkError
+
+
+def _cmd_stand(args: argparse.Namespace) -> int:
+    """Stand the robot on a flat floor in PyBullet, write a picture and a report."""
+    import cv2
+
+    from friction_walk.config import load_robot_config
+    from friction_walk.plots import plot_standing
+    from friction_walk.sim.standing import StandingSimulation
+
+    if args.duration <= 0:
+        raise FrictionWalkError(f"--duration must be positive, got {args.duration}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    sim = StandingSimulation(load_robot_config(Path(args.config)))
+    try:
+        t0 = time.perf_counter()
+        report = sim.run(args.duration)
+        wall = time.perf_counter() - t0
+        cv2.imwrite(str(out / "stand.png"), sim.snapshot()[:, :, ::-1])
+    finally:
+        sim.close()
+    plot_standing(report, out / "stand_plot.png")
+    summary = {
+        "duration_s": args.duration,
+        "fell": bool(report.pelvis_height_range > 0.02),
+        "pelvis_height_start_m": float(report.pelvis_height[0]),
+        "pelvis_height_range_m": report.pelvis_height_range,
+        "max_sole_drift_m": report.max_sole_drift,
+        "wall_time_s": wall,
+    }
+    (out / "stand.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"stood {args.duration:.1f} s in {wall:.1f} s: pelvis height varied {1000 * report.pelvis_height_range:.2f} mm, "
+          f"soles drifted {1000 * report.max_sole_drift:.3f} mm -> {out}/stand.png, stand_plot.png, stand.json")
+    return 0
+
+
+def _cmd_generate_urdf(args: argparse.Namespace) -> int:
+    """Write urdf/wabian2.urdf from urdf/wabian2_dimensions.yaml (or check it is up to date)."""
+    from friction_walk.model.urdf_gen import generate_urdf
+    from friction_walk.paths import ROBOT_URDF, URDF_DIMENSIONS
+
+    text = generate_urdf(Path(args.dimensions))
+    target = Path(args.out) if args.out else ROBOT_URDF
+    if args.check:
+        if not target.exists() or target.read_text() != text:
+            raise FrictionWalkError(f"{target} is stale: run `friction_walk generate-urdf`")
+        print(f"{target} is up to date with {URDF_DIMENSIONS}")
+        return 0
+    target.write_text(text)
+    print(f"wrote {target}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from friction_walk import __version__
+    from friction_walk.paths import CONFIG_DIR, URDF_DIMENSIONS
+
+    parser = argparse.ArgumentParser(
+        prog="friction_walk",
+        description="Vision-based friction estimation and biped walking on slippery terrain "
+                    "(Brandão et al.). PyBullet stands in for the robot.",
+    )
+    parser.add_argument("--version", action="version", version=f"friction_walk {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("stand", help="stand the robot in PyBullet and write a picture of it",
+                       description=_cmd_stand.__doc__)
+    p.add_argument("--duration", type=float, default=5.0, help="simulated time [s] (default 5)")
+    p.add_argument("--out", default="out/stand", help="output folder (default out/stand)")
+    p.add_argument("--config", default=str(CONFIG_DIR / "robot.yaml"), help="robot/simulation config YAML")
+    p.set_defaults(func=_cmd_stand)
+
+    p = sub.add_parser("generate-urdf", help="regenerate the robot URDF from its documented dimensions",
+                       description=_cmd_generate_urdf.__doc__)
+    p.add_argument("--dimensions", default=str(URDF_DIMENSIONS), help="dimensions YAML")
+    p.add_argument("--out", default=None, help="URDF to write (default urdf/wabian2.urdf)")
+    p.add_argument("--check", action="store_true", help="only check that the URDF is up to date")
+    p.set_defaults(func=_cmd_generate_urdf)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except FrictionWalkError as exc:
+        print(f"friction_walk {args.command}: error: {exc}", file=sys.stderr)
+        return 2

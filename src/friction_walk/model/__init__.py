@@ -1,0 +1,1 @@
+"""The robot model: URDF generation, kinematics and dynamics (Pinocchio), analytic leg IK."""

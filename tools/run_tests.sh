@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Run the test suites in the project's environment: pytest (unit and scenario tests) and every
+# rostest file in test/ros/ (each starts its own ROS master; headless). Usage:
+#   tools/run_tests.sh [pytest|rostest]...   (default: both)
+set -uo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+# shellcheck disable=SC1091
+source launch_scripts/env.sh || exit 1
+export MPLBACKEND=Agg PYTHONDONTWRITEBYTECODE=1
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$root/out/test-logs/ros}"
+suites=("$@")
+((${#suites[@]})) || suites=(pytest rostest)
+failed=()
+for suite in "${suites[@]}"; do
+  case "$suite" in
+    pytest)
+      echo "== pytest"
+      python -m pytest -q test || failed+=("pytest")
+      ;;
+    rostest)
+      for t in test/ros/*.test; do
+        echo "== rostest $(basename "$t")"
+        timeout 600 rostest friction_walk "$(basename "$t")" || failed+=("rostest $(basename "$t")")
+      done
+      ;;
+    *) echo "unknown suite $suite (pytest|rostest)" >&2; exit 2 ;;
+  esac
+done
+if ((${#failed[@]})); then
+  echo "FAILED: ${failed[*]}" >&2
+  exit 1
+fi
+echo "all tests passed"
