@@ -7,7 +7,7 @@ standing:
     r_shoulder_roll: -0.12
     l_elbow_pitch: -0.30
     r_elbow_pitch: -0.30
-    neck_pitch: 0.60      # head pitched down: the stereo camera sees the floor ahead
+    neck_pitch: 1.00      # [rad] head pitched down: the camera sees the floor from 0.2 m to 2 m ahead
 
 simulation:
   time_step: 0.001        # [s] physics step (1 kHz)

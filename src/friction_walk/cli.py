@@ -67,6 +67,40 @@ def _cmd_generate_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_render(args: argparse.Namespace) -> int:
+    """Render the head camera's view at the start stance: rgb.png, depth.npy, labels.png, camera_info.yaml."""
+    import cv2
+    import numpy as np
+    import yaml
+
+    from friction_walk.scenario import load_scenario
+    from friction_walk.sim.world import LEFT_OPTICAL, SimWorld
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    world = SimWorld.build(scenario)
+    try:
+        camera = world.config.camera
+        if args.width or args.height:
+            if not (args.width and args.height and args.width >= 8 and args.height >= 8):
+                raise FrictionWalkError("--width and --height go together and must be >= 8 px")
+            camera = camera.scaled(args.width, args.height)
+        frame = world.render_camera("left", camera)
+        labels = world.label_image(frame.segmentation)
+    finally:
+        world.close()
+    cv2.imwrite(str(out / "rgb.png"), frame.rgb[:, :, ::-1])
+    np.save(out / "depth.npy", frame.depth.astype(np.float32), allow_pickle=False)
+    cv2.imwrite(str(out / "labels.png"), labels)
+    info = camera.camera_info(LEFT_OPTICAL)
+    info["pose_in_world"] = {"rows": 4, "cols": 4, "data": frame.pose.reshape(-1).tolist()}
+    (out / "camera_info.yaml").write_text(yaml.safe_dump(info, sort_keys=False))
+    seen = sorted({int(v) for v in np.unique(labels)} - {255})
+    print(f"{scenario.name}: {camera.width}x{camera.height} view, materials seen {seen} -> {out}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from friction_walk import __version__
     from friction_walk.paths import CONFIG_DIR, URDF_DIMENSIONS
@@ -85,6 +119,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/stand", help="output folder (default out/stand)")
     p.add_argument("--config", default=str(CONFIG_DIR / "robot.yaml"), help="robot/simulation config YAML")
     p.set_defaults(func=_cmd_stand)
+
+    p = sub.add_parser("render", help="render the head camera's view of a scenario at the start stance",
+                       description=_cmd_render.__doc__)
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", default="out/render", help="output folder (default out/render)")
+    p.add_argument("--width", type=int, default=0, help="image width [px] (default: config/world.yaml)")
+    p.add_argument("--height", type=int, default=0, help="image height [px]")
+    p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("generate-urdf", help="regenerate the robot URDF from its documented dimensions",
                        description=_cmd_generate_urdf.__doc__)

@@ -67,10 +67,13 @@ class BulletRobot:
         # PyBullet enables velocity motors at load: switch them to torque-free until commanded
         pb.setJointMotorControlArray(self.body, self._joints, pb.VELOCITY_CONTROL,
                                      forces=[0.0] * len(self._joints), physicsClientId=client)
-        # Friction anchors keep static contacts static: without them Bullet's solver lets a
-        # standing foot creep ~0.1 mm/s, which would read as slip.
+        # Bullet's friction of a contact is the *product* of both bodies' coefficients: the robot
+        # gets 1.0 so that a floor's coefficient is the pair's. Friction anchors keep static
+        # contacts static: without them Bullet lets a standing foot creep ~0.1 mm/s (false slip).
+        # PyBullet's default velocity damping (0.04) is not physics: switched off.
         for i in self.link_index.values():
-            pb.changeDynamics(self.body, i, frictionAnchor=1, physicsClientId=client)
+            pb.changeDynamics(self.body, i, lateralFriction=1.0, frictionAnchor=1, linearDamping=0.0,
+                              angularDamping=0.0, physicsClientId=client)
         if q is not None:
             self.reset(q)
 
