@@ -8,6 +8,7 @@ name through this class, never by position.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +45,12 @@ def pose_matrix(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return t
 
 
+def _link_parents(urdf_xml: str) -> dict[str, str]:
+    """child link -> parent link, from the URDF's joints (the tf tree of the robot)."""
+    root = ET.fromstring(urdf_xml)
+    return {j.find("child").get("link"): j.find("parent").get("link") for j in root.iter("joint")}
+
+
 class RobotModel:
     """Pinocchio model and data of the humanoid, loaded from its URDF with a free-flyer base."""
 
@@ -59,6 +66,7 @@ class RobotModel:
             msg = f"cannot load robot URDF {self.urdf_path}: {exc}"
             raise RobotModelError(msg) from exc
         self.data = self.model.createData()
+        self.link_parent = _link_parents(urdf_xml if urdf_xml is not None else self.urdf_path.read_text())
         # joint 0 is the universe, joint 1 the free flyer: the rest are the actuated joints.
         self.joint_names: list[str] = list(self.model.names[2:])
         for j in range(2, self.model.njoints):

@@ -108,21 +108,29 @@ class ExecutionReport:
 
 
 class Executor:
-    """Runs trajectories in a ``SimWorld`` and records contact figures."""
+    """Runs trajectories in a ``SimWorld`` and records contact figures.
+
+    ``run`` executes a whole trajectory; ``begin`` + ``advance`` do the same a few steps at a time
+    (the sim node interleaves them with publishing), and ``report`` summarizes what was recorded.
+    """
 
     def __init__(self, world: SimWorld) -> None:
         self.world = world
         self._foot_links = {s: world.body.link_index[n] for s, n in FEET.items()}
         self._ground = set(world.ground_bodies)
         self._cfg = world.config.execution
+        self._dt = world.robot_config.simulation.time_step
+        self._every = max(1, int(round(1.0 / (self._cfg.sample_rate * self._dt))))
+        self._traj: JointTrajectory | None = None
+        self._target = world.body.joint_positions()
 
-    def _joint_targets(self, traj: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
-        """Indices of the trajectory's joints in the robot's joint order, and the hold posture."""
+    def _joint_indices(self, traj: JointTrajectory) -> np.ndarray:
+        """Indices of the trajectory's joints in the robot's joint order."""
         names = self.world.robot.joint_names
         unknown = [n for n in traj.joint_names if n not in names]
         if unknown:
             raise ExecutionError(f"trajectory names joints the robot lacks: {unknown}")
-        return np.array([names.index(n) for n in traj.joint_names]), self.world.body.joint_positions()
+        return np.array([names.index(n) for n in traj.joint_names], dtype=int)
 
     def _foot_wrench(self, side: str) -> tuple[float, float]:
         """Normal and tangential force [N] between a foot and the ground (all contact points summed)."""
@@ -144,59 +152,90 @@ class Executor:
                     return names.get(cp[3], str(cp[3]))
         return ""
 
+    # -- stepping ---------------------------------------------------------------------------
+    def begin(self, traj: JointTrajectory, settle: float = 0.0, stop_on_fall: bool = True,
+              on_step: Callable[[float], None] | None = None) -> None:
+        """Start tracking ``traj`` (then hold its last posture for ``settle`` [s])."""
+        self._idx = self._joint_indices(traj)
+        self._traj, self._stop_on_fall, self._on_step = traj, stop_on_fall, on_step
+        self._steps = int(np.ceil((traj.duration + settle) / self._dt))
+        self._k = 0
+        self._target = self.world.body.joint_positions()
+        self._rec = {k: [] for k in ("t", "h", "tilt")}
+        self._feet = {s: {k: [] for k in ("n", "f", "xy", "mat")} for s in FEET}
+        self._fall: tuple[str, float] | None = None
+
+    @property
+    def finished(self) -> bool:
+        """No trajectory running, or it ended (or the robot fell and ``stop_on_fall``)."""
+        return self._traj is None or self._k > self._steps or (self._fall is not None and self._stop_on_fall)
+
+    def advance(self, n: int) -> None:
+        """Up to ``n`` physics steps of the running trajectory; with none running, hold the posture."""
+        w = self.world
+        for _ in range(n):
+            if self.finished:
+                w.body.command_positions(self._target, w.gains)
+                w.step()
+                continue
+            t = self._k * self._dt
+            self._target[self._idx] = self._traj.sample(t)
+            w.body.command_positions(self._target, w.gains)
+            if self._k % self._every == 0:
+                self._sample(t)
+            if self._k < self._steps and not (self._fall and self._stop_on_fall):
+                if self._on_step is not None:
+                    self._on_step(t)
+                w.step()
+            self._k += 1
+
+    def _sample(self, t: float) -> None:
+        poses = self.world.body.link_poses()
+        base = poses["base_link"]
+        tilt = float(np.arccos(np.clip(base[2, 2], -1.0, 1.0)))
+        self._rec["t"].append(t)
+        self._rec["h"].append(base[2, 3])
+        self._rec["tilt"].append(tilt)
+        for s in FEET:
+            n, f = self._foot_wrench(s)
+            xy = poses[SOLES[s]][:2, 3]
+            d = self._feet[s]
+            d["n"].append(n)
+            d["f"].append(f)
+            d["xy"].append(xy)
+            d["mat"].append(int(self.world.scenario.material_at(xy[0], xy[1])))
+        if self._fall is None:
+            why = ""
+            if base[2, 3] < self._cfg.fall_pelvis_height:
+                why = f"pelvis height {base[2, 3]:.2f} m below {self._cfg.fall_pelvis_height} m"
+            elif tilt > self._cfg.fall_tilt:
+                why = f"pelvis tilted {tilt:.2f} rad"
+            else:
+                link = self._other_link_on_ground()
+                if link:
+                    why = f"{link} touched the ground"
+            if why:
+                self._fall = (why, t)
+
+    def report(self) -> ExecutionReport:
+        """What was recorded since ``begin``."""
+        if self._traj is None:
+            raise ExecutionError("no trajectory was executed")
+        traces = {s: self._trace(self._feet[s]) for s in FEET}
+        why, when = self._fall if self._fall else ("", None)
+        return ExecutionReport(np.array(self._rec["t"]), traces, np.array(self._rec["h"]), np.array(self._rec["tilt"]),
+                               self._fall is not None, why, when, self.world.body.configuration())
+
     def run(self, traj: JointTrajectory, settle: float = 0.0, stop_on_fall: bool = True,
             on_step: Callable[[float], None] | None = None) -> ExecutionReport:
         """Track ``traj`` then hold its last posture for ``settle`` [s].
 
         ``on_step(t)`` is called before every physics step (e.g. to apply a disturbance force).
         """
-        w = self.world
-        dt = w.robot_config.simulation.time_step
-        idx, hold = self._joint_targets(traj)
-        every = max(1, int(round(1.0 / (self._cfg.sample_rate * dt))))
-        steps = int(np.ceil((traj.duration + settle) / dt))
-        rec = {k: [] for k in ("t", "h", "tilt")}
-        feet = {s: {k: [] for k in ("n", "f", "xy", "mat")} for s in FEET}
-        fell, reason, fall_time = False, "", None
-        target = hold.copy()
-        for k in range(steps + 1):
-            t = k * dt
-            target[idx] = traj.sample(t)
-            w.body.command_positions(target, w.gains)
-            if k % every == 0:
-                poses = w.body.link_poses()
-                base = poses["base_link"]
-                rec["t"].append(t)
-                rec["h"].append(base[2, 3])
-                rec["tilt"].append(float(np.arccos(np.clip(base[2, 2], -1.0, 1.0))))
-                for s in FEET:
-                    n, f = self._foot_wrench(s)
-                    xy = poses[SOLES[s]][:2, 3]
-                    feet[s]["n"].append(n)
-                    feet[s]["f"].append(f)
-                    feet[s]["xy"].append(xy)
-                    feet[s]["mat"].append(int(w.scenario.material_at(xy[0], xy[1])))
-                if not fell:
-                    why = ""
-                    if base[2, 3] < self._cfg.fall_pelvis_height:
-                        why = f"pelvis height {base[2, 3]:.2f} m below {self._cfg.fall_pelvis_height} m"
-                    elif rec["tilt"][-1] > self._cfg.fall_tilt:
-                        why = f"pelvis tilted {rec['tilt'][-1]:.2f} rad"
-                    else:
-                        link = self._other_link_on_ground()
-                        if link:
-                            why = f"{link} touched the ground"
-                    if why:
-                        fell, reason, fall_time = True, why, t
-                        if stop_on_fall:
-                            break
-            if k < steps:
-                if on_step is not None:
-                    on_step(t)
-                pb.stepSimulation(physicsClientId=w.client)
-        traces = {s: self._trace(feet[s]) for s in FEET}
-        return ExecutionReport(np.array(rec["t"]), traces, np.array(rec["h"]), np.array(rec["tilt"]), fell, reason,
-                               fall_time, w.body.configuration())
+        self.begin(traj, settle, stop_on_fall, on_step)
+        while not self.finished:
+            self.advance(min(1000, self._steps + 1 - self._k))
+        return self.report()
 
     def _trace(self, d: dict) -> FootTrace:
         n, f, xy = np.array(d["n"]), np.array(d["f"]), np.array(d["xy"]).reshape(-1, 2)

@@ -1,0 +1,264 @@
+"""Terrain for foot placement, from a friction cloud (paper section IV-A; DESIGN.md section 4).
+
+The paper constrains contact positions to the point cloud: candidate positions are the cloud
+voxel-downsampled (open3d; the voxel size sets the planner's resolution), each with a normal. A
+sole placed at (x, y, yaw) is judged on the full-resolution points under it, found by a range
+search in a KD-tree over their xy (2.5-D: a height hint restricts the points to a vertical window,
+for floors under overhangs):
+
+- its support plane, a least-squares fit z = a·x + b·y + c (height at the sole centre, normal);
+- its support fraction: the sole is cut into cells of about ``support_cell`` and a cell counts
+  when it holds a point within ``height_tolerance`` of the plane, so holes and edges under the
+  sole show up as empty cells even where the plane fit itself looks fine;
+- its roughness, the largest distance of a point under the sole from the plane;
+- its friction, the MINIMUM friction quantile over the points under the sole (conservative). A
+  point with data but no finite quantile counts as friction 0 (unknown is not safe).
+
+Friction does not make a contact invalid here: zero friction is the oracle's infinite cost.
+One range search serves every yaw tried at a position (the planner tries a discrete set); the test
+of the points against each rotated rectangle and the fit run in one compiled loop (numba).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.errors import FrictionWalkError
+
+
+class TerrainError(FrictionWalkError):
+    """The cloud or the parameters give no terrain to plan on."""
+
+
+@dataclass(frozen=True)
+class TerrainParams:
+    """How contacts are sampled and judged. Lengths in meters, angles in radians."""
+
+    voxel_size: float = 0.04  # [m] resolution of the candidate contact positions
+    normal_radius: float = 0.10  # [m] neighbourhood of a candidate's normal estimate (open3d)
+    normal_max_nn: int = 30  # at most this many neighbours per normal estimate
+    height_tolerance: float = 0.01  # [m] a point this close to the sole plane supports the sole
+    support_cell: float = 0.025  # [m] side of the sample cells over the sole; must exceed the point spacing
+    min_support: float = 0.9  # fraction of the sole's cells that must be supported
+    max_slope: float = 0.35  # [rad] steepest support plane a sole may stand on (about 20°)
+    max_roughness: float = 0.03  # [m] largest distance of a point under the sole from its plane
+    vertical_window: float = 0.15  # [m] with a height hint, points farther above or below are ignored
+    obstacle_clearance: float = 0.03  # [m] points higher than this above a support plane are obstacles
+
+    def __post_init__(self) -> None:
+        for name in ("voxel_size", "normal_radius", "height_tolerance", "support_cell", "max_slope",
+                     "max_roughness", "vertical_window"):
+            if not getattr(self, name) > 0.0:
+                raise TerrainError(f"terrain parameter {name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.min_support <= 1.0:
+            raise TerrainError(f"terrain parameter min_support must lie in [0, 1], got {self.min_support}")
+        if self.normal_max_nn < 3:
+            raise TerrainError(f"terrain parameter normal_max_nn must be ≥ 3, got {self.normal_max_nn}")
+        if not self.obstacle_clearance >= 0.0:
+            raise TerrainError(f"terrain parameter obstacle_clearance must be ≥ 0, got {self.obstacle_clearance}")
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class FootContact:
+    """A sole placed on the terrain: (x, y) is the centre of the sole rectangle, yaw its heading."""
+
+    x: float  # [m]
+    y: float  # [m]
+    yaw: float  # [rad]
+    height: float  # [m] z of the support plane at (x, y); NaN without a plane
+    normal: np.ndarray  # (3,) unit normal of the support plane, z > 0; NaN without a plane
+    support: float  # fraction of the sole's cells holding a point near the plane, in [0, 1]
+    roughness: float  # [m] largest distance of a point under the sole from the plane
+    friction: float  # minimum friction quantile under the sole; NaN when no point is under it
+    n_points: int  # cloud points under the sole
+    valid: bool
+    reason: str  # why it is not valid, in words; "" when valid
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.height])
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """3x3 sole orientation: z along the normal, x the yaw heading projected onto the plane."""
+        z = self.normal
+        heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
+        x = heading - (heading @ z) * z
+        x /= np.linalg.norm(x)
+        return np.column_stack([x, np.cross(z, x), z])
+
+
+class Terrain:
+    """A friction cloud indexed for foot placement: candidate contacts and sole evaluation."""
+
+    def __init__(self, cloud: FrictionCloud, params: TerrainParams = TerrainParams()) -> None:
+        self.params = params
+        valid = cloud.valid
+        self.points = cloud.xyz[valid].astype(np.float64).reshape(-1, 3)  # (N, 3) full resolution [m]
+        if len(self.points) == 0:
+            msg = "the friction cloud has no points with data (empty or all NaN): nothing to stand on"
+            raise TerrainError(msg)
+        q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
+        self.friction = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)  # (N,) quantile Q per point
+        self.frame_id = cloud.frame_id
+        self._tree = cKDTree(self.points[:, :2])
+
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
+        down = pcd.voxel_down_sample(params.voxel_size)
+        down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=params.normal_radius,
+                                                                    max_nn=params.normal_max_nn))
+        down.orient_normals_to_align_with_direction(np.array([0.0, 0.0, 1.0]))
+        self.candidates = np.asarray(down.points).copy()  # (M, 3) candidate contact positions [m]
+        self.candidate_normals = np.asarray(down.normals).copy()  # (M, 3) unit, z ≥ 0 where defined
+        self._candidate_tree = cKDTree(self.candidates[:, :2])
+
+    def candidates_near(self, x: float, y: float, radius: float, z: float | None = None) -> np.ndarray:
+        """Indices into ``candidates`` within ``radius`` [m] of (x, y) horizontally (and the vertical
+        window around ``z`` if given), sorted: the range search that adds a contact."""
+        idx = np.asarray(self._candidate_tree.query_ball_point((x, y), radius), dtype=np.intp)
+        if z is not None:
+            idx = idx[np.abs(self.candidates[idx, 2] - z) <= self.params.vertical_window]
+        return np.sort(idx)
+
+    def evaluate_foot(self, x: float, y: float, yaw: float, sole_length: float, sole_width: float,
+                      z: float | None = None) -> FootContact:
+        """The sole of ``sole_length`` × ``sole_width`` [m] centred at (x, y) with heading ``yaw``;
+        ``z``, if given, keeps only points within ``vertical_window`` of it."""
+        return self.evaluate_yaws(x, y, [yaw], sole_length, sole_width, z)[0]
+
+    def evaluate_yaws(self, x: float, y: float, yaws, sole_length: float, sole_width: float,
+                      z: float | None = None) -> list[FootContact]:
+        """``evaluate_foot`` at one position for every yaw in ``yaws``, with one range search."""
+        p = self.params
+        if not (sole_length > 0.0 and sole_width > 0.0):
+            raise TerrainError(f"sole size must be > 0, got {sole_length} x {sole_width} m")
+        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
+        half_l, half_w = 0.5 * sole_length, 0.5 * sole_width
+        idx = np.asarray(self._tree.query_ball_point((x, y), math.hypot(half_l, half_w)), dtype=np.intp)
+        pts = self.points[idx]
+        if z is not None:
+            keep = np.abs(pts[:, 2] - z) <= p.vertical_window
+            idx, pts = idx[keep], pts[keep]
+        z0 = float(pts[:, 2].mean()) if len(pts) else 0.0
+        n_l = max(1, math.ceil(sole_length / p.support_cell - 1e-9))
+        n_w = max(1, math.ceil(sole_width / p.support_cell - 1e-9))
+        n, fit, a, b, c, support, roughness, friction = _sole_kernel(
+            pts[:, 0] - x, pts[:, 1] - y, pts[:, 2] - z0, self.friction[idx], np.cos(yaws), np.sin(yaws),
+            half_l, half_w, n_l, n_w, p.height_tolerance, 1e-6 * p.support_cell ** 4)
+        norm = np.sqrt(1.0 + a * a + b * b)
+        normals = np.where(fit[:, None], np.column_stack([-a, -b, np.ones_like(a)]) / norm[:, None], np.nan)
+        heights = np.where(fit, z0 + c, np.nan)
+        friction = np.where(n > 0, friction, np.nan)
+        slopes = np.arccos(1.0 / norm)
+        x, y = float(x), float(y)
+        out = []
+        for k, (yaw, nk, fk, sup, rough, slope, height, mu) in enumerate(zip(
+                yaws.tolist(), n.tolist(), fit.tolist(), support.tolist(), roughness.tolist(), slopes.tolist(),
+                heights.tolist(), friction.tolist())):
+            reason = self._reject(nk, fk, sup, slope, rough)
+            out.append(FootContact(x, y, yaw, height, normals[k], sup, rough, mu, nk, not reason, reason))
+        return out
+
+    def _reject(self, n: int, fit: bool, support: float, slope: float, roughness: float) -> str:
+        p = self.params
+        if n == 0:
+            return "no cloud points under the sole: outside the map or over a hole"
+        if not fit:
+            return f"only {n} cloud points under the sole, too few or too aligned to fit its support plane"
+        if support < p.min_support:
+            return (f"only {support:.0%} of the sole is supported (minimum {p.min_support:.0%}): "
+                    f"a hole or an edge under it")
+        if slope > p.max_slope:
+            return f"the ground under the sole slopes {math.degrees(slope):.0f}° (max {math.degrees(p.max_slope):.0f}°)"
+        if roughness > p.max_roughness:
+            return (f"a point lies {roughness * 100:.1f} cm off the sole's support plane "
+                    f"(max {p.max_roughness * 100:.1f} cm): the ground under it is too rough")
+        return ""
+
+    def points_above(self, x: float, y: float, radius: float, plane_point, plane_normal,
+                     clearance: float | None = None) -> np.ndarray:
+        """Cloud points within ``radius`` [m] of (x, y) horizontally that lie more than ``clearance``
+        (default ``obstacle_clearance``) above the plane through ``plane_point`` with ``plane_normal``:
+        the obstacles a trunk or swing-foot box is checked against. (K, 3) [m]."""
+        clearance = self.params.obstacle_clearance if clearance is None else clearance
+        normal = np.asarray(plane_normal, dtype=np.float64)
+        normal = normal / np.linalg.norm(normal) * (1.0 if normal[2] >= 0.0 else -1.0)
+        idx = np.asarray(self._tree.query_ball_point((x, y), radius), dtype=np.intp)
+        pts = self.points[idx]
+        return pts[(pts - np.asarray(plane_point, dtype=np.float64)) @ normal > clearance]
+
+
+@nb.njit(cache=True)
+def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, n_l, n_w, tol, min_spread):
+    """Per yaw: points inside the sole rectangle, their least-squares plane dz = a·dx + b·dy + c,
+    the supported fraction of the n_l × n_w cells, the largest distance to the plane and the
+    minimum quantile. A loop over points per yaw (numba): numpy's dozens of small array operations
+    per sole cost ten times more. ``min_spread`` bounds var(x)·var(y) − cov(x, y)² from below, so
+    points on a line give no plane."""
+    n_yaw, n_pts = len(cos), len(dx)
+    count = np.zeros(n_yaw, np.int64)
+    fit = np.zeros(n_yaw, np.bool_)
+    a, b, c = np.zeros(n_yaw), np.zeros(n_yaw), np.zeros(n_yaw)
+    support, roughness = np.zeros(n_yaw), np.full(n_yaw, np.nan)
+    friction = np.full(n_yaw, np.inf)
+    inside = np.empty(n_pts, np.bool_)
+    cell = np.empty(n_pts, np.int64)
+    occupied = np.empty(n_l * n_w, np.bool_)
+    scale_l, scale_w = n_l / (2.0 * half_l), n_w / (2.0 * half_w)
+    for k in range(n_yaw):
+        cs, sn = cos[k], sin[k]
+        n = 0
+        sx = sy = sz = sxx = sxy = syy = sxz = syz = 0.0
+        fmin = np.inf
+        for i in range(n_pts):
+            u = cs * dx[i] + sn * dy[i]
+            v = cs * dy[i] - sn * dx[i]
+            ins = abs(u) <= half_l and abs(v) <= half_w
+            inside[i] = ins
+            if ins:
+                n += 1
+                x, y, z = dx[i], dy[i], dz[i]
+                sx += x
+                sy += y
+                sz += z
+                sxx += x * x
+                sxy += x * y
+                syy += y * y
+                sxz += x * z
+                syz += y * z
+                fmin = min(fmin, q[i])
+                cell[i] = min(int((u + half_l) * scale_l), n_l - 1) * n_w + min(int((v + half_w) * scale_w), n_w - 1)
+        count[k] = n
+        friction[k] = fmin
+        if n < 3:
+            continue
+        mx, my, mz = sx / n, sy / n, sz / n
+        cxx, cxy, cyy = sxx / n - mx * mx, sxy / n - mx * my, syy / n - my * my
+        cxz, cyz = sxz / n - mx * mz, syz / n - my * mz
+        det = cxx * cyy - cxy * cxy
+        if not det > min_spread:
+            continue
+        fit[k] = True
+        ak = (cyy * cxz - cxy * cyz) / det
+        bk = (cxx * cyz - cxy * cxz) / det
+        ck = mz - ak * mx - bk * my
+        a[k], b[k], c[k] = ak, bk, ck
+        inv_norm = 1.0 / np.sqrt(1.0 + ak * ak + bk * bk)
+        occupied[:] = False
+        worst = 0.0
+        for i in range(n_pts):
+            if inside[i]:
+                d = abs(dz[i] - ak * dx[i] - bk * dy[i] - ck) * inv_norm
+                worst = max(worst, d)
+                if d <= tol:
+                    occupied[cell[i]] = True
+        roughness[k] = worst
+        support[k] = occupied.sum() / (n_l * n_w)
+    return count, fit, a, b, c, support, roughness, friction

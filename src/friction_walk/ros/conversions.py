@@ -1,0 +1,122 @@
+"""numpy <-> ROS message conversions (no cv_bridge: it breaks with numpy 2).
+
+Incoming images are checked: an unsupported encoding, a size that does not match the data, or a
+row step that is too short raises ``MessageError`` with one line saying what arrived.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Transform, TransformStamped
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import CameraInfo, Image
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.sim.camera import CameraModel
+
+#: encoding -> (dtype, channels)
+ENCODINGS = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "mono8": (np.uint8, 1), "8UC1": (np.uint8, 1),
+             "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1), "mono16": (np.uint16, 1), "rgba8": (np.uint8, 4),
+             "bgra8": (np.uint8, 4)}
+
+
+class MessageError(FrictionWalkError):
+    """A message this node cannot use."""
+
+
+def image_to_msg(array: np.ndarray, encoding: str, stamp: rospy.Time, frame_id: str) -> Image:
+    dtype, channels = ENCODINGS[encoding]
+    a = np.ascontiguousarray(array, dtype=dtype)
+    if a.ndim != (2 if channels == 1 else 3):
+        raise MessageError(f"{encoding} image must be {'2' if channels == 1 else '3'}-D, got shape {a.shape}")
+    msg = Image(height=a.shape[0], width=a.shape[1], encoding=encoding, is_bigendian=0,
+                step=a.shape[1] * channels * a.itemsize, data=a.tobytes())
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    return msg
+
+
+def msg_to_image(msg: Image, accept: tuple[str, ...] | None = None) -> np.ndarray:
+    """The image as an (H, W) or (H, W, C) array (a copy), checked against ``accept`` encodings."""
+    if accept is not None and msg.encoding not in accept:
+        raise MessageError(f"image encoding '{msg.encoding}' not supported here; expected one of {', '.join(accept)}")
+    if msg.encoding not in ENCODINGS:
+        raise MessageError(f"unknown image encoding '{msg.encoding}'")
+    dtype, channels = ENCODINGS[msg.encoding]
+    row = msg.width * channels * np.dtype(dtype).itemsize
+    if msg.height == 0 or msg.width == 0:
+        raise MessageError("empty image (0 pixels)")
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise MessageError(f"{msg.width}x{msg.height} {msg.encoding} image needs {row * msg.height} bytes "
+                           f"(step {msg.step}), got {len(msg.data)}")
+    buf = np.frombuffer(msg.data, dtype=np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
+    a = buf[:, :row].copy().view(np.dtype(dtype).newbyteorder(">" if msg.is_bigendian else "<"))
+    a = a.astype(dtype, copy=False).reshape(msg.height, msg.width, channels)
+    return a[:, :, 0] if channels == 1 else a
+
+
+def depth_to_meters(msg: Image) -> np.ndarray:
+    """Depth in meters (float32, NaN = no data) from 32FC1 [m] or 16UC1/mono16 [mm] (0 = no data)."""
+    a = msg_to_image(msg, ("32FC1", "16UC1", "mono16"))
+    if a.dtype == np.uint16:
+        out = a.astype(np.float32) / 1000.0
+        out[a == 0] = np.nan
+        return out
+    out = a.astype(np.float32, copy=True)
+    out[~np.isfinite(out) | (out <= 0)] = np.nan
+    return out
+
+
+def camera_info_msg(camera: CameraModel, stamp: rospy.Time, frame_id: str, right: bool = False) -> CameraInfo:
+    info = camera.camera_info(frame_id, right)
+    msg = CameraInfo(height=info["image_height"], width=info["image_width"], distortion_model=info["distortion_model"],
+                     D=info["distortion_coefficients"]["data"], K=info["camera_matrix"]["data"],
+                     R=info["rectification_matrix"]["data"], P=info["projection_matrix"]["data"])
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    return msg
+
+
+def camera_model_from_info(msg: CameraInfo) -> CameraModel:
+    """The pinhole model of a (rectified) CameraInfo; ``MessageError`` if it has no intrinsics."""
+    k = list(msg.K)
+    if msg.width == 0 or msg.height == 0 or len(k) != 9 or k[0] <= 0 or k[4] <= 0:
+        raise MessageError(f"camera_info has no usable intrinsics (size {msg.width}x{msg.height}, K={k})")
+    baseline = -msg.P[3] / msg.P[0] if len(msg.P) == 12 and msg.P[0] > 0 and msg.P[3] != 0 else 0.07
+    return CameraModel(width=msg.width, height=msg.height, fx=k[0], fy=k[4], cx=k[2], cy=k[5], baseline=baseline)
+
+
+def transform_msg(pose: np.ndarray, stamp: rospy.Time, parent: str, child: str) -> TransformStamped:
+    qx, qy, qz, qw = Rotation.from_matrix(pose[:3, :3]).as_quat()
+    t = TransformStamped()
+    t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, parent, child
+    t.transform = Transform()
+    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in pose[:3, 3])
+    t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = (
+        float(qx), float(qy), float(qz), float(qw))
+    return t
+
+
+def trajectory_from_msg(msg) -> "JointTrajectory":
+    """A ``JointTrajectory`` from trajectory_msgs/JointTrajectory (times from time_from_start)."""
+    from friction_walk.sim.execution import JointTrajectory
+
+    if not msg.points or not msg.joint_names:
+        raise MessageError("trajectory has no points or no joint names")
+    n = len(msg.joint_names)
+    bad = [i for i, p in enumerate(msg.points) if len(p.positions) != n]
+    if bad:
+        raise MessageError(f"trajectory point {bad[0]} has {len(msg.points[bad[0]].positions)} positions for {n} joints")
+    times = np.array([p.time_from_start.to_sec() for p in msg.points])
+    return JointTrajectory(times, tuple(msg.joint_names), np.array([p.positions for p in msg.points], dtype=float))
+
+
+def trajectory_to_msg(traj, stamp: rospy.Time):
+    """trajectory_msgs/JointTrajectory of a ``JointTrajectory``."""
+    from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
+    from trajectory_msgs.msg import JointTrajectoryPoint
+
+    msg = JointTrajectoryMsg(joint_names=list(traj.joint_names))
+    msg.header.stamp = stamp
+    msg.points = [JointTrajectoryPoint(positions=list(map(float, q)), time_from_start=rospy.Duration.from_sec(float(t)))
+                  for t, q in zip(traj.times, traj.positions)]
+    return msg

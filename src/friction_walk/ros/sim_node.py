@@ -1,0 +1,188 @@
+"""The simulated robot as a ROS node: PyBullet physics, the Multisense-style head camera, execution.
+
+Publishes (DESIGN.md section 5): ``/clock`` (sim time), ``/joint_states``, ``/tf`` (map -> odom ->
+base_link -> every link), the camera topics ``/multisense/left/image_rect_color``,
+``/multisense/left/camera_info``, ``/multisense/right/image_rect_color``,
+``/multisense/right/camera_info``, ``/multisense/depth`` (32FC1 m), ``/multisense/left/disparity``,
+plus the ground-truth ``/sim/material_labels`` (mono8) and ``/sim/execution_report``. Executes
+trajectory_msgs/JointTrajectory from ``/whole_body_trajectory``.
+
+Physics runs in this process, paced to the wall clock; the camera renders in a worker process at
+``~camera_rate``, so rendering never blocks physics.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rospy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Header
+from stereo_msgs.msg import DisparityImage
+from tf2_msgs.msg import TFMessage
+from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.msg import ExecutionReport as ExecutionReportMsg
+from friction_walk.ros.conversions import camera_info_msg, image_to_msg, trajectory_from_msg, transform_msg
+from friction_walk.ros.params import ParameterError, get_param
+from friction_walk.scenario import load_scenario
+from friction_walk.sim.execution import Executor, ExecutionReport
+from friction_walk.sim.render_worker import RenderWorker, RenderWorkerError, StereoFrame
+from friction_walk.sim.world import LEFT_OPTICAL, RIGHT_OPTICAL, SimWorld
+
+IMAGE_QUEUE = 2
+
+
+class SimNode:
+    def __init__(self) -> None:
+        path = get_param("~scenario", "")
+        if not path:
+            raise ParameterError("parameter ~scenario is not set: give a scenario YAML file (e.g. scenarios/lab_cloth.yaml)")
+        self.scenario = load_scenario(Path(path))
+        self.camera_rate = get_param("~camera_rate", 2.0, lambda r: 0.0 < r <= 30.0, "in (0, 30] Hz")
+        self.state_rate = get_param("~state_rate", 50.0, lambda r: 0.0 < r <= 500.0, "in (0, 500] Hz")
+        self.real_time_factor = get_param("~real_time_factor", 1.0, lambda r: r >= 0.0, ">= 0 (0 = as fast as possible)")
+        width = get_param("~image_width", 0, lambda v: v == 0 or v >= 8, "0 (config default) or >= 8 px")
+        height = get_param("~image_height", 0, lambda v: v == 0 or v >= 8, "0 (config default) or >= 8 px")
+        publish_right = get_param("~publish_right", True)
+        self.world = SimWorld.build(self.scenario)
+        self.camera = self.world.config.camera
+        if width or height:
+            if not (width and height):
+                raise ParameterError("set both ~image_width and ~image_height, or neither")
+            self.camera = self.camera.scaled(width, height)
+        self.executor = Executor(self.world)
+        self.dt = self.world.robot_config.simulation.time_step
+        self._render_args = (path, self.camera, publish_right)
+        self.renderer = RenderWorker(path, self.camera, with_right=publish_right)
+
+        self.pub_clock = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.pub_joints = rospy.Publisher("/joint_states", JointState, queue_size=10)
+        self.pub_tf = rospy.Publisher("/tf", TFMessage, queue_size=10)
+        self.pub_left = rospy.Publisher("/multisense/left/image_rect_color", Image, queue_size=IMAGE_QUEUE)
+        self.pub_left_info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=IMAGE_QUEUE)
+        self.pub_right = rospy.Publisher("/multisense/right/image_rect_color", Image, queue_size=IMAGE_QUEUE)
+        self.pub_right_info = rospy.Publisher("/multisense/right/camera_info", CameraInfo, queue_size=IMAGE_QUEUE)
+        self.pub_depth = rospy.Publisher("/multisense/depth", Image, queue_size=IMAGE_QUEUE)
+        self.pub_disparity = rospy.Publisher("/multisense/left/disparity", DisparityImage, queue_size=IMAGE_QUEUE)
+        self.pub_labels = rospy.Publisher("/sim/material_labels", Image, queue_size=IMAGE_QUEUE)
+        self.pub_report = rospy.Publisher("/sim/execution_report", ExecutionReportMsg, queue_size=1, latch=True)
+        self._pending: JointTrajectoryMsg | None = None
+        self._lock = threading.Lock()
+        self._running = False
+        rospy.Subscriber("/whole_body_trajectory", JointTrajectoryMsg, self._on_trajectory, queue_size=1)
+        rospy.loginfo("sim: scenario %s, %dx%d camera at %.1f Hz, physics step %.1f ms", self.scenario.name,
+                      self.camera.width, self.camera.height, self.camera_rate, 1e3 * self.dt)
+
+    # -- input ----------------------------------------------------------------------------------
+    def _on_trajectory(self, msg: JointTrajectoryMsg) -> None:
+        with self._lock:
+            self._pending = msg  # newest wins
+
+    def _start_pending(self, sim_time: float) -> None:
+        with self._lock:
+            msg, self._pending = self._pending, None
+        if msg is None:
+            return
+        try:
+            self.executor.begin(trajectory_from_msg(msg), settle=1.0)
+            self._running = True
+            rospy.loginfo("sim: executing a %d-point trajectory of %.2f s at t = %.2f s", len(msg.points),
+                          msg.points[-1].time_from_start.to_sec(), sim_time)
+        except FrictionWalkError as exc:
+            rospy.logerr("sim: dropped /whole_body_trajectory: %s", exc)
+
+    # -- output ---------------------------------------------------------------------------------
+    def _publish_state(self, stamp: rospy.Time) -> None:
+        q = self.world.body.configuration()
+        names = self.world.robot.joint_names
+        self.pub_joints.publish(JointState(header=Header(stamp=stamp), name=list(names), position=list(q[7:])))
+        poses = self.world.robot.link_poses(q)
+        tfs = [transform_msg(np.eye(4), stamp, "map", "odom"), transform_msg(poses["base_link"], stamp, "odom", "base_link")]
+        for child, parent in self.world.robot.link_parent.items():
+            tfs.append(transform_msg(np.linalg.solve(poses[parent], poses[child]), stamp, parent, child))
+        self.pub_tf.publish(TFMessage(transforms=tfs))
+
+    def _publish_frame(self, frame: StereoFrame) -> None:
+        stamp = rospy.Time.from_sec(frame.stamp)
+        self.pub_left.publish(image_to_msg(frame.left_rgb, "rgb8", stamp, LEFT_OPTICAL))
+        self.pub_left_info.publish(camera_info_msg(frame.camera, stamp, LEFT_OPTICAL))
+        if frame.right_rgb is not None:
+            self.pub_right.publish(image_to_msg(frame.right_rgb, "rgb8", stamp, RIGHT_OPTICAL))
+            self.pub_right_info.publish(camera_info_msg(frame.camera, stamp, RIGHT_OPTICAL, right=True))
+        self.pub_depth.publish(image_to_msg(frame.depth, "32FC1", stamp, LEFT_OPTICAL))
+        self.pub_labels.publish(image_to_msg(frame.labels, "mono8", stamp, LEFT_OPTICAL))
+        cam = frame.camera
+        disp = DisparityImage(f=cam.fx, T=cam.baseline, min_disparity=0.0, max_disparity=float(cam.width), delta_d=0.0)
+        disp.header.stamp, disp.header.frame_id = stamp, LEFT_OPTICAL
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d = np.where(np.isfinite(frame.depth), cam.fx * cam.baseline / frame.depth, -1.0).astype(np.float32)
+        disp.image = image_to_msg(d, "32FC1", stamp, LEFT_OPTICAL)
+        self.pub_disparity.publish(disp)
+
+    def _publish_report(self, report: ExecutionReport, stamp: rospy.Time) -> None:
+        msg = ExecutionReportMsg(fell=report.fell, fall_reason=report.fall_reason,
+                                 fall_time=-1.0 if report.fall_time is None else report.fall_time,
+                                 duration=float(report.times[-1]) if len(report.times) else 0.0,
+                                 max_slip=report.max_slip, max_measured_rcof=report.max_rcof)
+        msg.header.stamp = stamp
+        self.pub_report.publish(msg)
+        log = rospy.logwarn if report.fell else rospy.loginfo
+        log("sim: execution done: fell=%s %s max slip %.4f m, max RCOF %.3f", report.fell, report.fall_reason,
+            report.max_slip, report.max_rcof)
+
+    # -- main loop ------------------------------------------------------------------------------
+    def spin(self) -> None:
+        chunk = max(1, int(round(0.005 / self.dt)))  # 5 ms of physics between checks
+        state_every = 1.0 / self.state_rate
+        frame_every = 1.0 / self.camera_rate
+        sim_time, next_state, next_frame = 0.0, 0.0, 0.0
+        wall0 = time.monotonic()
+        try:
+            while not rospy.is_shutdown():
+                self._start_pending(sim_time)
+                stamp = rospy.Time.from_sec(sim_time)
+                self.pub_clock.publish(Clock(clock=stamp))
+                if sim_time >= next_state:
+                    self._publish_state(stamp)
+                    next_state += state_every
+                try:
+                    if sim_time >= next_frame and self.renderer.request(sim_time, self.world.body.configuration()):
+                        next_frame = max(next_frame + frame_every, sim_time)
+                    frame = self.renderer.poll()
+                    if frame is not None:
+                        self._publish_frame(frame)
+                except RenderWorkerError as exc:
+                    if rospy.is_shutdown():
+                        break
+                    rospy.logerr("sim: %s; restarting the renderer", exc)
+                    self.renderer.close()
+                    path, camera, right = self._render_args
+                    self.renderer = RenderWorker(path, camera, with_right=right)
+                self.executor.advance(chunk)
+                sim_time += chunk * self.dt
+                if self._running and self.executor.finished:
+                    self._running = False
+                    self._publish_report(self.executor.report(), rospy.Time.from_sec(sim_time))
+                if self.real_time_factor > 0:
+                    ahead = wall0 + sim_time / self.real_time_factor - time.monotonic()
+                    if ahead > 0:
+                        time.sleep(ahead)
+        finally:
+            self.renderer.close()
+            self.world.close()
+
+
+def main() -> None:
+    rospy.init_node("friction_walk_sim")
+    try:
+        node = SimNode()
+    except FrictionWalkError as exc:
+        rospy.logfatal("sim: %s", exc)
+        raise SystemExit(1) from None
+    node.spin()

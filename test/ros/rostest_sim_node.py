@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""rostest: the sim node publishes every DESIGN.md topic at its rate and executes a trajectory."""
+
+import sys
+import threading
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from stereo_msgs.msg import DisparityImage
+from tf2_msgs.msg import TFMessage
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from friction_walk.msg import ExecutionReport
+from friction_walk.ros.conversions import depth_to_meters, msg_to_image
+
+TOPICS = {
+    "/clock": Clock, "/joint_states": JointState, "/tf": TFMessage,
+    "/multisense/left/image_rect_color": Image, "/multisense/left/camera_info": CameraInfo,
+    "/multisense/right/image_rect_color": Image, "/multisense/right/camera_info": CameraInfo,
+    "/multisense/depth": Image, "/multisense/left/disparity": DisparityImage, "/sim/material_labels": Image,
+}
+CAMERA = ["/multisense/left/image_rect_color", "/multisense/left/camera_info", "/multisense/depth",
+          "/multisense/right/image_rect_color", "/multisense/left/disparity", "/sim/material_labels"]
+
+
+def stamp_of(msg):
+    if isinstance(msg, Clock):
+        return msg.clock.to_sec()
+    if isinstance(msg, TFMessage):
+        return msg.transforms[0].header.stamp.to_sec()
+    return msg.header.stamp.to_sec()
+
+
+class SimNodeTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_sim_node", anonymous=True)
+        cls.rate = rospy.get_param("~camera_rate")
+        cls.msgs = {t: [] for t in TOPICS}
+        cls.lock = threading.Lock()
+        cls.subs = [rospy.Subscriber(t, c, cls._store(t), queue_size=100, buff_size=2 ** 24) for t, c in TOPICS.items()]
+
+    @classmethod
+    def _store(cls, topic):
+        def cb(msg):
+            with cls.lock:
+                cls.msgs[topic].append(msg)
+        return cb
+
+    def wait_for(self, predicate, timeout, what):
+        deadline = rospy.get_rostime().to_sec() + timeout
+        while not predicate():
+            if rospy.is_shutdown() or rospy.get_rostime().to_sec() > deadline:
+                self.fail(f"timed out after {timeout} s waiting for {what}")
+            rospy.sleep(0.1)
+
+    def test_1_topics_arrive_at_their_rates(self):
+        self.wait_for(lambda: all(len(self.msgs[t]) >= 5 for t in CAMERA), 120.0, "5 frames on every camera topic")
+        with self.lock:
+            snapshot = {t: list(v) for t, v in self.msgs.items()}
+        for topic in TOPICS:
+            self.assertGreater(len(snapshot[topic]), 0, topic)
+        for topic in CAMERA:
+            stamps = np.array([stamp_of(m) for m in snapshot[topic]])
+            gaps = np.diff(stamps)
+            self.assertTrue(np.all(gaps > 0), f"{topic} stamps must increase")
+            # frames come every 1/rate of sim time (the renderer may skip one when it is slower)
+            self.assertAlmostEqual(float(np.median(gaps)), 1.0 / self.rate, delta=0.5 / self.rate, msg=topic)
+        js = np.array([stamp_of(m) for m in snapshot["/joint_states"]])
+        self.assertAlmostEqual(float(np.median(np.diff(js))), 1.0 / 50.0, delta=0.005)
+        left = msg_to_image(snapshot["/multisense/left/image_rect_color"][-1], ("rgb8",))
+        self.assertEqual(left.shape, (170, 320, 3))
+        depth = depth_to_meters(snapshot["/multisense/depth"][-1])
+        labels = msg_to_image(snapshot["/sim/material_labels"][-1], ("mono8",))
+        floor = np.isin(labels, [8, 13])
+        self.assertGreater(floor.mean(), 0.3)
+        self.assertTrue(np.all(np.isfinite(depth[floor])) and np.all((depth[floor] > 0.2) & (depth[floor] < 5.0)))
+        info = snapshot["/multisense/right/camera_info"][-1]
+        self.assertAlmostEqual(-info.P[3] / info.P[0], 0.07, places=6)
+        frames = {t.child_frame_id for t in snapshot["/tf"][-1].transforms}
+        self.assertTrue({"odom", "base_link", "l_sole", "r_sole", "multisense/left_camera_optical_frame"} <= frames)
+
+    def test_2_executes_a_trajectory(self):
+        self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")
+        reports = []
+        rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
+        with self.lock:
+            js = self.msgs["/joint_states"][-1]
+        pub = rospy.Publisher("/whole_body_trajectory", JointTrajectory, queue_size=1, latch=True)
+        bent = list(js.position)
+        for name in ("l_shoulder_pitch", "r_shoulder_pitch"):
+            bent[js.name.index(name)] -= 0.5  # raise both arms a little and bring them back
+        traj = JointTrajectory(joint_names=list(js.name), points=[
+            JointTrajectoryPoint(positions=list(js.position), time_from_start=rospy.Duration(0.0)),
+            JointTrajectoryPoint(positions=bent, time_from_start=rospy.Duration(1.0)),
+            JointTrajectoryPoint(positions=list(js.position), time_from_start=rospy.Duration(2.0))])
+        bad = JointTrajectory(joint_names=["no_such_joint"], points=traj.points[:1])
+        pub.publish(bad)  # dropped with an error; the node keeps running
+        rospy.sleep(0.5)
+        pub.publish(traj)
+        self.wait_for(lambda: len(reports) > 0, 90.0, "/sim/execution_report")
+        self.assertFalse(reports[-1].fell, reports[-1].fall_reason)
+        self.assertLess(reports[-1].max_slip, 1e-3)
+        self.assertGreaterEqual(reports[-1].duration, 2.0)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("friction_walk", "sim_node", SimNodeTest, sys.argv)
