@@ -1,13 +1,14 @@
 # friction_walk: the commands a user needs. See README.md.
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
-.PHONY: help setup test pytest rostest demo bench clean
+.PHONY: help setup test pytest rostest demo bench fixtures clean
 
 help:
 	@echo "make demo   - set up if needed, then stand the robot in PyBullet and write out/demo/stand.png"
 	@echo "make test   - set up if needed, then run every test (pytest + rostest)"
 	@echo "make setup  - install Debian packages, the .venv and build the catkin workspace (idempotent)"
 	@echo "make bench  - print the benchmark figures"
+	@echo "make fixtures - regenerate the bags in rosbag_fixtures/"
 	@echo "make clean  - remove .venv, .catkin_ws and outputs"
 
 setup:
@@ -27,6 +28,9 @@ demo: setup
 
 bench: setup
 	@source launch_scripts/env.sh && for b in bench/bench_*.py; do python "$$b" || exit 1; done
+
+fixtures: setup
+	@source launch_scripts/env.sh && python rosbag_fixtures/make_fixtures.py
 
 clean:
 	rm -rf .venv .catkin_ws out

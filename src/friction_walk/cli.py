@@ -101,6 +101,27 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_textures(args: argparse.Namespace) -> int:
+    """Write a contact sheet of the procedural material textures (one row per material)."""
+    import cv2
+    import numpy as np
+
+    from friction_walk.materials import load_materials
+    from friction_walk.sim.textures import contact_sheet
+
+    names = load_materials().names
+    half = (len(names) + 1) // 2
+    seeds = tuple(range(args.seeds))
+    left, right = (contact_sheet(part, seeds, args.tile, args.px_per_m) for part in (names[:half], names[half:]))
+    if right.shape[0] < left.shape[0]:
+        right = np.pad(right, ((0, left.shape[0] - right.shape[0]), (0, 0), (0, 0)), constant_values=255)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), np.hstack([left, right])[:, :, ::-1])
+    print(f"wrote {out}: {len(names)} materials x {len(seeds)} seeds")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from friction_walk import __version__
     from friction_walk.paths import CONFIG_DIR, URDF_DIMENSIONS
@@ -127,6 +148,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=0, help="image width [px] (default: config/world.yaml)")
     p.add_argument("--height", type=int, default=0, help="image height [px]")
     p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("textures", help="write a contact sheet of the material textures",
+                       description=_cmd_textures.__doc__)
+    p.add_argument("--out", default="out/materials.png", help="PNG to write (default out/materials.png)")
+    p.add_argument("--seeds", type=int, default=3, help="samples per material (default 3)")
+    p.add_argument("--tile", type=float, default=0.5, help="side of each sample [m] (default 0.5)")
+    p.add_argument("--px-per-m", type=float, default=200.0, help="texture resolution [px/m] (default 200)")
+    p.set_defaults(func=_cmd_textures)
 
     p = sub.add_parser("generate-urdf", help="regenerate the robot URDF from its documented dimensions",
                        description=_cmd_generate_urdf.__doc__)

@@ -96,6 +96,15 @@ def transform_msg(pose: np.ndarray, stamp: rospy.Time, parent: str, child: str) 
     return t
 
 
+def robot_transforms(robot, q: np.ndarray, stamp: rospy.Time) -> list[TransformStamped]:
+    """The robot's tf tree at configuration ``q``: map -> odom (identity) -> base_link -> every link."""
+    poses = robot.link_poses(q)
+    tfs = [transform_msg(np.eye(4), stamp, "map", "odom"), transform_msg(poses["base_link"], stamp, "odom", "base_link")]
+    for child, parent in robot.link_parent.items():
+        tfs.append(transform_msg(np.linalg.solve(poses[parent], poses[child]), stamp, parent, child))
+    return tfs
+
+
 def trajectory_from_msg(msg) -> "JointTrajectory":
     """A ``JointTrajectory`` from trajectory_msgs/JointTrajectory (times from time_from_start)."""
     from friction_walk.sim.execution import JointTrajectory

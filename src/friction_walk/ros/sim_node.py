@@ -28,7 +28,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from friction_walk.errors import FrictionWalkError
 from friction_walk.msg import ExecutionReport as ExecutionReportMsg
-from friction_walk.ros.conversions import camera_info_msg, image_to_msg, trajectory_from_msg, transform_msg
+from friction_walk.ros.conversions import camera_info_msg, image_to_msg, robot_transforms, trajectory_from_msg
 from friction_walk.ros.params import ParameterError, get_param
 from friction_walk.scenario import load_scenario
 from friction_walk.sim.execution import Executor, ExecutionReport
@@ -102,11 +102,7 @@ class SimNode:
         q = self.world.body.configuration()
         names = self.world.robot.joint_names
         self.pub_joints.publish(JointState(header=Header(stamp=stamp), name=list(names), position=list(q[7:])))
-        poses = self.world.robot.link_poses(q)
-        tfs = [transform_msg(np.eye(4), stamp, "map", "odom"), transform_msg(poses["base_link"], stamp, "odom", "base_link")]
-        for child, parent in self.world.robot.link_parent.items():
-            tfs.append(transform_msg(np.linalg.solve(poses[parent], poses[child]), stamp, parent, child))
-        self.pub_tf.publish(TFMessage(transforms=tfs))
+        self.pub_tf.publish(TFMessage(transforms=robot_transforms(self.world.robot, q, stamp)))
 
     def _publish_frame(self, frame: StereoFrame) -> None:
         stamp = rospy.Time.from_sec(frame.stamp)
