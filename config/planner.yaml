@@ -1,0 +1,30 @@
+# Footstep planner (paper section IV-A; DESIGN.md section 4). Units: [m], [rad], [s].
+eta: 0.95                  # chance-constraint level: P(RCOF <= mu) >= eta, planned with Q_{1-eta}
+terrain:
+  voxel_size: 0.04         # [m] resolution of candidate contact positions (cloud voxel grid)
+  cloud_spacing: 0.01      # [m] point spacing of the ground-truth cloud of a scenario
+  min_support: 0.9         # fraction of the sole that must rest on points near its plane
+  height_tolerance: 0.01   # [m]
+  support_cell: 0.025      # [m]
+stance:
+  yaw_count: 32            # size of the global discrete yaw set (0.196 rad apart)
+  # reachable region of the swing sole frame relative to the stance sole frame (left foot
+  # relative to the right; mirrored for the right foot) — the robot's empirical stance limits
+  step_x: [-0.08, 0.12]    # [m] forward
+  step_y: [0.18, 0.30]     # [m] lateral (sole centres; soles are 0.13 m wide)
+  step_yaw: [-0.25, 0.25]  # [rad] relative yaw
+  foot_clearance: 0.02     # [m] minimum gap between the two soles
+  swing_height: 0.06       # [m] height of the swing foot's bounding box above the floor
+  trunk_box: [0.30, 0.45, 1.20, 0.25]  # [m] length, width, height, bottom above the floor of the trunk/COM box
+  obstacle_height: 0.03    # [m] cloud points this far above the floor count as obstacles
+goal:
+  position_tolerance: 0.05 # [m] each sole within this of its goal
+  yaw_tolerance: 0.18      # [rad] (about 10 degrees)
+search:
+  initial_epsilon: 2.0     # ARA* initial inflation of the heuristic
+  epsilon_step: 0.5        # decrement per anytime iteration
+  time_budget: 10.0        # [s]
+blind_friction: 1.0        # the friction every surface is assumed to have by the friction-blind planner
+oracle:                    # the physical-model oracle (planning/oracle.py)
+  timings: [0.5, 0.6, 0.7, 0.8, 1.0, 1.2]   # [s] candidate values of each of dt and dt'
+  rcof_floor: 0.05         # RCOF a stance needs at rest (internal lateral forces of a wide stance)

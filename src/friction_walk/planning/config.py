@@ -1,0 +1,60 @@
+"""Typed footstep-planner settings, from config/planner.yaml."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from friction_walk.config import ConfigError, load_yaml
+from friction_walk.paths import CONFIG_DIR
+from friction_walk.planning.ara_star import AraStarParams
+from friction_walk.planning.oracle import PhysicalModelParams, ReachRegion
+from friction_walk.planning.terrain import TerrainParams
+
+
+@dataclass(frozen=True)
+class StanceParams:
+    yaw_count: int = 16
+    reach: ReachRegion = ReachRegion((-0.12, 0.20), (0.18, 0.30), (-0.40, 0.40))
+    foot_clearance: float = 0.02  # [m]
+    swing_height: float = 0.06  # [m]
+    trunk_box: tuple[float, float, float, float] = (0.30, 0.45, 1.20, 0.25)  # length, width, height, bottom [m]
+    obstacle_height: float = 0.03  # [m]
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    eta: float = 0.95
+    cloud_spacing: float = 0.01  # [m]
+    terrain: TerrainParams = TerrainParams()
+    stance: StanceParams = StanceParams()
+    goal_position_tolerance: float = 0.05  # [m]
+    goal_yaw_tolerance: float = 0.18  # [rad]
+    search: AraStarParams = AraStarParams(initial_epsilon=2.0, epsilon_step=0.5, time_budget=10.0)
+    blind_friction: float = 1.0
+    oracle: PhysicalModelParams = PhysicalModelParams()
+
+
+def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConfig:
+    d = load_yaml(path)
+    try:
+        t, s, g, a, o = d["terrain"], d["stance"], d["goal"], d["search"], d["oracle"]
+        return PlannerConfig(
+            eta=float(d["eta"]),
+            cloud_spacing=float(t["cloud_spacing"]),
+            terrain=TerrainParams(voxel_size=float(t["voxel_size"]), min_support=float(t["min_support"]),
+                                  height_tolerance=float(t["height_tolerance"]), support_cell=float(t["support_cell"])),
+            stance=StanceParams(
+                yaw_count=int(s["yaw_count"]),
+                reach=ReachRegion(tuple(map(float, s["step_x"])), tuple(map(float, s["step_y"])),
+                                  tuple(map(float, s["step_yaw"]))),
+                foot_clearance=float(s["foot_clearance"]), swing_height=float(s["swing_height"]),
+                trunk_box=tuple(map(float, s["trunk_box"])), obstacle_height=float(s["obstacle_height"])),
+            goal_position_tolerance=float(g["position_tolerance"]), goal_yaw_tolerance=float(g["yaw_tolerance"]),
+            search=AraStarParams(initial_epsilon=float(a["initial_epsilon"]), epsilon_step=float(a["epsilon_step"]),
+                                 time_budget=float(a["time_budget"])),
+            blind_friction=float(d["blind_friction"]),
+            oracle=PhysicalModelParams(timings=tuple(map(float, o["timings"])), rcof_floor=float(o["rcof_floor"])),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{path}: bad planner configuration ({exc!r})") from exc

@@ -1,0 +1,187 @@
+"""Oracles: what a transition between two stances will cost, and how it must be timed, given the
+friction at its contacts (paper eq. 2-3).
+
+An oracle answers c(s, s') = min over p of f̂_cost(s, s', p) subject to f̂_RCOF(s, s', p) ≤ Q at
+every contact, with its argmin p = (Δt, Δt'), or "infeasible" (the paper's infinite cost).
+
+``PhysicalModelOracle`` is the first oracle, an explicit physical model (not the learned tables
+of the whole-body pipeline, which replace it through the same interface):
+
+- **RCOF**: the centre of mass moves between the stances' COM targets (the midpoint of the feet in
+  double support, the stance sole in single support) along the optimizer's two cubic Hermite
+  segments (zero velocity at the waypoints), each covering half the distance d. A cubic with zero
+  end velocities covering d/2 in τ peaks at acceleration 3d/τ². In the linear inverted pendulum the
+  contact forces are then m·a horizontally and m·g vertically, so RCOF ≈ r₀ + a/g, with r₀ the
+  ratio a stance needs at rest (``rcof_floor``).
+- **cost**: f_cost = ∫‖τ_static‖² dt with τ_static at the stance's nominal posture (pelvis above the
+  COM target, legs by analytic IK): ‖τ_static(s)‖²·(Δt + Δt'). Slower steps cost more, as the paper
+  says; faster ones need more friction. The cheapest feasible timing is the fastest one whose RCOF
+  fits under the friction quantile.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from friction_walk.config import StandingConfig
+from friction_walk.model.leg_ik import LegIK, LegIKError
+from friction_walk.model.posture import planar_pose
+from friction_walk.model.robot import RobotModel
+from friction_walk.model.statics import static_torques
+from friction_walk.sim.physics import GRAVITY
+
+Pose2 = tuple[float, float, float]  # x [m], y [m], yaw [rad] of a sole
+
+
+@dataclass(frozen=True)
+class TransitionCost:
+    cost: float  # f̂_cost [N²·m²·s]
+    timing: tuple[float, float]  # p = (Δt, Δt') [s]
+    rcof: float  # f̂_RCOF at that timing
+
+
+class Oracle(Protocol):
+    """The interface the footstep planner uses (the oracle tables implement it too)."""
+
+    def transition(self, left: Pose2 | None, right: Pose2 | None, next_left: Pose2 | None, next_right: Pose2 | None,
+                   friction: float) -> TransitionCost | None:
+        """Cheapest timing of stance (left, right) -> (next_left, next_right) with RCOF ≤ ``friction``."""
+
+    def placement_costs(self, stance: Pose2, stance_side: str, new: np.ndarray, friction: np.ndarray) -> np.ndarray:
+        """Vectorized single support -> double support: the cost of putting the other sole at each
+        row (x, y, yaw) of ``new`` with friction ``friction`` (min over both soles); inf = infeasible."""
+
+    def min_cost_per_distance(self, max_step: float, reach: "ReachRegion") -> float:
+        """A lower bound of cost per meter of foot travel (the heuristic's constant, eq. 5)."""
+
+
+@dataclass(frozen=True)
+class ReachRegion:
+    """Where the swing sole may go relative to the stance sole (left relative to right; mirrored)."""
+
+    x: tuple[float, float]  # [m]
+    y: tuple[float, float]  # [m]
+    yaw: tuple[float, float]  # [rad]
+
+
+@dataclass(frozen=True)
+class PhysicalModelParams:
+    timings: tuple[float, ...] = (0.3, 0.4, 0.5, 0.6, 0.8, 1.0)  # [s] candidate Δt and Δt'
+    rcof_floor: float = 0.05  # RCOF of a stance at rest
+    swing_lift: float = 0.05  # [m] swing sole above the floor in the nominal single-support posture
+
+
+def _com_target(left: Pose2 | None, right: Pose2 | None) -> np.ndarray:
+    feet = [np.array(f[:2]) for f in (left, right) if f is not None]
+    return sum(feet) / len(feet)
+
+
+class PhysicalModelOracle:
+    """The LIPM + nominal-posture statics model described in the module docstring."""
+
+    def __init__(self, robot: RobotModel, standing: StandingConfig, params: PhysicalModelParams = PhysicalModelParams()) -> None:
+        self.robot, self.standing, self.params = robot, standing, params
+        self.ik = LegIK(robot)
+        self.q_upper = robot.configuration(np.eye(4), dict(standing.joints))
+        ts = params.timings
+        pairs = sorted(((a, b) for a in ts for b in ts), key=lambda p: (p[0] + p[1], abs(p[0] - p[1])))
+        self._timings = np.array(pairs)  # cheapest first: the cost grows with Δt + Δt'
+        self._accel_factor = np.maximum(3.0 / self._timings[:, 0] ** 2, 3.0 / self._timings[:, 1] ** 2)
+        self._ss_cache: dict[str, float] = {}
+        self._ds_cache: dict[tuple[float, float, float], float] = {}
+
+    # -- nominal postures -----------------------------------------------------------------------
+    def _torque_sq_double(self, rel: tuple[float, float, float]) -> float:
+        """‖τ_static‖² of double support with the right sole at ``rel`` (x, y, yaw) in the left sole frame."""
+        key = (round(rel[0], 2), round(rel[1], 2), round(rel[2], 2))  # 1 cm / 0.01 rad: smooth in between
+        if key not in self._ds_cache:
+            self._ds_cache[key] = self._double(*key)
+        return self._ds_cache[key]
+
+    def _double(self, dx: float, dy: float, dyaw: float) -> float:
+        left = (0.0, 0.0, 0.0)
+        right = (dx, dy, dyaw)
+        yaw = dyaw / 2.0
+        pelvis = planar_pose(dx / 2.0, dy / 2.0, yaw, self.standing.pelvis_height)
+        try:
+            q = self.ik.solve(pelvis, {"l": planar_pose(*left), "r": planar_pose(*right)}, self.q_upper)
+        except LegIKError:
+            return math.inf
+        tau, _ = static_torques(self.robot, q, ["l_sole", "r_sole"])
+        return float(tau @ tau)
+
+    def _torque_sq_single(self, side: str) -> float:
+        """‖τ_static‖² standing on one sole, the COM moved above it, the other sole lifted."""
+        if side not in self._ss_cache:
+            other = "r" if side == "l" else "l"
+            y_other = -2.0 * self.standing.feet_y if side == "l" else 2.0 * self.standing.feet_y
+            pelvis_xy = np.array([0.0, y_other / 2.0])
+            for _ in range(4):  # move the pelvis until the COM is above the stance sole
+                pelvis = planar_pose(pelvis_xy[0], pelvis_xy[1], 0.0, self.standing.pelvis_height)
+                q = self.ik.solve(pelvis, {side: planar_pose(0.0, 0.0, 0.0),
+                                           other: planar_pose(0.0, y_other, 0.0, self.params.swing_lift)}, self.q_upper)
+                pelvis_xy = pelvis_xy - self.robot.com(q)[:2]
+            tau, _ = static_torques(self.robot, q, [f"{side}_sole"])
+            self._ss_cache[side] = float(tau @ tau)
+        return self._ss_cache[side]
+
+    def stance_torque_sq(self, left: Pose2 | None, right: Pose2 | None) -> float:
+        if left is not None and right is not None:
+            c, s = math.cos(left[2]), math.sin(left[2])
+            dx, dy = right[0] - left[0], right[1] - left[1]
+            rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(right[2] - left[2]))
+            return self._torque_sq_double(rel)
+        return self._torque_sq_single("l" if left is not None else "r")
+
+    # -- the oracle -----------------------------------------------------------------------------
+    def rcof(self, distance: np.ndarray | float) -> np.ndarray:
+        """f̂_RCOF of every candidate timing for a COM travel of ``distance`` [m] (table order)."""
+        return self.params.rcof_floor + self._accel_factor * distance / GRAVITY
+
+    def transition(self, left, right, next_left, next_right, friction: float) -> TransitionCost | None:
+        if not friction > self.params.rcof_floor:
+            return None
+        d = float(np.linalg.norm(_com_target(next_left, next_right) - _com_target(left, right)))
+        ok = np.flatnonzero(self.rcof(d) <= friction)
+        if ok.size == 0:
+            return None
+        i = int(ok[0])
+        tau_sq = self.stance_torque_sq(left, right)
+        if not math.isfinite(tau_sq):
+            return None
+        dt = tuple(float(t) for t in self._timings[i])
+        return TransitionCost(tau_sq * (dt[0] + dt[1]), dt, float(self.rcof(d)[i]))
+
+    def placement_costs(self, stance: Pose2, stance_side: str, new: np.ndarray, friction: np.ndarray) -> np.ndarray:
+        # single support's COM target is the stance sole, the next double support's the midpoint
+        d = 0.5 * np.hypot(new[:, 0] - stance[0], new[:, 1] - stance[1])
+        feasible = self.params.rcof_floor + self._accel_factor[:, None] * d[None, :] / GRAVITY  # (timings, N)
+        ok = feasible <= friction[None, :]
+        first = np.argmax(ok, axis=0)
+        total = self._timings.sum(axis=1)[first]
+        cost = self._torque_sq_single(stance_side) * total
+        cost[~ok.any(axis=0) | ~(friction > self.params.rcof_floor)] = np.inf
+        return cost
+
+    def min_cost_per_distance(self, max_step: float, reach: ReachRegion) -> float:
+        """(cheapest lift + cheapest placement) / the longest swing-foot travel of one step cycle.
+
+        The cheapest double support is searched on a 2 cm grid of the reach region and scaled by
+        0.9 to stay below the continuous minimum between grid points (the heuristic must stay
+        admissible).
+        """
+        fastest = float(self._timings[0].sum())
+        single = min(self._torque_sq_single("l"), self._torque_sq_single("r"))
+        xs = np.arange(reach.x[0], reach.x[1] + 1e-9, 0.02)
+        ys = np.arange(reach.y[0], reach.y[1] + 1e-9, 0.02)
+        yaws = np.linspace(reach.yaw[0], reach.yaw[1], 5)
+        double = min(self._double(x, -y, a) for x in xs for y in ys for a in yaws)
+        return 0.9 * (single + double) * fastest / max_step
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi

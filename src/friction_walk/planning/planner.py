@@ -1,0 +1,149 @@
+"""The footstep planner: ARA* over the stance graph on a friction cloud, with the oracle's costs
+and the admissible heuristic of eq. (5).
+
+When there is no plan, the result says why in words a person can act on: the start or goal stance
+cannot be stood on (and what is under it), every route needs more friction than the surfaces
+offer (the same search with friction ignored finds one), no sequence of steps connects start and
+goal at all, or the time budget ran out.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.materials import NO_LABEL, load_materials
+from friction_walk.planning.ara_star import STOP_EXHAUSTED, AraStarParams, ara_star
+from friction_walk.planning.config import PlannerConfig
+from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
+from friction_walk.planning.oracle import Oracle
+from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
+from friction_walk.planning.terrain import Terrain
+from friction_walk.scenario import Stance
+
+Pose2 = tuple[float, float, float]
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class FootstepPlanner:
+    """Plans on one terrain (a cloud): build once, ``plan`` many start/goal pairs."""
+
+    def __init__(self, cloud: FrictionCloud, oracle: Oracle, config: PlannerConfig, sole: tuple[float, float],
+                 blind: bool = False) -> None:
+        self.cloud, self.oracle, self.config, self.sole, self.blind = cloud, oracle, config, sole, blind
+        self.terrain = Terrain(cloud, config.terrain)
+        reach = config.stance.reach
+        self.max_step = math.hypot(reach.x[1] - reach.x[0], reach.y[1] - reach.y[0])
+        self.reach_radius = max(math.hypot(x, y) for x in reach.x for y in reach.y)
+        self.k = oracle.min_cost_per_distance(self.max_step, reach)
+
+    def _material_near(self, x: float, y: float) -> str:
+        pts = self.terrain.points
+        if len(pts) == 0:
+            return "nothing"
+        flat = self.cloud.flat_valid() if self.cloud.organized else self.cloud
+        i = int(np.argmin((flat.xyz[:, 0] - x) ** 2 + (flat.xyz[:, 1] - y) ** 2))
+        m = int(flat.material[i])
+        return "no known material" if m == NO_LABEL else load_materials()[m].name
+
+    def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None) -> FootstepPlan:
+        t0 = time.perf_counter()
+        cfg = self.config
+        search = search or cfg.search
+        extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
+        graph = StanceGraph(self.terrain, self.oracle, cfg.stance, self.sole, extra,
+                            cfg.blind_friction if self.blind else None)
+        s_l, s_r, g_l, g_r = graph.extra_keys
+        start_state: State = (s_l, s_r)
+
+        def fail(reason: str, **extra_fields) -> FootstepPlan:
+            return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)
+
+        floor = cfg.oracle.rcof_floor
+        for name, key, pose in (("start left", s_l, start.left), ("start right", s_r, start.right),
+                                ("goal left", g_l, goal.left), ("goal right", g_r, goal.right)):
+            where = f"{name} foot at ({pose.x:.2f}, {pose.y:.2f})"
+            if not graph.contact_ok(key):
+                return fail(f"{where} cannot be stood on: {graph.reasons.get(key, 'unsupported')}")
+            q = graph.friction(key)
+            if q <= floor:
+                return fail(f"{where} is on {self._material_near(pose.x, pose.y)} with friction quantile {q:.2f}, "
+                            f"below the {floor:.2f} needed to stand: choose a "
+                            f"{'start' if 'start' in name else 'goal'} on traversable ground")
+        for name, (l, r) in (("start", (s_l, s_r)), ("goal", (g_l, g_r))):
+            if not graph.double_support_ok(l, r):
+                return fail(f"the {name} stance is not a feasible double support (feet too far apart, "
+                            "overlapping, or the trunk would hit an obstacle)")
+
+        gx = np.array([goal.left.x, goal.right.x])
+        gy = np.array([goal.left.y, goal.right.y])
+        gyaw = (goal.left.yaw, goal.right.yaw)
+        tol, ytol, k, reach = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance, self.k, self.reach_radius
+
+        def dist(key: int, side: int) -> float:
+            return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
+
+        def heuristic(s: State) -> float:
+            left, right = s
+            if left != NONE and right != NONE:
+                return k * (max(0.0, dist(left, 0) - tol) + max(0.0, dist(right, 1) - tol))
+            if left != NONE:
+                return k * (max(0.0, dist(left, 0) - tol) + max(0.0, dist(left, 1) - reach - tol))
+            return k * (max(0.0, dist(right, 1) - tol) + max(0.0, dist(right, 0) - reach - tol))
+
+        def is_goal(s: State) -> bool:
+            left, right = s
+            return (left != NONE and right != NONE and dist(left, 0) <= tol and dist(right, 1) <= tol
+                    and abs(_wrap(graph.pyaw[left] - gyaw[0])) <= ytol and abs(_wrap(graph.pyaw[right] - gyaw[1])) <= ytol)
+
+        result = ara_star(start_state, graph.successors, heuristic, is_goal, search)
+        figures = {"iterations": [{"epsilon": it.epsilon, "bound": it.bound, "cost": it.cost, "time_s": it.time,
+                                   "expansions": it.expansions} for it in result.iterations],
+                   "planner": "blind" if self.blind else "friction"}
+        if not result.found:
+            if result.stop == STOP_EXHAUSTED:
+                reason = self._why_exhausted(start, goal, search)
+            else:
+                reason = (f"the time budget of {search.time_budget} s ran out before a plan was found "
+                          f"({result.expansions} expansions): raise search.time_budget")
+            return FootstepPlan(False, cost=math.inf, expansions=result.expansions,
+                                planning_time_s=time.perf_counter() - t0, reason=reason, extra=figures)
+        stances = self._stances(graph, list(result.path))
+        return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
+                            time.perf_counter() - t0, extra=figures)
+
+    def _why_exhausted(self, start: Stance, goal: Stance, search: AraStarParams) -> str:
+        if self.blind:
+            return ("no sequence of steps connects start and goal (obstacles, gaps or the edge of the map "
+                    "are in the way)")
+        blind = FootstepPlanner.__new__(FootstepPlanner)
+        blind.__dict__.update(self.__dict__)
+        blind.blind = True
+        plan = blind.plan(start, goal, replace(search, initial_epsilon=max(search.initial_epsilon, 3.0)))
+        if plan.plan_found:
+            return ("every route needs more friction than the surfaces offer: the steps that connect start and "
+                    "goal cross surfaces whose friction quantile is below the RCOF of even the slowest step")
+        return plan.reason
+
+    def _stances(self, graph: StanceGraph, path: list[State]) -> list[PlannedStance]:
+        out = []
+        for i, s in enumerate(path):
+            if i + 1 < len(path):
+                timing = graph.transition(s, path[i + 1]).timing
+            else:  # the final stance: settle with the fastest timing the friction allows
+                timing = graph.transition(s, s).timing if graph.transition(s, s) else (0.5, 0.5)
+
+            def foot(key: int) -> FootPlacement | None:
+                if key == NONE:
+                    return None
+                x, y, yaw = graph.placement(key)
+                return FootPlacement(x, y, yaw, graph.height(key), graph.true_friction(key))
+            out.append(PlannedStance(foot(s[0]), foot(s[1]), timing))
+        return out
