@@ -122,6 +122,31 @@ def _cmd_textures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    """Footstep planning only: DIR/plan.json (DESIGN.md section 6) and DIR/plan.png."""
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.planning.plan_plot import plot_plan
+    from friction_walk.planning.scenario_planning import plan_scenario
+    from friction_walk.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.perception != "ground-truth":
+        raise FrictionWalkError(f"unknown perception {args.perception!r}; choose ground-truth")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = plan_scenario(scenario, args.planner)
+    plan = result.plan
+    plan.save(out / "plan.json")
+    plot_plan(result.cloud, plan, scenario.start, scenario.goal, sole_size(), out / "plan.png",
+              f"{scenario.name} ({args.planner} planner, {args.perception} perception)")
+    if plan.plan_found:
+        print(f"{scenario.name}: plan of {len(plan.stances)} stances, cost {plan.cost:.0f}, bound {plan.epsilon:.2f}, "
+              f"{plan.expansions} expansions in {plan.planning_time_s:.2f} s -> {out}/plan.json, plan.png")
+        return 0
+    print(f"{scenario.name}: no plan: {plan.reason} -> {out}/plan.json")
+    return 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     from friction_walk import __version__
     from friction_walk.paths import CONFIG_DIR, URDF_DIMENSIONS
@@ -140,6 +165,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/stand", help="output folder (default out/stand)")
     p.add_argument("--config", default=str(CONFIG_DIR / "robot.yaml"), help="robot/simulation config YAML")
     p.set_defaults(func=_cmd_stand)
+
+    p = sub.add_parser("plan", help="plan footsteps for a scenario (plan.json and a picture)",
+                       description=_cmd_plan.__doc__)
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
+    p.add_argument("--perception", default="ground-truth", choices=["ground-truth"],
+                   help="where friction comes from (default ground-truth)")
+    p.add_argument("--planner", default="friction", choices=["friction", "blind"],
+                   help="friction: chance-constrained (default); blind: every surface has high friction")
+    p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("render", help="render the head camera's view of a scenario at the start stance",
                        description=_cmd_render.__doc__)

@@ -75,9 +75,12 @@ class PhysicalModelParams:
     swing_lift: float = 0.05  # [m] swing sole above the floor in the nominal single-support posture
 
 
-def _com_target(left: Pose2 | None, right: Pose2 | None) -> np.ndarray:
-    feet = [np.array(f[:2]) for f in (left, right) if f is not None]
-    return sum(feet) / len(feet)
+def _com_target(left: Pose2 | None, right: Pose2 | None) -> tuple[float, float]:
+    """Where the COM rests in a stance: the midpoint of the soles, or the one sole."""
+    if left is not None and right is not None:
+        return (left[0] + right[0]) / 2.0, (left[1] + right[1]) / 2.0
+    f = left if left is not None else right
+    return f[0], f[1]
 
 
 class PhysicalModelOracle:
@@ -91,6 +94,8 @@ class PhysicalModelOracle:
         pairs = sorted(((a, b) for a in ts for b in ts), key=lambda p: (p[0] + p[1], abs(p[0] - p[1])))
         self._timings = np.array(pairs)  # cheapest first: the cost grows with Δt + Δt'
         self._accel_factor = np.maximum(3.0 / self._timings[:, 0] ** 2, 3.0 / self._timings[:, 1] ** 2)
+        self._accel_list = self._accel_factor.tolist()
+        self._timing_list = [tuple(float(t) for t in p) for p in self._timings]
         self._ss_cache: dict[str, float] = {}
         self._ds_cache: dict[tuple[float, float, float], float] = {}
 
@@ -143,18 +148,19 @@ class PhysicalModelOracle:
         return self.params.rcof_floor + self._accel_factor * distance / GRAVITY
 
     def transition(self, left, right, next_left, next_right, friction: float) -> TransitionCost | None:
-        if not friction > self.params.rcof_floor:
+        floor = self.params.rcof_floor
+        if not friction > floor:
             return None
-        d = float(np.linalg.norm(_com_target(next_left, next_right) - _com_target(left, right)))
-        ok = np.flatnonzero(self.rcof(d) <= friction)
-        if ok.size == 0:
-            return None
-        i = int(ok[0])
-        tau_sq = self.stance_torque_sq(left, right)
-        if not math.isfinite(tau_sq):
-            return None
-        dt = tuple(float(t) for t in self._timings[i])
-        return TransitionCost(tau_sq * (dt[0] + dt[1]), dt, float(self.rcof(d)[i]))
+        (ax, ay), (bx, by) = _com_target(left, right), _com_target(next_left, next_right)
+        need = (friction - floor) * GRAVITY / max(math.hypot(bx - ax, by - ay), 1e-12)  # max accel factor
+        for i, factor in enumerate(self._accel_list):  # cheapest timing first
+            if factor <= need:
+                tau_sq = self.stance_torque_sq(left, right)
+                if not math.isfinite(tau_sq):
+                    return None
+                dt = self._timing_list[i]
+                return TransitionCost(tau_sq * (dt[0] + dt[1]), dt, floor + factor / need * (friction - floor))
+        return None
 
     def placement_costs(self, stance: Pose2, stance_side: str, new: np.ndarray, friction: np.ndarray) -> np.ndarray:
         # single support's COM target is the stance sole, the next double support's the midpoint

@@ -82,6 +82,15 @@ class FootstepPlanner:
                 return fail(f"the {name} stance is not a feasible double support (feet too far apart, "
                             "overlapping, or the trunk would hit an obstacle)")
 
+        blocked = self._disconnected(start, goal, graph, None if self.blind else floor)
+        if blocked:
+            if not self.blind and not self._disconnected(start, goal, graph, None):
+                return fail("every route needs more friction than the surfaces offer: the "
+                            f"{blocked} foot cannot get from start to goal over ground with friction quantile "
+                            f"above {floor:.2f}")
+            return fail(f"no sequence of steps connects start and goal: the {blocked} foot's goal lies beyond "
+                        "gaps, obstacles or the edge of the map")
+
         gx = np.array([goal.left.x, goal.right.x])
         gy = np.array([goal.left.y, goal.right.y])
         gyaw = (goal.left.yaw, goal.right.yaw)
@@ -118,6 +127,38 @@ class FootstepPlanner:
         stances = self._stances(graph, list(result.path))
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
+
+    def _disconnected(self, start: Stance, goal: Stance, graph: StanceGraph, min_friction: float | None) -> str:
+        """A quick proof that no plan exists: a foot whose goal cannot be reached from its start by
+        jumps of at most one step's travel between usable positions ("left"/"right"), else "".
+
+        Over-approximates usable positions (a sole needs at least its inscribed circle on points,
+        with friction above ``min_friction`` when given), so it never rejects a feasible request.
+        """
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        pts, fr = self.terrain.points, self.terrain.friction
+        if len(pts) == 0:
+            return "left"
+        feet = [start.left, start.right, goal.left, goal.right]
+        nodes = np.vstack([self.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
+        tree = cKDTree(pts[:, :2])
+        near = tree.query_ball_point(nodes, self.sole[1] / 2.0)
+        usable = np.array([len(ix) > 0 and (min_friction is None or fr[ix].min() > min_friction) for ix in near])
+        usable[-4:] = True  # start and goal soles were checked in full already
+        idx = np.flatnonzero(usable)
+        pairs = cKDTree(nodes[idx]).query_pairs(self.max_step, output_type="ndarray")
+        n = len(idx)
+        adj = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        _, label = connected_components(adj, directed=False)
+        where = {int(v): i for i, v in enumerate(idx)}
+        m = len(nodes)
+        for side, a, b in (("left", m - 4, m - 2), ("right", m - 3, m - 1)):
+            if label[where[a]] != label[where[b]]:
+                return side
+        return ""
 
     def _why_exhausted(self, start: Stance, goal: Stance, search: AraStarParams) -> str:
         if self.blind:

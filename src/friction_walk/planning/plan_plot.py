@@ -1,0 +1,79 @@
+"""A top-down picture of a footstep plan on the friction map (white μ = 0, black μ = 1, as the
+paper's figures), soles coloured by the friction quantile under them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from friction_walk.cloud import FrictionCloud  # noqa: E402
+from friction_walk.planning.footsteps import FootstepPlan  # noqa: E402
+from friction_walk.scenario import FootPose, Stance  # noqa: E402
+
+
+def friction_raster(cloud: FrictionCloud, resolution: float = 0.02) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """The minimum friction quantile per ``resolution`` cell of the floor (NaN where no point)."""
+    c = cloud.flat_valid() if cloud.organized else cloud
+    floor = c.xyz[:, 2] < 0.05  # obstacles are drawn apart
+    xy, q = c.xyz[floor, :2], c.friction_quantile[floor]
+    if len(xy) == 0:
+        return np.full((1, 1), np.nan), (0.0, 1.0, 0.0, 1.0)
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    shape = np.ceil((hi - lo) / resolution).astype(int) + 1
+    idx = np.floor((xy - lo) / resolution).astype(int)
+    grid = np.full((shape[1], shape[0]), np.inf)
+    np.minimum.at(grid, (idx[:, 1], idx[:, 0]), q)
+    grid[np.isinf(grid)] = np.nan
+    return grid, (lo[0], lo[0] + shape[0] * resolution, lo[1], lo[1] + shape[1] * resolution)
+
+
+def _sole(ax, pose: FootPose, sole: tuple[float, float], **kw) -> None:
+    ax.add_patch(Polygon(pose.corners(sole), closed=True, **kw))
+
+
+def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Stance, sole: tuple[float, float],
+              path: Path, title: str = "") -> None:
+    grid, extent = friction_raster(cloud)
+    fig, ax = plt.subplots(figsize=(8, 7))
+    im = ax.imshow(1.0 - np.clip(grid, 0, 1), origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
+    cbar = fig.colorbar(im, ax=ax, fraction=0.04)
+    cbar.set_label("friction quantile Q (white 0, black 1)")
+    cbar.set_ticks([0, 0.5, 1])
+    cbar.set_ticklabels(["1", "0.5", "0"])
+    c = cloud.flat_valid() if cloud.organized else cloud
+    high = c.xyz[:, 2] >= 0.05
+    if high.any():
+        ax.scatter(c.xyz[high, 0], c.xyz[high, 1], s=1, c="tab:red", label="obstacles")
+    cmap = plt.get_cmap("viridis")
+    seen = set()
+    for s in plan.stances:
+        for side, f in s.contacts().items():
+            key = (side, round(f.x, 3), round(f.y, 3), round(f.yaw, 3))
+            if key in seen:
+                continue
+            seen.add(key)
+            color = cmap(min(1.0, f.friction) if np.isfinite(f.friction) else 1.0)
+            _sole(ax, FootPose(f.x, f.y, f.yaw), sole, facecolor=color, edgecolor="tab:blue" if side == "l" else "tab:orange",
+                  alpha=0.85, linewidth=1.5)
+    for stance, style in ((start, "--"), (goal, ":")):
+        for foot in (stance.left, stance.right):
+            _sole(ax, foot, sole, fill=False, edgecolor="tab:green", linestyle=style, linewidth=2)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    status = (f"{len(plan.stances)} stances, cost {plan.cost:.0f}, ε {plan.epsilon:.2f}, {plan.planning_time_s:.2f} s"
+              if plan.plan_found else f"no plan: {plan.reason}")
+    ax.set_title((title + "\n" if title else "") + status, fontsize=9)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1))
+    fig.colorbar(sm, ax=ax, fraction=0.04, label="Q under the sole (blue edge: left, orange: right)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

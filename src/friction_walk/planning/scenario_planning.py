@@ -1,0 +1,50 @@
+"""Footstep planning for a scenario file: its friction cloud, the oracle, the planner, one call.
+
+Shared by ``friction_walk plan``, ``run-scenario`` and the tests, so all plan the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.config import load_robot_config
+from friction_walk.errors import FrictionWalkError
+from friction_walk.model.dimensions import sole_size
+from friction_walk.model.robot import RobotModel
+from friction_walk.planning.config import PlannerConfig, load_planner_config
+from friction_walk.planning.footsteps import FootstepPlan
+from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.oracle import Oracle, PhysicalModelOracle
+from friction_walk.planning.planner import FootstepPlanner
+from friction_walk.scenario import Scenario
+
+PLANNERS = ("friction", "blind")
+
+
+@dataclass(frozen=True)
+class ScenarioPlan:
+    cloud: FrictionCloud
+    plan: FootstepPlan
+    planner: FootstepPlanner
+
+
+def default_oracle(robot: RobotModel | None = None, config: PlannerConfig | None = None) -> Oracle:
+    config = config or load_planner_config()
+    return PhysicalModelOracle(robot or RobotModel(), load_robot_config().standing, config.oracle)
+
+
+def plan_on_cloud(cloud: FrictionCloud, scenario: Scenario, planner: str = "friction",
+                  config: PlannerConfig | None = None, oracle: Oracle | None = None) -> ScenarioPlan:
+    if planner not in PLANNERS:
+        raise FrictionWalkError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    config = config or load_planner_config()
+    fp = FootstepPlanner(cloud, oracle or default_oracle(config=config), config, sole_size(), blind=planner == "blind")
+    return ScenarioPlan(cloud, fp.plan(scenario.start, scenario.goal), fp)
+
+
+def plan_scenario(scenario: Scenario, planner: str = "friction", config: PlannerConfig | None = None,
+                  oracle: Oracle | None = None) -> ScenarioPlan:
+    """Plan on the scenario's ground-truth friction cloud (perfect perception)."""
+    config = config or load_planner_config()
+    return plan_on_cloud(ground_truth_cloud(scenario, config.cloud_spacing, config.eta), scenario, planner, config, oracle)
