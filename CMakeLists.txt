@@ -8,7 +8,8 @@ find_package(catkin REQUIRED COMPONENTS
 # The Python library (src/friction_walk) must be set up before messages are generated.
 catkin_python_setup()
 
-add_message_files(DIRECTORY msg FILES FootstepStance.msg ExecutionReport.msg)
+add_message_files(DIRECTORY msg FILES FootstepStance.msg FootstepPlan.msg ExecutionReport.msg)
+add_service_files(DIRECTORY srv FILES PlanFootsteps.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(CATKIN_DEPENDS message_runtime roscpp rospy std_msgs geometry_msgs sensor_msgs

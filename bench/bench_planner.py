@@ -1,0 +1,61 @@
+"""Benchmark of the footstep planner: time to the first and to the optimal plan on both lab
+scenarios (the paper: 20 s, 10 s with the cloth; target here ≤ 0.5 s to optimal), expansions per
+second, and how time grows with goal distance (1, 2, 4, 8 m on a larger floor). Medians of repeats.
+
+Usage: python bench/bench_planner.py [--repeats 3] [--max-distance 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+from dataclasses import replace
+
+from friction_walk.benchmarking import machine_info
+from friction_walk.paths import SCENARIO_DIR
+from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+from friction_walk.scenario import load_scenario, parse_scenario
+
+
+def _run(scenario, config, oracle, repeats):
+    cloud = ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
+    rows = []
+    for _ in range(repeats):
+        plan = plan_on_cloud(cloud, scenario, config=config, oracle=oracle).plan
+        its = plan.extra.get("iterations", [])
+        rows.append((its[0]["time_s"] if its else float("nan"), plan.planning_time_s, plan.expansions,
+                     plan.epsilon, len(plan.stances), plan.plan_found))
+    first = statistics.median(r[0] for r in rows)
+    total = statistics.median(r[1] for r in rows)
+    exp = statistics.median(r[2] for r in rows)
+    return first, total, exp, rows[-1][3], rows[-1][4], rows[-1][5]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--max-distance", type=float, default=8.0)
+    args = parser.parse_args()
+    config = load_planner_config()
+    oracle = default_oracle(config=config)
+    print(f"machine: {machine_info()}")
+    print(f"{'scenario':28s} {'first [s]':>9s} {'final [s]':>9s} {'bound':>6s} {'stances':>7s} {'expansions':>10s} {'exp/s':>8s}")
+    for name in ("lab_wood_ceramic", "lab_cloth"):
+        f, t, e, eps, n, ok = _run(load_scenario(SCENARIO_DIR / f"{name}.yaml"), config, oracle, args.repeats)
+        print(f"{name:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}")
+    long_config = replace(config, search=replace(config.search, time_budget=60.0))
+    d = 1.0
+    while d <= args.max_distance:
+        data = {"name": f"straight_{d:g}m", "floor": [{"material": "wood", "x": [-0.5, d + 0.5], "y": [-0.6, 0.6]}],
+                "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+                "goal": {"left": [d, 0.1, 0.0], "right": [d, -0.1, 0.0]}}
+        f, t, e, eps, n, ok = _run(parse_scenario(data), long_config, oracle, 1 if d > 2 else args.repeats)
+        print(f"{data['name']:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}"
+              + ("" if ok else "  (no plan within 60 s)"))
+        d *= 2
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,86 @@
+"""FrictionCloud <-> sensor_msgs/PointCloud2 with the fields of DESIGN.md section 5.
+
+x y z friction_mean friction_quantile are FLOAT32 (rviz colours by any of them), rgb is the packed
+FLOAT32 of PCL's PointXYZRGB, material UINT8. Organized clouds keep height x width; points without
+data are NaN (is_dense = false), as Multisense publishes them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rospy
+from sensor_msgs.msg import PointCloud2, PointField
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.ros.conversions import MessageError
+
+_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<f4"), ("friction_mean", "<f4"),
+                   ("friction_quantile", "<f4"), ("material", "u1"), ("pad", "u1", 3)])
+_FIELDS = [PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+           PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+           PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
+           PointField(name="rgb", offset=12, datatype=PointField.FLOAT32, count=1),
+           PointField(name="friction_mean", offset=16, datatype=PointField.FLOAT32, count=1),
+           PointField(name="friction_quantile", offset=20, datatype=PointField.FLOAT32, count=1),
+           PointField(name="material", offset=24, datatype=PointField.UINT8, count=1)]
+_NP = {PointField.FLOAT32: "<f4", PointField.UINT8: "u1", PointField.UINT32: "<u4", PointField.FLOAT64: "<f8",
+       PointField.INT32: "<i4", PointField.UINT16: "<u2", PointField.INT16: "<i2", PointField.INT8: "i1"}
+REQUIRED = ("x", "y", "z", "friction_quantile")
+
+
+def _pack_rgb(rgb: np.ndarray) -> np.ndarray:
+    u = (rgb[..., 0].astype(np.uint32) << 16) | (rgb[..., 1].astype(np.uint32) << 8) | rgb[..., 2].astype(np.uint32)
+    return u.view(np.float32)
+
+
+def cloud_to_msg(cloud: FrictionCloud, stamp: rospy.Time | None = None) -> PointCloud2:
+    shape = cloud.xyz.shape[:-1]
+    arr = np.zeros(int(np.prod(shape)), _DTYPE)
+    xyz = cloud.xyz.reshape(-1, 3)
+    arr["x"], arr["y"], arr["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    arr["rgb"] = _pack_rgb(cloud.rgb.reshape(-1, 3))
+    arr["friction_mean"] = cloud.friction_mean.reshape(-1)
+    arr["friction_quantile"] = cloud.friction_quantile.reshape(-1)
+    arr["material"] = cloud.material.reshape(-1)
+    h, w = (shape[0], shape[1]) if len(shape) == 2 else (1, shape[0])
+    msg = PointCloud2(height=h, width=w, fields=_FIELDS, is_bigendian=False, point_step=_DTYPE.itemsize,
+                      row_step=_DTYPE.itemsize * w, data=arr.tobytes(), is_dense=bool(np.isfinite(xyz).all()))
+    msg.header.stamp = stamp if stamp is not None else rospy.Time.from_sec(cloud.stamp)
+    msg.header.frame_id = cloud.frame_id
+    return msg
+
+
+def msg_to_cloud(msg: PointCloud2) -> FrictionCloud:
+    """A FrictionCloud from any PointCloud2 with at least x y z friction_quantile (others optional)."""
+    fields = {f.name: f for f in msg.fields}
+    missing = [n for n in REQUIRED if n not in fields]
+    if missing:
+        raise MessageError(f"cloud lacks the fields {missing}; it has {sorted(fields)}")
+    n = msg.width * msg.height
+    if n == 0:
+        raise MessageError("empty cloud (0 points)")
+    if len(msg.data) < msg.row_step * msg.height or msg.point_step * msg.width > msg.row_step:
+        raise MessageError(f"cloud data of {len(msg.data)} bytes does not fit {msg.width}x{msg.height} points "
+                           f"of {msg.point_step} bytes")
+    names, formats, offsets = [], [], []
+    for name, f in fields.items():
+        if f.datatype not in _NP:
+            continue
+        names.append(name)
+        formats.append(_NP[f.datatype].replace("<", ">" if msg.is_bigendian else "<"))
+        offsets.append(f.offset)
+    dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": msg.point_step})
+    rows = np.frombuffer(msg.data, np.uint8, count=msg.row_step * msg.height).reshape(msg.height, msg.row_step)
+    arr = np.ascontiguousarray(rows[:, :msg.point_step * msg.width]).view(dtype).reshape(msg.height, msg.width)
+    shape = (msg.height, msg.width) if msg.height > 1 else (msg.width,)
+    arr = arr.reshape(shape)
+    xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=-1).astype(np.float32)
+    if "rgb" in fields:
+        u = np.ascontiguousarray(arr["rgb"]).view(np.uint32) if arr["rgb"].dtype.kind == "f" else arr["rgb"].astype(np.uint32)
+        rgb = np.stack([(u >> 16) & 255, (u >> 8) & 255, u & 255], axis=-1).astype(np.uint8)
+    else:
+        rgb = np.zeros((*shape, 3), np.uint8)
+    q = arr["friction_quantile"].astype(np.float32)
+    mean = arr["friction_mean"].astype(np.float32) if "friction_mean" in fields else q.copy()
+    material = arr["material"].astype(np.uint8) if "material" in fields else np.full(shape, 255, np.uint8)
+    return FrictionCloud(xyz, rgb, material, mean, q, msg.header.frame_id, msg.header.stamp.to_sec())
