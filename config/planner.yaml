@@ -23,7 +23,7 @@ goal:
 search:
   initial_epsilon: 2.0     # ARA* initial inflation of the heuristic
   epsilon_step: 0.5        # decrement per anytime iteration
-  time_budget: 10.0        # [s]
+  time_budget: 60.0        # [s]
 blind_friction: 1.0        # the friction every surface is assumed to have by the friction-blind planner
 oracle:                    # the physical-model oracle (planning/oracle.py)
   timings: [0.5, 0.6, 0.7, 0.8, 1.0, 1.2]   # [s] candidate values of each of dt and dt'

@@ -55,8 +55,9 @@ class Oracle(Protocol):
         """Vectorized single support -> double support: the cost of putting the other sole at each
         row (x, y, yaw) of ``new`` with friction ``friction`` (min over both soles); inf = infeasible."""
 
-    def min_cost_per_distance(self, max_step: float, reach: "ReachRegion") -> float:
-        """A lower bound of cost per meter of foot travel (the heuristic's constant, eq. 5)."""
+    def min_step_costs(self, reach: "ReachRegion") -> tuple[float, float]:
+        """Lower bounds of the cost of lifting a foot (double -> single support) and of placing it
+        (single -> double support), over all stances of the reach region: the heuristic's constants."""
 
 
 @dataclass(frozen=True)
@@ -173,8 +174,8 @@ class PhysicalModelOracle:
         cost[~ok.any(axis=0) | ~(friction > self.params.rcof_floor)] = np.inf
         return cost
 
-    def min_cost_per_distance(self, max_step: float, reach: ReachRegion) -> float:
-        """(cheapest lift + cheapest placement) / the longest swing-foot travel of one step cycle.
+    def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
+        """(cheapest lift, cheapest placement) at the fastest timing.
 
         The cheapest double support is searched on a 2 cm grid of the reach region and scaled by
         0.9 to stay below the continuous minimum between grid points (the heuristic must stay
@@ -186,7 +187,7 @@ class PhysicalModelOracle:
         ys = np.arange(reach.y[0], reach.y[1] + 1e-9, 0.02)
         yaws = np.linspace(reach.yaw[0], reach.yaw[1], 5)
         double = min(self._double(x, -y, a) for x in xs for y in ys for a in yaws)
-        return 0.9 * (single + double) * fastest / max_step
+        return 0.9 * double * fastest, single * fastest
 
 
 def _wrap(a: float) -> float:

@@ -32,6 +32,28 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def max_swing_travel(reach, samples: int = 201) -> float:
+    """The longest distance a sole can travel in one step cycle.
+
+    Before the step the swing sole lies where the stance sole was placed relative to it (the
+    region seen from the other foot) or where it was placed relative to the stance sole (the
+    region itself); after it, in the region. For a fixed relative yaw both sets are rectangles, so
+    the farthest pair is a pair of corners; the yaw is sampled finely and the arc a corner sweeps
+    between samples is added, so the bound is never short of the true maximum.
+    """
+    corners = np.array([(x, y) for x in reach.x for y in reach.y])  # the left sole in the right sole's frame
+    a = np.linspace(*reach.yaw, samples)
+    c, s = np.cos(a)[:, None], np.sin(a)[:, None]
+    # the right sole placed at p = (x, -y), yaw -a in the left sole's frame: the left sole is then
+    # at -Rot(a) p in the right sole's frame
+    x, y = corners[:, 0][None, :], corners[:, 1][None, :]
+    inverse = np.stack([-(c * x + s * y), -s * x + c * y], axis=-1).reshape(-1, 2)
+    before = np.vstack([corners, inverse])
+    d = np.sqrt(((before[:, None, :] - corners[None, :, :]) ** 2).sum(-1)).max()
+    radius = float(np.hypot(corners[:, 0], corners[:, 1]).max())
+    return float(d + radius * (a[1] - a[0]) if samples > 1 else d)
+
+
 class FootstepPlanner:
     """Plans on one terrain (a cloud): build once, ``plan`` many start/goal pairs."""
 
@@ -40,9 +62,10 @@ class FootstepPlanner:
         self.cloud, self.oracle, self.config, self.sole, self.blind = cloud, oracle, config, sole, blind
         self.terrain = Terrain(cloud, config.terrain)
         reach = config.stance.reach
-        self.max_step = math.hypot(reach.x[1] - reach.x[0], reach.y[1] - reach.y[0])
+        self.max_step = max_swing_travel(reach)
         self.reach_radius = max(math.hypot(x, y) for x in reach.x for y in reach.y)
-        self.k = oracle.min_cost_per_distance(self.max_step, reach)
+        self.lift_cost, self.place_cost = oracle.min_step_costs(reach)
+        self.k = (self.lift_cost + self.place_cost) / self.max_step  # eq. (5): cost per meter of foot travel
 
     def _material_near(self, x: float, y: float) -> str:
         pts = self.terrain.points
@@ -94,18 +117,12 @@ class FootstepPlanner:
         gx = np.array([goal.left.x, goal.right.x])
         gy = np.array([goal.left.y, goal.right.y])
         gyaw = (goal.left.yaw, goal.right.yaw)
-        tol, ytol, k, reach = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance, self.k, self.reach_radius
+        tol, ytol = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance
 
         def dist(key: int, side: int) -> float:
             return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
 
-        def heuristic(s: State) -> float:
-            left, right = s
-            if left != NONE and right != NONE:
-                return k * (max(0.0, dist(left, 0) - tol) + max(0.0, dist(right, 1) - tol))
-            if left != NONE:
-                return k * (max(0.0, dist(left, 0) - tol) + max(0.0, dist(left, 1) - reach - tol))
-            return k * (max(0.0, dist(right, 1) - tol) + max(0.0, dist(right, 0) - reach - tol))
+        heuristic = self._heuristic(dist, tol)
 
         def is_goal(s: State) -> bool:
             left, right = s
@@ -127,6 +144,30 @@ class FootstepPlanner:
         stances = self._stances(graph, list(result.path))
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
+
+    def _heuristic(self, dist, tol: float):
+        """h of eq. (5), strengthened by counting whole steps; admissible either way.
+
+        A step cycle (lift, then place) moves one sole by at most ``max_step`` and costs at least
+        lift + place, so a sole d away from its goal (beyond the tolerance) needs at least
+        ceil(d / max_step) cycles: h = (n_left + n_right)·(lift + place) ≥ k·d_xy, the paper's bound.
+        In single support the placement still to come is counted, and the lifted sole can land at
+        most ``reach_radius`` from the stance sole.
+        """
+        step, cycle, place, reach = self.max_step, self.lift_cost + self.place_cost, self.place_cost, self.reach_radius
+        ceil = math.ceil
+
+        def steps(d: float) -> int:
+            return ceil(d / step - 1e-9) if d > 0.0 else 0
+
+        def heuristic(s: State) -> float:
+            left, right = s
+            if left != NONE and right != NONE:
+                return cycle * (steps(dist(left, 0) - tol) + steps(dist(right, 1) - tol))
+            if left != NONE:
+                return place + cycle * (steps(dist(left, 0) - tol) + steps(dist(left, 1) - reach - tol))
+            return place + cycle * (steps(dist(right, 1) - tol) + steps(dist(right, 0) - reach - tol))
+        return heuristic
 
     def _disconnected(self, start: Stance, goal: Stance, graph: StanceGraph, min_friction: float | None) -> str:
         """A quick proof that no plan exists: a foot whose goal cannot be reached from its start by
