@@ -27,7 +27,8 @@ demo: setup
 	@launch_scripts/friction_walk stand --duration 5 --out out/demo
 
 bench: setup
-	@source launch_scripts/env.sh && for b in bench/bench_*.py; do python "$$b" || exit 1; done
+	@source launch_scripts/env.sh && .catkin_ws/devel/lib/friction_walk/bench_friction_mesh && \
+	  for b in bench/bench_*.py; do python "$$b" || exit 1; done
 
 fixtures: setup
 	@source launch_scripts/env.sh && python rosbag_fixtures/make_fixtures.py

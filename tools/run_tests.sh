@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Run the test suites in the project's environment: pytest (unit and scenario tests) and every
+# Run the test suites in the project's environment: the C++ unit tests, pytest (unit and scenario tests) and every
 # rostest file in test/ros/ (each starts its own ROS master; headless). Usage:
-#   tools/run_tests.sh [pytest|rostest]...   (default: both)
+#   tools/run_tests.sh [gtest|pytest|rostest]...   (default: all three)
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -10,10 +10,16 @@ source launch_scripts/env.sh || exit 1
 export MPLBACKEND=Agg PYTHONDONTWRITEBYTECODE=1
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$root/out/test-logs/ros}"
 suites=("$@")
-((${#suites[@]})) || suites=(pytest rostest)
+((${#suites[@]})) || suites=(gtest pytest rostest)
 failed=()
 for suite in "${suites[@]}"; do
   case "$suite" in
+    gtest)
+      for t in .catkin_ws/devel/lib/friction_walk/test_*; do
+        echo "== gtest $(basename "$t")"
+        "$t" || failed+=("gtest $(basename "$t")")
+      done
+      ;;
     pytest)
       echo "== pytest"
       python -m pytest -q test || failed+=("pytest")
@@ -24,7 +30,7 @@ for suite in "${suites[@]}"; do
         timeout 600 rostest friction_walk "$(basename "$t")" || failed+=("rostest $(basename "$t")")
       done
       ;;
-    *) echo "unknown suite $suite (pytest|rostest)" >&2; exit 2 ;;
+    *) echo "unknown suite $suite (gtest|pytest|rostest)" >&2; exit 2 ;;
   esac
 done
 if ((${#failed[@]})); then

@@ -65,7 +65,7 @@ ws="$root/.catkin_ws"
 mkdir -p "$ws/src"
 [ -L "$ws/src/friction_walk" ] || ln -sfn "$root" "$ws/src/friction_walk"
 build_files=(CMakeLists.txt package.xml setup.py)
-for d in msg srv src; do
+for d in msg srv src test bench; do
   [ -d "$d" ] && while IFS= read -r f; do build_files+=("$f"); done < <(find "$d" -type f \( -name '*.msg' \
     -o -name '*.srv' -o -name '*.cpp' -o -name '*.h' -o -name '*.hpp' \) | sort)
 done
