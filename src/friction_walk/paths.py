@@ -16,3 +16,6 @@ CONFIG_DIR = PACKAGE_ROOT / "config"
 SCENARIO_DIR = PACKAGE_ROOT / "scenarios"
 ROBOT_URDF = URDF_DIR / "wabian2.urdf"
 URDF_DIMENSIONS = URDF_DIR / "wabian2_dimensions.yaml"
+MODEL_DIR = PACKAGE_ROOT / "models"
+#: The shipped SegNet (trained on synthetic textures; see README "Perception").
+DEFAULT_MODEL = MODEL_DIR / "segnet_default.pt"

@@ -3,14 +3,15 @@ probabilities P, its mean, its cdf F, and its exact (1-η)-quantile Q = inf{x : 
 at 0 (DESIGN.md section 4). Classes with σ_i = 0 are point masses: F jumps there, so they are
 handled as jumps, never smoothed.
 
-Why a table: a root-finder calling erfc for 8 normals per step costs ~5x the 50 ms budget of a
-640x480 image. The cdf of every class is a fixed function of x, so its values and densities are
-tabulated once on a grid over [0, max_i q_i] (q_i = each class's own quantile, which brackets the
-mixture's). Per pixel, bisection over the grid nodes (exact values, jumps included) finds the
-cell, a cubic Hermite solve gives the root, and a rigorous bound on the Hermite error decides
-whether that root is within ``QUANTILE_TOL``; if not, safeguarded Newton on the exact cdf polishes
-it. So the result is exact to ``QUANTILE_TOL`` everywhere, not only where the table happens to be
-good.
+Why a table: a root-finder calling erfc for 8 normals per step costs several times the 50 ms
+budget of a 640x480 image. The cdf of every class is a fixed function of x, so its values and
+densities are tabulated once per (mixture, η) on a grid over [0, max_i q_i] (q_i = each class's
+own quantile; the mixture's lies between the smallest and largest). Per pixel, bisection over the
+grid nodes (exact values, jumps included) finds the cell, a cubic Hermite solve gives the root,
+and a rigorous bound on the Hermite error decides whether that root is within ``QUANTILE_TOL``;
+if not, safeguarded Newton on the exact cdf (erfc) polishes it. So the result is exact to
+``QUANTILE_TOL`` everywhere (up to double rounding of F where its density is ~0), not only where
+the table happens to be good.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ QUANTILE_TOL = 1e-10
 #: below QUANTILE_TOL, so the exact polish runs for few pixels.
 _GRID_STEP = 1.0 / 2048
 _CHUNK = 1024  # pixels per parallel work item
+#: Sums of positive terms may be reordered (SIMD); NaN/inf semantics stay strict.
+_FAST = {"reassoc", "contract"}
 
 _OK, _NONFINITE, _NEGATIVE, _BAD_SUM = 0, 1, 2, 3
 _SQRT1_2 = 1.0 / math.sqrt(2.0)
@@ -130,7 +133,7 @@ def _as_rows(probs: np.ndarray, n_classes: int, sum_tol: float) -> tuple[np.ndar
         why = {_NONFINITE: "holds NaN or inf", _NEGATIVE: "holds a negative probability",
                _BAD_SUM: f"sums to {rows[first].sum(dtype=np.float64):.6g}, not 1 (±{sum_tol:g})"}
         raise FrictionInputError(
-            f"probabilities at {tuple(int(i) for i in where)} {why[int(status[first])]} "
+            f"probabilities of pixel {tuple(int(i) for i in where)} {why[int(status[first])]} "
             f"({bad.size} bad pixel(s)); pass the softmax output of the network")
     return rows, lead
 
@@ -162,9 +165,12 @@ def friction_cdf(probs: np.ndarray, x: np.ndarray | float, mixture: FrictionMixt
     (the cdf is right-continuous). The planner's chance constraint is F(RCOF) ≤ 1-η."""
     mixture = FrictionMixture.from_materials() if mixture is None else mixture
     rows, lead = _as_rows(probs, mixture.n_classes, sum_tol)
-    xs = np.broadcast_to(np.asarray(x, np.float64), lead).reshape(-1, 1)
+    try:
+        xs = np.broadcast_to(np.asarray(x, np.float64), lead).reshape(-1, 1)
+    except ValueError as exc:
+        raise FrictionInputError(f"x of shape {np.shape(x)} does not broadcast to the pixels' shape {lead}") from exc
     if not np.isfinite(xs).all():
-        raise FrictionInputError("friction_cdf: x must be finite")
+        raise FrictionInputError("x must be finite friction values")
     w = rows.astype(np.float64, copy=False)
     w = w / w.sum(axis=1, keepdims=True)
     cont = mixture.stds > 0
@@ -180,20 +186,23 @@ def friction_cdf(probs: np.ndarray, x: np.ndarray | float, mixture: FrictionMixt
 
 @dataclass(frozen=True)
 class _QuantileTable:
-    """Everything per (mixture, η) that does not depend on the pixel."""
+    """Everything per (mixture, η) that does not depend on the pixel.
+
+    Table columns: the normal classes, then the point masses at μ > 0 as step functions [x >= μ].
+    Point masses at μ <= 0 are a constant (the grid starts at 0), so they cost nothing per node.
+    """
 
     t: float  # 1-η
-    cont: np.ndarray  # (Kc,) int64 indices of the normal classes
-    mu: np.ndarray  # (Kc,) their means
-    sd: np.ndarray  # (Kc,) their stds
-    atom_idx: np.ndarray  # (Ka,) int64 indices of the point masses
-    atom_loc: np.ndarray  # (Ka,) int64: which distinct location each point mass sits at
-    x: np.ndarray  # (M,) grid nodes, from 0 up, point-mass locations included
-    cdf: np.ndarray  # (M, Kc) Φ_i(x_j)
-    pdf: np.ndarray  # (M, Kc) φ_i(x_j)
-    err: np.ndarray  # (M-1, Kc) bound on the cubic Hermite error of Φ_i over cell j
-    n_le: np.ndarray  # (M,) int64 number of distinct point-mass locations <= x_j
-    n_lt: np.ndarray  # (M,) int64 number of distinct point-mass locations < x_j
+    cols: np.ndarray  # (Kt,) int64 class index of each table column
+    n_normal: int  # the first n_normal columns are normals
+    mu: np.ndarray  # (n_normal,) their means
+    sd: np.ndarray  # (n_normal,) their stds
+    at_zero: np.ndarray  # (Ka0,) int64 classes that are point masses at μ <= 0
+    x: np.ndarray  # (M,) grid nodes from 0, point-mass locations included
+    cdf: np.ndarray  # (M, Kt) column cdfs at the nodes
+    pdf: np.ndarray  # (M, Kt) column densities (0 for point masses)
+    err: np.ndarray  # (M-1, Kt) bound on each column's cubic Hermite error over cell j
+    atom_node: np.ndarray  # (Kt - n_normal,) node index of each positive point mass
 
 
 def _max_abs_phi3(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
@@ -212,128 +221,121 @@ def _max_abs_phi3(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
 def _quantile_table(key: tuple, eta: float) -> _QuantileTable:
     means, stds = np.array(key[0]), np.array(key[1])
     t = 1.0 - eta
-    cont = np.flatnonzero(stds > 0)
-    atoms = np.flatnonzero(stds == 0)
+    normal = np.flatnonzero(stds > 0)
+    positive_atoms = np.flatnonzero((stds == 0) & (means > 0))
     # the mixture quantile lies between the smallest and largest class quantile q_i
     q_top = float(np.max(np.where(stds > 0, means + stds * ndtri(t), means)))
     top = max(q_top, 0.0) + 8 * _GRID_STEP
-    locs = np.unique(means[atoms]) if atoms.size else np.zeros(0)
-    x = np.unique(np.concatenate([np.arange(0.0, top + _GRID_STEP, _GRID_STEP), locs[locs <= top]]))
-    mu, sd = means[cont], stds[cont]
+    x = np.unique(np.concatenate([np.arange(0.0, top + _GRID_STEP, _GRID_STEP), means[positive_atoms]]))
+    mu, sd = means[normal], stds[normal]
     z = (x[:, None] - mu) / sd
-    cdf, pdf = ndtr(z), np.exp(-0.5 * z * z) * _INV_SQRT_2PI / sd
+    steps = (x[:, None] >= means[positive_atoms]).astype(np.float64)
+    cdf = np.hstack([ndtr(z), steps])
+    pdf = np.hstack([np.exp(-0.5 * z * z) * _INV_SQRT_2PI / sd, np.zeros_like(steps)])
     h = np.diff(x)[:, None]
     # cubic Hermite: |Φ_i - H| <= h⁴/384 max|Φ_i''''|, Φ_i'''' = φ'''(z)/σ⁴; margin for rounding
     err = h**4 / 384.0 * _max_abs_phi3(z[:-1], z[1:]) / sd**4 * 1.01 + 4e-16
+    err = np.hstack([err, np.zeros((x.size - 1, positive_atoms.size))])
     return _QuantileTable(
-        t=t, cont=cont, mu=mu, sd=sd, atom_idx=atoms,
-        atom_loc=np.searchsorted(locs, means[atoms]).astype(np.int64),
-        x=x, cdf=np.ascontiguousarray(cdf), pdf=np.ascontiguousarray(pdf), err=np.ascontiguousarray(err),
-        n_le=np.searchsorted(locs, x, side="right").astype(np.int64),
-        n_lt=np.searchsorted(locs, x, side="left").astype(np.int64))
+        t=t, cols=np.concatenate([normal, positive_atoms]).astype(np.int64), n_normal=int(normal.size),
+        mu=mu, sd=sd, at_zero=np.flatnonzero((stds == 0) & (means <= 0)).astype(np.int64), x=x,
+        cdf=np.ascontiguousarray(cdf), pdf=np.ascontiguousarray(pdf), err=np.ascontiguousarray(err),
+        atom_node=np.searchsorted(x, means[positive_atoms]).astype(np.int64))
 
 
-@nb.njit(cache=True)
-def _exact_cdf_pdf(x, wc, mu, sd):
-    """Σ wc_i Φ_i(x) and Σ wc_i φ_i(x) of the normal classes, evaluated exactly."""
+@nb.njit(cache=True, fastmath=_FAST)
+def _exact_normal_cdf_pdf(x, w, mu, sd):
+    """Σ w_i Φ_i(x) and Σ w_i φ_i(x) over the normal classes, from erfc and exp."""
     big_f = 0.0
     small_f = 0.0
-    for i in range(wc.size):
-        if wc[i] == 0.0:
+    for i in range(mu.size):
+        if w[i] == 0.0:
             continue
         z = (x - mu[i]) / sd[i]
         if z > 8.5:  # 1 - Φ(8.5) < 1e-17: below double resolution of F
-            big_f += wc[i]
+            big_f += w[i]
             continue
         if z < -38.5:  # Φ underflows
             continue
-        big_f += wc[i] * 0.5 * math.erfc(-z * _SQRT1_2)
-        small_f += wc[i] * math.exp(-0.5 * z * z) * _INV_SQRT_2PI / sd[i]
+        big_f += w[i] * 0.5 * math.erfc(-z * _SQRT1_2)
+        small_f += w[i] * math.exp(-0.5 * z * z) * _INV_SQRT_2PI / sd[i]
     return big_f, small_f
 
 
-@nb.njit(cache=True)
-def _one_pixel(r, p, means, t, cont, mu, sd, atom_idx, atom_loc, xg, cdf, pdf, err, n_le, n_lt, tol,
-               out_q, out_mean, out_polished, wc, cum):
-    """Mean and quantile of row r into out_*[r]; wc, cum are scratch."""
-    k = p.shape[1]
-    kc = cont.size
-    ka = atom_idx.size
-    m = xg.size
-    n_locs = cum.size - 1
-    cum[:] = 0.0
+@nb.njit(cache=True, inline="always", fastmath=_FAST)  # a call per pixel would refcount a dozen arrays
+def _start(r, j, p, means, cols, at_zero, cdf, t, out_q, out_mean, w, a0, lo, hi):
+    """Row r's mean; its normalized weights into w[j], a0[j]; Q = 0 (and hi = 0) if F(0) >= t."""
     s = 0.0
     mean = 0.0
-    for i in range(k):
+    for i in range(p.shape[1]):
         v = np.float64(p[r, i])
         s += v
         mean += v * means[i]
     inv = 1.0 / s
     out_mean[r] = mean * inv
-    for i in range(kc):
-        wc[i] = np.float64(p[r, cont[i]]) * inv
-    for a in range(ka):
-        cum[atom_loc[a] + 1] += np.float64(p[r, atom_idx[a]]) * inv
-    for j in range(n_locs):
-        cum[j + 1] += cum[j]
-    # F at the first node (x = 0): if it already reaches t, Q <= 0 and the clip gives 0
-    f_lo = cum[n_le[0]]
-    for i in range(kc):
-        f_lo += wc[i] * cdf[0, i]
-    if f_lo >= t:
+    for i in range(cols.size):
+        w[j, i] = np.float64(p[r, cols[i]]) * inv
+    z = 0.0  # weight of the point masses at μ <= 0: part of F everywhere on the grid
+    for a in range(at_zero.size):
+        z += np.float64(p[r, at_zero[a]]) * inv
+    a0[j] = z
+    f0 = z
+    for i in range(cols.size):
+        f0 += w[j, i] * cdf[0, i]
+    lo[j] = 0
+    hi[j] = cdf.shape[0] - 1
+    if f0 >= t:  # Q <= 0, and the clip gives 0
         out_q[r] = 0.0
-        return
-    lo, hi = 0, m - 1
-    f_hi = cum[n_le[hi]]
-    for i in range(kc):
-        f_hi += wc[i] * cdf[hi, i]
-    if f_hi < t:  # only by rounding: the last node is past every class quantile
-        out_q[r] = xg[hi]
-        return
-    while hi - lo > 1:  # invariant F(x_lo) < t <= F(x_hi)
-        mid = (lo + hi) >> 1
-        fm = cum[n_le[mid]]
-        for i in range(kc):
-            fm += wc[i] * cdf[mid, i]
-        if fm >= t:
-            hi = mid
-        else:
-            lo = mid
-    f_lo = cum[n_le[lo]]
-    f_left = cum[n_lt[hi]]  # F(x_hi⁻): without a point mass sitting at x_hi
+        hi[j] = 0
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FAST)
+def _finish(r, j, w, a0, lo, hi, t, n_normal, mu, sd, xg, cdf, pdf, err, atom_node, tol, out_q, out_polished):
+    """Row r's quantile (weights w[j]) from its cell [x_lo, x_hi], where F(x_lo) < t <= F(x_hi)."""
+    kt = w.shape[1]
+    f_lo = a0
+    f_hi = a0
     d_lo = 0.0
     d_hi = 0.0
     bound = 0.0
     slope = 0.0
-    for i in range(kc):
-        f_lo += wc[i] * cdf[lo, i]
-        f_left += wc[i] * cdf[hi, i]
-        d_lo += wc[i] * pdf[lo, i]
-        d_hi += wc[i] * pdf[hi, i]
-        bound += wc[i] * err[lo, i]
-        slope += wc[i] * min(pdf[lo, i], pdf[hi, i])  # each φ_i is unimodal: min at an end
+    for i in range(kt):
+        f_lo += w[j, i] * cdf[lo, i]
+        f_hi += w[j, i] * cdf[hi, i]
+        d_lo += w[j, i] * pdf[lo, i]
+        d_hi += w[j, i] * pdf[hi, i]
+        bound += w[j, i] * err[lo, i]
+        slope += w[j, i] * min(pdf[lo, i], pdf[hi, i])  # each φ_i is unimodal: min at an end
+    if f_hi < t:  # only by rounding: the last node is past every class quantile
+        out_q[r] = xg[hi]
+        return
+    f_left = f_hi  # F(x_hi⁻): without a point mass sitting at x_hi
+    for a in range(atom_node.size):
+        if atom_node[a] == hi:
+            f_left -= w[j, n_normal + a]
     if f_left < t:  # F jumps over t at x_hi: a point mass decides
         out_q[r] = xg[hi]
         return
     # continuous on (x_lo, x_hi): solve the cubic Hermite F~(u) = t, u in [0, 1]
     h = xg[hi] - xg[lo]
-    c0 = f_lo
+    c0 = f_lo - t
     c1 = h * d_lo
     c2 = 3.0 * (f_left - f_lo) - h * (2.0 * d_lo + d_hi)
     c3 = 2.0 * (f_lo - f_left) + h * (d_lo + d_hi)
     ua, ub = 0.0, 1.0
     u = (t - f_lo) / (f_left - f_lo) if f_left > f_lo else 1.0
     for _ in range(60):
-        g = c0 + u * (c1 + u * (c2 + u * c3)) - t
+        g = c0 + u * (c1 + u * (c2 + u * c3))
         if g < 0.0:
             ua = u
         else:
             ub = u
         dg = c1 + u * (2.0 * c2 + 3.0 * u * c3)
         un = u - g / dg if dg > 0.0 else 0.5 * (ua + ub)
-        if not (ua < un < ub):
+        if not (ua <= un <= ub):
             un = 0.5 * (ua + ub)
-        if abs(un - u) < 1e-15 or ub - ua < 1e-15:
+        # a Newton step of 1e-11 leaves an error ~1e-22 (x: ~1e-25); rounding noise is ~1e-14
+        if abs(un - u) < 1e-11 or ub - ua < 1e-11:
             u = un
             break
         u = un
@@ -343,10 +345,12 @@ def _one_pixel(r, p, means, t, cont, mu, sd, atom_idx, atom_loc, xg, cdf, pdf, e
         out_q[r] = x
         return
     out_polished[r] = True
-    base = cum[n_le[lo]]
+    base = a0  # the point masses at or below x_lo
+    for a in range(atom_node.size):
+        base += w[j, n_normal + a] * cdf[lo, n_normal + a]
     xa, xb = xg[lo], xg[hi]
     for _ in range(200):
-        fc, dc = _exact_cdf_pdf(x, wc, mu, sd)
+        fc, dc = _exact_normal_cdf_pdf(x, w[j], mu, sd)
         g = base + fc - t
         if g < 0.0:
             xa = x
@@ -362,20 +366,51 @@ def _one_pixel(r, p, means, t, cont, mu, sd, atom_idx, atom_loc, xg, cdf, pdf, e
     out_q[r] = x
 
 
-@nb.njit(parallel=True, cache=True)
-def _quantile_kernel(p, means, t, cont, mu, sd, atom_idx, atom_loc, xg, cdf, pdf, err, n_le, n_lt, tol,
+@nb.njit(parallel=True, cache=True, fastmath=_FAST)
+def _quantile_kernel(p, means, t, cols, n_normal, mu, sd, at_zero, xg, cdf, pdf, err, atom_node, tol,
                      out_q, out_mean, out_polished):
     n = p.shape[0]
-    n_locs = 0
-    for a in range(atom_idx.size):
-        n_locs = max(n_locs, atom_loc[a] + 1)
+    kt = cols.size
     n_chunks = (n + _CHUNK - 1) // _CHUNK
-    for c in nb.prange(n_chunks):  # scratch arrays per chunk, not per pixel
-        wc = np.empty(cont.size)
-        cum = np.empty(n_locs + 1)  # cum[j]: weight of the point masses at the j lowest locations
-        for r in range(c * _CHUNK, min(n, (c + 1) * _CHUNK)):
-            _one_pixel(r, p, means, t, cont, mu, sd, atom_idx, atom_loc, xg, cdf, pdf, err, n_le, n_lt, tol,
-                       out_q, out_mean, out_polished, wc, cum)
+    for c in nb.prange(n_chunks):
+        r0 = c * _CHUNK
+        nr = min(n, r0 + _CHUNK) - r0
+        w = np.empty((nr, kt))
+        a0 = np.empty(nr)
+        lo = np.empty(nr, np.int64)
+        hi = np.empty(nr, np.int64)
+        for j in range(nr):
+            _start(r0 + j, j, p, means, cols, at_zero, cdf, t, out_q, out_mean, w, a0, lo, hi)
+        # bisection level by level across the chunk: the pixels' searches are independent, so the
+        # CPU overlaps them instead of waiting on each one's chain of dependent loads
+        for _ in range(64):
+            active = False
+            for j in range(nr):
+                if hi[j] - lo[j] > 1:  # invariant F(x_lo) < t <= F(x_hi)
+                    active = True
+                    mid = (lo[j] + hi[j]) >> 1
+                    fm = a0[j]
+                    for i in range(kt):
+                        fm += w[j, i] * cdf[mid, i]
+                    up = fm >= t
+                    hi[j] = mid if up else hi[j]
+                    lo[j] = lo[j] if up else mid
+            if not active:
+                break
+        for j in range(nr):
+            if hi[j] > 0:
+                _finish(r0 + j, j, w, a0[j], lo[j], hi[j], t, n_normal, mu, sd, xg, cdf, pdf, err, atom_node,
+                        tol, out_q, out_polished)
+
+
+def _quantile_rows(rows: np.ndarray, eta: float, mixture: FrictionMixture):
+    """(quantile, mean, polished) of validated (N, K) rows; polished: where the exact cdf was used."""
+    tab = _quantile_table(mixture._key(), eta)
+    n = rows.shape[0]
+    q, mean, polished = np.empty(n, rows.dtype), np.empty(n, rows.dtype), np.zeros(n, np.bool_)
+    _quantile_kernel(rows, mixture.means, tab.t, tab.cols, tab.n_normal, tab.mu, tab.sd, tab.at_zero, tab.x,
+                     tab.cdf, tab.pdf, tab.err, tab.atom_node, QUANTILE_TOL, q, mean, polished)
+    return q, mean, polished
 
 
 def pixel_friction(probs: np.ndarray, eta: float = DEFAULT_ETA, mixture: FrictionMixture | None = None, *,
@@ -388,12 +423,7 @@ def pixel_friction(probs: np.ndarray, eta: float = DEFAULT_ETA, mixture: Frictio
     mixture = FrictionMixture.from_materials() if mixture is None else mixture
     eta = _check_eta(eta)
     rows, lead = _as_rows(probs, mixture.n_classes, sum_tol)
-    tab = _quantile_table(mixture._key(), eta)
-    q = np.empty(rows.shape[0], rows.dtype)
-    mean = np.empty(rows.shape[0], rows.dtype)
-    polished = np.zeros(rows.shape[0], np.bool_)
-    _quantile_kernel(rows, mixture.means, tab.t, tab.cont, tab.mu, tab.sd, tab.atom_idx, tab.atom_loc, tab.x,
-                     tab.cdf, tab.pdf, tab.err, tab.n_le, tab.n_lt, QUANTILE_TOL, q, mean, polished)
+    q, mean, _ = _quantile_rows(rows, eta, mixture)
     return PixelFriction(mean=mean.reshape(lead), quantile=q.reshape(lead), eta=eta)
 
 

@@ -1,0 +1,154 @@
+"""The perception node: Multisense-style camera topics in, friction images and the friction cloud out.
+
+Subscribes ``/multisense/left/image_rect_color`` (rgb8/bgr8), ``/multisense/depth`` (32FC1 m or
+16UC1 mm) or ``/multisense/left/disparity`` (stereo_msgs/DisparityImage), and
+``/multisense/left/camera_info``; pairs image and depth by stamp; publishes
+``/friction/material_labels`` (mono8 ids), ``/friction/material_image`` (rgb8 class colours),
+``/friction/quantile_image`` (32FC1 Q) and the organized ``/friction/cloud`` in the camera's optical
+frame. A worker thread always takes the newest complete frame and drops older ones, so latency
+stays bounded under load; anything unusable gets one throttled error line and is dropped.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import deque
+
+import numpy as np
+import rospy
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from stereo_msgs.msg import DisparityImage
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.paths import DEFAULT_MODEL
+from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+from friction_walk.ros.cloud_conversions import cloud_to_msg
+from friction_walk.ros.conversions import MessageError, camera_model_from_info, depth_to_meters, image_to_msg, msg_to_image
+from friction_walk.ros.params import get_param
+
+BUFF = 2 ** 24
+
+
+def disparity_to_depth(msg: DisparityImage) -> np.ndarray:
+    """Depth [m] of a disparity image: f·T / d, NaN where d ≤ 0."""
+    d = msg_to_image(msg.image, ("32FC1",))
+    if msg.f <= 0 or msg.T <= 0:
+        raise MessageError(f"disparity image has no usable f = {msg.f}, T = {msg.T}")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(d > 0, msg.f * msg.T / d, np.nan).astype(np.float32)
+    return z
+
+
+class PerceptionNode:
+    def __init__(self) -> None:
+        model = get_param("~model", str(DEFAULT_MODEL), lambda p: bool(p), "a model file")
+        eta = get_param("~eta", 0.95, lambda e: 0.0 < e < 1.0, "in (0, 1)")
+        width = get_param("~input_width", 0, lambda v: v == 0 or v >= 32, "0 (the model's size) or >= 32 px")
+        height = get_param("~input_height", 0, lambda v: v == 0 or v >= 32, "0 (the model's size) or >= 32 px")
+        device = get_param("~device", "cpu", lambda d: d == "cpu" or d.startswith("cuda"), "cpu or cuda[:N]")
+        bf16 = get_param("~bf16", False)
+        self.max_dt = get_param("~max_stamp_difference", 0.02, lambda t: t >= 0.0, ">= 0 s")
+        if device.startswith("cuda"):
+            import torch
+
+            if not torch.cuda.is_available():
+                rospy.logwarn("perception: ~device %s requested but CUDA is not available; using cpu", device)
+                device = "cpu"
+        self.perception = FrictionPerception(model, PerceptionParams(eta, (width, height), device, bf16))
+        self._lock = threading.Condition()
+        self._image: Image | None = None
+        self._depths: deque = deque(maxlen=8)  # (stamp, msg) of depth or disparity
+        self._info: CameraInfo | None = None
+        self.frames = self.dropped = 0
+        self.pub_labels = rospy.Publisher("/friction/material_labels", Image, queue_size=1)
+        self.pub_material = rospy.Publisher("/friction/material_image", Image, queue_size=1)
+        self.pub_quantile = rospy.Publisher("/friction/quantile_image", Image, queue_size=1)
+        self.pub_cloud = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1)
+        rospy.Subscriber("/multisense/left/image_rect_color", Image, self._on_image, queue_size=1, buff_size=BUFF)
+        rospy.Subscriber("/multisense/depth", Image, self._on_depth, queue_size=2, buff_size=BUFF)
+        rospy.Subscriber("/multisense/left/disparity", DisparityImage, self._on_depth, queue_size=2, buff_size=BUFF)
+        rospy.Subscriber("/multisense/left/camera_info", CameraInfo, self._on_info, queue_size=1)
+        self._worker = threading.Thread(target=self._run, name="perception", daemon=True)
+        self._worker.start()
+        rospy.loginfo("perception: model %s (width %.2f), input %dx%d, eta %.2f, %s%s", model, self.perception.meta.width,
+                      *self.perception.input_size, eta, device, " bf16" if bf16 else "")
+
+    # -- inputs: keep the newest -----------------------------------------------------------------
+    def _on_image(self, msg: Image) -> None:
+        with self._lock:
+            if self._image is not None:
+                self.dropped += 1  # the previous one never got processed: newest wins
+            self._image = msg
+            self._lock.notify()
+
+    def _on_depth(self, msg) -> None:
+        with self._lock:
+            self._depths.append((msg.header.stamp.to_sec(), msg))
+            self._lock.notify()
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        with self._lock:
+            self._info = msg
+
+    def _take(self):
+        """The newest image with its depth (same stamp within max_stamp_difference), or None."""
+        if self._image is None:
+            return None
+        t = self._image.header.stamp.to_sec()
+        match = [m for s, m in self._depths if abs(s - t) <= self.max_dt]
+        if not match:
+            if self._depths and max(s for s, _ in self._depths) > t + 1.0:
+                rospy.logerr_throttle(5.0, "perception: dropped an image: no depth with its stamp arrived")
+                self._image = None
+            return None
+        image, self._image = self._image, None
+        return image, match[-1], self._info
+
+    def _run(self) -> None:
+        while not rospy.is_shutdown():
+            with self._lock:
+                job = self._take()
+                while job is None and not rospy.is_shutdown():
+                    self._lock.wait(0.2)
+                    job = self._take()
+            if job is not None:
+                self._process(*job)
+
+    # -- processing ------------------------------------------------------------------------------
+    def _process(self, image: Image, depth_msg, info: CameraInfo | None) -> None:
+        try:
+            if info is None:
+                raise MessageError("no camera_info received yet on /multisense/left/camera_info")
+            camera = camera_model_from_info(info)
+            rgb = msg_to_image(image, ("rgb8", "bgr8"))
+            if image.encoding == "bgr8":
+                rgb = np.ascontiguousarray(rgb[:, :, ::-1])
+            depth = disparity_to_depth(depth_msg) if isinstance(depth_msg, DisparityImage) else depth_to_meters(depth_msg)
+            if depth.shape != rgb.shape[:2] or (camera.width, camera.height) != (rgb.shape[1], rgb.shape[0]):
+                raise MessageError(f"sizes disagree: image {rgb.shape[1]}x{rgb.shape[0]}, depth "
+                                   f"{depth.shape[1]}x{depth.shape[0]}, camera_info {camera.width}x{camera.height}")
+            if not np.isfinite(depth).any():
+                raise MessageError("depth image has no valid pixel (all NaN or zero)")
+            frame_id = image.header.frame_id or info.header.frame_id
+            friction, cloud = self.perception.cloud(rgb, depth, camera, frame_id, image.header.stamp.to_sec())
+        except FrictionWalkError as exc:
+            rospy.logerr_throttle(5.0, f"perception: dropped a frame: {exc}")
+            return
+        stamp = image.header.stamp
+        self.pub_labels.publish(image_to_msg(friction.labels, "mono8", stamp, frame_id))
+        self.pub_material.publish(image_to_msg(friction.material_image(self.perception.materials), "rgb8", stamp, frame_id))
+        self.pub_quantile.publish(image_to_msg(friction.friction_quantile, "32FC1", stamp, frame_id))
+        self.pub_cloud.publish(cloud_to_msg(cloud, stamp))
+        self.frames += 1
+        rospy.logdebug("perception: frame %.3f in %s", stamp.to_sec(),
+                       ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in friction.timings.items()))
+
+
+def main() -> None:
+    rospy.init_node("perception")
+    try:
+        PerceptionNode()
+    except FrictionWalkError as exc:
+        rospy.logfatal("perception: %s", exc)
+        raise SystemExit(1) from None
+    rospy.spin()

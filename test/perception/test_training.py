@@ -1,0 +1,139 @@
+"""Training on a tiny two-class set lowers the loss, deterministically; median frequency weights;
+evaluation metrics (global / class-average accuracy, IoU) and their JSON."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from friction_walk.materials import load_materials
+from friction_walk.perception.segnet import build_segnet, predict_probabilities
+from friction_walk.perception.training import (SegmentationMetrics, TrainConfig, TrainingError, confusion_matrix,
+                                               evaluate_segnet, median_frequency_weights, metrics_from_confusion,
+                                               train_segnet)
+
+NAMES = load_materials().names
+ASPHALT, GRASS = 0, 1
+
+
+def two_class_set(n: int = 8, size: int = 64, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Noisy red 'asphalt' and green 'grass' split by a random line; a strip of 255 (unlabelled)."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:size, :size]
+    images = np.empty((n, size, size, 3), np.uint8)
+    labels = np.empty((n, size, size), np.uint8)
+    for i in range(n):
+        a, b = rng.uniform(-1, 1, 2)
+        side = a * (xx - size / 2) + b * (yy - size / 2) > rng.uniform(-0.3, 0.3) * size
+        rgb = np.where(side[..., None], [200, 60, 50], [40, 170, 60]) + rng.integers(0, 40, (size, size, 3))
+        images[i] = np.clip(rgb, 0, 255)
+        labels[i] = np.where(side, ASPHALT, GRASS)
+        labels[i, :2] = 255
+    return images, labels
+
+
+FAST = TrainConfig(iterations=60, batch_size=4, progress=False)  # the paper's SGD, lr 0.1, momentum 0.9
+
+
+@pytest.fixture(scope="module")
+def data():
+    return two_class_set()
+
+
+@pytest.fixture(scope="module")
+def trained(data):
+    model = build_segnet(14, 0.25, seed=0)
+    history = train_segnet(model, *data, FAST)
+    return model, history
+
+
+def test_training_reduces_the_loss(trained):
+    _, history = trained
+    assert history.iterations == 60 and len(history.accuracies) == 60
+    assert all(np.isfinite(history.losses))
+    first, last = np.mean(history.losses[:5]), np.mean(history.losses[-5:])
+    assert last < 0.2 * first
+    assert np.mean(history.accuracies[-5:]) > 0.9
+
+
+def test_trained_model_segments_the_set_in_fp32_and_bf16(trained, data):
+    model, _ = trained
+    images, labels = data
+    metrics = evaluate_segnet(model, images, labels)
+    assert metrics.class_names == tuple(NAMES)
+    assert metrics.pixel_accuracy > 0.9 and metrics.mean_class_accuracy > 0.9
+    assert metrics.class_accuracy[2] is None  # rock never appears in the truth
+    bf16 = evaluate_segnet(model, images, labels, NAMES, bf16=True)
+    assert abs(bf16.pixel_accuracy - metrics.pixel_accuracy) < 0.01
+    p32, p16 = predict_probabilities(model, images[0]), predict_probabilities(model, images[0], bf16=True)
+    # bf16 moves probabilities by ~1e-4 on average, but up to ~0.3 on a few class-boundary pixels
+    assert (p32.argmax(-1) == p16.argmax(-1)).mean() > 0.99
+    assert np.abs(p32 - p16).mean() < 0.005
+
+
+def test_training_is_deterministic_for_a_seed(data):
+    cfg = TrainConfig(iterations=4, batch_size=4, progress=False, seed=7)
+    runs = [train_segnet(build_segnet(14, 0.25, seed=3), *data, cfg).losses for _ in range(2)]
+    assert runs[0] == runs[1]
+    other = train_segnet(build_segnet(14, 0.25, seed=3), *data, replace(cfg, seed=8))
+    assert other.losses != runs[0]  # another batch order
+
+
+def test_adam_also_trains(data):
+    cfg = TrainConfig(iterations=8, batch_size=4, optimizer="adam", lr=1e-3, progress=False, class_balancing=False)
+    history = train_segnet(build_segnet(14, 0.25, seed=0), *data, cfg)
+    assert np.mean(history.losses[-3:]) < np.mean(history.losses[:3])
+    assert history.class_weights == [1.0] * 14
+
+
+def test_median_frequency_weights():
+    labels = np.full((3, 4, 10), 255, np.uint8)
+    labels[0, :, :8], labels[0, :, 8:] = 0, 1  # image 0: class 0 80 %, class 1 20 %
+    labels[1, :, :5], labels[1, :, 5:] = 0, 2  # image 1: class 0 50 %, class 2 50 %
+    labels[2, :2] = 2  # image 2: half unlabelled, class 2 on all labelled pixels
+    w = median_frequency_weights(labels, 4)
+    freq = np.array([(32 + 20) / 80, 8 / 40, (20 + 20) / 60])  # pixels / labelled pixels of images with c
+    np.testing.assert_allclose(w[:3], np.median(freq) / freq)
+    assert w[3] == 0.0  # absent: never weighs anything
+    assert w[1] > w[0]  # the rare class counts more
+
+
+def test_bad_data_and_options_are_refused(data):
+    images, labels = data
+    model = build_segnet(14, 0.25)
+    with pytest.raises(TrainingError, match="labels must be uint8"):
+        train_segnet(model, images, labels[:, :10], FAST)
+    bad = labels.copy()
+    bad[0, 5, 5] = 20
+    with pytest.raises(TrainingError, match=r"ids \[20\]"):
+        train_segnet(model, images, bad, FAST)
+    with pytest.raises(TrainingError, match="optimizer"):
+        TrainConfig(optimizer="rmsprop")
+    with pytest.raises(TrainingError, match="all 255"):
+        median_frequency_weights(np.full((1, 4, 4), 255, np.uint8), 14)
+
+
+# ------------------------------------------------------------------------------------------------
+# metrics
+
+
+def test_metrics_from_a_known_confusion(tmp_path):
+    truth = np.array([[0, 0, 0, 1], [1, 1, 255, 3]], np.uint8)
+    pred = np.array([[0, 0, 1, 1], [1, 0, 2, 3]], np.uint8)
+    conf = confusion_matrix(pred, truth, 4)
+    assert conf.sum() == 7 and conf[0, 0] == 2 and conf[0, 1] == 1 and conf[1, 0] == 1 and conf[1, 1] == 2
+    m = metrics_from_confusion(conf, ["a", "b", "c", "d"])
+    assert m.pixel_accuracy == pytest.approx(5 / 7)
+    assert m.class_accuracy == (pytest.approx(2 / 3), pytest.approx(2 / 3), None, 1.0)
+    assert m.mean_class_accuracy == pytest.approx((2 / 3 + 2 / 3 + 1) / 3)
+    assert m.class_iou[0] == pytest.approx(2 / 4) and m.class_iou[3] == 1.0
+    assert m.mean_iou == pytest.approx((0.5 + 0.5 + 1) / 3)
+    path = m.write_json(tmp_path / "eval.json", extra={"model_sha256": "abc"})
+    back = json.loads(path.read_text())
+    assert back["pixel_accuracy"] == pytest.approx(5 / 7) and back["model_sha256"] == "abc"
+    assert back["per_class"]["c"] == {"accuracy": None, "iou": None, "pixels": 0}
+    assert back["confusion"] == conf.tolist()
+    assert isinstance(m, SegmentationMetrics) and m.n_pixels == 7
