@@ -97,6 +97,46 @@ def _quad_visual(client: int, cell: FloorCell, patch_x: tuple[float, float], pat
                                 normals=[[0, 0, 1]] * 4, physicsClientId=client)
 
 
+def _box_mesh(size: tuple[float, float, float]) -> tuple[list, list, list, list]:
+    """Vertices, triangle indices, UVs and normals of a box centred at the origin, each face with
+    its own UVs spanning the whole texture (PyBullet's own box shape shows only part of one)."""
+    hx, hy, hz = (s / 2.0 for s in size)
+    faces = [  # (normal, u axis, v axis, half extents along normal, u, v)
+        ((1, 0, 0), (0, 1, 0), (0, 0, 1), hx, hy, hz), ((-1, 0, 0), (0, -1, 0), (0, 0, 1), hx, hy, hz),
+        ((0, 1, 0), (-1, 0, 0), (0, 0, 1), hy, hx, hz), ((0, -1, 0), (1, 0, 0), (0, 0, 1), hy, hx, hz),
+        ((0, 0, 1), (1, 0, 0), (0, 1, 0), hz, hx, hy), ((0, 0, -1), (1, 0, 0), (0, -1, 0), hz, hx, hy),
+    ]
+    verts, idx, uvs, normals = [], [], [], []
+    for n, u, v, hn, hu, hv in faces:
+        n, u, v = np.array(n, float), np.array(u, float), np.array(v, float)
+        base = len(verts)
+        for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+            verts.append((n * hn + u * su * hu + v * sv * hv).tolist())
+            uvs.append([(su + 1) / 2.0, (sv + 1) / 2.0])
+            normals.append(n.tolist())
+        idx += [base, base + 1, base + 2, base, base + 2, base + 3]
+    return verts, idx, uvs, normals
+
+
+def add_textured_box(client: int, center: tuple[float, float, float], size: tuple[float, float, float], yaw: float,
+                     material: str, seed: int, px_per_m: float = 256.0, friction: float | None = None) -> int:
+    """A static box showing ``material``'s texture on every face at physical scale (the texture
+    is drawn for the largest face). Returns the body id."""
+    face = sorted(size)[-2:]
+    path = _texture_file(material, (face[1], face[0]), seed, px_per_m)
+    verts, idx, uvs, normals = _box_mesh(size)
+    vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=idx, uvs=uvs, normals=normals,
+                               physicsClientId=client)
+    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[s / 2.0 for s in size], physicsClientId=client)
+    body = pb.createMultiBody(0.0, col, vis, list(center), pb.getQuaternionFromEuler([0.0, 0.0, yaw]),
+                              physicsClientId=client)
+    pb.changeVisualShape(body, -1, textureUniqueId=pb.loadTexture(str(path), physicsClientId=client),
+                         rgbaColor=[1, 1, 1, 1], physicsClientId=client)
+    if friction is not None:
+        pb.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=client)
+    return body
+
+
 @dataclass
 class SimWorld:
     """The scenario in a PyBullet client: floor bodies and their materials, obstacles, the robot."""
