@@ -147,6 +147,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 1
 
 
+def _cmd_bag_to_clouds(args: argparse.Namespace) -> int:
+    """Friction clouds (PLY with friction attributes) and quantile images from a ROS 1 bag, without ROS."""
+    from friction_walk.perception.bag_to_clouds import bag_to_clouds
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+
+    perception = FrictionPerception(args.model, PerceptionParams(eta=args.eta))
+    results = bag_to_clouds(Path(args.bag), Path(args.out), perception, args.max_frames)
+    for r in results:
+        print(f"{r.stamp:.3f}: {r.points} points -> {r.ply}")
+    print(f"{len(results)} frames -> {args.out}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from friction_walk import __version__
     from friction_walk.paths import CONFIG_DIR, URDF_DIMENSIONS
@@ -191,6 +204,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tile", type=float, default=0.5, help="side of each sample [m] (default 0.5)")
     p.add_argument("--px-per-m", type=float, default=200.0, help="texture resolution [px/m] (default 200)")
     p.set_defaults(func=_cmd_textures)
+
+    from friction_walk.paths import DEFAULT_MODEL
+
+    p = sub.add_parser("bag-to-clouds", help="friction clouds and quantile images from a recorded bag (no ROS needed)",
+                       description=_cmd_bag_to_clouds.__doc__)
+    p.add_argument("bag", help="ROS 1 bag with /multisense/left/image_rect_color, /multisense/depth, camera_info")
+    p.add_argument("--out", default="out/bag_clouds", help="output folder (default out/bag_clouds)")
+    p.add_argument("--model", default=str(DEFAULT_MODEL), help="SegNet checkpoint (default: the shipped model)")
+    p.add_argument("--eta", type=float, default=0.95, help="chance-constraint level (default 0.95)")
+    p.add_argument("--max-frames", type=int, default=None, help="process at most this many frames")
+    p.set_defaults(func=_cmd_bag_to_clouds)
 
     p = sub.add_parser("generate-urdf", help="regenerate the robot URDF from its documented dimensions",
                        description=_cmd_generate_urdf.__doc__)

@@ -1,0 +1,22 @@
+<launch>
+  <!-- Friction perception: SegNet + friction quantiles -> /friction/* images and the friction cloud,
+       the C++ mesh node on that cloud, and optionally rviz. Input: the Multisense topics. -->
+  <arg name="model" default="$(find friction_walk)/models/segnet_default.pt" doc="SegNet checkpoint (.pt)"/>
+  <arg name="eta" default="0.95" doc="chance-constraint level; the friction quantile is Q_(1-eta)"/>
+  <arg name="input_width" default="0" doc="SegNet input width [px]; 0 = the model's training size"/>
+  <arg name="input_height" default="0" doc="SegNet input height [px]; 0 = the model's training size"/>
+  <arg name="device" default="cpu" doc="torch device: cpu or cuda[:N]"/>
+  <arg name="bf16" default="false" doc="bfloat16 inference (faster on CPUs with AMX)"/>
+  <arg name="rviz" default="false" doc="also start rviz with config/friction.rviz"/>
+
+  <node pkg="friction_walk" type="perception_node" name="perception" output="screen">
+    <param name="model" value="$(arg model)"/>
+    <param name="eta" value="$(arg eta)"/>
+    <param name="input_width" value="$(arg input_width)"/>
+    <param name="input_height" value="$(arg input_height)"/>
+    <param name="device" value="$(arg device)"/>
+    <param name="bf16" value="$(arg bf16)"/>
+  </node>
+  <include file="$(find friction_walk)/launch_scripts/mesh.launch"/>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find friction_walk)/config/friction.rviz"/>
+</launch>
