@@ -10,8 +10,10 @@
 
   <param name="use_sim_time" value="true"/>
   <param name="robot_description" textfile="$(find friction_walk)/urdf/wabian2.urdf"/>
-  <node pkg="rosbag" type="play" name="player" output="screen"
-        args="--clock --delay=$(arg delay) --rate=$(arg rate) $(eval '--loop' if arg('loop') else '') $(arg bag)"/>
+  <node if="$(arg loop)" pkg="rosbag" type="play" name="player" output="screen"
+        args="--clock --loop --delay=$(arg delay) --rate=$(arg rate) $(arg bag)"/>
+  <node unless="$(arg loop)" pkg="rosbag" type="play" name="player" output="screen"
+        args="--clock --delay=$(arg delay) --rate=$(arg rate) $(arg bag)"/>
   <include file="$(find friction_walk)/launch_scripts/perception.launch">
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="model" value="$(arg model)"/>
