@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from friction_walk.sim.bullet import pb
 
 from friction_walk.model.robot import RobotModel
 from friction_walk.paths import ROBOT_URDF
+from friction_walk.sim.bullet import pb
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from friction_walk.sim.bullet import pb
-
 from friction_walk.config import SimulationConfig
+from friction_walk.sim.bullet import pb
 
 GRAVITY = 9.81  # [m/s²]
 

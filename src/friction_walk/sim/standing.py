@@ -9,14 +9,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from friction_walk.sim.bullet import pb
 
 from friction_walk.config import RobotConfig
 from friction_walk.model.leg_ik import LegIK
 from friction_walk.model.posture import standing_configuration
 from friction_walk.model.robot import RobotModel
+from friction_walk.sim.bullet import pb
 from friction_walk.sim.bullet_robot import BulletRobot, PositionGains
 from friction_walk.sim.physics import add_floor_plane, connect
+from friction_walk.sim.snapshots import robot_snapshot
 
 
 @dataclass(frozen=True)
@@ -72,13 +73,7 @@ class StandingSimulation:
 
     def snapshot(self, width: int = 480, height: int = 640) -> np.ndarray:
         """An RGB picture (uint8, height x width x 3) of the robot from the front-left."""
-        target = self.body.base_pose()[:3, 3] * np.array([1.0, 1.0, 0.0]) + np.array([0.0, 0.0, 0.75])
-        view = pb.computeViewMatrixFromYawPitchRoll(target.tolist(), 2.6, -60.0, -12.0, 0.0, 2,
-                                                    physicsClientId=self.client)
-        proj = pb.computeProjectionMatrixFOV(40.0, width / height, 0.1, 10.0, physicsClientId=self.client)
-        img = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER,
-                                lightDirection=[1.0, 1.0, 2.0], shadow=1, physicsClientId=self.client)
-        return np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
+        return robot_snapshot(self.client, self.body.base_pose()[:3, 3], width, height)
 
     def close(self) -> None:
         if pb.isConnected(self.client):

@@ -1,0 +1,143 @@
+"""The whole chain on a scenario (DESIGN.md sections 1 and 6): friction cloud (ground truth, or
+SegNet on the head camera's view) → footstep plan → whole-body optimization → interpolation →
+stabilization → execution in PyBullet → ``result.json`` and pictures.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.errors import FrictionWalkError
+from friction_walk.materials import load_materials
+from friction_walk.model.dimensions import sole_size
+from friction_walk.paths import DEFAULT_MODEL
+from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.footsteps import FootstepPlan
+from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.plan_plot import plot_plan
+from friction_walk.planning.scenario_planning import plan_on_cloud
+from friction_walk.scenario import Scenario, load_scenario
+from friction_walk.sim.execution import ExecutionReport, Executor
+from friction_walk.sim.snapshots import robot_snapshot
+from friction_walk.sim.world import SimWorld
+
+PERCEPTIONS = ("ground-truth", "segnet")
+#: the goal counts as reached with both soles within these of it when the trajectory ends
+GOAL_POSITION_TOLERANCE = 0.05  # [m]
+GOAL_YAW_TOLERANCE = math.radians(10.0)  # [rad]
+
+
+class RunScenarioError(FrictionWalkError):
+    """A run that cannot go on (bad option, no perception model)."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    summary: dict  # the content of result.json
+    plan: FootstepPlan
+    execution: ExecutionReport | None
+
+
+def perceived_cloud(world: SimWorld, model: Path, eta: float) -> FrictionCloud:
+    """SegNet on the head camera's view at the start stance, as a cloud in the map frame."""
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+
+    perception = FrictionPerception(model, PerceptionParams(eta=eta))
+    frame = world.render_camera("left")
+    _, cloud = perception.cloud(frame.rgb, frame.depth, frame.camera, "camera")
+    return cloud.transformed(frame.pose, "map")
+
+
+def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tuple[bool, dict]:
+    poses = world.body.link_poses()
+    out, ok = {}, True
+    for side, goal in (("l", scenario.goal.left), ("r", scenario.goal.right)):
+        p = poses[f"{side}_sole"]
+        dist = float(np.hypot(p[0, 3] - goal.x, p[1, 3] - goal.y))
+        yaw = float(np.arctan2(p[1, 0], p[0, 0]))
+        dyaw = abs((yaw - goal.yaw + np.pi) % (2 * np.pi) - np.pi)
+        out[side] = {"position_error_m": dist, "yaw_error_rad": dyaw}
+        ok &= dist <= GOAL_POSITION_TOLERANCE and dyaw <= GOAL_YAW_TOLERANCE
+    return bool(ok and not report.fell), out
+
+
+def _stances_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, int]:
+    names = load_materials().names
+    counts: dict[str, int] = {}
+    for s in plan.stances:
+        for f in s.contacts().values():
+            m = int(scenario.material_at(f.x, f.y))
+            key = names[m] if m >= 0 else "none"
+            counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-truth", planner: str = "friction",
+                 model: Path | str = DEFAULT_MODEL, frames: int = 4) -> RunResult:
+    """Run the whole pipeline; writes ``out``/result.json, plan.json, plan.png, zmp.png, walk_*.png."""
+    from friction_walk.wholebody.pipeline import WholeBodyPlanner
+    from friction_walk.wholebody.plot import plot_zmp
+
+    if perception not in PERCEPTIONS:
+        raise RunScenarioError(f"unknown perception {perception!r}; choose one of {', '.join(PERCEPTIONS)}")
+    scenario = load_scenario(path)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = load_planner_config()
+    timings: dict[str, float] = {}
+    summary: dict = {"scenario": scenario.name, "perception": perception, "planner": planner}
+    world = SimWorld.build(scenario)
+    try:
+        t = time.perf_counter()
+        cloud = (ground_truth_cloud(scenario, config.cloud_spacing, config.eta) if perception == "ground-truth"
+                 else perceived_cloud(world, Path(model), config.eta))
+        timings["perception"] = time.perf_counter() - t
+        t = time.perf_counter()
+        planned = plan_on_cloud(cloud, scenario, planner, config)
+        plan = planned.plan
+        timings["footstep_planning"] = time.perf_counter() - t
+        plan.save(out / "plan.json")
+        plot_plan(cloud, plan, scenario.start, scenario.goal, sole_size(), out / "plan.png",
+                  f"{scenario.name} ({planner} planner, {perception} perception)")
+        summary.update(plan_found=plan.plan_found, n_stances=len(plan.stances), cost=plan.cost if plan.plan_found else None)
+        if not plan.plan_found:
+            summary.update(reason=plan.reason, reached_goal=False, fell=False, max_slip_m=0.0, timings_s=timings)
+            (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
+            return RunResult(summary, plan, None)
+        wb = WholeBodyPlanner(robot=world.robot, scenario=scenario).plan(plan, q_start=world.q_start)
+        timings.update({f"wholebody_{k}": v for k, v in wb.timings_s.items()})
+        plot_zmp(wb, out / "zmp.png", f"{scenario.name}: multibody ZMP after stabilization")
+        shots = np.linspace(0.0, wb.duration, frames)
+        taken: list[np.ndarray] = []
+
+        def snapshot(t_now: float) -> None:
+            if len(taken) < frames and t_now >= shots[len(taken)]:
+                taken.append(robot_snapshot(world.client, world.body.base_pose()[:3, 3]))
+        t = time.perf_counter()
+        report = Executor(world).run(wb.trajectory, settle=1.0, on_step=snapshot)
+        timings["execution"] = time.perf_counter() - t
+        for i, img in enumerate(taken):
+            cv2.imwrite(str(out / f"walk_{i}.png"), img[:, :, ::-1])
+        reached, errors = _reached(report, world, scenario)
+        margins = [f.friction - wb.rcof_per_side[side] for s in plan.stances for side, f in s.contacts().items()
+                   if math.isfinite(f.friction)]
+        summary.update(
+            reached_goal=reached, goal_errors=errors, fell=report.fell, fall_reason=report.fall_reason,
+            max_slip_m=report.max_slip, max_measured_rcof=report.max_rcof,
+            stances_per_material=_stances_per_material(plan, scenario),
+            trajectory_duration_s=wb.duration, wholebody_cost=wb.cost, planned_rcof=wb.rcof,
+            min_friction_margin=min(margins) if margins else None, timings_s=timings,
+            wholebody=wb.summary(),
+        )
+        (out / "result.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        return RunResult(summary, plan, report)
+    finally:
+        world.close()
