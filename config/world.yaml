@@ -12,6 +12,8 @@ camera:                     # Multisense-SL-like head camera (left/right rectifi
   hfov_deg: 80.0            # [deg] horizontal field of view
   near: 0.05                # [m] clipping range
   far: 20.0
+head_scan: [1.45, 1.0]     # [rad] neck pitches of the views perception merges before planning:
+                           # down at the feet (0.2 m behind to 0.8 m ahead), then ahead (0.35-2 m)
 lighting:
   direction: [0.6, 0.4, 1.0]  # towards the light, world frame
   shadow: true

@@ -286,7 +286,7 @@
     <parent link="neck_yaw_link"/><child link="head"/>
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 1.0 0.0"/>
-    <limit lower="-0.5" upper="1.1" velocity="3.0" effort="20.0"/>
+    <limit lower="-0.5" upper="1.5" velocity="3.0" effort="20.0"/>
   </joint>
   <joint name="multisense/head_joint" type="fixed">
     <parent link="head"/><child link="multisense/head"/>

@@ -82,7 +82,7 @@ head:
   head_box_center: [0.02, 0.0, 0.10]
   limits:
     neck_yaw:   [-1.20, 1.20, 3.0, 20.0]
-    neck_pitch: [-0.50, 1.10, 3.0, 20.0]  # positive = look down
+    neck_pitch: [-0.50, 1.50, 3.0, 20.0]  # positive = look down (far enough to see the feet)
   camera_center: [0.10, 0.0, 0.12] # multisense/head frame in head: front face of the head [D]
   stereo_baseline: 0.07            # [MSL] left/right optical frames are +-baseline/2 in y
 

@@ -57,3 +57,16 @@ class FrictionCloud:
         xyz = (self.xyz.astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]).astype(np.float32)
         return FrictionCloud(xyz, self.rgb, self.material, self.friction_mean, self.friction_quantile, frame_id,
                              self.stamp)
+
+
+def concatenate(clouds: list[FrictionCloud], frame_id: str | None = None) -> FrictionCloud:
+    """The points with data of several clouds (same frame) as one unorganized cloud."""
+    if not clouds:
+        raise CloudError("nothing to concatenate")
+    frame = frame_id or clouds[0].frame_id
+    if any(c.frame_id != frame for c in clouds):
+        raise CloudError(f"clouds are in different frames: {sorted({c.frame_id for c in clouds})}")
+    flat = [c.flat_valid() for c in clouds]
+    return FrictionCloud(*(np.concatenate([getattr(f, k) for f in flat]) for k in
+                           ("xyz", "rgb", "material", "friction_mean", "friction_quantile")),
+                         frame_id=frame, stamp=max(c.stamp for c in clouds))

@@ -14,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from friction_walk.cloud import FrictionCloud
+from friction_walk.cloud import FrictionCloud, concatenate
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import load_materials
 from friction_walk.model.dimensions import sole_size
@@ -47,13 +47,25 @@ class RunResult:
 
 
 def perceived_cloud(world: SimWorld, model: Path, eta: float) -> FrictionCloud:
-    """SegNet on the head camera's view at the start stance, as a cloud in the map frame."""
+    """SegNet on the head camera's views at the start stance (a head scan: at the feet, then
+    ahead), the robot's own body filtered out, merged into one cloud in the map frame."""
     from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+    from friction_walk.perception.self_filter import SelfFilter
 
     perception = FrictionPerception(model, PerceptionParams(eta=eta))
-    frame = world.render_camera("left")
-    _, cloud = perception.cloud(frame.rgb, frame.depth, frame.camera, "camera")
-    return cloud.transformed(frame.pose, "map")
+    self_filter = SelfFilter(world.robot)
+    neck = world.robot.q_index("neck_pitch")
+    clouds = []
+    for pitch in world.config.head_scan:
+        q = world.q_start.copy()
+        q[neck] = pitch
+        world.body.reset(q)
+        frame = world.render_camera("left", q=q)
+        _, cloud = perception.cloud(frame.rgb, frame.depth, frame.camera, "camera")
+        clouds.append(self_filter.apply(cloud.transformed(frame.pose, "map"), q))
+    world.body.reset(world.q_start)
+    world.body.command_positions(world.q_start[7:], world.gains)
+    return concatenate(clouds, "map")
 
 
 def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tuple[bool, dict]:
@@ -101,7 +113,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                  else perceived_cloud(world, Path(model), config.eta))
         timings["perception"] = time.perf_counter() - t
         t = time.perf_counter()
-        planned = plan_on_cloud(cloud, scenario, planner, config)
+        planned = plan_on_cloud(cloud, scenario, planner, config, from_camera=perception != "ground-truth")
         plan = planned.plan
         timings["footstep_planning"] = time.perf_counter() - t
         plan.save(out / "plan.json")

@@ -22,6 +22,7 @@ from friction_walk.planning.config import PlannerConfig
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.planning.oracle import Oracle
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
+from friction_walk.planning.start_region import fill_start_region
 from friction_walk.planning.terrain import Terrain
 from friction_walk.scenario import Stance
 
@@ -58,8 +59,11 @@ class FootstepPlanner:
     """Plans on one terrain (a cloud): build once, ``plan`` many start/goal pairs."""
 
     def __init__(self, cloud: FrictionCloud, oracle: Oracle, config: PlannerConfig, sole: tuple[float, float],
-                 blind: bool = False) -> None:
+                 blind: bool = False, fill_start: bool = False) -> None:
+        """``fill_start``: the cloud comes from the robot's camera, which cannot see the ground its
+        own body hides around the start stance; assume it (planning/start_region.py)."""
         self.cloud, self.oracle, self.config, self.sole, self.blind = cloud, oracle, config, sole, blind
+        self.fill_start = fill_start
         self.terrain = Terrain(cloud, config.terrain)
         reach = config.stance.reach
         self.max_step = max_swing_travel(reach)
@@ -81,10 +85,18 @@ class FootstepPlanner:
         cfg = self.config
         search = search or cfg.search
         extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
-        graph = StanceGraph(self.terrain, self.oracle, cfg.stance, self.sole, extra,
+        terrain = self.terrain
+        filled, added = (fill_start_region(self.cloud, start, self.sole, cfg.start_margin, cfg.cloud_spacing)
+                         if self.fill_start else (self.cloud, 0))
+        if added:  # the camera could not see around the feet: plan on the remembered ground there
+            terrain = Terrain(filled, cfg.terrain)
+        graph = StanceGraph(terrain, self.oracle, cfg.stance, self.sole, extra,
                             cfg.blind_friction if self.blind else None)
         s_l, s_r, g_l, g_r = graph.extra_keys
         start_state: State = (s_l, s_r)
+        if self.fill_start:
+            for key in (s_l, s_r):  # the robot stands there: its feet hide the ground from the camera
+                graph.assume_stood_on(key, cfg.start_radius)
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:
             return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)
@@ -205,7 +217,7 @@ class FootstepPlanner:
         if self.blind:
             return ("no sequence of steps connects start and goal (obstacles, gaps or the edge of the map "
                     "are in the way)")
-        blind = FootstepPlanner.__new__(FootstepPlanner)
+        blind = FootstepPlanner.__new__(FootstepPlanner)  # same terrain and constants, friction ignored
         blind.__dict__.update(self.__dict__)
         blind.blind = True
         plan = blind.plan(start, goal, replace(search, initial_epsilon=max(search.initial_epsilon, 3.0)))

@@ -35,11 +35,15 @@ def default_oracle(robot: RobotModel | None = None, config: PlannerConfig | None
 
 
 def plan_on_cloud(cloud: FrictionCloud, scenario: Scenario, planner: str = "friction",
-                  config: PlannerConfig | None = None, oracle: Oracle | None = None) -> ScenarioPlan:
+                  config: PlannerConfig | None = None, oracle: Oracle | None = None,
+                  from_camera: bool = False) -> ScenarioPlan:
+    """Plan the scenario's start -> goal on ``cloud``; ``from_camera``: the cloud is what the
+    robot's camera saw (the ground its body hides around the start stance is assumed)."""
     if planner not in PLANNERS:
         raise FrictionWalkError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     config = config or load_planner_config()
-    fp = FootstepPlanner(cloud, oracle or default_oracle(config=config), config, sole_size(), blind=planner == "blind")
+    fp = FootstepPlanner(cloud, oracle or default_oracle(config=config), config, sole_size(), blind=planner == "blind",
+                         fill_start=from_camera)
     return ScenarioPlan(cloud, fp.plan(scenario.start, scenario.goal), fp)
 
 

@@ -91,6 +91,20 @@ class StanceGraph:
             if not ok:
                 self.reasons[int(k)] = c.reason
 
+    def assume_stood_on(self, key: int, radius: float) -> None:
+        """The robot stands on this placement now: accept it even where the camera cannot see under
+        the sole (its own feet hide it). Its friction is the lowest quantile seen within ``radius``
+        of it, its height the median height there (0 when nothing is seen)."""
+        self._evaluate(np.array([key]))
+        if self._valid[key] == 1:
+            return
+        pts, fr = self.terrain.points, self.terrain.friction
+        near = np.hypot(pts[:, 0] - self.px[key], pts[:, 1] - self.py[key]) <= radius if len(pts) else np.zeros(0, bool)
+        self._valid[key] = 1
+        self._friction[key] = float(fr[near].min()) if near.any() else 0.0
+        self._height[key] = float(np.median(pts[near, 2])) if near.any() else 0.0
+        self.reasons.pop(int(key), None)
+
     def contact_ok(self, key: int) -> bool:
         self._evaluate(np.array([key]))
         return bool(self._valid[key] == 1)

@@ -91,6 +91,8 @@ class FootstepPlannerNode:
 
         self.config = replace(self.config, search=replace(self.config.search, time_budget=budget))
         self.blind = planner == "blind"
+        # clouds from the robot's camera miss the ground its body hides around the feet (start_region.py)
+        self.from_camera = get_param("~assume_ground_under_feet", True)
         self.sole = sole_size()
         self.oracle = default_oracle(config=self.config)
         self.tf = tf2_ros.Buffer()
@@ -126,7 +128,8 @@ class FootstepPlannerNode:
             goal = Stance(FootPose(req.goal_left.x, req.goal_left.y, req.goal_left.theta),
                           FootPose(req.goal_right.x, req.goal_right.y, req.goal_right.theta))
             try:
-                planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind)
+                planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
+                                          fill_start=self.from_camera)
                 plan = planner.plan(start, goal)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))

@@ -28,6 +28,7 @@ class WorldConfig:
     light_direction: tuple[float, float, float] = (0.6, 0.4, 1.0)
     shadow: bool = True
     execution: ExecutionConfig = ExecutionConfig()
+    head_scan: tuple[float, ...] = (1.45, 1.0)  # [rad] neck pitches of the perception views
 
 
 def load_world_config(path: Path = CONFIG_DIR / "world.yaml") -> WorldConfig:
@@ -44,6 +45,7 @@ def load_world_config(path: Path = CONFIG_DIR / "world.yaml") -> WorldConfig:
             light_direction=tuple(float(v) for v in d["lighting"]["direction"]),
             shadow=bool(d["lighting"]["shadow"]),
             execution=ExecutionConfig(**{k: float(v) for k, v in d["execution"].items()}),
+            head_scan=tuple(float(v) for v in d.get("head_scan", (1.45, 1.0))),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise ConfigError(f"{path}: bad world configuration ({exc!r})") from exc
