@@ -16,6 +16,7 @@
     <arg name="image_width" value="$(arg image_width)"/>
     <arg name="image_height" value="$(arg image_height)"/>
     <arg name="publish_right" value="false"/>
+    <arg name="use_sim_time" value="true"/>
   </include>
   <include file="$(find friction_walk)/launch_scripts/perception.launch">
     <arg name="model" value="$(arg model)"/>
