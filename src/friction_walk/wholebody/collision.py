@@ -1,0 +1,270 @@
+"""Signed distances between the robot's links and the environment, with their gradients (coal).
+
+trajopt's collision terms (Schulman et al. 2014): a hinge max(0, d_safe − d) on the signed distance
+d of (i) each link and each environment object and (ii) each link pair, at every waypoint
+(discrete), and (iii) of each link's swept volume between consecutive waypoints and the
+environment (continuous) — the convex hull of the link at both waypoints. Cylinders are their
+circumscribed prisms (``cylinder_sides``) in both. The gradient of d is
+nᵀ times the velocity Jacobian of the witness point (the envelope theorem); for a swept hull the
+witness point is a convex combination of hull vertices (found by NNLS on the supporting face), each
+moving with the waypoint its vertex belongs to.
+
+Links in contact are exempt from the floor (a foot on the ground is at distance 0 by design). The
+environment is boxes: the floor (top face z = 0) and the scenario's obstacles. Link pairs adjacent in
+the kinematic tree, or closer than d_safe in the reference posture, are never checked (as MoveIt's
+"default collisions").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import nnls
+
+from friction_walk.model.robot import RobotModel
+from friction_walk.scenario import Scenario
+from friction_walk.wholebody.params import CollisionParams
+
+FLOOR = "floor"
+
+
+@dataclass(frozen=True)
+class EnvironmentBox:
+    name: str
+    pose: np.ndarray  # 4x4 world pose of the box centre
+    size: tuple[float, float, float]  # [m] full extents
+    is_floor: bool = False
+
+
+@dataclass(frozen=True)
+class DistanceTerm:
+    """One signed distance d [m] and its gradient rows dd/dδ, one (nv,) row per waypoint involved."""
+
+    distance: float
+    link: str
+    other: str
+    waypoints: tuple[int, ...]
+    gradients: tuple[np.ndarray, ...]
+
+
+@dataclass(frozen=True)
+class LinkState:
+    """Link geometry placements and the WORLD joint Jacobians (6 x nv) at one configuration."""
+
+    q: np.ndarray
+    poses: list[np.ndarray]  # 4x4 per geometry
+    centers: np.ndarray  # (n, 3) bounding-sphere centres
+    jacobian: np.ndarray  # all joints' columns: mask with the supporting joints of a geometry
+
+
+def _tf(pose: np.ndarray) -> coal.Transform3s:
+    return coal.Transform3s(np.ascontiguousarray(pose[:3, :3]), np.ascontiguousarray(pose[:3, 3]))
+
+
+def _local_vertices(geom, sides: int) -> np.ndarray:
+    """Vertices of a convex polytope containing the primitive (its own frame)."""
+    if isinstance(geom, coal.Box):
+        h = np.asarray(geom.halfSide)
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    if isinstance(geom, coal.Cylinder):
+        r = geom.radius / np.cos(np.pi / sides)
+        a = 2 * np.pi * np.arange(sides) / sides
+        ring = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+        return np.vstack([np.hstack([ring, np.full((sides, 1), z)]) for z in (-geom.halfLength, geom.halfLength)])
+    raise TypeError(f"collision geometry {type(geom).__name__} is not supported (boxes and cylinders are)")
+
+
+class CollisionModel:
+    """The robot's collision geometries (from the URDF) against an environment of boxes."""
+
+    def __init__(self, robot: RobotModel, environment: list[EnvironmentBox], params: CollisionParams,
+                 q_ref: np.ndarray) -> None:
+        self.robot, self.params = robot, params
+        self.model = robot.model
+        self.data = self.model.createData()
+        gm = pin.buildGeomFromUrdf(self.model, str(robot.urdf_path), pin.GeometryType.COLLISION)
+        objs = list(gm.geometryObjects)
+        self.names = [g.name.rsplit("_", 1)[0] for g in objs]
+        self.joints = [int(g.parentJoint) for g in objs]
+        self.placements = [g.placement.homogeneous for g in objs]
+        verts = [_local_vertices(g.geometry, params.cylinder_sides) for g in objs]
+        # cylinders become their circumscribed prisms: coal's EPA on curved cylinders sometimes
+        # returns garbage in penetration (even DBL_MAX); on polytopes it is smooth and as fast
+        self.geoms = [g.geometry if isinstance(g.geometry, coal.Box) else _convex(v) for g, v in zip(objs, verts)]
+        self.vertices = [(p[:3, :3] @ v.T).T + p[:3, 3] for p, v in zip(self.placements, verts)]  # joint frame
+        self.radii = np.array([np.linalg.norm(v - v.mean(axis=0), axis=1).max() for v in self.vertices])
+        self.sphere_local = [v.mean(axis=0) for v in self.vertices]
+        self.environment = list(environment)
+        self.env_geoms = [coal.Box(*e.size) for e in self.environment]
+        self.env_tfs = [_tf(e.pose) for e in self.environment]
+        self.env_half = [np.asarray(e.size) / 2.0 for e in self.environment]
+        self._support = np.zeros((self.model.njoints, self.model.nv))
+        for j in range(1, self.model.njoints):
+            for k in self.model.supports[j]:
+                if k > 0:
+                    jm = self.model.joints[k]
+                    self._support[j, jm.idx_v:jm.idx_v + jm.nv] = 1.0
+        self._request = coal.DistanceRequest()
+        self._request.gjk_tolerance = 1e-10  # curved shapes: FD-consistent distances
+        self._request.epa_tolerance = 1e-10
+        self.pairs = self._link_pairs(q_ref)
+        self._pair_index = (np.array([p[0] for p in self.pairs], dtype=int), np.array([p[1] for p in self.pairs], dtype=int))
+
+    @classmethod
+    def from_scenario(cls, robot: RobotModel, scenario: Scenario | None, params: CollisionParams,
+                      q_ref: np.ndarray) -> "CollisionModel":
+        t = params.floor_thickness
+        env = [EnvironmentBox(FLOOR, _translation([0.0, 0.0, -t / 2.0]), (200.0, 200.0, t), True)]
+        for i, ob in enumerate(scenario.obstacles if scenario is not None else ()):
+            c, s = np.cos(ob.yaw), np.sin(ob.yaw)
+            pose = _translation(ob.center)
+            pose[:2, :2] = [[c, -s], [s, c]]
+            env.append(EnvironmentBox(f"obstacle_{i}", pose, tuple(ob.size)))
+        return cls(robot, env, params, q_ref)
+
+    def _link_pairs(self, q_ref: np.ndarray) -> list[tuple[int, int]]:
+        parents = self.model.parents
+        owner = set(self.joints)
+
+        def geometric_parent(j: int) -> int:
+            j = parents[j]
+            while j > 0 and j not in owner:
+                j = parents[j]
+            return j
+
+        state = self.state(q_ref)
+        pairs = []
+        n = len(self.geoms)
+        for i in range(n):
+            for k in range(i + 1, n):
+                ji, jk = self.joints[i], self.joints[k]
+                if ji == jk or geometric_parent(ji) == jk or geometric_parent(jk) == ji:
+                    continue
+                d, *_ = self._distance(self.geoms[i], _tf(state.poses[i]), self.geoms[k], _tf(state.poses[k]))
+                if d > self.params.d_safe:
+                    pairs.append((i, k))
+        return pairs
+
+    # -- evaluation ---------------------------------------------------------------------------
+    def state(self, q: np.ndarray) -> LinkState:
+        """Geometry placements and the WORLD joint Jacobians at ``q``."""
+        jac = pin.computeJointJacobians(self.model, self.data, q)
+        oMi = self.data.oMi
+        poses = [oMi[j].homogeneous @ p for j, p in zip(self.joints, self.placements)]
+        centers = np.array([oMi[j].act(c) for j, c in zip(self.joints, self.sphere_local)])
+        return LinkState(np.array(q), poses, centers, np.array(jac))
+
+    def _row(self, state: LinkState, g: int, point: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """nᵀ J_p: the rate of n·p for the point ``p`` fixed to geometry g (an (nv,) row)."""
+        jac = state.jacobian * self._support[self.joints[g]]
+        pxn = np.array([point[1] * n[2] - point[2] * n[1], point[2] * n[0] - point[0] * n[2],
+                        point[0] * n[1] - point[1] * n[0]])
+        return n @ jac[:3] + pxn @ jac[3:]  # WORLD twist: v_p = v_0 + ω × p, so n·v_p = nᵀv_0 + (p × n)ᵀω
+
+    def _distance(self, g1, tf1, g2, tf2):
+        res = coal.DistanceResult()
+        d = coal.distance(g1, tf1, g2, tf2, self._request, res)
+        return d, np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2()), np.array(res.normal)
+
+    def _env_gaps(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """(n_geom, n_env) lower bounds of the distances, from bounding spheres (broad phase)."""
+        out = np.empty((len(centers), len(self.environment)))
+        for e, env in enumerate(self.environment):
+            local = (centers - env.pose[:3, 3]) @ env.pose[:3, :3]
+            out[:, e] = np.linalg.norm(np.maximum(np.abs(local) - self.env_half[e], 0.0), axis=1) - radii
+        return out
+
+    def discrete(self, state: LinkState, floor_exempt: set[str], threshold: float, waypoint: int = 0,
+                 gradients: bool = True) -> list[DistanceTerm]:
+        """Link–environment and link–link distances below ``threshold`` [m] at one waypoint."""
+        out = []
+        gaps = self._env_gaps(state.centers, self.radii)
+        for g, e in zip(*np.nonzero(gaps < threshold)):
+            env, name = self.environment[e], self.names[g]
+            if env.is_floor and name in floor_exempt:
+                continue
+            d, p1, _, n = self._distance(self.geoms[g], _tf(state.poses[g]), self.env_geoms[e], self.env_tfs[e])
+            if d < threshold:
+                grad = -self._row(state, g, p1, n) if gradients else np.zeros(self.model.nv)
+                out.append(DistanceTerm(d, name, env.name, (waypoint,), (grad,)))
+        c = state.centers
+        pi, pk = self._pair_index
+        near = np.linalg.norm(c[pi] - c[pk], axis=1) - self.radii[pi] - self.radii[pk] < threshold
+        for i, k in zip(pi[near], pk[near]):
+            d, p1, p2, n = self._distance(self.geoms[i], _tf(state.poses[i]), self.geoms[k], _tf(state.poses[k]))
+            if d < threshold:
+                grad = (self._row(state, k, p2, n) - self._row(state, i, p1, n)
+                        if gradients else np.zeros(self.model.nv))
+                out.append(DistanceTerm(d, self.names[i], self.names[k], (waypoint,), (grad,)))
+        return out
+
+    def swept(self, a: LinkState, b: LinkState, floor_exempt: set[str], threshold: float,
+              waypoints: tuple[int, int] = (0, 1), gradients: bool = True) -> list[DistanceTerm]:
+        """Distances below ``threshold`` between each link's hull over two waypoints and the environment."""
+        out = []
+        centers = 0.5 * (a.centers + b.centers)
+        radii = self.radii + 0.5 * np.linalg.norm(a.centers - b.centers, axis=1)
+        gaps = self._env_gaps(centers, radii)
+        for g in np.flatnonzero((gaps < threshold).any(axis=1)):
+            name = self.names[g]
+            envs = [e for e in np.flatnonzero(gaps[g] < threshold)
+                    if not (self.environment[e].is_floor and name in floor_exempt)]
+            if not envs:
+                continue
+            local = self.vertices[g]
+            pts = np.vstack([_world(a, self, g, local), _world(b, self, g, local)])
+            hull = _convex(pts)
+            for e in envs:
+                d, p1, _, n = self._distance(hull, coal.Transform3s(), self.env_geoms[e], self.env_tfs[e])
+                if d >= threshold:
+                    continue
+                if not gradients:
+                    z = np.zeros(self.model.nv)
+                    out.append(DistanceTerm(d, name, self.environment[e].name, waypoints, (z, z)))
+                    continue
+                lam = _support_weights(pts, p1, n)
+                m = len(local)
+                grads = []
+                for part, st in ((slice(0, m), a), (slice(m, 2 * m), b)):
+                    grad = np.zeros(self.model.nv)
+                    for w, p in zip(lam[part], pts[part]):
+                        if w > 1e-9:
+                            grad -= w * self._row(st, g, p, n)
+                    grads.append(grad)
+                out.append(DistanceTerm(d, name, self.environment[e].name, waypoints, tuple(grads)))
+        return out
+
+
+def _convex(points: np.ndarray) -> coal.ConvexBase:
+    vec = coal.StdVec_Vec3s()
+    vec.extend(list(np.asarray(points, dtype=float)))
+    return coal.Convex.convexHull(vec, False, "")
+
+
+def _world(state: LinkState, model: CollisionModel, g: int, local: np.ndarray) -> np.ndarray:
+    """Vertices (joint frame) of geometry g in the world at ``state``."""
+    pose = state.poses[g] @ np.linalg.inv(model.placements[g])  # the joint's pose
+    return local @ pose[:3, :3].T + pose[:3, 3]
+
+
+def _support_weights(pts: np.ndarray, witness: np.ndarray, normal: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Convex weights of the hull vertices on the face supporting ``normal`` that make ``witness``."""
+    h = pts @ normal
+    face = np.flatnonzero(h >= h.max() - tol)
+    lam = np.zeros(len(pts))
+    if len(face) == 1:
+        lam[face] = 1.0
+        return lam
+    a = np.vstack([pts[face].T, 100.0 * np.ones(len(face))])
+    sol, _ = nnls(a, np.append(witness, 100.0))
+    lam[face] = sol / max(sol.sum(), 1e-12)
+    return lam
+
+
+def _translation(p) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, 3] = p
+    return t

@@ -1,0 +1,211 @@
+"""trajopt's sequential convex optimization (Schulman et al., IJRR 2014, Algorithm 1).
+
+The merit is cost + μ (Σ|h| + Σ max(0, g)), an ℓ1 exact penalty. Each outer loop convexifies at
+the current point (Gauss-Newton for the squared terms, linearized hinges and constraints) and solves
+a sparse QP with OSQP inside a box trust region; a step is taken when the true merit improves by
+at least ``improve_ratio`` of what the model predicted, and the box grows or shrinks accordingly.
+When the model can no longer improve, constraints that are still violated get a larger μ, until
+they hold (or μ reaches its bound).
+
+One change from trajopt, for OSQP's sake: each QP is first solved with the linearized constraints
+hard (only the collision hinges have slacks), and in trajopt's ℓ1 slack form ("elastic mode") only
+when that QP is infeasible in the trust region. Both give the same step whenever μ exceeds the
+constraint multipliers (exactness of the ℓ1 penalty), but ADMM needs 5–20× more iterations on the
+degenerate ℓ1 form; μ is kept above the hard QP's multipliers so the ℓ1 merit still judges steps.
+And one addition: a second-order correction after each step (``WholeBodyProblem.project``: zero
+waist roll, legs by analytic IK onto their contact targets), without which the curvature of the
+stance constraints makes μ Σ|h| reject every step longer than ~1e-2 and the trust region crawls.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.wholebody.params import SQPParams
+from friction_walk.wholebody.problem import Linearization, WholeBodyProblem
+
+
+class SQPError(FrictionWalkError):
+    """The QP solver failed in a way the trust region cannot recover from."""
+
+
+@dataclass(frozen=True)
+class SQPReport:
+    """How the optimization went."""
+
+    converged: bool  # constraints within tolerance when it stopped
+    status: str  # why it stopped: converged (the model cannot improve), trust_region_collapsed, qp_failed,
+    #              max_iterations[_feasible], penalty_limit
+    iterations: int  # QP solves
+    accepted: int  # steps taken
+    penalty: float  # final μ
+    cost: float  # final objective (weighted f_cost + smoothing + α f_collision)
+    f_cost: float  # final Σ Δt ‖τ_static‖² [N²·m²·s]
+    collision_cost: float  # Σ max(0, d_safe - d) [m]
+    max_violation: float  # [m or rad]
+    time_s: float
+    osqp_iterations: int = 0  # ADMM iterations over all QPs
+    elastic_qps: int = 0  # QPs solved in trajopt's ℓ1 form (the hard form was infeasible)
+    history: tuple[tuple[float, ...], ...] = ()  # per QP: merit, model improvement, ratio, trust, ADMM iterations
+
+    def summary(self) -> str:
+        return (f"{self.status}: {self.iterations} QPs, {self.accepted} steps, cost {self.cost:.4g}, "
+                f"max violation {self.max_violation:.2e}, {self.time_s:.2f} s")
+
+
+@dataclass(frozen=True)
+class SQPResult:
+    Q: np.ndarray  # (T, nq) optimized waypoints
+    linearization: Linearization
+    report: SQPReport
+
+
+class _QP:
+    """One convexification as an OSQP problem; only the trust-region bounds change between solves.
+
+    ``elastic=False``: the linearized constraints are hard and only the hinges have slacks;
+    ``elastic=True``: trajopt's ℓ1 form, every constraint row with a slack of cost μ. Rows without
+    Jacobian entries (constraints of fixed waypoints) are constants of the merit and left out.
+    """
+
+    def __init__(self, lin: Linearization, penalty: float, lower: np.ndarray, upper: np.ndarray,
+                 params: SQPParams, elastic: bool, trust: float, **settings: object) -> None:
+        n = lin.R.shape[1]
+        keep_h = np.diff(lin.H.tocsr().indptr) > 0
+        # an inequality or hinge row with g + ‖G_row‖₁ · trust < 0 cannot be reached by any step in the
+        # box (the box only shrinks until the next convexification): leave it out (most velocity limits)
+        reach_g = np.asarray(abs(lin.G).sum(axis=1)).ravel() * trust
+        keep_g = (reach_g > 0) & (lin.g + reach_g >= 0)
+        keep_a = lin.a + np.asarray(abs(lin.A).sum(axis=1)).ravel() * trust >= 0
+        H, h, G, g = lin.H[keep_h], lin.h[keep_h], lin.G[keep_g], lin.g[keep_g]
+        A_hinge, a_hinge = lin.A[keep_a], lin.a[keep_a]
+        mh, mg, ma, mu = len(h), len(g), len(a_hinge), len(lin.u)
+        self.n, self.mh, self.mg, self.lower, self.upper, self.elastic = n, mh, mg, lower, upper, elastic
+        # slacks: hinges (cost α s), soft bounds (cost s²), and in elastic mode the constraints (cost μ s)
+        ns = ma + mu + (mh + mg if elastic else 0)
+        p = 2.0 * (lin.R.T @ lin.R) + params.proximal_weight * sp.eye(n)
+        ps = np.zeros(ns)
+        ps[ma:ma + mu] = 2.0
+        P = sp.block_diag([p, sp.diags(ps)], format="csc")
+        z = lambda rows, cols: sp.csr_matrix((rows, cols))  # noqa: E731
+        inf = np.inf
+        grad = 2.0 * (lin.R.T @ lin.r)
+        hinge = [sp.hstack([A_hinge, -sp.eye(ma), z(ma, ns - ma)]),
+                 sp.hstack([lin.U, z(mu, ma), -sp.eye(mu), z(mu, ns - ma - mu)])]
+        if elastic:
+            ih, ig = sp.eye(mh), sp.eye(mg)
+            q = np.concatenate([grad, np.full(ma, lin.alpha), np.zeros(mu), np.full(mh + mg, penalty)])
+            zc = z(mh, ma + mu)
+            blocks = hinge + [
+                sp.hstack([H, zc, -ih, z(mh, mg)]),
+                sp.hstack([H, zc, ih, z(mh, mg)]),
+                sp.hstack([G, z(mg, ma + mu), z(mg, mh), -ig]),
+            ]
+            lo = [np.full(ma + mu + mh, -inf), -h, np.full(mg, -inf)]
+            hi = [-a_hinge, -lin.u, -h, np.full(mh, inf), -g]
+        else:
+            q = np.concatenate([grad, np.full(ma, lin.alpha), np.zeros(mu)])
+            blocks = hinge + [sp.hstack([H, z(mh, ns)]), sp.hstack([G, z(mg, ns)])]
+            lo = [np.full(ma + mu, -inf), -h, np.full(mg, -inf)]
+            hi = [-a_hinge, -lin.u, -h, -g]
+        self.constraint_rows = slice(ma + mu, ma + mu + mh + mg)
+        A = sp.vstack(blocks + [sp.hstack([z(ns, n), sp.eye(ns)]), sp.hstack([sp.eye(n), z(n, ns)])], format="csc")
+        self.l_fixed = np.concatenate(lo + [np.zeros(ns)])
+        self.u_fixed = np.concatenate(hi + [np.full(ns, inf)])
+        self.solver = osqp.OSQP()
+        l, u = self._bounds(trust)
+        self.solver.setup(P, q, A, l, u, verbose=False, eps_abs=params.osqp_eps, eps_rel=params.osqp_eps,
+                          max_iter=params.osqp_max_iter, polishing=True, warm_starting=True, **settings)
+        self.iterations = 0
+
+    def _bounds(self, trust: float) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.maximum(self.lower, -trust)
+        hi = np.minimum(self.upper, trust)
+        return np.concatenate([self.l_fixed, lo]), np.concatenate([self.u_fixed, hi])
+
+    def solve(self, trust: float) -> tuple[np.ndarray | None, float]:
+        """The step (None when OSQP finds no solution) and the largest constraint multiplier."""
+        l, u = self._bounds(trust)
+        self.solver.update(l=l, u=u)
+        res = self.solver.solve(raise_error=False)
+        self.iterations += int(res.info.iter)
+        self.last_iterations = int(res.info.iter)
+        if res.info.status_val not in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE) \
+                or res.x is None or not np.all(np.isfinite(res.x[:self.n])):
+            return None, 0.0
+        mult = 0.0 if self.elastic else float(np.abs(res.y[self.constraint_rows]).max(initial=0.0))
+        return np.clip(res.x[:self.n], l[-self.n:], u[-self.n:]), mult
+
+
+def solve_sqp(problem: WholeBodyProblem, Q0: np.ndarray, params: SQPParams) -> SQPResult:
+    """Minimize the problem's ℓ1 merit from waypoints ``Q0``."""
+    t0 = time.perf_counter()
+    Q = np.array(Q0, dtype=float)
+    lin = problem.linearize(Q)
+    penalty, trust = params.initial_penalty, params.initial_trust
+    iterations = accepted = osqp_iterations = elastic_qps = 0
+    history = []
+    status = "max_iterations"
+    while True:  # penalty loop
+        lower, upper = problem.bounds(Q)
+        stop = None
+        while stop is None and iterations < params.max_iterations:  # convexify
+            qp = _QP(lin, penalty, lower, upper, params, False, trust)
+            while iterations < params.max_iterations:  # trust region
+                iterations += 1
+                delta, mult = qp.solve(trust)
+                if delta is None and not qp.elastic:  # linearized constraints infeasible in the box
+                    osqp_iterations += qp.iterations
+                    qp = _QP(lin, penalty, lower, upper, params, True, trust)
+                    elastic_qps += 1
+                    delta, mult = qp.solve(trust)
+                if delta is None:
+                    trust *= params.trust_shrink
+                    if trust < params.min_trust:
+                        stop = "qp_failed"
+                        break
+                    continue
+                # a hard step descends the ℓ1 merit only if μ exceeds its multipliers
+                penalty = max(penalty, params.multiplier_margin * mult)
+                merit = lin.merit(penalty)
+                approx = merit - lin.model_merit(delta, penalty)
+                if approx < params.min_model_improve or approx < params.min_model_improve_frac * abs(merit):
+                    stop = "converged"
+                    break
+                Q_new = problem.retract(Q, delta)
+                if params.second_order_correction:
+                    Q_new = problem.project(Q_new)
+                lin_new = problem.linearize(Q_new)
+                ratio = (merit - lin_new.merit(penalty)) / approx
+                history.append((merit, approx, ratio, trust, qp.last_iterations))
+                if ratio > params.improve_ratio:
+                    Q, lin = Q_new, lin_new
+                    accepted += 1
+                    trust = min(trust * params.trust_expand, params.max_trust)
+                    lower, upper = problem.bounds(Q)
+                    break
+                trust *= params.trust_shrink
+                if trust < params.min_trust:
+                    stop = "trust_region_collapsed"
+                    break
+            osqp_iterations += qp.iterations
+        if lin.violation() <= params.constraint_tolerance:
+            status = stop if stop is not None else "max_iterations_feasible"
+            break
+        if iterations >= params.max_iterations:
+            break
+        if penalty * params.penalty_scale > params.max_penalty:
+            status = "penalty_limit"
+            break
+        penalty *= params.penalty_scale
+        trust = max(trust, params.initial_trust)
+    report = SQPReport(lin.violation() <= params.constraint_tolerance, status, iterations, accepted, penalty,
+                       lin.cost, lin.f_cost, lin.collision_cost, lin.violation(), time.perf_counter() - t0,
+                       osqp_iterations, elastic_qps, tuple(history))
+    return SQPResult(Q, lin, report)

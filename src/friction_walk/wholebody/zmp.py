@@ -1,0 +1,216 @@
+"""Multibody ZMP and the FFT-based ZMP compensation of Hashimoto et al. (paper IV-C).
+
+The ZMP is where the contact wrench has no horizontal moment. The total contact wrench follows
+from the whole rigid-body dynamics: F = Σ m_i (c̈_i + g e_z), M_O = Σ m_i c_i × (c̈_i + g e_z) + L̇_i
+(L_i the angular momentum of body i about its COM), with link accelerations by central differences
+of the dense samples. ``rnea_zmp`` computes the same from Pinocchio's RNEA (tests compare them).
+
+Compensation: with e(t) = ZMP_ref − ZMP, the cart-table model Δx − (z_c/g) Δẍ = e is solved in the
+frequency domain, ΔX(ω) = E(ω) / (1 + (z_c/g) ω²); the waist moves horizontally by Δx (orientation
+kept, so its roll stays zero) and the legs follow by analytic IK with the feet where they were;
+repeat until max ‖e‖ is below the tolerance. The error is zero-padded for the FFT (no wrap-around),
+and the motion's own padding at both ends (rest) holds the anticipation and the settling of Δx.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.model.leg_ik import LegIK, LegIKError
+from friction_walk.model.robot import LEG_JOINTS, RobotModel
+from friction_walk.sim.physics import GRAVITY
+from friction_walk.wholebody.kinematics import BatchKinematics, batch_leg_ik, quaternion_matrices
+
+SIDES = ("l", "r")
+
+
+class StabilizationError(FrictionWalkError):
+    """The compensation asks for a waist motion the legs cannot follow."""
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Whole-body contact wrench at each sample (world frame, moment about the origin) and the ZMP."""
+
+    force: np.ndarray  # (N, 3) [N]
+    moment: np.ndarray  # (N, 3) [N·m]
+    zmp: np.ndarray  # (N, 2) [m] on the plane z = 0
+    com: np.ndarray  # (N, 3) [m]
+
+
+def _second_derivative(x: np.ndarray, dt: float) -> np.ndarray:
+    out = np.zeros_like(x)
+    out[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / (dt * dt)
+    out[0], out[-1] = out[1], out[-2]
+    return out
+
+
+def _first_derivative(x: np.ndarray, dt: float) -> np.ndarray:
+    return np.gradient(x, dt, axis=0)
+
+
+def zmp_from_wrench(force: np.ndarray, moment: np.ndarray, height: float = 0.0) -> np.ndarray:
+    """(N, 2) point on the plane z = ``height`` where the wrench's horizontal moment vanishes."""
+    fz = np.where(np.abs(force[:, 2]) > 1e-9, force[:, 2], 1e-9)
+    px = (height * force[:, 0] - moment[:, 1]) / fz
+    py = (height * force[:, 1] + moment[:, 0]) / fz
+    return np.stack([px, py], axis=1)
+
+
+@dataclass(frozen=True)
+class _Part:
+    """Σ over a set of bodies: m (acc + g e_z), m c × (acc + g e_z) + L̇, m c, m."""
+
+    force: np.ndarray
+    moment: np.ndarray
+    mc: np.ndarray
+    mass: float
+
+
+def _part(kin: BatchKinematics, poses: np.ndarray, dt: float, bodies: np.ndarray) -> _Part:
+    m = kin.mass[bodies]
+    sel = poses[:, bodies]
+    rot = sel[:, :, :3, :3]
+    c = (rot @ kin.lever[bodies][:, :, None])[..., 0] + sel[:, :, :3, 3]  # (N, B, 3) body COMs
+    acc = _second_derivative(c, dt)
+    acc[..., 2] += GRAVITY
+    force = np.tensordot(acc, m, axes=([1], [0]))
+    moment = np.tensordot(np.cross(c, acc), m, axes=([1], [0]))
+    w = np.zeros(c.shape)  # body-frame angular velocity: the skew part of R(t-dt)ᵀ R(t+dt) / (2 dt)
+    rel = rot[:-2].transpose(0, 1, 3, 2) @ rot[2:]
+    w[1:-1] = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
+                        rel[..., 1, 0] - rel[..., 0, 1]], axis=-1) / (4.0 * dt)
+    w[0], w[-1] = w[1], w[-2]
+    ang = (rot @ (kin.inertia[bodies] @ w[..., None]))[..., 0]  # angular momentum about each body's COM
+    moment += _first_derivative(ang.sum(axis=1), dt)
+    return _Part(force, moment, np.tensordot(c, m, axes=([1], [0])), float(m.sum()))
+
+
+def _dynamics(parts: list[_Part]) -> Dynamics:
+    force = sum(p.force for p in parts)
+    moment = sum(p.moment for p in parts)
+    com = sum(p.mc for p in parts) / sum(p.mass for p in parts)
+    return Dynamics(force, moment, zmp_from_wrench(force, moment), com)
+
+
+def multibody_dynamics(kin: BatchKinematics, poses: np.ndarray, dt: float) -> Dynamics:
+    """Contact wrench and ZMP of a uniformly sampled motion from its (N, njoints, 4, 4) joint poses."""
+    return _dynamics([_part(kin, poses, dt, np.arange(kin.njoints))])
+
+
+def _translated(part: _Part, shift: np.ndarray, dt: float) -> _Part:
+    """The same bodies, all moved by ``shift`` (N, 3) (rotations unchanged: L̇ is the same)."""
+    s_dd = _second_derivative(shift, dt)
+    force = part.force + part.mass * s_dd
+    moment = (part.moment + np.cross(shift, part.force) + np.cross(part.mc, s_dd)
+              + part.mass * np.cross(shift, s_dd))
+    return _Part(force, moment, part.mc + part.mass * shift, part.mass)
+
+
+def rnea_zmp(robot: RobotModel, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """ZMP (2,) by Pinocchio's RNEA: the base wrench of the floating base is the contact wrench."""
+    d = robot.model.createData()
+    tau = pin.rnea(robot.model, d, q, v, a)
+    pin.forwardKinematics(robot.model, d, q)  # RNEA works in local frames: oMi is not set by it
+    base = d.oMi[1]
+    f = pin.Force(tau[:3], tau[3:6])
+    world = base.act(f)  # expressed in the world frame, about the origin
+    return zmp_from_wrench(world.linear[None], world.angular[None])[0]
+
+
+def cart_table_correction(error: np.ndarray, z_c: float, dt: float) -> np.ndarray:
+    """Δx (N, k) solving Δx − (z_c/g) Δẍ = e for e (N, k) in the frequency domain.
+
+    The error is zero-padded to twice its length, so the solution is the (non-causal) convolution
+    with the cart-table kernel, decaying as exp(−|t|/√(z_c/g)) beyond the motion, rather than
+    wrapping around from its end to its start."""
+    n = len(error)
+    m = 2 * n
+    omega = 2.0 * np.pi * np.fft.rfftfreq(m, dt)
+    spectrum = np.fft.rfft(error, n=m, axis=0)
+    return np.fft.irfft(spectrum / (1.0 + (z_c / GRAVITY) * omega[:, None] ** 2), n=m, axis=0)[:n]
+
+
+@dataclass(frozen=True)
+class StabilizationResult:
+    Q: np.ndarray  # (N, nq) stabilized configurations
+    dynamics: Dynamics  # of the stabilized motion
+    zmp_reference: np.ndarray  # (N, 2)
+    waist_shift: np.ndarray  # (N, 2) [m] total horizontal correction
+    errors: tuple[float, ...]  # max ‖ZMP_ref − ZMP‖ [m] before each correction, and after the last
+    converged: bool
+
+
+class Stabilizer:
+    """FFT ZMP compensation of dense motions of one robot."""
+
+    def __init__(self, robot: RobotModel, ik: LegIK | None = None) -> None:
+        self.robot = robot
+        self.kin = BatchKinematics(robot)
+        self.ik = ik or LegIK(robot)
+        self.leg_q = {s: robot.leg_q_indices(s) for s in SIDES}
+        m = robot.model
+        self.leg_joints = np.array(sorted(m.getJointId(f"{s}_{j}") for s in SIDES for j in LEG_JOINTS))
+        self.upper_bodies = np.array([j for j in range(m.njoints) if j not in set(self.leg_joints)])
+        for j in self.upper_bodies:  # the upper body must not hang below a leg joint
+            if any(p in set(self.leg_joints) for p in m.supports[int(j)]):
+                raise StabilizationError(f"body {m.names[j]} is carried by a leg; waist shifts would move it")
+
+    def sole_poses(self, Q: np.ndarray) -> dict[str, np.ndarray]:
+        poses = self.kin.joint_poses(Q)
+        return {s: self.kin.frame_poses(poses, f"{s}_sole") for s in SIDES}
+
+    def with_waist(self, Q: np.ndarray, shift: np.ndarray, soles: dict[str, np.ndarray]) -> np.ndarray:
+        """``Q`` with the base moved horizontally by ``shift`` and the legs solved for ``soles``."""
+        out = np.array(Q)
+        out[:, :2] += shift
+        pelvis = np.zeros((len(Q), 4, 4))
+        pelvis[:, :3, :3] = quaternion_matrices(out[:, 3:7])
+        pelvis[:, :3, 3] = out[:, :3]
+        pelvis[:, 3, 3] = 1.0
+        for s in SIDES:
+            try:
+                out[:, self.leg_q[s]] = batch_leg_ik(self.ik.legs[s], pelvis, soles[s])
+            except LegIKError as exc:
+                raise StabilizationError(f"ZMP compensation moved the waist out of the legs' reach: {exc}") from exc
+        return out
+
+    def stabilize(self, Q: np.ndarray, soles: dict[str, np.ndarray], zmp_ref: np.ndarray, dt: float,
+                  tolerance: float, max_iterations: int, gain: float = 1.0) -> StabilizationResult:
+        """Shift the waist of the motion ``Q`` until its multibody ZMP follows ``zmp_ref``.
+
+        Only the legs change between iterations: the rest of the body translates rigidly with the
+        waist, so its part of the dynamics is updated in closed form and only the legs are redone."""
+        kin = self.kin
+        shift = np.zeros((len(Q), 2))
+        errors = []
+        current = self.with_waist(Q, shift, soles)
+        poses0 = kin.joint_poses(current)
+        upper = _part(kin, poses0, dt, self.upper_bodies)
+        legs = self.leg_joints
+
+        def dynamics(poses: np.ndarray, shift3: np.ndarray) -> Dynamics:
+            return _dynamics([_translated(upper, shift3, dt), _part(kin, poses, dt, legs)])
+
+        zeros = np.zeros((len(Q), 3))
+        dyn = dynamics(poses0, zeros)
+        z_c = float(dyn.com[:, 2].mean())
+        for _ in range(max_iterations):
+            e = zmp_ref - dyn.zmp
+            errors.append(float(np.linalg.norm(e, axis=1).max()))
+            if errors[-1] < tolerance:
+                break
+            shift = shift + gain * cart_table_correction(e, z_c, dt)
+            current = self.with_waist(Q, shift, soles)
+            shift3 = np.hstack([shift, np.zeros((len(Q), 1))])
+            poses = poses0.copy()
+            poses[:, 1, :3, 3] += shift3
+            poses = kin.joint_poses(current, list(legs), poses)
+            dyn = dynamics(poses, shift3)
+        else:
+            errors.append(float(np.linalg.norm(zmp_ref - dyn.zmp, axis=1).max()))
+        return StabilizationResult(current, dyn, zmp_ref, shift, tuple(errors), errors[-1] < tolerance)

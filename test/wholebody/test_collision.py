@@ -1,0 +1,95 @@
+"""Signed distances with coal: gradients match finite differences (discrete and swept), feet in
+contact are exempt from the floor, adjacent links are never paired."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from friction_walk.config import load_robot_config
+from friction_walk.model.posture import planar_pose, standing_configuration
+from friction_walk.scenario import Obstacle
+from friction_walk.wholebody.collision import CollisionModel
+from friction_walk.wholebody.params import CollisionParams
+
+EPS = 1e-6
+
+
+class _WithBox:
+    obstacles = (Obstacle((0.22, 0.1, 0.025), (0.05, 0.3, 0.05)),)
+
+
+@pytest.fixture(scope="module")
+def q_stand(leg_ik):
+    return standing_configuration(leg_ik, load_robot_config().standing)
+
+
+@pytest.fixture(scope="module")
+def model(robot, q_stand):
+    return CollisionModel.from_scenario(robot, _WithBox, CollisionParams(), q_stand)
+
+
+def _lifted(robot, leg_ik, q_stand, x, z, yaw, rng):
+    q = leg_ik.solve(robot.base_pose(q_stand), {"l": planar_pose(x, 0.1, yaw, z), "r": planar_pose(0, -0.1, 0)}, q_stand)
+    return pin.integrate(robot.model, q, rng.normal(0.0, 0.02, robot.nv))
+
+
+def _by_key(terms):
+    return {(t.link, t.other): t for t in terms}
+
+
+def test_discrete_gradients_match_finite_differences(robot, leg_ik, q_stand, model, rng):
+    q = _lifted(robot, leg_ik, q_stand, 0.15, 0.02, 0.1, rng)
+    terms = model.discrete(model.state(q), {"r_foot"}, 0.15)
+    kinds = {t.other for t in terms}
+    assert {"floor", "obstacle_0", "r_foot"} <= kinds | {t.link for t in terms}
+    for key, term in _by_key(terms).items():
+        def dist(x):
+            return _by_key(model.discrete(model.state(x), {"r_foot"}, 1.0, gradients=False))[key].distance
+        fd = np.array([(dist(pin.integrate(robot.model, q, e)) - dist(pin.integrate(robot.model, q, -e))) / (2 * EPS)
+                       for e in EPS * np.eye(robot.nv)])
+        np.testing.assert_allclose(term.gradients[0], fd, atol=1e-4, err_msg=str(key))
+
+
+def test_swept_gradients_match_finite_differences(robot, leg_ik, q_stand, model, rng):
+    qa = _lifted(robot, leg_ik, q_stand, 0.05, 0.03, 0.1, rng)
+    qb = _lifted(robot, leg_ik, q_stand, 0.30, 0.04, -0.1, rng)
+    terms = model.swept(model.state(qa), model.state(qb), {"r_foot"}, 0.15, (0, 1))
+    assert ("l_foot", "obstacle_0") in _by_key(terms)
+    for key, term in _by_key(terms).items():
+        def dist(a, b):
+            return _by_key(model.swept(model.state(a), model.state(b), {"r_foot"}, 1.0, gradients=False))[key].distance
+        for k, (q, other) in enumerate(((qa, qb), (qb, qa))):
+            def f(x):
+                return dist(x, other) if k == 0 else dist(other, x)
+            fd = np.array([(f(pin.integrate(robot.model, q, e)) - f(pin.integrate(robot.model, q, -e))) / (2 * EPS)
+                           for e in EPS * np.eye(robot.nv)])
+            np.testing.assert_allclose(term.gradients[k], fd, atol=1e-5, err_msg=f"{key} waypoint {k}")
+
+
+def test_swept_volume_sees_an_obstacle_the_waypoints_miss(robot, leg_ik, q_stand, model):
+    """Both waypoints clear the box; the hull between them goes through it."""
+    pelvis = robot.base_pose(q_stand)
+    pelvis[0, 3] = 0.2
+    qa, qb = (leg_ik.solve(pelvis, {"l": planar_pose(x, 0.1, 0, 0.03), "r": planar_pose(0.2, -0.1, 0)}, q_stand)
+              for x in (0.0, 0.40))
+    discrete = [t.distance for q in (qa, qb) for t in model.discrete(model.state(q), {"r_foot"}, 0.05)
+                if t.link == "l_foot" and t.other == "obstacle_0"]
+    assert all(d > 0.02 for d in discrete)
+    swept = _by_key(model.swept(model.state(qa), model.state(qb), {"r_foot"}, 0.05))
+    assert swept[("l_foot", "obstacle_0")].distance < 0
+
+
+def test_feet_in_contact_are_exempt_from_the_floor(model, q_stand):
+    state = model.state(q_stand)
+    floor = [t for t in model.discrete(state, {"l_foot", "r_foot"}, 0.02) if t.other == "floor"]
+    assert floor == []
+    floor = [t.link for t in model.discrete(state, {"r_foot"}, 0.02) if t.other == "floor"]
+    assert floor == ["l_foot"]
+
+
+def test_adjacent_links_are_never_paired(model):
+    names = {(model.names[i], model.names[k]) for i, k in model.pairs}
+    assert ("l_thigh", "l_shank") not in names and ("base_link", "l_thigh") not in names
+    assert ("l_foot", "r_foot") in names
