@@ -4,7 +4,7 @@ SHELL := /bin/bash
 .PHONY: help setup test pytest rostest demo bench fixtures clean
 
 help:
-	@echo "make demo   - set up if needed, then stand the robot in PyBullet and write out/demo/stand.png"
+	@echo "make demo   - set up if needed, then plan and walk lab_cloth in PyBullet: out/demo/result.json + pictures"
 	@echo "make test   - set up if needed, then run every test (pytest + rostest)"
 	@echo "make setup  - install Debian packages, the .venv and build the catkin workspace (idempotent)"
 	@echo "make bench  - print the benchmark figures"
@@ -24,7 +24,7 @@ rostest: setup
 	@tools/run_tests.sh rostest
 
 demo: setup
-	@launch_scripts/friction_walk stand --duration 5 --out out/demo
+	@launch_scripts/friction_walk run-scenario scenarios/lab_cloth.yaml --out out/demo
 
 bench: setup
 	@source launch_scripts/env.sh && .catkin_ws/devel/lib/friction_walk/bench_friction_mesh && \

@@ -17,8 +17,10 @@ stance:
   swing_height: 0.06       # [m] height of the swing foot's bounding box above the floor
   trunk_box: [0.30, 0.45, 1.20, 0.25]  # [m] length, width, height, bottom above the floor of the trunk/COM box
   obstacle_height: 0.03    # [m] cloud points this far above the floor count as obstacles
+  friction_margin: 0.015   # [m] the friction under a sole is the minimum quantile over the sole grown
+                           # by this: a slippery strip thinner than the cloud spacing still counts
 goal:
-  position_tolerance: 0.05 # [m] each sole within this of its goal
+  position_tolerance: 0.02 # [m] each sole within this of its goal (run-scenario judges 5 cm)
   yaw_tolerance: 0.18      # [rad] (about 10 degrees)
   start_radius: 0.25       # [m] the robot's own feet hide the ground under the start stance: its
                            # friction is the lowest quantile seen within this radius of each sole

@@ -18,7 +18,8 @@ lighting:
   direction: [0.6, 0.4, 1.0]  # towards the light, world frame
   shadow: true
 execution:
-  contact_normal_force: 20.0  # [N] a foot is "in contact" above this normal force (RCOF and slip)
+  contact_normal_force: 60.0  # [N] a foot is "in contact" above this normal force (RCOF and slip):
+                              # ~10 % of the weight, so touch-down transients do not count as RCOF
   fall_pelvis_height: 0.45    # [m] the robot has fallen when base_link drops below this
   fall_tilt: 0.8              # [rad] ... or when its tilt from upright exceeds this
   sample_rate: 200.0          # [Hz] report samples

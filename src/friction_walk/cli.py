@@ -160,6 +160,20 @@ def _cmd_bag_to_clouds(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run_scenario(args: argparse.Namespace) -> int:
+    """The whole pipeline on a scenario, executed in PyBullet: DIR/result.json and pictures."""
+    from friction_walk.run_scenario import run_scenario
+
+    result = run_scenario(args.scenario, args.out, args.perception, args.planner, args.model)
+    s = result.summary
+    if not s["plan_found"]:
+        print(f"{s['scenario']}: no plan: {s.get('reason', '')} -> {args.out}/result.json")
+        return 1
+    print(f"{s['scenario']}: {s['n_stances']} stances, walked {s['trajectory_duration_s']:.1f} s: reached_goal="
+          f"{s['reached_goal']} fell={s['fell']} max_slip={1000 * s['max_slip_m']:.1f} mm -> {args.out}/result.json")
+    return 0 if s["reached_goal"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     from friction_walk import __version__
     from friction_walk.paths import CONFIG_DIR, URDF_DIMENSIONS
@@ -178,6 +192,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/stand", help="output folder (default out/stand)")
     p.add_argument("--config", default=str(CONFIG_DIR / "robot.yaml"), help="robot/simulation config YAML")
     p.set_defaults(func=_cmd_stand)
+
+    from friction_walk.paths import DEFAULT_MODEL as _MODEL
+
+    p = sub.add_parser("run-scenario", help="the whole pipeline on a scenario, executed in PyBullet",
+                       description=_cmd_run_scenario.__doc__)
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    p.add_argument("--perception", default="ground-truth", choices=["ground-truth", "segnet"],
+                   help="ground-truth: the scenario's materials; segnet: the model on the head camera's view")
+    p.add_argument("--planner", default="friction", choices=["friction", "blind"], help="footstep planner")
+    p.add_argument("--model", default=str(_MODEL), help="SegNet checkpoint for --perception segnet")
+    p.set_defaults(func=_cmd_run_scenario)
 
     p = sub.add_parser("plan", help="plan footsteps for a scenario (plan.json and a picture)",
                        description=_cmd_plan.__doc__)

@@ -20,6 +20,7 @@ class StanceParams:
     swing_height: float = 0.06  # [m]
     trunk_box: tuple[float, float, float, float] = (0.30, 0.45, 1.20, 0.25)  # length, width, height, bottom [m]
     obstacle_height: float = 0.03  # [m]
+    friction_margin: float = 0.015  # [m] friction under a sole is read over the sole grown by this
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,8 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
                 reach=ReachRegion(tuple(map(float, s["step_x"])), tuple(map(float, s["step_y"])),
                                   tuple(map(float, s["step_yaw"]))),
                 foot_clearance=float(s["foot_clearance"]), swing_height=float(s["swing_height"]),
-                trunk_box=tuple(map(float, s["trunk_box"])), obstacle_height=float(s["obstacle_height"])),
+                trunk_box=tuple(map(float, s["trunk_box"])), obstacle_height=float(s["obstacle_height"]),
+                friction_margin=float(s.get("friction_margin", 0.015))),
             goal_position_tolerance=float(g["position_tolerance"]), goal_yaw_tolerance=float(g["yaw_tolerance"]),
             search=AraStarParams(initial_epsilon=float(a["initial_epsilon"]), epsilon_step=float(a["epsilon_step"]),
                                  time_budget=float(a["time_budget"])),

@@ -86,6 +86,10 @@ class StanceGraph:
             c = self.terrain.evaluate_foot(self.px[k], self.py[k], self.pyaw[k], length, width)
             ok = c.valid
             self._valid[k] = 1 if ok else 0
+            if ok and self.params.friction_margin > 0:  # friction over the sole grown by the margin
+                g = 2.0 * self.params.friction_margin
+                grown = self.terrain.evaluate_foot(self.px[k], self.py[k], self.pyaw[k], length + g, width + g)
+                c = grown if np.isfinite(grown.friction) and grown.friction < c.friction else c
             self._friction[k] = c.friction if np.isfinite(c.friction) else 0.0
             self._height[k] = c.height if np.isfinite(c.height) else 0.0
             if not ok:
