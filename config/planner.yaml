@@ -24,7 +24,7 @@ goal:
   yaw_tolerance: 0.18      # [rad] (about 10 degrees)
   start_radius: 0.25       # [m] the robot's own feet hide the ground under the start stance: its
                            # friction is the lowest quantile seen within this radius of each sole
-  start_margin: 0.20       # [m] ground the camera cannot see this close to the start soles is assumed
+  start_margin: 0.30       # [m] ground the camera cannot see this close to the start soles is assumed
                            # to be the soles' plane with the nearest seen point's friction
 search:
   initial_epsilon: 2.0     # ARA* initial inflation of the heuristic

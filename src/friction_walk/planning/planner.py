@@ -192,11 +192,11 @@ class FootstepPlanner:
         from scipy.sparse.csgraph import connected_components
         from scipy.spatial import cKDTree
 
-        pts, fr = self.terrain.points, self.terrain.friction
+        pts, fr = graph.terrain.points, graph.terrain.friction
         if len(pts) == 0:
             return "left"
         feet = [start.left, start.right, goal.left, goal.right]
-        nodes = np.vstack([self.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
+        nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
         tree = cKDTree(pts[:, :2])
         near = tree.query_ball_point(nodes, self.sole[1] / 2.0)
         usable = np.array([len(ix) > 0 and (min_friction is None or fr[ix].min() > min_friction) for ix in near])
