@@ -70,6 +70,17 @@ class FootstepPlan:
     def duration(self) -> float:
         return sum(s.timing[0] + s.timing[1] for s in self.stances)
 
+    def footsteps(self) -> list[tuple[str, FootPlacement]]:
+        """Each distinct sole placement of the plan once, in order: ('l' | 'r', placement)."""
+        seen, out = set(), []
+        for s in self.stances:
+            for side, f in s.contacts().items():
+                key = (side, round(f.x, 3), round(f.y, 3), round(f.yaw, 3))
+                if key not in seen:
+                    seen.add(key)
+                    out.append((side, f))
+        return out
+
     def to_json(self) -> dict:
         """The plan.json content of DESIGN.md section 6."""
         def foot(f: FootPlacement | None):

@@ -51,16 +51,10 @@ def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Sta
     if high.any():
         ax.scatter(c.xyz[high, 0], c.xyz[high, 1], s=1, c="tab:red", label="obstacles")
     cmap = plt.get_cmap("viridis")
-    seen = set()
-    for s in plan.stances:
-        for side, f in s.contacts().items():
-            key = (side, round(f.x, 3), round(f.y, 3), round(f.yaw, 3))
-            if key in seen:
-                continue
-            seen.add(key)
-            color = cmap(min(1.0, f.friction) if np.isfinite(f.friction) else 1.0)
-            _sole(ax, FootPose(f.x, f.y, f.yaw), sole, facecolor=color, edgecolor="tab:blue" if side == "l" else "tab:orange",
-                  alpha=0.85, linewidth=1.5)
+    for side, f in plan.footsteps():
+        color = cmap(min(1.0, f.friction) if np.isfinite(f.friction) else 1.0)
+        _sole(ax, FootPose(f.x, f.y, f.yaw), sole, facecolor=color, edgecolor="tab:blue" if side == "l" else "tab:orange",
+              alpha=0.85, linewidth=1.5)
     for stance, style in ((start, "--"), (goal, ":")):
         for foot in (stance.left, stance.right):
             _sole(ax, foot, sole, fill=False, edgecolor="tab:green", linestyle=style, linewidth=2)

@@ -29,7 +29,7 @@ from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle
 from friction_walk.ros.cloud_conversions import msg_to_cloud
-from friction_walk.ros.params import get_param
+from friction_walk.ros.params import get_param, run_node
 from friction_walk.scenario import FootPose, Stance
 from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse
 
@@ -62,22 +62,16 @@ def plan_to_msg(plan: FootstepPlan, frame_id: str) -> FootstepPlanMsg:
 
 def plan_markers(plan: FootstepPlan, frame_id: str, sole: tuple[float, float]) -> MarkerArray:
     out = MarkerArray(markers=[Marker(action=Marker.DELETEALL)])
-    seen = set()
-    for s in plan.stances:
-        for side, f in s.contacts().items():
-            key = (side, round(f.x, 3), round(f.y, 3), round(f.yaw, 3))
-            if key in seen:
-                continue
-            seen.add(key)
-            m = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns=f"{side}_soles", id=len(seen))
-            m.header.frame_id = frame_id
-            m.pose.orientation.w = 1.0
-            m.scale.x = 0.01
-            q = min(1.0, f.friction) if np.isfinite(f.friction) else 1.0
-            m.color = ColorRGBA(r=1.0 - q, g=q, b=0.2 if side == "l" else 0.8, a=1.0)
-            corners = FootPose(f.x, f.y, f.yaw).corners(sole)
-            m.points = [Point(x=float(c[0]), y=float(c[1]), z=f.z + 0.005) for c in [*corners, corners[0]]]
-            out.markers.append(m)
+    for i, (side, f) in enumerate(plan.footsteps()):
+        m = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns=f"{side}_soles", id=i + 1)
+        m.header.frame_id = frame_id
+        m.pose.orientation.w = 1.0
+        m.scale.x = 0.01
+        q = min(1.0, f.friction) if np.isfinite(f.friction) else 1.0
+        m.color = ColorRGBA(r=1.0 - q, g=q, b=0.2 if side == "l" else 0.8, a=1.0)
+        corners = FootPose(f.x, f.y, f.yaw).corners(sole)
+        m.points = [Point(x=float(c[0]), y=float(c[1]), z=f.z + 0.005) for c in [*corners, corners[0]]]
+        out.markers.append(m)
     return out
 
 
@@ -143,10 +137,4 @@ class FootstepPlannerNode:
 
 
 def main() -> None:
-    rospy.init_node("footstep_planner")
-    try:
-        FootstepPlannerNode()
-    except FrictionWalkError as exc:
-        rospy.logfatal("footstep_planner: %s", exc)
-        raise SystemExit(1) from None
-    rospy.spin()
+    run_node("footstep_planner", FootstepPlannerNode)

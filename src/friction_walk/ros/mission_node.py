@@ -17,9 +17,8 @@ import rospy
 import tf2_ros
 from std_msgs.msg import String
 
-from friction_walk.errors import FrictionWalkError
 from friction_walk.msg import FootstepStance
-from friction_walk.ros.params import ParameterError, get_param
+from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.srv import PlanFootsteps
 
@@ -104,10 +103,4 @@ class MissionNode:
 
 
 def main() -> None:
-    rospy.init_node("mission")
-    try:
-        node = MissionNode()
-    except FrictionWalkError as exc:
-        rospy.logfatal("mission: %s", exc)
-        raise SystemExit(1) from None
-    node.spin()
+    run_node("mission", MissionNode, lambda node: node.spin())

@@ -27,3 +27,19 @@ def get_param(name: str, default: T, check: Callable[[T], bool] | None = None, w
         msg = f"parameter {rospy.resolve_name(name)} = {raw!r} must be {what}"
         raise ParameterError(msg)
     return value
+
+
+def run_node(name: str, make: Callable[[], object], spin: Callable[[object], None] | None = None) -> None:
+    """Init the node ``name``, construct it with ``make()``, then spin (``spin(node)`` if given,
+    else ``rospy.spin()``). A start-up problem of ours (a bad parameter, a missing model, a bad
+    scenario) ends the node with one fatal line and exit code 1, not a traceback."""
+    rospy.init_node(name)
+    try:
+        node = make()
+    except FrictionWalkError as exc:
+        rospy.logfatal("%s: %s", name, exc)
+        raise SystemExit(1) from None
+    if spin is not None:
+        spin(node)
+    else:
+        rospy.spin()

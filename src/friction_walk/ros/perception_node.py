@@ -24,7 +24,7 @@ from friction_walk.paths import DEFAULT_MODEL
 from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.ros.conversions import MessageError, camera_model_from_info, depth_to_meters, image_to_msg, msg_to_image
-from friction_walk.ros.params import get_param
+from friction_walk.ros.params import get_param, run_node
 
 BUFF = 2 ** 24
 
@@ -145,10 +145,4 @@ class PerceptionNode:
 
 
 def main() -> None:
-    rospy.init_node("perception")
-    try:
-        PerceptionNode()
-    except FrictionWalkError as exc:
-        rospy.logfatal("perception: %s", exc)
-        raise SystemExit(1) from None
-    rospy.spin()
+    run_node("perception", PerceptionNode)

@@ -29,7 +29,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from friction_walk.errors import FrictionWalkError
 from friction_walk.msg import ExecutionReport as ExecutionReportMsg
 from friction_walk.ros.conversions import camera_info_msg, image_to_msg, robot_transforms, trajectory_from_msg
-from friction_walk.ros.params import ParameterError, get_param
+from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import load_scenario
 from friction_walk.sim.execution import Executor, ExecutionReport
 from friction_walk.sim.render_worker import RenderWorker, RenderWorkerError, StereoFrame
@@ -175,10 +175,4 @@ class SimNode:
 
 
 def main() -> None:
-    rospy.init_node("friction_walk_sim")
-    try:
-        node = SimNode()
-    except FrictionWalkError as exc:
-        rospy.logfatal("sim: %s", exc)
-        raise SystemExit(1) from None
-    node.spin()
+    run_node("friction_walk_sim", SimNode, lambda node: node.spin())

@@ -10,11 +10,10 @@ import rospy
 from sensor_msgs.msg import JointState
 
 from friction_walk.config import load_robot_config
-from friction_walk.errors import FrictionWalkError
 from friction_walk.model.leg_ik import LegIK
 from friction_walk.model.posture import standing_configuration
 from friction_walk.model.robot import RobotModel
-from friction_walk.ros.params import ParameterError, get_param
+from friction_walk.ros.params import ParameterError, get_param, run_node
 
 
 class StandingStateNode:
@@ -41,10 +40,4 @@ class StandingStateNode:
 
 
 def main() -> None:
-    rospy.init_node("standing_state")
-    try:
-        StandingStateNode()
-    except FrictionWalkError as exc:
-        rospy.logfatal("standing_state: %s", exc)
-        raise SystemExit(1) from None
-    rospy.spin()
+    run_node("standing_state", StandingStateNode)

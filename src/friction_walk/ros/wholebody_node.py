@@ -19,7 +19,7 @@ from friction_walk.errors import FrictionWalkError
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.ros.conversions import trajectory_to_msg
-from friction_walk.ros.params import get_param
+from friction_walk.ros.params import get_param, run_node
 from friction_walk.scenario import load_scenario
 
 
@@ -81,10 +81,4 @@ class WholeBodyNode:
 
 
 def main() -> None:
-    rospy.init_node("wholebody_planner")
-    try:
-        WholeBodyNode()
-    except FrictionWalkError as exc:
-        rospy.logfatal("wholebody: %s", exc)
-        raise SystemExit(1) from None
-    rospy.spin()
+    run_node("wholebody_planner", WholeBodyNode)
