@@ -242,6 +242,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-frames", type=int, default=None, help="process at most this many frames")
     p.set_defaults(func=_cmd_bag_to_clouds)
 
+    from friction_walk.perception.commands import register as register_perception
+
+    register_perception(sub)  # make-dataset, train, evaluate, segment
+
     p = sub.add_parser("generate-urdf", help="regenerate the robot URDF from its documented dimensions",
                        description=_cmd_generate_urdf.__doc__)
     p.add_argument("--dimensions", default=str(URDF_DIMENSIONS), help="dimensions YAML")

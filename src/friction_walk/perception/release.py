@@ -1,0 +1,125 @@
+"""The shipped model's evaluation record, models/segnet_default_eval.json, and the check that it
+belongs to the committed model file.
+
+The record holds the model file's sha256, its metrics on the full held-out test split, its
+calibration on lab scenes, and the metrics on a small *CI subset*: a few test-split images that
+``make_ci_subset`` renders deterministically in seconds, so a test can recompute them and compare
+(test/perception/test_shipped_model.py). Write the record with::
+
+    python -m friction_walk.perception.release --model models/segnet_default.pt \\
+        --test-data data/synthetic_test --out models/segnet_default_eval.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.paths import DEFAULT_MODEL
+
+#: The issue's bar on the held-out synthetic test split.
+BAR = {"pixel_accuracy": 0.90, "mean_class_accuracy": 0.80}
+#: The chance-constraint level the calibration must meet.
+ETA = 0.95
+#: How lab calibration scenes are drawn (test-split textures; a seed no test dataset uses).
+CALIBRATION = {"scenes": 4, "views": 3, "seed": 1000}
+
+
+@dataclass(frozen=True)
+class CiSubset:
+    """A fixed slice of the test split: ``count`` images, ``views_per_scene`` per scene, so that
+    few images still cover many scenes (materials)."""
+
+    split: str = "test"
+    seed: int = 500  # no full test split uses this seed
+    count: int = 16
+    views_per_scene: int = 2
+
+
+CI_SUBSET = CiSubset()
+
+
+def make_ci_subset(out: Path | str, width: int, height: int, subset: CiSubset = CI_SUBSET) -> Path:
+    """Render the CI subset at (width, height) into the new folder ``out``."""
+    from friction_walk.perception.synthetic import GeneratorConfig, make_dataset
+
+    config = GeneratorConfig(width=width, height=height, views_per_scene=subset.views_per_scene)
+    make_dataset(out, subset.count, subset.split, subset.seed, config, progress=False)
+    return Path(out)
+
+
+def summary(metrics) -> dict:
+    """The figures compared between the record and a recomputation."""
+    return {"pixel_accuracy": metrics.pixel_accuracy, "mean_class_accuracy": metrics.mean_class_accuracy,
+            "mean_iou": metrics.mean_iou, "n_pixels": metrics.n_pixels}
+
+
+def calibration_record(model_path: Path | str) -> dict:
+    from friction_walk.perception.calibration import calibrate, render_lab_frames
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+
+    perception = FrictionPerception(model_path, PerceptionParams(eta=ETA))
+    frames = render_lab_frames(perception, CALIBRATION["scenes"], CALIBRATION["views"], CALIBRATION["seed"])
+    return {**CALIBRATION, "eta": ETA, **calibrate(frames).to_dict()}
+
+
+def write_record(model_path: Path | str, test_data: Path | str, out: Path | str, work: Path | str) -> dict:
+    """Evaluate ``model_path`` on the test split folder, the CI subset and lab calibration scenes,
+    and write the JSON record ``out``."""
+    from friction_walk.perception.commands import evaluate_model, file_sha256
+    from friction_walk.perception.synthetic import read_manifest
+
+    t0 = time.perf_counter()
+    metrics, _, meta, ds = evaluate_model(model_path, test_data, progress=True)
+    full_seconds = time.perf_counter() - t0
+    manifest = read_manifest(test_data)
+    w, h = meta.input_size[1], meta.input_size[0]
+    ci_dir = make_ci_subset(Path(work) / "ci_subset", w, h)
+    ci_metrics, *_ = evaluate_model(model_path, ci_dir)
+    record = {
+        "model": Path(model_path).name,
+        "model_sha256": file_sha256(model_path),
+        "model_bytes": Path(model_path).stat().st_size,
+        "input_size": [w, h],
+        "bar": BAR,
+        "test_split": {"data": str(test_data), "split": manifest.get("split"), "seed": manifest.get("seed"),
+                       "n_images": len(ds), "seconds": round(full_seconds, 1)},
+        **metrics.to_dict(),
+        "ci_subset": {"split": CI_SUBSET.split, "seed": CI_SUBSET.seed, "count": CI_SUBSET.count,
+                      "views_per_scene": CI_SUBSET.views_per_scene, "size": [w, h], **summary(ci_metrics)},
+        "calibration": calibration_record(model_path),
+        "training": meta.training,
+    }
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    return record
+
+
+def main(argv: list[str] | None = None) -> int:
+    import tempfile
+
+    p = argparse.ArgumentParser(prog="python -m friction_walk.perception.release", description=write_record.__doc__)
+    p.add_argument("--model", default=str(DEFAULT_MODEL))
+    p.add_argument("--test-data", required=True, help="the held-out test split folder (make-dataset --split test)")
+    p.add_argument("--out", default=str(DEFAULT_MODEL.with_name(DEFAULT_MODEL.stem + "_eval.json")))
+    args = p.parse_args(argv)
+    try:
+        with tempfile.TemporaryDirectory() as work:
+            r = write_record(args.model, args.test_data, args.out, work)
+    except FrictionWalkError as exc:
+        print(f"release: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{args.out}: test global {r['pixel_accuracy']:.4f}, class-average {r['mean_class_accuracy']:.4f}, mIoU "
+          f"{r['mean_iou']:.4f}; CI subset {r['ci_subset']['pixel_accuracy']:.4f} / "
+          f"{r['ci_subset']['mean_class_accuracy']:.4f}; calibration {r['calibration']['fraction_below_true']:.4f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

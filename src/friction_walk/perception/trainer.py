@@ -1,0 +1,247 @@
+"""Resumable SegNet training: the loop of ``training.train_segnet`` plus periodic checkpoints that
+hold everything needed to continue bit-for-bit (weights, optimizer momentum, iteration, the batch
+order still to come, numpy and torch RNG states), a learning-rate schedule and flip augmentation.
+
+``training.train_segnet`` keeps its optimizer inside one call, so it cannot be resumed from the
+outside; this module re-uses its pieces (TrainConfig, the dataset check, median frequency weights)
+and owns the loop instead of editing it.
+
+A checkpoint is a valid SegNet model file (``segnet.load_checkpoint`` reads it) with one more key,
+``train_state``, made of tensors and plain values only, so ``torch.load(weights_only=True)``
+reads it: resuming never unpickles code.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from friction_walk.materials import NO_LABEL
+from friction_walk.perception.segnet import SegNet, images_to_tensor, save_checkpoint
+from friction_walk.perception.training import (TrainConfig, TrainHistory, TrainingError, check_dataset,
+                                               median_frequency_weights)
+
+TRAIN_STATE_VERSION = 1
+SCHEDULES = ("constant", "poly")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What the paper's TrainConfig does not cover: schedule, augmentation, checkpoints."""
+
+    schedule: str = "constant"  # "constant" (the paper) or "poly": lr (1 - t/T)^0.9 (DeepLab, SegNet ports)
+    warmup: int = 0  # iterations of linear warm-up from lr/10 (stabilizes lr 0.1 at the start)
+    flip: bool = True  # random horizontal flips (a mirrored floor is still the same material)
+    bf16: bool = False  # bfloat16 autocast + channels_last: ~3x faster on CPUs with AMX; weights stay fp32
+    checkpoint: Path | None = None  # periodic training checkpoint (written atomically)
+    checkpoint_every: int = 500  # iterations
+    class_names: tuple[str, ...] = ()
+    input_size: tuple[int, int] = (0, 0)  # (H, W) recorded in the checkpoint
+    metadata: dict = field(default_factory=dict)  # plain values stored with the model (dataset, command)
+
+    def __post_init__(self) -> None:
+        if self.schedule not in SCHEDULES:
+            raise TrainingError(f"schedule must be one of {', '.join(SCHEDULES)}, got {self.schedule!r}")
+        if self.warmup < 0 or self.checkpoint_every < 1:
+            raise TrainingError("warmup must be >= 0 and checkpoint_every >= 1")
+
+
+def learning_rate(config: TrainConfig, run: RunConfig, iteration: int) -> float:
+    """The rate used at ``iteration`` (0-based) of ``config.iterations``."""
+    lr = config.lr
+    if run.schedule == "poly":
+        lr *= (1.0 - iteration / config.iterations) ** 0.9
+    if iteration < run.warmup:
+        lr *= 0.1 + 0.9 * iteration / run.warmup
+    return lr
+
+
+def _optimizer(model: SegNet, config: TrainConfig) -> torch.optim.Optimizer:
+    if config.optimizer == "sgd":
+        return torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
+                               weight_decay=config.weight_decay)
+    return torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+
+
+@dataclass
+class _State:
+    iteration: int
+    order: np.ndarray  # sample indices still to come in this epoch
+    rng: np.random.Generator
+    history: TrainHistory
+
+
+def _fingerprint(images: np.ndarray, labels: np.ndarray, weights: np.ndarray) -> dict:
+    """Plain values identifying the training data, so a resume on other data is refused."""
+    return {"n": int(images.shape[0]), "shape": list(images.shape[1:3]),
+            "label_sum": int(labels.astype(np.int64).sum()), "class_weights": [float(w) for w in weights]}
+
+
+def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer, state: _State, config: TrainConfig,
+                          run: RunConfig, fingerprint: dict) -> Path:
+    """A model file (fp32) that also holds the training state."""
+    path = Path(path)
+    meta_training = {**run.metadata, "iterations_done": state.iteration, "checkpoint": True}
+    save_checkpoint(path, model, run.class_names, run.input_size, meta_training, half=False)
+    blob = torch.load(path, map_location="cpu", weights_only=True)
+    blob["train_state"] = {
+        "version": TRAIN_STATE_VERSION,
+        "iteration": state.iteration,
+        "order": torch.from_numpy(state.order.astype(np.int64)),
+        "numpy_rng": json.dumps(state.rng.bit_generator.state),  # 128-bit ints: kept as JSON text
+        "torch_rng": torch.get_rng_state(),
+        "optimizer": opt.state_dict(),
+        "config": json.dumps(asdict(config)),
+        "run": json.dumps({"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16}),
+        "fingerprint": json.dumps(fingerprint),
+        "history": {"losses": torch.tensor(state.history.losses, dtype=torch.float64),
+                    "accuracies": torch.tensor(state.history.accuracies, dtype=torch.float64),
+                    "seconds": float(state.history.seconds)},
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(blob, tmp)
+    tmp.replace(path)
+    return path
+
+
+def load_train_state(path: Path | str) -> dict:
+    """The ``train_state`` of a checkpoint (safe loading); TrainingError if it has none."""
+    path = Path(path)
+    if not path.is_file():
+        raise TrainingError(f"resume checkpoint {path} does not exist")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # corrupt file or one holding Python objects
+        raise TrainingError(f"{path} is not a loadable training checkpoint ({type(exc).__name__})") from exc
+    ts = blob.get("train_state") if isinstance(blob, dict) else None
+    if not isinstance(ts, dict) or ts.get("version") != TRAIN_STATE_VERSION:
+        raise TrainingError(f"{path} holds no training state (a shipped model cannot be resumed; resume from the "
+                            f"--checkpoint file a training run writes)")
+    ts["state_dict"] = blob["state_dict"]
+    return ts
+
+
+def _restore(path: Path, model: SegNet, opt: torch.optim.Optimizer, config: TrainConfig, run: RunConfig,
+             fingerprint: dict) -> _State:
+    ts = load_train_state(path)
+    saved_cfg = json.loads(ts["config"])
+    for key in ("batch_size", "optimizer", "lr", "momentum", "weight_decay", "class_balancing", "seed"):
+        if saved_cfg[key] != getattr(config, key):
+            raise TrainingError(f"{path} was trained with {key} = {saved_cfg[key]!r}, now {getattr(config, key)!r}; "
+                                f"resume with the same options")
+    saved_run = json.loads(ts["run"])
+    for key in ("schedule", "warmup", "flip", "bf16"):
+        if saved_run.get(key, False) != getattr(run, key):
+            raise TrainingError(f"{path} was trained with {key} = {saved_run[key]!r}, now {getattr(run, key)!r}")
+    if json.loads(ts["fingerprint"]) != fingerprint:
+        raise TrainingError(f"{path} was trained on other data (size, labels or class weights differ); resume on "
+                            f"the same dataset")
+    if ts["iteration"] > config.iterations:
+        raise TrainingError(f"{path} has already done {ts['iteration']} iterations, more than --iterations "
+                            f"{config.iterations}")
+    model.load_state_dict(ts["state_dict"])
+    opt.load_state_dict(ts["optimizer"])
+    rng = np.random.default_rng()
+    rng.bit_generator.state = json.loads(ts["numpy_rng"])
+    torch.set_rng_state(ts["torch_rng"])
+    hist = ts["history"]
+    history = TrainHistory(losses=hist["losses"].tolist(), accuracies=hist["accuracies"].tolist(),
+                           seconds=float(hist["seconds"]))
+    return _State(int(ts["iteration"]), ts["order"].numpy().astype(np.int64), rng, history)
+
+
+def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, config: TrainConfig = TrainConfig(),
+                    run: RunConfig = RunConfig(), resume: Path | str | None = None,
+                    on_checkpoint: Callable[[int, SegNet], dict | None] | None = None) -> TrainHistory:
+    """Train ``model`` in place; with ``run.checkpoint`` write a checkpoint every
+    ``run.checkpoint_every`` iterations and at the end. ``resume``: continue a checkpoint's run up
+    to ``config.iterations`` (same data and options), giving the same weights as an uninterrupted
+    run. ``on_checkpoint(iteration, model)`` may return plain values to show (e.g. val accuracy)."""
+    n_classes = model.config.n_classes
+    check_dataset(images, labels, n_classes)
+    device = torch.device(config.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise TrainingError("--device cuda asked for, but torch sees no CUDA device; use --device cpu")
+    weights = (median_frequency_weights(labels, n_classes) if config.class_balancing else np.ones(n_classes))
+    fingerprint = _fingerprint(images, labels, weights)
+    memory_format = torch.channels_last if run.bf16 else torch.contiguous_format
+    model.to(device, memory_format=memory_format).train()
+    opt = _optimizer(model, config)
+    if resume is not None:
+        state = _restore(Path(resume), model, opt, config, run, fingerprint)
+        model.to(device, memory_format=memory_format).train()
+    else:
+        torch.manual_seed(config.seed)
+        state = _State(0, np.empty(0, np.int64), np.random.default_rng(config.seed), TrainHistory())
+    state.history.class_weights = weights.tolist()
+    state.history.config = asdict(config)
+    w_t = torch.tensor(weights, dtype=torch.float32, device=device)
+    t0 = time.perf_counter() - state.history.seconds
+    bar = tqdm(total=config.iterations, initial=state.iteration, desc="train", disable=not config.progress,
+               dynamic_ncols=True)
+    while state.iteration < config.iterations:
+        if state.order.size < config.batch_size:
+            state.order = np.concatenate([state.order, state.rng.permutation(images.shape[0])])
+        batch, state.order = state.order[:config.batch_size], state.order[config.batch_size:]
+        flips = state.rng.random(batch.size) < 0.5 if run.flip else np.zeros(batch.size, bool)
+        xb, yb = images[batch], labels[batch]
+        if flips.any():
+            xb, yb = xb.copy(), yb.copy()
+            xb[flips], yb[flips] = xb[flips][:, :, ::-1], yb[flips][:, :, ::-1]
+        lr = learning_rate(config, run, state.iteration)
+        for group in opt.param_groups:
+            group["lr"] = lr
+        x = images_to_tensor(xb, device).contiguous(memory_format=memory_format)
+        y = torch.from_numpy(yb.astype(np.int64)).to(device)
+        with torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=run.bf16):
+            logits = model(x)
+        logits = logits.float()
+        loss = F.cross_entropy(logits, y, weight=w_t, ignore_index=NO_LABEL)
+        if not torch.isfinite(loss):
+            raise TrainingError(f"the loss diverged ({loss.item()}) at iteration {state.iteration}; lower the "
+                                f"learning rate (now {lr:g}) or add --warmup")
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        with torch.no_grad():
+            valid = y != NO_LABEL
+            acc = (logits.argmax(1)[valid] == y[valid]).float().mean().item() if valid.any() else float("nan")
+        state.history.losses.append(float(loss.item()))
+        state.history.accuracies.append(acc)
+        state.iteration += 1
+        k = min(50, len(state.history.losses))
+        bar.set_postfix(loss=f"{np.mean(state.history.losses[-k:]):.3f}",
+                        acc=f"{np.nanmean(state.history.accuracies[-k:]):.3f}", lr=f"{lr:.3g}")
+        bar.update(1)
+        done = state.iteration == config.iterations
+        if run.checkpoint is not None and (state.iteration % run.checkpoint_every == 0 or done):
+            state.history.seconds = time.perf_counter() - t0
+            save_train_checkpoint(run.checkpoint, model, opt, state, config, run, fingerprint)
+        if on_checkpoint is not None and (state.iteration % run.checkpoint_every == 0 or done):
+            shown = on_checkpoint(state.iteration, model) or {}
+            if shown and config.progress:
+                bar.write(f"iteration {state.iteration}: " + ", ".join(
+                    f"{k} {v:.4f}" if isinstance(v, float) else f"{k} {v}" for k, v in shown.items()))
+            model.train()
+    bar.close()
+    state.history.seconds = time.perf_counter() - t0
+    model.to(memory_format=torch.contiguous_format).eval()
+    return state.history
+
+
+def plain_history(history: TrainHistory, every: int = 50) -> dict:
+    """A short JSON-friendly summary: mean loss and accuracy per block of ``every`` iterations."""
+    n = history.iterations
+    blocks = [(i, min(n, i + every)) for i in range(0, n, every)]
+    return {"iterations": n, "seconds": round(history.seconds, 1),
+            "loss": [round(float(np.mean(history.losses[a:b])), 4) for a, b in blocks],
+            "accuracy": [round(float(np.nanmean(history.accuracies[a:b])), 4) for a, b in blocks],
+            "every": every}
