@@ -9,6 +9,7 @@ goal at all, or the time budget ran out.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import replace
@@ -217,8 +218,7 @@ class FootstepPlanner:
         if self.blind:
             return ("no sequence of steps connects start and goal (obstacles, gaps or the edge of the map "
                     "are in the way)")
-        blind = FootstepPlanner.__new__(FootstepPlanner)  # same terrain and constants, friction ignored
-        blind.__dict__.update(self.__dict__)
+        blind = copy.copy(self)  # same terrain and constants, friction ignored
         blind.blind = True
         plan = blind.plan(start, goal, replace(search, initial_epsilon=max(search.initial_epsilon, 3.0)))
         if plan.plan_found:
