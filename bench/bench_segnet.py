@@ -13,24 +13,17 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 import numpy as np
 import torch
 
-from friction_walk.benchmarking import machine_info
+from friction_walk.benchmarking import machine_info, timed_runs
 from friction_walk.perception.segnet import build_segnet, count_parameters, padded_size, predict_probabilities
 
 
 def timings(fn, repeats: int, warmup: int = 2) -> tuple[float, float]:
     """(median, min) wall time [s]; the min shows what contention from other processes costs."""
-    for _ in range(warmup):
-        fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
+    ts = timed_runs(fn, repeats, warmup)
     return float(np.median(ts)), min(ts)
 
 

@@ -20,8 +20,8 @@ def machine_info() -> str:
     return f"{cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()} {platform.release()}"
 
 
-def median_seconds(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> float:
-    """Median wall time [s] of ``fn()`` over ``repeats`` runs after ``warmup`` untimed runs."""
+def timed_runs(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> list[float]:
+    """Wall times [s] of ``repeats`` runs of ``fn()`` after ``warmup`` untimed runs."""
     for _ in range(warmup):
         fn()
     times = []
@@ -29,4 +29,9 @@ def median_seconds(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) 
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return times
+
+
+def median_seconds(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> float:
+    """Median wall time [s] of ``fn()`` over ``repeats`` runs after ``warmup`` untimed runs."""
+    return statistics.median(timed_runs(fn, repeats, warmup))
