@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""rostest: the perception node under faults — malformed messages, a burst faster than it can
+process (it keeps up with the newest frame, latency stays bounded), and a restart mid-run."""
+
+import subprocess
+import sys
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+from sensor_msgs.msg import CameraInfo, Image
+
+from friction_walk.ros.conversions import camera_info_msg, image_to_msg
+from friction_walk.sim.camera import CameraModel
+
+CAM = CameraModel.from_fov(320, 240, 80.0)
+
+
+class PerceptionFaultsTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_perception_faults", anonymous=True)
+        cls.out = []
+        rospy.Subscriber("/friction/quantile_image", Image, lambda m: cls.out.append((time.time(), m.header.stamp.to_sec())),
+                         queue_size=100)
+        cls.img = rospy.Publisher("/multisense/left/image_rect_color", Image, queue_size=100)
+        cls.depth = rospy.Publisher("/multisense/depth", Image, queue_size=100)
+        cls.info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=10, latch=True)
+        deadline = time.time() + 90
+        while cls.img.get_num_connections() == 0 and time.time() < deadline:
+            time.sleep(0.2)
+        rng = np.random.default_rng(0)
+        cls.rgb = rng.integers(0, 255, (240, 320, 3), dtype=np.uint8)
+        cls.z = np.full((240, 320), 1.5, np.float32)
+        cls.sent = {}
+
+    def send(self, t):
+        stamp = rospy.Time.from_sec(t)
+        self.info.publish(camera_info_msg(CAM, stamp, "cam"))
+        self.depth.publish(image_to_msg(self.z, "32FC1", stamp, "cam"))
+        self.img.publish(image_to_msg(self.rgb, "rgb8", stamp, "cam"))
+        self.sent[round(t, 6)] = time.time()
+
+    def wait_output(self, stamp, timeout):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if any(abs(s - stamp) < 1e-6 for _, s in self.out):
+                return True
+            time.sleep(0.05)
+        return False
+
+    def test_1_malformed_then_a_burst(self):
+        bad = image_to_msg(np.zeros((4, 4), np.uint16), "mono16", rospy.Time.from_sec(0.5), "cam")
+        self.img.publish(bad)
+        self.depth.publish(image_to_msg(np.full((240, 320), np.nan, np.float32), "32FC1", rospy.Time.from_sec(0.6), "cam"))
+        self.img.publish(image_to_msg(self.rgb, "rgb8", rospy.Time.from_sec(0.6), "cam"))  # all-NaN depth
+        self.send(1.0)
+        self.assertTrue(self.wait_output(1.0, 60), "no output after malformed input")
+        burst = [2.0 + 0.033 * k for k in range(30)]  # 30 Hz, faster than the node on this CPU
+        for t in burst:
+            self.send(t)
+            time.sleep(0.033)
+        self.assertTrue(self.wait_output(burst[-1], 20),
+                        f"the newest frame of the burst was not processed; got {[s for _, s in self.out]}")
+        done = [s for _, s in self.out if s >= burst[0]]
+        self.assertLess(len(done), len(burst), "the node did not drop frames under load")
+        latency = [w - self.sent[round(s, 6)] for w, s in self.out if round(s, 6) in self.sent and s >= burst[0]]
+        self.assertLess(max(latency), 3.0, f"latency grew to {max(latency):.1f} s")
+
+    def test_2_restarted_node_resumes(self):
+        subprocess.run(["rosnode", "kill", "/perception"], check=True, capture_output=True, timeout=30)
+        time.sleep(2.0)
+        deadline = time.time() + 90
+        t = 100.0
+        while time.time() < deadline:
+            self.send(t)
+            if self.wait_output(t, 2.0):
+                break
+            t += 1.0
+        else:
+            self.fail("the respawned node never produced output")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("friction_walk", "perception_faults", PerceptionFaultsTest, sys.argv)

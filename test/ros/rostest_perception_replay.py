@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+"""rostest: a replayed lab bag goes through perception and the mesh node. Every frame yields the
+four perception outputs and a mesh, with the image's size and frame; malformed images, depth and
+camera_info sent before the bag plays do not stop the node. (How well the materials are recognized
+is the shipped model's own test: test/perception/.)"""
+
+import sys
+import threading
+import time
+import unittest
+
+import numpy as np
+import rosbag
+import rospy
+import rostest
+from pcl_msgs.msg import PolygonMesh
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+
+from friction_walk.ros.cloud_conversions import msg_to_cloud
+from friction_walk.ros.conversions import image_to_msg, msg_to_image
+
+OUTPUTS = {"/friction/material_labels": Image, "/friction/material_image": Image,
+           "/friction/quantile_image": Image, "/friction/cloud": PointCloud2, "/friction/mesh": PolygonMesh}
+
+
+class PerceptionReplayTest(unittest.TestCase):
+    def test_every_frame_is_processed(self):
+        rospy.init_node("test_perception_replay", anonymous=True)
+        with rosbag.Bag(rospy.get_param("~bag")) as bag:
+            frames = {m.header.stamp.to_sec(): m for _, m, _ in bag.read_messages(["/multisense/left/image_rect_color"])}
+            truth = {m.header.stamp.to_sec(): m for _, m, _ in bag.read_messages(["/sim/material_labels"])}
+        got = {t: {} for t in OUTPUTS}
+        lock = threading.Lock()
+
+        def store(topic):
+            def cb(msg):
+                with lock:
+                    got[topic][msg.header.stamp.to_sec()] = msg
+            return cb
+        subs = [rospy.Subscriber(t, c, store(t), queue_size=20, buff_size=2 ** 26) for t, c in OUTPUTS.items()]
+        # malformed input while the bag waits to start: wrong encoding, wrong size, no data
+        img = rospy.Publisher("/multisense/left/image_rect_color", Image, queue_size=5)
+        depth = rospy.Publisher("/multisense/depth", Image, queue_size=5)
+        info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=5, latch=True)
+        time.sleep(2.0)  # wall time: /use_sim_time is on and the bag's clock starts later
+        for k, t in enumerate((0.1, 0.2, 0.3)):
+            stamp = rospy.Time.from_sec(t)
+            if k == 0:
+                img.publish(image_to_msg(np.zeros((4, 4), np.uint16), "mono16", stamp, "cam"))
+            elif k == 1:
+                img.publish(image_to_msg(np.zeros((20, 30, 3), np.uint8), "rgb8", stamp, "cam"))
+                depth.publish(image_to_msg(np.full((20, 30), np.nan, np.float32), "32FC1", stamp, "cam"))
+            else:
+                img.publish(Image(header=rospy.Header(stamp=stamp), encoding="rgb8", width=30, height=20, step=90))
+                depth.publish(image_to_msg(np.ones((20, 30), np.float32), "32FC1", stamp, "cam"))
+            time.sleep(0.3)
+        info.publish(CameraInfo(width=30, height=20))  # no intrinsics
+        deadline = time.time() + 60.0
+        while time.time() < deadline and not rospy.is_shutdown():
+            with lock:
+                if all(set(frames) <= set(got[t]) for t in OUTPUTS):
+                    break
+            time.sleep(0.2)
+        for s in subs:
+            s.unregister()
+        for topic in OUTPUTS:
+            self.assertEqual(sorted(set(frames) & set(got[topic])), sorted(frames), f"{topic}: frames missing")
+        t = sorted(frames)[0]
+        labels = msg_to_image(got["/friction/material_labels"][t], ("mono8",))
+        gt = msg_to_image(truth[t], ("mono8",))
+        self.assertEqual(labels.shape, gt.shape)
+        self.assertTrue(np.all(labels < 14))
+        q = msg_to_image(got["/friction/quantile_image"][t], ("32FC1",))
+        self.assertTrue(np.all((q >= 0) & (q <= 1.5)))
+        cloud = msg_to_cloud(got["/friction/cloud"][t])
+        self.assertEqual(cloud.xyz.shape, (gt.shape[0], gt.shape[1], 3))
+        self.assertEqual(cloud.frame_id, "multisense/left_camera_optical_frame")
+        self.assertGreater(len(got["/friction/mesh"][t].polygons), 1000)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("friction_walk", "perception_replay", PerceptionReplayTest, sys.argv)

@@ -1,0 +1,86 @@
+"""rviz draws the friction cloud: rviz with config/friction.rviz on a virtual screen (Xvfb, software
+OpenGL) while a lab bag replays through perception; the screen is read back and must show the
+cloud's friction colours in the 3-D view. The picture is kept as out/rviz.png (the README's)."""
+
+from __future__ import annotations
+
+import os
+import socket
+import struct
+import subprocess
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+MODEL = ROOT / "models" / "segnet_default.pt"
+W, H = 1280, 800
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def _free_display() -> int:
+    for n in range(90, 200):
+        if not Path(f"/tmp/.X{n}-lock").exists() and not Path(f"/tmp/.X11-unix/X{n}").exists():
+            return n
+    raise RuntimeError("no free X display number")
+
+
+def read_xwd(path: Path) -> np.ndarray:
+    """The screen of an Xvfb -fbdir dump (XWD, 32-bit TrueColor) as an RGB array."""
+    raw = path.read_bytes()
+    header = struct.unpack(">25I", raw[:100])
+    header_size, width, height, bytes_per_line, ncolors = header[0], header[4], header[5], header[12], header[19]
+    offset = header_size + 12 * ncolors
+    px = np.frombuffer(raw[offset:offset + bytes_per_line * height], np.uint8).reshape(height, bytes_per_line)
+    bgrx = px[:, :width * 4].reshape(height, width, 4)
+    return np.ascontiguousarray(bgrx[:, :, 2::-1])
+
+
+@pytest.mark.slow
+def test_rviz_shows_the_friction_cloud(tmp_path):
+    display, port = _free_display(), _free_port()
+    fb = tmp_path / "fb"
+    fb.mkdir()
+    env = {**os.environ, "DISPLAY": f":{display}", "LIBGL_ALWAYS_SOFTWARE": "1",
+           "ROS_MASTER_URI": f"http://localhost:{port}", "ROS_HOSTNAME": "localhost",
+           "ROS_LOG_DIR": str(tmp_path / "log")}
+    procs = [subprocess.Popen(["Xvfb", f":{display}", "-screen", "0", f"{W}x{H}x24", "-fbdir", str(fb), "-nolisten", "tcp"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        procs.append(subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+        time.sleep(3.0)
+        procs.append(subprocess.Popen(["roslaunch", "friction_walk", "replay.launch", "rviz:=true", "loop:=true",
+                                       "delay:=8", f"model:={MODEL}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        view = None
+        deadline = time.time() + 150
+        while time.time() < deadline:
+            time.sleep(5.0)
+            shot = read_xwd(fb / "Xvfb_screen0")
+            view = shot[80:770, 370:1260].astype(int)  # the 3-D view of the rviz layout
+            saturation = view.max(axis=2) - view.min(axis=2)
+            if (saturation > 80).mean() > 0.05:
+                break
+        assert view is not None
+        out = ROOT / "out"
+        out.mkdir(exist_ok=True)
+        cv2.imwrite(str(out / "rviz.png"), shot[:, :, ::-1])
+        saturation = view.max(axis=2) - view.min(axis=2)
+        assert view.std() > 10, "the 3-D view is uniform: nothing drawn"
+        assert (saturation > 80).mean() > 0.05, "no friction colours (rainbow of friction_quantile) in the 3-D view"
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
