@@ -126,18 +126,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     """Footstep planning only: DIR/plan.json (DESIGN.md section 6) and DIR/plan.png."""
     from friction_walk.model.dimensions import sole_size
     from friction_walk.planning.plan_plot import plot_plan
-    from friction_walk.planning.scenario_planning import plan_scenario
+    from friction_walk.planning.scenario_planning import plan_on_cloud
+    from friction_walk.run_scenario import scenario_cloud
     from friction_walk.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    if args.perception != "ground-truth":
-        raise FrictionWalkError(f"unknown perception {args.perception!r}; choose ground-truth")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = plan_scenario(scenario, args.planner)
-    plan = result.plan
+    cloud = scenario_cloud(scenario, args.perception, Path(args.model))
+    plan = plan_on_cloud(cloud, scenario, args.planner, from_camera=args.perception == "segnet").plan
     plan.save(out / "plan.json")
-    plot_plan(result.cloud, plan, scenario.start, scenario.goal, sole_size(), out / "plan.png",
+    plot_plan(cloud, plan, scenario.start, scenario.goal, sole_size(), out / "plan.png",
               f"{scenario.name} ({args.planner} planner, {args.perception} perception)")
     if plan.plan_found:
         print(f"{scenario.name}: plan of {len(plan.stances)} stances, cost {plan.cost:.0f}, bound {plan.epsilon:.2f}, "
@@ -209,10 +208,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description=_cmd_plan.__doc__)
     p.add_argument("scenario", help="scenario YAML file")
     p.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
-    p.add_argument("--perception", default="ground-truth", choices=["ground-truth"],
-                   help="where friction comes from (default ground-truth)")
+    p.add_argument("--perception", default="ground-truth", choices=["ground-truth", "segnet"],
+                   help="ground-truth: the scenario's materials (default); segnet: the model on the head camera")
     p.add_argument("--planner", default="friction", choices=["friction", "blind"],
                    help="friction: chance-constrained (default); blind: every surface has high friction")
+    p.add_argument("--model", default=str(_MODEL), help="SegNet checkpoint for --perception segnet")
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("render", help="render the head camera's view of a scenario at the start stance",

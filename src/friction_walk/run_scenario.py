@@ -68,6 +68,23 @@ def perceived_cloud(world: SimWorld, model: Path, eta: float) -> FrictionCloud:
     return concatenate(clouds, "map")
 
 
+def scenario_cloud(scenario: Scenario, perception: str, model: Path, world: SimWorld | None = None) -> FrictionCloud:
+    """The friction cloud planning works on: the scenario's ground truth, or SegNet on the robot's
+    head scan (in ``world``, or a world built for the purpose)."""
+    if perception not in PERCEPTIONS:
+        raise RunScenarioError(f"unknown perception {perception!r}; choose one of {', '.join(PERCEPTIONS)}")
+    config = load_planner_config()
+    if perception == "ground-truth":
+        return ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
+    own = world is None
+    world = world or SimWorld.build(scenario)
+    try:
+        return perceived_cloud(world, Path(model), config.eta)
+    finally:
+        if own:
+            world.close()
+
+
 def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tuple[bool, dict]:
     poses = world.body.link_poses()
     out, ok = {}, True
@@ -98,8 +115,6 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
-    if perception not in PERCEPTIONS:
-        raise RunScenarioError(f"unknown perception {perception!r}; choose one of {', '.join(PERCEPTIONS)}")
     scenario = load_scenario(path)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -109,8 +124,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     world = SimWorld.build(scenario)
     try:
         t = time.perf_counter()
-        cloud = (ground_truth_cloud(scenario, config.cloud_spacing, config.eta) if perception == "ground-truth"
-                 else perceived_cloud(world, Path(model), config.eta))
+        cloud = scenario_cloud(scenario, perception, Path(model), world)
         timings["perception"] = time.perf_counter() - t
         t = time.perf_counter()
         planned = plan_on_cloud(cloud, scenario, planner, config, from_camera=perception != "ground-truth")
