@@ -144,10 +144,6 @@ class PhysicalModelOracle:
         return self._torque_sq_single("l" if left is not None else "r")
 
     # -- the oracle -----------------------------------------------------------------------------
-    def rcof(self, distance: np.ndarray | float) -> np.ndarray:
-        """f̂_RCOF of every candidate timing for a COM travel of ``distance`` [m] (table order)."""
-        return self.params.rcof_floor + self._accel_factor * distance / GRAVITY
-
     def transition(self, left, right, next_left, next_right, friction: float) -> TransitionCost | None:
         floor = self.params.rcof_floor
         if not friction > floor:
