@@ -15,7 +15,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from friction_walk.ros.conversions import camera_info_msg, image_to_msg
 from friction_walk.sim.camera import CameraModel
 
-CAM = CameraModel.from_fov(320, 240, 80.0)
+CAM = CameraModel.from_fov(640, 480, 80.0)
 
 
 class PerceptionFaultsTest(unittest.TestCase):
@@ -32,8 +32,8 @@ class PerceptionFaultsTest(unittest.TestCase):
         while cls.img.get_num_connections() == 0 and time.time() < deadline:
             time.sleep(0.2)
         rng = np.random.default_rng(0)
-        cls.rgb = rng.integers(0, 255, (240, 320, 3), dtype=np.uint8)
-        cls.z = np.full((240, 320), 1.5, np.float32)
+        cls.rgb = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
+        cls.z = np.full((480, 640), 1.5, np.float32)
         cls.sent = {}
 
     def send(self, t):
@@ -54,14 +54,13 @@ class PerceptionFaultsTest(unittest.TestCase):
     def test_1_malformed_then_a_burst(self):
         bad = image_to_msg(np.zeros((4, 4), np.uint16), "mono16", rospy.Time.from_sec(0.5), "cam")
         self.img.publish(bad)
-        self.depth.publish(image_to_msg(np.full((240, 320), np.nan, np.float32), "32FC1", rospy.Time.from_sec(0.6), "cam"))
+        self.depth.publish(image_to_msg(np.full((480, 640), np.nan, np.float32), "32FC1", rospy.Time.from_sec(0.6), "cam"))
         self.img.publish(image_to_msg(self.rgb, "rgb8", rospy.Time.from_sec(0.6), "cam"))  # all-NaN depth
         self.send(1.0)
         self.assertTrue(self.wait_output(1.0, 60), "no output after malformed input")
-        burst = [2.0 + 0.033 * k for k in range(30)]  # 30 Hz, faster than the node on this CPU
+        burst = [2.0 + 0.01 * k for k in range(30)]  # as fast as they can be sent: faster than any processing
         for t in burst:
             self.send(t)
-            time.sleep(0.033)
         self.assertTrue(self.wait_output(burst[-1], 20),
                         f"the newest frame of the burst was not processed; got {[s for _, s in self.out]}")
         done = [s for _, s in self.out if s >= burst[0]]
