@@ -137,3 +137,18 @@ def test_metrics_from_a_known_confusion(tmp_path):
     assert back["per_class"]["c"] == {"accuracy": None, "iou": None, "pixels": 0}
     assert back["confusion"] == conf.tolist()
     assert isinstance(m, SegmentationMetrics) and m.n_pixels == 7
+
+
+def test_random_crops_train_and_bad_crops_are_refused(data):
+    from friction_walk.perception.trainer import RunConfig, train_resumable
+
+    images, labels = data
+    cfg = TrainConfig(iterations=40, batch_size=4, progress=False)
+    model = build_segnet(14, 0.25, seed=0)
+    history = train_resumable(model, images, labels, cfg, RunConfig(crop=(32, 48)))
+    assert np.mean(history.losses[-5:]) < 0.5 * np.mean(history.losses[:5])
+    assert evaluate_segnet(model, images, labels).pixel_accuracy > 0.8  # crops generalize to whole images
+    with pytest.raises(TrainingError, match="larger than the images"):
+        train_resumable(model, images, labels, cfg, RunConfig(crop=(96, 32)))
+    with pytest.raises(TrainingError, match="too small"):
+        RunConfig(crop=(16, 64))

@@ -29,8 +29,8 @@ class PerceptionFaultsTest(unittest.TestCase):
         cls.depth = rospy.Publisher("/multisense/depth", Image, queue_size=100)
         cls.info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=10, latch=True)
         deadline = time.time() + 90
-        while cls.img.get_num_connections() == 0 and time.time() < deadline:
-            time.sleep(0.2)
+        while time.time() < deadline and min(p.get_num_connections() for p in (cls.img, cls.depth, cls.info)) == 0:
+            time.sleep(0.2)  # the node subscribes once warmed up
         rng = np.random.default_rng(0)
         cls.rgb = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
         cls.z = np.full((480, 640), 1.5, np.float32)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """rostest: a replayed lab bag goes through perception and the mesh node. Every frame yields the
 four perception outputs and a mesh, with the image's size and frame; malformed images, depth and
-camera_info sent before the bag plays do not stop the node. (How well the materials are recognized
+camera_info sent before the bag plays do not stop the node. The bag starts paused and is resumed
+once the node has subscribed, so a slow start (a cold numba cache) cannot lose frames. (How well the materials are recognized
 is the shipped model's own test: test/perception/.)"""
 
 import sys
@@ -15,6 +16,7 @@ import rospy
 import rostest
 from pcl_msgs.msg import PolygonMesh
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from std_srvs.srv import SetBool
 
 from friction_walk.ros.cloud_conversions import msg_to_cloud
 from friction_walk.ros.conversions import image_to_msg, msg_to_image
@@ -42,7 +44,10 @@ class PerceptionReplayTest(unittest.TestCase):
         img = rospy.Publisher("/multisense/left/image_rect_color", Image, queue_size=5)
         depth = rospy.Publisher("/multisense/depth", Image, queue_size=5)
         info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=5, latch=True)
-        time.sleep(2.0)  # wall time: /use_sim_time is on and the bag's clock starts later
+        deadline = time.time() + 120.0  # the node subscribes once warmed up (numba may compile first)
+        while time.time() < deadline and min(p.get_num_connections() for p in (img, depth, info)) == 0:
+            time.sleep(0.2)  # wall time: /use_sim_time is on and the bag's clock has not started
+        self.assertGreater(min(p.get_num_connections() for p in (img, depth, info)), 0, "perception never subscribed")
         for k, t in enumerate((0.1, 0.2, 0.3)):
             stamp = rospy.Time.from_sec(t)
             if k == 0:
@@ -55,6 +60,9 @@ class PerceptionReplayTest(unittest.TestCase):
                 depth.publish(image_to_msg(np.ones((20, 30), np.float32), "32FC1", stamp, "cam"))
             time.sleep(0.3)
         info.publish(CameraInfo(width=30, height=20))  # no intrinsics
+        time.sleep(1.0)
+        rospy.wait_for_service("/player/pause_playback", 30.0)
+        self.assertTrue(rospy.ServiceProxy("/player/pause_playback", SetBool)(False).success, "bag did not resume")
         deadline = time.time() + 60.0
         while time.time() < deadline and not rospy.is_shutdown():
             with lock:

@@ -128,7 +128,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(args).items()
                             if k not in ("func", "command") and isinstance(v, (str, int, float, bool, list, tuple,
                                                                                 type(None)))}}
-    run = RunConfig(schedule=args.schedule, warmup=args.warmup, flip=not args.no_flip, bf16=args.bf16,
+    run = RunConfig(schedule=args.schedule, warmup=args.warmup, flip=not args.no_flip, bf16=args.bf16, crop=args.crop,
                     checkpoint=checkpoint,
                     checkpoint_every=args.checkpoint_every, class_names=tuple(names), input_size=(int(h), int(w)),
                     metadata=metadata)
@@ -296,6 +296,8 @@ def register(subparsers) -> None:
     p.add_argument("--warmup", type=int, default=0, help="linear warm-up iterations (default 0)")
     p.add_argument("--class-balance", action="store_true", help="median frequency class balancing")
     p.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
+    p.add_argument("--crop", type=parse_size, default=None,
+                   help="train on random WxH crops (more distinct images per batch for the same compute)")
     p.add_argument("--bf16", action="store_true",
                    help="bfloat16 autocast with channels_last (about 3x faster on CPUs with AMX; weights stay float32)")
     p.add_argument("--seed", type=int, default=0, help="seed of the weights and the batch order (default 0)")

@@ -70,6 +70,17 @@ class FrictionPerception:
             raise PerceptionError(f"input size {w}x{h} is too small for SegNet (>= 32x32)")
         self.input_size = (int(w), int(h))
 
+    def warm_up(self) -> float:
+        """Run one frame of noise through every step; returns its seconds. The first frame pays for
+        numba's compilation (seconds on a cold cache) and torch's lazy set-up; a node that warms up
+        before subscribing does not drop the first frames of a live stream for it."""
+        t0 = time.perf_counter()
+        w, h = self.input_size
+        rgb = np.random.default_rng(0).integers(0, 256, (h, w, 3), dtype=np.uint8)
+        camera = CameraModel(w, h, fx=w, fy=w, cx=w / 2.0, cy=h / 2.0)
+        self.cloud(rgb, np.ones((h, w), np.float32), camera, "warm_up")
+        return time.perf_counter() - t0
+
     def segment(self, rgb: np.ndarray) -> FrameFriction:
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise PerceptionError(f"expected an (H, W, 3) uint8 RGB image, got {rgb.dtype} {rgb.shape}")

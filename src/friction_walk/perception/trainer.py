@@ -1,10 +1,8 @@
-"""Resumable SegNet training: the loop of ``training.train_segnet`` plus periodic checkpoints that
-hold everything needed to continue bit-for-bit (weights, optimizer momentum, iteration, the batch
-order still to come, numpy and torch RNG states), a learning-rate schedule and flip augmentation.
-
-``training.train_segnet`` keeps its optimizer inside one call, so it cannot be resumed from the
-outside; this module re-uses its pieces (TrainConfig, the dataset check, median frequency weights)
-and owns the loop instead of editing it.
+"""SegNet's training loop, resumable: periodic checkpoints hold everything needed to continue
+bit-for-bit (weights, optimizer momentum, iteration, the batch order still to come, numpy and torch
+RNG states); a learning-rate schedule, flip and crop augmentation. ``training.train_segnet`` is
+this loop with the paper's plain recipe; the pieces it shares (TrainConfig, the dataset check,
+median frequency weights) live in ``training``.
 
 A checkpoint is a valid SegNet model file (``segnet.load_checkpoint`` reads it) with one more key,
 ``train_state``, made of tensors and plain values only, so ``torch.load(weights_only=True)``
@@ -41,6 +39,7 @@ class RunConfig:
     warmup: int = 0  # iterations of linear warm-up from lr/10 (stabilizes lr 0.1 at the start)
     flip: bool = True  # random horizontal flips (a mirrored floor is still the same material)
     bf16: bool = False  # bfloat16 autocast + channels_last: ~3x faster on CPUs with AMX; weights stay fp32
+    crop: tuple[int, int] | None = None  # (width, height) random crops: more distinct images per FLOP
     checkpoint: Path | None = None  # periodic training checkpoint (written atomically)
     checkpoint_every: int = 500  # iterations
     class_names: tuple[str, ...] = ()
@@ -52,6 +51,8 @@ class RunConfig:
             raise TrainingError(f"schedule must be one of {', '.join(SCHEDULES)}, got {self.schedule!r}")
         if self.warmup < 0 or self.checkpoint_every < 1:
             raise TrainingError("warmup must be >= 0 and checkpoint_every >= 1")
+        if self.crop is not None and min(self.crop) < 32:
+            raise TrainingError(f"crop {self.crop} is too small for SegNet (>= 32x32)")
 
 
 def learning_rate(config: TrainConfig, run: RunConfig, iteration: int) -> float:
@@ -100,7 +101,8 @@ def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer,
         "torch_rng": torch.get_rng_state(),
         "optimizer": opt.state_dict(),
         "config": json.dumps(asdict(config)),
-        "run": json.dumps({"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16}),
+        "run": json.dumps({"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
+                           "crop": list(run.crop) if run.crop else None}),
         "fingerprint": json.dumps(fingerprint),
         "history": {"losses": torch.tensor(state.history.losses, dtype=torch.float64),
                     "accuracies": torch.tensor(state.history.accuracies, dtype=torch.float64),
@@ -138,9 +140,11 @@ def _restore(path: Path, model: SegNet, opt: torch.optim.Optimizer, config: Trai
             raise TrainingError(f"{path} was trained with {key} = {saved_cfg[key]!r}, now {getattr(config, key)!r}; "
                                 f"resume with the same options")
     saved_run = json.loads(ts["run"])
-    for key in ("schedule", "warmup", "flip", "bf16"):
-        if saved_run.get(key, False) != getattr(run, key):
-            raise TrainingError(f"{path} was trained with {key} = {saved_run[key]!r}, now {getattr(run, key)!r}")
+    now = {"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
+           "crop": list(run.crop) if run.crop else None}
+    for key, value in now.items():
+        if saved_run.get(key, False if key == "bf16" else None) != value:
+            raise TrainingError(f"{path} was trained with {key} = {saved_run.get(key)!r}, now {value!r}")
     if json.loads(ts["fingerprint"]) != fingerprint:
         raise TrainingError(f"{path} was trained on other data (size, labels or class weights differ); resume on "
                             f"the same dataset")
@@ -167,6 +171,9 @@ def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, confi
     run. ``on_checkpoint(iteration, model)`` may return plain values to show (e.g. val accuracy)."""
     n_classes = model.config.n_classes
     check_dataset(images, labels, n_classes)
+    if run.crop is not None and (run.crop[0] > images.shape[2] or run.crop[1] > images.shape[1]):
+        raise TrainingError(f"crop {run.crop[0]}x{run.crop[1]} is larger than the images "
+                            f"({images.shape[2]}x{images.shape[1]})")
     device = torch.device(config.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise TrainingError("--device cuda asked for, but torch sees no CUDA device; use --device cpu")
@@ -192,7 +199,14 @@ def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, confi
             state.order = np.concatenate([state.order, state.rng.permutation(images.shape[0])])
         batch, state.order = state.order[:config.batch_size], state.order[config.batch_size:]
         flips = state.rng.random(batch.size) < 0.5 if run.flip else np.zeros(batch.size, bool)
-        xb, yb = images[batch], labels[batch]
+        if run.crop is not None:
+            cw, ch = run.crop
+            ys = state.rng.integers(0, images.shape[1] - ch + 1, batch.size)
+            xs = state.rng.integers(0, images.shape[2] - cw + 1, batch.size)
+            xb = np.stack([images[i, y:y + ch, x:x + cw] for i, y, x in zip(batch, ys, xs)])
+            yb = np.stack([labels[i, y:y + ch, x:x + cw] for i, y, x in zip(batch, ys, xs)])
+        else:
+            xb, yb = images[batch], labels[batch]
         if flips.any():
             xb, yb = xb.copy(), yb.copy()
             xb[flips], yb[flips] = xb[flips][:, :, ::-1], yb[flips][:, :, ::-1]

@@ -8,14 +8,10 @@ SegNet's authors trained it; the paper's optimizer is SGD with lr 0.1 and moment
 from __future__ import annotations
 
 import json
-import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import torch
-import torch.nn.functional as F
-from tqdm import tqdm
 
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import NO_LABEL, load_materials
@@ -97,49 +93,13 @@ def median_frequency_weights(labels: np.ndarray, n_classes: int) -> np.ndarray:
 
 def train_segnet(model: SegNet, images: np.ndarray, labels: np.ndarray, config: TrainConfig = TrainConfig()
                  ) -> TrainHistory:
-    """Train ``model`` in place on shuffled mini-batches (an epoch is one pass in random order).
-    Deterministic for a given model state, data and config.seed."""
-    n_classes = model.config.n_classes
-    check_dataset(images, labels, n_classes)
-    torch.manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
-    device = torch.device(config.device)
-    model.to(device).train()
-    weights = (median_frequency_weights(labels, n_classes) if config.class_balancing
-               else np.ones(n_classes))
-    w_t = torch.tensor(weights, dtype=torch.float32, device=device)
-    if config.optimizer == "sgd":
-        opt = torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
-                              weight_decay=config.weight_decay)
-    else:
-        opt = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    history = TrainHistory(class_weights=weights.tolist(), config=asdict(config))
-    order = np.empty(0, np.int64)
-    t0 = time.perf_counter()
-    bar = tqdm(range(config.iterations), desc="train", disable=not config.progress, leave=False)
-    for _ in bar:
-        if order.size < config.batch_size:
-            order = np.concatenate([order, rng.permutation(images.shape[0])])
-        batch, order = order[:config.batch_size], order[config.batch_size:]
-        x = images_to_tensor(images[batch], device)
-        y = torch.from_numpy(labels[batch].astype(np.int64)).to(device)
-        logits = model(x)
-        loss = F.cross_entropy(logits, y, weight=w_t, ignore_index=NO_LABEL)
-        if not torch.isfinite(loss):
-            raise TrainingError(f"the loss diverged ({loss.item()}) at iteration {history.iterations}; "
-                                f"lower the learning rate (now {config.lr})")
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        with torch.no_grad():
-            valid = y != NO_LABEL
-            acc = (logits.argmax(1)[valid] == y[valid]).float().mean().item() if valid.any() else float("nan")
-        history.losses.append(float(loss.item()))
-        history.accuracies.append(acc)
-        bar.set_postfix(loss=f"{history.losses[-1]:.4f}", acc=f"{acc:.3f}")
-    history.seconds = time.perf_counter() - t0
-    model.eval()
-    return history
+    """Train ``model`` in place with the paper's plain recipe (constant rate, no augmentation) on
+    shuffled mini-batches (an epoch is one pass in random order). Deterministic for a given model
+    state, data and config.seed. The one training loop is ``trainer.train_resumable``; this is it
+    without checkpoints, schedules or flips."""
+    from friction_walk.perception.trainer import RunConfig, train_resumable  # trainer builds on this module
+
+    return train_resumable(model, images, labels, config, RunConfig(flip=False))
 
 
 # ------------------------------------------------------------------------------------------------

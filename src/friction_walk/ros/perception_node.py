@@ -2,7 +2,9 @@
 
 Subscribes ``/multisense/left/image_rect_color`` (rgb8/bgr8), ``/multisense/depth`` (32FC1 m or
 16UC1 mm) or ``/multisense/left/disparity`` (stereo_msgs/DisparityImage), and
-``/multisense/left/camera_info``; pairs image and depth by stamp; publishes
+``/multisense/left/camera_info``; pairs image, depth and camera_info by stamp (topics arrive on
+separate connections in any order; a camera_info with another stamp, e.g. a latched static one, is
+used once no matching one can come); publishes
 ``/friction/material_labels`` (mono8 ids), ``/friction/material_image`` (rgb8 class colours),
 ``/friction/quantile_image`` (32FC1 Q) and the organized ``/friction/cloud`` in the camera's optical
 frame. A worker thread always takes the newest complete frame and drops older ones, so latency
@@ -12,6 +14,7 @@ stays bounded under load; anything unusable gets one throttled error line and is
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 
 import numpy as np
@@ -48,6 +51,7 @@ class PerceptionNode:
         device = get_param("~device", "cpu", lambda d: d == "cpu" or d.startswith("cuda"), "cpu or cuda[:N]")
         bf16 = get_param("~bf16", False)
         self.max_dt = get_param("~max_stamp_difference", 0.02, lambda t: t >= 0.0, ">= 0 s")
+        self.info_wait = get_param("~camera_info_wait", 0.5, lambda t: t >= 0.0, ">= 0 s")
         if device.startswith("cuda"):
             import torch
 
@@ -55,10 +59,13 @@ class PerceptionNode:
                 rospy.logwarn("perception: ~device %s requested but CUDA is not available; using cpu", device)
                 device = "cpu"
         self.perception = FrictionPerception(model, PerceptionParams(eta, (width, height), device, bf16))
+        warm = self.perception.warm_up()  # before subscribing: the first live frame must not stall
         self._lock = threading.Condition()
         self._image: Image | None = None
+        self._image_arrival = 0.0  # wall clock (monotonic) when the newest image arrived
         self._depths: deque = deque(maxlen=8)  # (stamp, msg) of depth or disparity
-        self._info: CameraInfo | None = None
+        self._infos: deque = deque(maxlen=8)  # (stamp, msg) of camera_info
+        self._info_misses = 0  # images in a row without a camera_info of their stamp
         self.frames = self.dropped = 0
         self.pub_labels = rospy.Publisher("/friction/material_labels", Image, queue_size=1)
         self.pub_material = rospy.Publisher("/friction/material_image", Image, queue_size=1)
@@ -67,11 +74,12 @@ class PerceptionNode:
         rospy.Subscriber("/multisense/left/image_rect_color", Image, self._on_image, queue_size=1, buff_size=BUFF)
         rospy.Subscriber("/multisense/depth", Image, self._on_depth, queue_size=2, buff_size=BUFF)
         rospy.Subscriber("/multisense/left/disparity", DisparityImage, self._on_depth, queue_size=2, buff_size=BUFF)
-        rospy.Subscriber("/multisense/left/camera_info", CameraInfo, self._on_info, queue_size=1)
+        rospy.Subscriber("/multisense/left/camera_info", CameraInfo, self._on_info, queue_size=4)
         self._worker = threading.Thread(target=self._run, name="perception", daemon=True)
         self._worker.start()
-        rospy.loginfo("perception: model %s (width %.2f), input %dx%d, eta %.2f, %s%s", model, self.perception.meta.width,
-                      *self.perception.input_size, eta, device, " bf16" if bf16 else "")
+        rospy.loginfo("perception: model %s (width %.2f), input %dx%d, eta %.2f, %s%s; warm-up %.1f s", model,
+                      self.perception.meta.width, *self.perception.input_size, eta, device, " bf16" if bf16 else "",
+                      warm)
 
     # -- inputs: keep the newest -----------------------------------------------------------------
     def _on_image(self, msg: Image) -> None:
@@ -79,6 +87,7 @@ class PerceptionNode:
             if self._image is not None:
                 self.dropped += 1  # the previous one never got processed: newest wins
             self._image = msg
+            self._image_arrival = time.monotonic()
             self._lock.notify()
 
     def _on_depth(self, msg) -> None:
@@ -88,10 +97,26 @@ class PerceptionNode:
 
     def _on_info(self, msg: CameraInfo) -> None:
         with self._lock:
-            self._info = msg
+            self._infos.append((msg.header.stamp.to_sec(), msg))
+            self._lock.notify()
+
+    def _camera_info(self, t: float):
+        """(ready, info) for an image stamped t: the camera_info of the same stamp; else, once none
+        can come any more (a newer one arrived, ~camera_info_wait passed, or the last 3 images had
+        none of their stamp: a static camera_info), the newest one."""
+        match = [m for s, m in self._infos if abs(s - t) <= self.max_dt]
+        if match:
+            self._info_misses = 0
+            return True, match[-1]
+        newest = self._infos[-1] if self._infos else None
+        if ((newest is not None and newest[0] > t) or self._info_misses >= 3
+                or time.monotonic() - self._image_arrival >= self.info_wait):
+            self._info_misses += 1
+            return True, newest[1] if newest is not None else None
+        return False, None
 
     def _take(self):
-        """The newest image with its depth (same stamp within max_stamp_difference), or None."""
+        """The newest image with its depth and camera_info (same stamp within max_stamp_difference), or None."""
         if self._image is None:
             return None
         t = self._image.header.stamp.to_sec()
@@ -101,8 +126,11 @@ class PerceptionNode:
                 rospy.logerr_throttle(5.0, "perception: dropped an image: no depth with its stamp arrived")
                 self._image = None
             return None
+        ready, info = self._camera_info(t)
+        if not ready:
+            return None
         image, self._image = self._image, None
-        return image, match[-1], self._info
+        return image, match[-1], info
 
     def _run(self) -> None:
         while not rospy.is_shutdown():
