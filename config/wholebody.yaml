@@ -24,6 +24,13 @@ collision:
   cylinder_sides: 12        # link cylinders become circumscribed prisms of this many sides (coal is robust
                             # on polytopes; the swept hull needs vertices)
   floor_thickness: 0.1      # [m] the floor is a box whose top face is z = 0
+  # a triangle mesh (the mesh node's /friction/mesh) becomes convex pieces (wholebody/mesh_obstacles.py):
+  mesh_ground_tolerance: 0.01   # [m] mesh points at most this high above z = 0 are the ground, which the
+                                # floor box already is (feet in contact are exempt from it); above: obstacles
+  mesh_resolution: 0.01     # [m] triangles are sampled this finely; each column this wide keeps its highest point
+  mesh_cell_size: 0.05      # [m] the columns of one xy cell this wide make one convex piece (solid to the ground)
+  mesh_margin: 0.5          # [m] only the part of the mesh over the stances' bounding box grown by this is used
+  mesh_max_height: 2.0      # [m] mesh points higher than this are left out (the robot is 1.5 m tall)
 
 constraints:
   com_margin: 0.03          # [m] COM xy stays this far inside the support polygon

@@ -1,5 +1,6 @@
 """Signed distances with coal: gradients match finite differences (discrete and swept), feet in
-contact are exempt from the floor, adjacent links are never paired."""
+contact are exempt from the floor, adjacent links are never paired; a meshed box gives the box's
+distances, and a mesh's floor is no collision for the feet on it."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from friction_walk.config import load_robot_config
 from friction_walk.model.posture import planar_pose, standing_configuration
 from friction_walk.scenario import Obstacle
 from friction_walk.wholebody.collision import CollisionModel
+from friction_walk.wholebody.environment import Environment, TriangleMesh
+from friction_walk.wholebody.meshes import box_on_floor_mesh, grid_patch
 from friction_walk.wholebody.params import CollisionParams
 
 EPS = 1e-6
@@ -93,3 +96,69 @@ def test_adjacent_links_are_never_paired(model):
     names = {(model.names[i], model.names[k]) for i, k in model.pairs}
     assert ("l_thigh", "l_shank") not in names and ("base_link", "l_thigh") not in names
     assert ("l_foot", "r_foot") in names
+
+
+# -- a mesh environment -------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def mesh_model(model):
+    """The same box as ``model``'s obstacle, as a floor-and-box triangle mesh."""
+    ob = _WithBox.obstacles[0]
+    mesh = box_on_floor_mesh(ob.center, ob.size, spacing=0.02)
+    return model.with_environment(Environment.floor(CollisionParams().floor_thickness).with_meshes(mesh))
+
+
+def _lifted_states(robot, leg_ik, q_stand, model, rng, n):
+    for _ in range(n):
+        x, z, yaw = rng.uniform(0.05, 0.3), rng.uniform(0.0, 0.08), rng.uniform(-0.3, 0.3)
+        yield model.state(_lifted(robot, leg_ik, q_stand, x, z, yaw, rng))
+
+
+def test_a_meshed_box_gives_the_box_distances(robot, leg_ik, q_stand, model, mesh_model, rng):
+    """Discrete and swept: apart, the mesh's distance is the box's; penetrating, the deepest piece's
+    penetration, a little less than the box's where the link could leave that piece sideways."""
+    states = list(_lifted_states(robot, leg_ik, q_stand, model, rng, 24))
+    seen = []
+    for a, b in zip(states, states[1:]):
+        for kind, box, mesh in (("discrete", model.discrete(a, {"r_foot"}, 0.1), mesh_model.discrete(a, {"r_foot"}, 0.1)),
+                                ("swept", model.swept(a, b, {"r_foot"}, 0.1), mesh_model.swept(a, b, {"r_foot"}, 0.1))):
+            box = {t.link: t.distance for t in box if t.other == "obstacle_0"}
+            mesh = {t.link: t.distance for t in mesh if t.other == "mesh"}
+            assert box.keys() == mesh.keys(), kind
+            for link, d in box.items():
+                if d >= 0:
+                    assert mesh[link] == pytest.approx(d, abs=1e-6), (kind, link)
+                else:
+                    assert d - 1e-6 <= mesh[link] < min(0.0, d + 0.004), (kind, link, d)
+            seen += list(box.values())
+    assert min(seen) < -0.01 and max(seen) > 0.02  # penetrations and clearances were compared
+
+
+def test_a_mesh_is_one_object(robot, leg_ik, q_stand, mesh_model, rng):
+    """A link gets one term per mesh, however many pieces are near it."""
+    assert len(mesh_model.mesh_obstacles[0].pieces) > 1
+    for state in _lifted_states(robot, leg_ik, q_stand, mesh_model, rng, 8):
+        links = [t.link for t in mesh_model.discrete(state, {"r_foot"}, 0.2) if t.other == "mesh"]
+        assert len(links) == len(set(links))
+
+
+def test_mesh_gradients_match_finite_differences(robot, leg_ik, q_stand, mesh_model, rng):
+    q = _lifted(robot, leg_ik, q_stand, 0.15, 0.02, 0.1, rng)
+    terms = [t for t in mesh_model.discrete(mesh_model.state(q), {"r_foot"}, 0.15) if t.other == "mesh"]
+    assert terms
+    for term in terms:
+        def dist(x):
+            return _by_key(mesh_model.discrete(mesh_model.state(x), {"r_foot"}, 1.0, gradients=False))[
+                (term.link, "mesh")].distance
+        fd = np.array([(dist(pin.integrate(robot.model, q, e)) - dist(pin.integrate(robot.model, q, -e))) / (2 * EPS)
+                       for e in EPS * np.eye(robot.nv)])
+        np.testing.assert_allclose(term.gradients[0], fd, atol=1e-4, err_msg=term.link)
+
+
+def test_feet_standing_on_a_mesh_floor_are_not_in_collision(robot, model, q_stand):
+    """The mesh's ground is the floor's: no mesh term for a foot on it, in contact or not."""
+    v, t = grid_patch([-0.5, -0.6, 0.0], [1.5, 0.0, 0.0], [0.0, 1.2, 0.0], 0.01)
+    floor_only = model.with_environment(Environment.floor(0.1).with_meshes(TriangleMesh(v, t)))
+    assert floor_only.mesh_obstacles[0].pieces == ()
+    state = floor_only.state(q_stand)
+    assert [x for x in floor_only.discrete(state, {"l_foot", "r_foot"}, 0.05) if x.other in ("mesh", "floor")] == []
+    assert {x.link for x in floor_only.discrete(state, set(), 0.05) if x.other != "mesh"} >= {"l_foot", "r_foot"}

@@ -1,11 +1,13 @@
 """The SQP on eq. (6): converges on a 5-stance plan with the constraints satisfied, keeps the COM in
-the support polygons, the swing foot above d_safe, and steps over a 5 cm obstacle."""
+the support polygons, the swing foot above d_safe, and steps over a 5 cm obstacle — a box, or the
+same box as a triangle mesh on a meshed floor, with the same result."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from friction_walk.wholebody.meshes import box_on_floor_mesh
 from friction_walk.wholebody.pipeline import WholeBodyPlanner
 from friction_walk.wholebody.plans import flat_scenario, straight_plan
 from friction_walk.wholebody.schedule import build_schedule
@@ -85,26 +87,56 @@ def obstacle_result(robot, params):
     return planner, plan, planner.plan(plan)
 
 
-def test_clears_a_5cm_obstacle_between_stances(obstacle_result):
-    planner, plan, res = obstacle_result
-    assert res.sqp.converged and res.sqp.max_violation < TOL
-    schedule = build_schedule(plan)
-    coll = planner.collision_model(res.waypoints[0])
-    d_safe = planner.params.collision.d_safe
+@pytest.fixture(scope="module")
+def mesh_obstacle_result(robot, params):
+    """The same plan and box as ``obstacle_result``, the box and the floor given as a triangle mesh."""
+    plan = straight_plan(3, 0.17, first="r")
+    planner = WholeBodyPlanner(robot, params, flat_scenario(plan))
+    mesh = box_on_floor_mesh([0.17, 0.1, 0.025], [0.04, 0.2, 0.05], spacing=0.02)
+    environment = planner.environment.with_meshes(mesh)
+    return planner, plan, planner.plan(plan, environment=environment), environment
+
+
+def _assert_clears(coll, schedule, res, d_safe, obstacle):
     states = [coll.state(q) for q in res.waypoints]
+    checked = 0
     for t, wp in enumerate(schedule.waypoints):
         exempt = {f"{s}_foot" for s in wp.contacts}
         for x in coll.discrete(states[t], exempt, 0.1):
-            if x.other == "obstacle_0":
+            if x.other == obstacle:
                 assert x.distance >= d_safe - TOL, (t, x.link)
+                checked += 1
         if t + 1 < len(schedule):
             exempt |= {f"{s}_foot" for s in schedule.waypoints[t + 1].contacts}
             for x in coll.swept(states[t], states[t + 1], exempt, 0.1, (t, t + 1)):
-                if x.other == "obstacle_0":
+                if x.other == obstacle:
                     assert x.distance >= d_safe - TOL, (t, x.link)
+                    checked += 1
+    assert checked > 0
     # the left sole passes over the box top (5 cm) with its lowest corner, in the dense motion
     over = np.abs(res.soles["l"][:, 0, 3] - 0.17) < 0.14
     assert _lowest_corner(res.soles["l"][over]).min() > 0.05
+
+
+def test_clears_a_5cm_obstacle_between_stances(obstacle_result):
+    planner, plan, res = obstacle_result
+    assert res.sqp.converged and res.sqp.max_violation < TOL
+    _assert_clears(planner.collision_model(res.waypoints[0]), build_schedule(plan), res,
+                   planner.params.collision.d_safe, "obstacle_0")
+
+
+def test_clears_a_meshed_obstacle_as_it_clears_the_box(obstacle_result, mesh_obstacle_result):
+    planner, plan, res, environment = mesh_obstacle_result
+    assert res.sqp.converged and res.sqp.max_violation < TOL
+    schedule = build_schedule(plan)
+    coll = planner.collision_model(res.waypoints[0], environment, planner.region(schedule))
+    assert coll.mesh_obstacles[0].pieces
+    _assert_clears(coll, schedule, res, planner.params.collision.d_safe, "mesh")
+    _, _, box = obstacle_result  # the same motion as against the box, to a few mm
+    np.testing.assert_allclose(res.waypoints, box.waypoints, atol=0.03)
+    for side in "lr":
+        np.testing.assert_allclose(res.soles[side][:, :3, 3], box.soles[side][:, :3, 3], atol=0.005)
+    assert res.cost == pytest.approx(box.cost, rel=0.02)
 
 
 def test_iteration_limit_is_reported(planner, five_stance_plan):

@@ -10,14 +10,19 @@ witness point is a convex combination of hull vertices (found by NNLS on the sup
 moving with the waypoint its vertex belongs to.
 
 Links in contact are exempt from the floor (a foot on the ground is at distance 0 by design). The
-environment is boxes: the floor (top face z = 0) and the scenario's obstacles. Link pairs adjacent in
-the kinematic tree, or closer than d_safe in the reference posture, are never checked (as MoveIt's
+environment (environment.py) is boxes — the floor (top face z = 0) and the scenario's obstacles —
+and triangle meshes, each the convex pieces of its obstacles above the ground near the plan
+(mesh_obstacles.py says why pieces and not the raw triangles). A mesh is one object, as a box is:
+a link gets one term per mesh, its distance to the nearest piece. Link pairs adjacent in the
+kinematic tree, or closer than d_safe in the reference posture, are never checked (as MoveIt's
 "default collisions").
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
+from typing import Sequence
 
 import coal
 import numpy as np
@@ -26,17 +31,11 @@ from scipy.optimize import nnls
 
 from friction_walk.model.robot import RobotModel
 from friction_walk.scenario import Scenario
+from friction_walk.wholebody.environment import FLOOR, Environment, EnvironmentBox, Region, translation
+from friction_walk.wholebody.mesh_obstacles import MeshObstacle, mesh_obstacle
 from friction_walk.wholebody.params import CollisionParams
 
-FLOOR = "floor"
-
-
-@dataclass(frozen=True)
-class EnvironmentBox:
-    name: str
-    pose: np.ndarray  # 4x4 world pose of the box centre
-    size: tuple[float, float, float]  # [m] full extents
-    is_floor: bool = False
+__all__ = ["FLOOR", "CollisionModel", "DistanceTerm", "EnvironmentBox", "LinkState"]
 
 
 @dataclass(frozen=True)
@@ -78,10 +77,11 @@ def _local_vertices(geom, sides: int) -> np.ndarray:
 
 
 class CollisionModel:
-    """The robot's collision geometries (from the URDF) against an environment of boxes."""
+    """The robot's collision geometries (from the URDF) against an environment of boxes and meshes;
+    ``region`` crops the meshes to where the robot can be (mesh_obstacles.py)."""
 
-    def __init__(self, robot: RobotModel, environment: list[EnvironmentBox], params: CollisionParams,
-                 q_ref: np.ndarray) -> None:
+    def __init__(self, robot: RobotModel, environment: Environment | Sequence[EnvironmentBox], params: CollisionParams,
+                 q_ref: np.ndarray, region: Region | None = None) -> None:
         self.robot, self.params = robot, params
         self.model = robot.model
         self.data = self.model.createData()
@@ -97,10 +97,6 @@ class CollisionModel:
         self.vertices = [(p[:3, :3] @ v.T).T + p[:3, 3] for p, v in zip(self.placements, verts)]  # joint frame
         self.radii = np.array([np.linalg.norm(v - v.mean(axis=0), axis=1).max() for v in self.vertices])
         self.sphere_local = [v.mean(axis=0) for v in self.vertices]
-        self.environment = list(environment)
-        self.env_geoms = [coal.Box(*e.size) for e in self.environment]
-        self.env_tfs = [_tf(e.pose) for e in self.environment]
-        self.env_half = [np.asarray(e.size) / 2.0 for e in self.environment]
         self._support = np.zeros((self.model.njoints, self.model.nv))
         for j in range(1, self.model.njoints):
             for k in self.model.supports[j]:
@@ -112,18 +108,55 @@ class CollisionModel:
         self._request.epa_tolerance = 1e-10
         self.pairs = self._link_pairs(q_ref)
         self._pair_index = (np.array([p[0] for p in self.pairs], dtype=int), np.array([p[1] for p in self.pairs], dtype=int))
+        self._set_environment(environment, region)
 
     @classmethod
     def from_scenario(cls, robot: RobotModel, scenario: Scenario | None, params: CollisionParams,
                       q_ref: np.ndarray) -> "CollisionModel":
-        t = params.floor_thickness
-        env = [EnvironmentBox(FLOOR, _translation([0.0, 0.0, -t / 2.0]), (200.0, 200.0, t), True)]
-        for i, ob in enumerate(scenario.obstacles if scenario is not None else ()):
-            c, s = np.cos(ob.yaw), np.sin(ob.yaw)
-            pose = _translation(ob.center)
-            pose[:2, :2] = [[c, -s], [s, c]]
-            env.append(EnvironmentBox(f"obstacle_{i}", pose, tuple(ob.size)))
-        return cls(robot, env, params, q_ref)
+        return cls(robot, Environment.from_scenario(scenario, params.floor_thickness), params, q_ref)
+
+    def with_environment(self, environment: Environment | Sequence[EnvironmentBox],
+                         region: Region | None = None) -> "CollisionModel":
+        """The same robot against another environment (the robot's geometry and pairs are reused)."""
+        out = copy.copy(self)
+        out.data = self.model.createData()
+        out._set_environment(environment, region)
+        return out
+
+    def _set_environment(self, environment: Environment | Sequence[EnvironmentBox], region: Region | None) -> None:
+        """coal geometry of the boxes and of each mesh's pieces in ``region`` (default: the whole
+        mesh up to ``mesh_max_height``), with the oriented boxes of the broad phase."""
+        env = environment if isinstance(environment, Environment) else Environment(tuple(environment))
+        p = self.params
+        self.environment = env
+        names, geoms, tfs, poses, half, floor, mesh = [], [], [], [], [], [], []
+        for b in env.boxes:
+            names.append(b.name)
+            geoms.append(coal.Box(*b.size))
+            tfs.append(_tf(b.pose))
+            poses.append(np.asarray(b.pose, dtype=float))
+            half.append(np.asarray(b.size, dtype=float) / 2.0)
+            floor.append(b.is_floor)
+            mesh.append(False)
+        self.mesh_obstacles: list[MeshObstacle] = []
+        for m in env.meshes:
+            reg = region or Region.around(m.vertices[m.used_vertices(), :2], 0.0, p.mesh_max_height)
+            ob = mesh_obstacle(m, reg, p.mesh_ground_tolerance, p.mesh_resolution, p.mesh_cell_size)
+            self.mesh_obstacles.append(ob)
+            for pts in ob.pieces:
+                lo, hi = pts.min(axis=0), pts.max(axis=0)
+                names.append(m.name)
+                geoms.append(_convex(pts))
+                tfs.append(coal.Transform3s())
+                poses.append(translation((lo + hi) / 2.0))
+                half.append((hi - lo) / 2.0)
+                floor.append(False)
+                mesh.append(True)
+        self.env_names, self.env_geoms, self.env_tfs = names, geoms, tfs
+        self._env_pose = np.array(poses).reshape(-1, 4, 4)
+        self._env_half = np.array(half).reshape(-1, 3)
+        self._env_floor = np.array(floor, dtype=bool)
+        self._env_mesh = np.array(mesh, dtype=bool)
 
     def _link_pairs(self, q_ref: np.ndarray) -> list[tuple[int, int]]:
         parents = self.model.parents
@@ -169,27 +202,37 @@ class CollisionModel:
         d = coal.distance(g1, tf1, g2, tf2, self._request, res)
         return d, np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2()), np.array(res.normal)
 
-    def _env_gaps(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
-        """(n_geom, n_env) lower bounds of the distances, from bounding spheres (broad phase)."""
-        out = np.empty((len(centers), len(self.environment)))
-        for e, env in enumerate(self.environment):
-            local = (centers - env.pose[:3, 3]) @ env.pose[:3, :3]
-            out[:, e] = np.linalg.norm(np.maximum(np.abs(local) - self.env_half[e], 0.0), axis=1) - radii
+    def _env_gaps(self, centers: np.ndarray, radii: np.ndarray, floor_exempt: set[str]) -> np.ndarray:
+        """(n_geom, n_env) lower bounds of the distances, from bounding spheres against the objects'
+        oriented boxes (broad phase); +inf where a link is exempt from the floor."""
+        rot, pos = self._env_pose[:, :3, :3], self._env_pose[:, :3, 3]
+        local = np.einsum("nej,eji->nei", centers[:, None, :] - pos[None], rot)
+        out = np.linalg.norm(np.maximum(np.abs(local) - self._env_half[None], 0.0), axis=2) - radii[:, None]
+        exempt = np.array([n in floor_exempt for n in self.names], dtype=bool)
+        out[np.ix_(exempt, self._env_floor)] = np.inf
         return out
+
+    def _add(self, out: list[DistanceTerm], nearest: dict, e: int, term: DistanceTerm) -> None:
+        """A box's term goes to ``out``; of a mesh's pieces only the nearest one per link is kept."""
+        if not self._env_mesh[e]:
+            out.append(term)
+            return
+        key = (term.link, term.other)
+        if key not in nearest or term.distance < nearest[key].distance:
+            nearest[key] = term
 
     def discrete(self, state: LinkState, floor_exempt: set[str], threshold: float, waypoint: int = 0,
                  gradients: bool = True) -> list[DistanceTerm]:
         """Link–environment and link–link distances below ``threshold`` [m] at one waypoint."""
-        out = []
-        gaps = self._env_gaps(state.centers, self.radii)
+        out: list[DistanceTerm] = []
+        nearest: dict[tuple[str, str], DistanceTerm] = {}
+        gaps = self._env_gaps(state.centers, self.radii, floor_exempt)
         for g, e in zip(*np.nonzero(gaps < threshold)):
-            env, name = self.environment[e], self.names[g]
-            if env.is_floor and name in floor_exempt:
-                continue
             d, p1, _, n = self._distance(self.geoms[g], _tf(state.poses[g]), self.env_geoms[e], self.env_tfs[e])
             if d < threshold:
                 grad = -self._row(state, g, p1, n) if gradients else np.zeros(self.model.nv)
-                out.append(DistanceTerm(d, name, env.name, (waypoint,), (grad,)))
+                self._add(out, nearest, e, DistanceTerm(d, self.names[g], self.env_names[e], (waypoint,), (grad,)))
+        out += nearest.values()
         c = state.centers
         pi, pk = self._pair_index
         near = np.linalg.norm(c[pi] - c[pk], axis=1) - self.radii[pi] - self.radii[pk] < threshold
@@ -204,16 +247,14 @@ class CollisionModel:
     def swept(self, a: LinkState, b: LinkState, floor_exempt: set[str], threshold: float,
               waypoints: tuple[int, int] = (0, 1), gradients: bool = True) -> list[DistanceTerm]:
         """Distances below ``threshold`` between each link's hull over two waypoints and the environment."""
-        out = []
+        out: list[DistanceTerm] = []
+        nearest: dict[tuple[str, str], DistanceTerm] = {}
         centers = 0.5 * (a.centers + b.centers)
         radii = self.radii + 0.5 * np.linalg.norm(a.centers - b.centers, axis=1)
-        gaps = self._env_gaps(centers, radii)
+        gaps = self._env_gaps(centers, radii, floor_exempt)
         for g in np.flatnonzero((gaps < threshold).any(axis=1)):
             name = self.names[g]
-            envs = [e for e in np.flatnonzero(gaps[g] < threshold)
-                    if not (self.environment[e].is_floor and name in floor_exempt)]
-            if not envs:
-                continue
+            envs = np.flatnonzero(gaps[g] < threshold)
             local = self.vertices[g]
             pts = np.vstack([_world(a, self, g, local), _world(b, self, g, local)])
             hull = _convex(pts)
@@ -223,7 +264,7 @@ class CollisionModel:
                     continue
                 if not gradients:
                     z = np.zeros(self.model.nv)
-                    out.append(DistanceTerm(d, name, self.environment[e].name, waypoints, (z, z)))
+                    self._add(out, nearest, e, DistanceTerm(d, name, self.env_names[e], waypoints, (z, z)))
                     continue
                 lam = _support_weights(pts, p1, n)
                 m = len(local)
@@ -234,8 +275,8 @@ class CollisionModel:
                         if w > 1e-9:
                             grad -= w * self._row(st, g, p, n)
                     grads.append(grad)
-                out.append(DistanceTerm(d, name, self.environment[e].name, waypoints, tuple(grads)))
-        return out
+                self._add(out, nearest, e, DistanceTerm(d, name, self.env_names[e], waypoints, tuple(grads)))
+        return out + list(nearest.values())
 
 
 def _convex(points: np.ndarray) -> coal.ConvexBase:
@@ -262,9 +303,3 @@ def _support_weights(pts: np.ndarray, witness: np.ndarray, normal: np.ndarray, t
     sol, _ = nnls(a, np.append(witness, 100.0))
     lam[face] = sol / max(sol.sum(), 1e-12)
     return lam
-
-
-def _translation(p) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, 3] = p
-    return t

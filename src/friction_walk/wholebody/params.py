@@ -34,6 +34,11 @@ class CollisionParams:
     swept: bool = True  # continuous (swept-volume) term between consecutive waypoints
     cylinder_sides: int = 12  # sides of the prisms that stand for link cylinders
     floor_thickness: float = 0.1  # [m] floor box below z = 0
+    mesh_ground_tolerance: float = 0.01  # [m] mesh points at most this high are the ground (the floor box)
+    mesh_resolution: float = 0.01  # [m] height-column size a mesh is downsampled to
+    mesh_cell_size: float = 0.05  # [m] xy cell of one convex piece of a mesh (a multiple of mesh_resolution)
+    mesh_margin: float = 0.5  # [m] a mesh is cropped to the stances' bounding box grown by this
+    mesh_max_height: float = 2.0  # [m] mesh points higher than this are left out
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,10 @@ a dense joint trajectory with its ZMP, cost and RCOF (paper IV-B and IV-C).
 and the oracle builder share. The first waypoint is the robot's current posture (``q_start``,
 default the standing posture on the plan's first stance), held fixed by the optimizer, so the
 trajectory starts where the robot is.
+
+The collision environment is the planner's (the floor and the scenario's obstacles), or the
+``environment`` a call passes (the ROS node adds the latest ``/friction/mesh``); meshes are cropped
+to the plan's stances (wholebody/mesh_obstacles.py).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.scenario import Scenario
 from friction_walk.sim.execution import JointTrajectory
 from friction_walk.wholebody.collision import CollisionModel
+from friction_walk.wholebody.environment import Environment, Region
 from friction_walk.wholebody.evaluation import evaluate
 from friction_walk.wholebody.initial_guess import initial_guess
 from friction_walk.wholebody.interpolation import (Samples, contact_sides, interpolate, interpolate_values, sample_times,
@@ -96,6 +101,8 @@ class WholeBodyPlanner:
         self.robot = robot or RobotModel()
         self.params = params or load_wholebody_params()
         self.scenario = scenario
+        #: the default collision environment: the floor and the scenario's obstacles
+        self.environment = Environment.from_scenario(scenario, self.params.collision.floor_thickness)
         self.ik = LegIK(self.robot)
         self.stabilizer = Stabilizer(self.robot, self.ik)
         self.standing = load_robot_config().standing
@@ -107,15 +114,28 @@ class WholeBodyPlanner:
         first = plan.stances[0]
         return standing_configuration(self.ik, self.standing, tuple(first.left.as_list()), tuple(first.right.as_list()))
 
-    def collision_model(self, q_ref: np.ndarray) -> CollisionModel | None:
-        if self._collision and self._collision_model is None:
-            self._collision_model = CollisionModel.from_scenario(self.robot, self.scenario, self.params.collision, q_ref)
-        return self._collision_model if self._collision else None
+    def collision_model(self, q_ref: np.ndarray, environment: Environment | None = None,
+                        region: Region | None = None) -> CollisionModel | None:
+        """The robot against ``environment`` (default the planner's), its meshes cropped to ``region``."""
+        if not self._collision:
+            return None
+        if self._collision_model is None:
+            self._collision_model = CollisionModel(self.robot, self.environment, self.params.collision, q_ref)
+        if environment is None or environment is self.environment:
+            return self._collision_model
+        return self._collision_model.with_environment(environment, region)
 
-    def optimize(self, schedule: Schedule, q_start: np.ndarray):
-        """Initial guess and SQP; returns (problem, SQPResult)."""
+    def region(self, schedule: Schedule) -> Region:
+        """Where the robot can be during ``schedule``: its soles' bounding box grown by ``mesh_margin``."""
+        c = self.params.collision
+        xy = [pose[:2, 3] for wp in schedule.waypoints for pose in (*wp.contacts.values(), *wp.swing.values())]
+        return Region.around(np.array(xy), c.mesh_margin, c.mesh_max_height)
+
+    def optimize(self, schedule: Schedule, q_start: np.ndarray, environment: Environment | None = None):
+        """Initial guess and SQP against ``environment`` (default the planner's); returns (problem, SQPResult)."""
         p = self.params
-        problem = WholeBodyProblem(self.robot, schedule, p, self.collision_model(q_start), fixed_waypoints=(0,))
+        collision = self.collision_model(q_start, environment, self.region(schedule))
+        problem = WholeBodyProblem(self.robot, schedule, p, collision, fixed_waypoints=(0,))
         Q0 = initial_guess(self.robot, self.ik, schedule, q_start, p.cost.pelvis_height, p.initial_guess)
         return problem, solve_sqp(problem, Q0, p.sqp)
 
@@ -134,8 +154,10 @@ class WholeBodyPlanner:
         return self.stabilizer.stabilize(motion.q, motion.soles, motion.zmp_reference, motion.samples.dt,
                                          s.zmp_tolerance, s.max_iterations, s.gain)
 
-    def plan(self, plan: FootstepPlan, q_start: np.ndarray | None = None) -> WholeBodyResult:
-        """The stabilized trajectory of ``plan`` from ``q_start`` (default: standing on its first stance).
+    def plan(self, plan: FootstepPlan, q_start: np.ndarray | None = None,
+             environment: Environment | None = None) -> WholeBodyResult:
+        """The stabilized trajectory of ``plan`` from ``q_start`` (default: standing on its first stance),
+        collision-free in ``environment`` (default: the planner's floor and obstacles).
 
         Check ``result.sqp.converged`` and ``result.stabilized``: a result is returned either way, so
         that callers (the oracle) can record how far off it is."""
@@ -144,7 +166,7 @@ class WholeBodyPlanner:
         schedule = build_schedule(plan)
         q_start = self.standing_start(plan) if q_start is None else np.asarray(q_start, dtype=float)
         self._check_start(schedule, q_start)
-        _, sqp = self.optimize(schedule, q_start)
+        _, sqp = self.optimize(schedule, q_start, environment)
         timings["optimization"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         motion = self.interpolate(schedule, sqp.Q)
