@@ -22,18 +22,24 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-# The mesh library (no ROS), its node, and its unit test (run by `make test`).
+# The mesh library (no ROS), its messages, its node, their unit tests (run by `make test`) and
+# the benchmark (`make bench`).
 add_library(friction_mesh src/mesh/friction_mesh.cpp)
 target_link_libraries(friction_mesh ${PCL_LIBRARIES})
+add_library(friction_mesh_messages src/mesh/mesh_messages.cpp)
+target_link_libraries(friction_mesh_messages friction_mesh ${catkin_LIBRARIES})
+add_dependencies(friction_mesh_messages ${catkin_EXPORTED_TARGETS})
 add_executable(friction_mesh_node src/mesh/friction_mesh_node.cpp)
-target_link_libraries(friction_mesh_node friction_mesh ${catkin_LIBRARIES} ${PCL_LIBRARIES})
+target_link_libraries(friction_mesh_node friction_mesh_messages ${catkin_LIBRARIES} ${PCL_LIBRARIES})
 add_dependencies(friction_mesh_node ${catkin_EXPORTED_TARGETS})
 add_executable(test_friction_mesh test/mesh/test_friction_mesh.cpp)
 target_link_libraries(test_friction_mesh friction_mesh GTest::gtest_main)
+add_executable(test_mesh_messages test/mesh/test_mesh_messages.cpp)
+target_link_libraries(test_mesh_messages friction_mesh_messages ${catkin_LIBRARIES} ${PCL_LIBRARIES} GTest::gtest_main)
 add_executable(bench_friction_mesh bench/bench_friction_mesh.cpp)
-target_link_libraries(bench_friction_mesh friction_mesh)
+target_link_libraries(bench_friction_mesh friction_mesh_messages ${catkin_LIBRARIES} ${PCL_LIBRARIES})
 
-install(TARGETS friction_mesh friction_mesh_node
+install(TARGETS friction_mesh friction_mesh_messages friction_mesh_node
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
