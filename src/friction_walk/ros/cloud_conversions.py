@@ -50,10 +50,12 @@ def cloud_to_msg(cloud: FrictionCloud, stamp: rospy.Time | None = None) -> Point
     return msg
 
 
-def msg_to_cloud(msg: PointCloud2) -> FrictionCloud:
-    """A FrictionCloud from any PointCloud2 with at least x y z friction_quantile (others optional)."""
+def cloud_array(msg: PointCloud2, required: tuple[str, ...]) -> np.ndarray:
+    """The points of any PointCloud2 as a structured array, (height, width) if organized, else
+    (width,), with one field per PointField of a known type; ``MessageError`` if a ``required``
+    field is missing, the cloud is empty or its data does not fit its size."""
     fields = {f.name: f for f in msg.fields}
-    missing = [n for n in REQUIRED if n not in fields]
+    missing = [n for n in required if n not in fields]
     if missing:
         raise MessageError(f"cloud lacks the fields {missing}; it has {sorted(fields)}")
     n = msg.width * msg.height
@@ -72,8 +74,14 @@ def msg_to_cloud(msg: PointCloud2) -> FrictionCloud:
     dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": msg.point_step})
     rows = np.frombuffer(msg.data, np.uint8, count=msg.row_step * msg.height).reshape(msg.height, msg.row_step)
     arr = np.ascontiguousarray(rows[:, :msg.point_step * msg.width]).view(dtype).reshape(msg.height, msg.width)
-    shape = (msg.height, msg.width) if msg.height > 1 else (msg.width,)
-    arr = arr.reshape(shape)
+    return arr.reshape((msg.height, msg.width) if msg.height > 1 else (msg.width,))
+
+
+def msg_to_cloud(msg: PointCloud2) -> FrictionCloud:
+    """A FrictionCloud from any PointCloud2 with at least x y z friction_quantile (others optional)."""
+    fields = {f.name for f in msg.fields}
+    arr = cloud_array(msg, REQUIRED)
+    shape = arr.shape
     xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=-1).astype(np.float32)
     if "rgb" in fields:
         u = np.ascontiguousarray(arr["rgb"]).view(np.uint32) if arr["rgb"].dtype.kind == "f" else arr["rgb"].astype(np.uint32)

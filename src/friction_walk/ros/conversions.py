@@ -96,6 +96,15 @@ def transform_msg(pose: np.ndarray, stamp: rospy.Time, parent: str, child: str) 
     return t
 
 
+def transform_matrix(t: TransformStamped) -> np.ndarray:
+    """The 4x4 pose of a TransformStamped (the child frame in the parent frame): ``transform_msg``'s inverse."""
+    q, p = t.transform.rotation, t.transform.translation
+    m = np.eye(4)
+    m[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    m[:3, 3] = [p.x, p.y, p.z]
+    return m
+
+
 def robot_transforms(robot, q: np.ndarray, stamp: rospy.Time) -> list[TransformStamped]:
     """The robot's tf tree at configuration ``q``: map -> odom (identity) -> base_link -> every link."""
     poses = robot.link_poses(q)

@@ -29,19 +29,10 @@ from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle
 from friction_walk.ros.cloud_conversions import msg_to_cloud
+from friction_walk.ros.conversions import transform_matrix
 from friction_walk.ros.params import get_param, run_node
 from friction_walk.scenario import FootPose, Stance
 from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse
-
-
-def _transform_matrix(t) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    q, p = t.transform.rotation, t.transform.translation
-    m = np.eye(4)
-    m[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    m[:3, 3] = [p.x, p.y, p.z]
-    return m
 
 
 def plan_to_msg(plan: FootstepPlan, frame_id: str) -> FootstepPlanMsg:
@@ -104,7 +95,7 @@ class FootstepPlannerNode:
             cloud = msg_to_cloud(msg)
             if cloud.frame_id != self.frame_id:
                 t = self.tf.lookup_transform(self.frame_id, cloud.frame_id, msg.header.stamp, rospy.Duration(0.5))
-                cloud = cloud.transformed(_transform_matrix(t), self.frame_id)
+                cloud = cloud.transformed(transform_matrix(t), self.frame_id)
         except (FrictionWalkError, tf2_ros.TransformException) as exc:
             rospy.logerr_throttle(5.0, f"footstep_planner: dropped a cloud: {exc}")
             return
