@@ -119,8 +119,9 @@ def test_a_meshed_box_gives_the_box_distances(robot, leg_ik, q_stand, model, mes
     states = list(_lifted_states(robot, leg_ik, q_stand, model, rng, 24))
     seen = []
     for a, b in zip(states, states[1:]):
-        for kind, box, mesh in (("discrete", model.discrete(a, {"r_foot"}, 0.1), mesh_model.discrete(a, {"r_foot"}, 0.1)),
-                                ("swept", model.swept(a, b, {"r_foot"}, 0.1), mesh_model.swept(a, b, {"r_foot"}, 0.1))):
+        pairs = (("discrete", model.discrete(a, {"r_foot"}, 0.1), mesh_model.discrete(a, {"r_foot"}, 0.1)),
+                 ("swept", model.swept(a, b, {"r_foot"}, 0.1), mesh_model.swept(a, b, {"r_foot"}, 0.1)))
+        for kind, box, mesh in pairs:
             box = {t.link: t.distance for t in box if t.other == "obstacle_0"}
             mesh = {t.link: t.distance for t in mesh if t.other == "mesh"}
             assert box.keys() == mesh.keys(), kind

@@ -3,10 +3,10 @@
 trajopt's collision terms need the *signed* distance of a link to an obstacle, penetration
 included, with a normal that says which way out is shortest (Schulman et al. 2014 decompose
 non-convex meshes into convex pieces for that reason). A triangle soup does not give it: coal's
-distance between a foot and a BVHModelOBBRSS of a 5 cm bump meshed at 2 mm is −7 mm *sideways*
-when the foot is 1 cm into the bump top, and 0 when it is 3 cm in (the box gives −1 cm and −4 cm,
-straight up), because each triangle is a flat plate that a small sideways move escapes. So a mesh
-becomes, around the plan:
+distance between a foot and a BVHModelOBBRSS of the top of a 5 cm high, 4 × 20 cm bump, meshed in
+2 mm × 1 cm triangles, is −7 mm *sideways* when the foot is 1 cm into the bump, and 0 when it is
+3 cm in (the box gives −1 cm and −4 cm, straight up): each triangle is a flat plate that a small
+sideways move escapes. So a mesh becomes, around the plan:
 
 1. **Crop** to the ``Region`` the robot can reach during the plan (the stances' bounding box grown
    by ``mesh_margin``, up to ``mesh_max_height``): the mesh node gives up to ~1 M triangles per
