@@ -8,7 +8,6 @@
 #include <time.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
@@ -99,7 +98,9 @@ int main(int argc, char** argv) {
       // the node: its cloud callback
       std::size_t valid = 0;
       bool ok = true;
-      node.time("read", [&] { ok = fw::meshCloudFromMsg(msg, &mesh, &valid, &error) && fw::checkOrganized(W, H, W * H, valid, &error); });
+      node.time("read", [&] {
+        ok = fw::meshCloudFromMsg(msg, &mesh, &valid, &error) && fw::checkOrganized(W, H, W * H, valid, &error);
+      });
       if (!ok) {
         std::fprintf(stderr, "bench: %s\n", error.c_str());
         return 1;
@@ -132,7 +133,8 @@ int main(int argc, char** argv) {
     std::printf("  triangle %d px (%zu triangles):\n", px, triangles);
     node.print("node", {"read", "triangulate", "serialize"}, "marker");
     ref.print("before", {"read", "PCL", "pcl_conversions", "serialize", "free"}, "marker");
-    std::printf("fast mesh 640x480, triangle %d px: %5.1f ms median per cloud (cpu %.1f ms; before: %.1f ms, cpu %.1f ms)\n",
+    std::printf("fast mesh 640x480, triangle %d px: %5.1f ms median per cloud (cpu %.1f ms; before: %.1f ms, "
+                "cpu %.1f ms)\n",
                 px, node.total({"read", "triangulate", "serialize"}, false),
                 node.total({"read", "triangulate", "serialize"}, true),
                 ref.total({"read", "PCL", "pcl_conversions", "serialize", "free"}, false),

@@ -7,7 +7,10 @@
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
+#include <vector>
 
 #include "friction_mesh.h"
 #include "mesh_messages.h"
@@ -56,12 +59,22 @@ class FrictionMeshNode {
     if (marker) marker_pub_.publish(makeMarker(mesh_));
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ROS_DEBUG("friction_mesh: %zu triangles from %zu points in %.1f ms", mesh_.triangles.size() / 3, valid, ms);
+    if (msg->width != last_width_ || msg->height != last_height_) clouds_ = 0;  // a new size: a new median
+    last_width_ = msg->width, last_height_ = msg->height;
+    recent_ms_[clouds_++ % recent_ms_.size()] = ms;
+    std::vector<double> recent(recent_ms_.begin(), recent_ms_.begin() + std::min(clouds_, recent_ms_.size()));
+    std::nth_element(recent.begin(), recent.begin() + recent.size() / 2, recent.end());
+    ROS_INFO_THROTTLE(5.0, "friction_mesh: %ux%u cloud -> %zu triangles; %.1f ms per cloud (median of the last %zu)",
+                      msg->width, msg->height, mesh_.triangles.size() / 3, recent[recent.size() / 2], recent.size());
   }
 
   MeshParams params_;
   bool publish_marker_ = true;
   ros::Publisher mesh_pub_, marker_pub_;
   ros::Subscriber sub_;
+  std::array<double, 50> recent_ms_{};  // [ms] the callback's time, last 50 clouds meshed
+  std::size_t clouds_ = 0;  // meshed at this size
+  std::uint32_t last_width_ = 0, last_height_ = 0;
   TriangleMesh mesh_;  // reused: its buffers keep their size from cloud to cloud
 };
 

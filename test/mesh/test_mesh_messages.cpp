@@ -1,7 +1,8 @@
 // The mesh node's messages (mesh_messages.h) are, on the wire, the pcl_msgs/PolygonMesh and
 // visualization_msgs/Marker the node made before with pcl::OrganizedFastMesh and pcl_conversions
-// (mesh_reference.h): serialized, then read back as those message types, they hold the same header,
-// cloud layout, vertex values and triangles, and the marker the same bytes. No ROS master needed.
+// (mesh_reference.h): serialized, then read back as those message types, they hold the same frame,
+// cloud layout, vertex values and triangles (the stamp now to the nanosecond: pcl_conversions
+// kept microseconds), and the marker the same bytes. No ROS master needed.
 #include <gtest/gtest.h>
 
 #include <ros/serialization.h>
@@ -110,7 +111,8 @@ TEST(MeshMessages, MeshReadsBackAsThePclConversionsMesh) {
     ASSERT_EQ(got.cloud.data.size(), ref.cloud.data.size());
     size_t differing = 0;
     for (size_t p = 0; p < ref.cloud.data.size(); p += ref.cloud.point_step)
-      for (const auto& f : ref.cloud.fields) differing += std::memcmp(&got.cloud.data[p + f.offset], &ref.cloud.data[p + f.offset], 4) != 0;
+      for (const auto& f : ref.cloud.fields)
+        differing += std::memcmp(&got.cloud.data[p + f.offset], &ref.cloud.data[p + f.offset], 4) != 0;
     EXPECT_EQ(differing, 0u);
     ASSERT_EQ(got.polygons.size(), ref.polygons.size());
     ASSERT_GT(got.polygons.size(), px == 1 ? 4000u : 400u);
@@ -146,7 +148,8 @@ TEST(MeshMessages, AnyLayoutIsRead) {
   for (size_t v = 0; v < odd.height; ++v)
     for (size_t u = 0; u < odd.width; ++u)
       for (int k = 0; k < 4; ++k)
-        std::memcpy(&odd.data[v * odd.row_step + u * 20 + 4 * k + 4], &msg.data[v * msg.row_step + u * 28 + from[k]], 4);
+        std::memcpy(&odd.data[v * odd.row_step + u * 20 + 4 * k + 4], &msg.data[v * msg.row_step + u * 28 + from[k]],
+                    4);
   fw::TriangleMesh a, b;
   std::size_t va = 0, vb = 0;
   std::string error;
