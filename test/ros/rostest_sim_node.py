@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""rostest: the sim node publishes every DESIGN.md topic at its rate and executes a trajectory."""
+"""rostest: the sim node publishes every DESIGN.md topic at its rate, executes a trajectory and moves the head."""
 
 import sys
 import threading
@@ -106,6 +106,34 @@ class SimNodeTest(unittest.TestCase):
         self.assertFalse(reports[-1].fell, reports[-1].fall_reason)
         self.assertLess(reports[-1].max_slip, 1e-3)
         self.assertGreaterEqual(reports[-1].duration, 2.0)
+
+    def test_3_moves_the_head_without_an_execution_report(self):
+        self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")
+        reports = []
+        rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
+        rospy.sleep(1.0)  # the latched report of test_2 arrives first
+        before = len(reports)
+        with self.lock:
+            js = self.msgs["/joint_states"][-1]
+        neck = js.name.index("neck_pitch")
+        start = js.position[neck]
+
+        def neck_at(target):
+            with self.lock:
+                return abs(self.msgs["/joint_states"][-1].position[neck] - target) < 0.03
+        pub = rospy.Publisher("/head_trajectory", JointTrajectory, queue_size=1, latch=True)
+        self.wait_for(lambda: pub.get_num_connections() > 0, 30.0, "the sim to subscribe /head_trajectory")
+        legs = JointTrajectory(joint_names=["neck_pitch", "l_knee_pitch"], points=[
+            JointTrajectoryPoint(positions=[start - 0.4, 1.0], time_from_start=rospy.Duration(0.5))])
+        pub.publish(legs)  # names a leg joint: dropped with an error
+        rospy.sleep(1.5)
+        self.assertTrue(neck_at(start), "a head trajectory naming a leg joint moved the neck")
+        pub.publish(JointTrajectory(joint_names=["neck_pitch"], points=[
+            JointTrajectoryPoint(positions=[start], time_from_start=rospy.Duration(0.0)),
+            JointTrajectoryPoint(positions=[start - 0.4], time_from_start=rospy.Duration(0.5))]))
+        self.wait_for(lambda: neck_at(start - 0.4), 30.0, "the neck to pitch up by 0.4 rad")
+        rospy.sleep(1.0)
+        self.assertEqual(len(reports), before, "a head motion must not publish an execution report")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@ base_link -> every link), the camera topics ``/multisense/left/image_rect_color`
 ``/multisense/left/camera_info``, ``/multisense/right/image_rect_color``,
 ``/multisense/right/camera_info``, ``/multisense/depth`` (32FC1 m), ``/multisense/left/disparity``,
 plus the ground-truth ``/sim/material_labels`` (mono8) and ``/sim/execution_report``. Executes
-trajectory_msgs/JointTrajectory from ``/whole_body_trajectory``.
+trajectory_msgs/JointTrajectory from ``/whole_body_trajectory`` (the newest one wins; the
+execution report follows each) and, while no whole-body trajectory runs, head motions from
+``/head_trajectory`` (neck joints only; the other joints keep their targets; no execution report:
+a head scan is not a walk).
 
 Physics runs in this process, paced to the wall clock; the camera renders in a worker process at
 ``~camera_rate``, so rendering never blocks physics.
@@ -28,7 +31,8 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from friction_walk.errors import FrictionWalkError
 from friction_walk.msg import ExecutionReport as ExecutionReportMsg
-from friction_walk.ros.conversions import camera_info_msg, image_to_msg, robot_transforms, trajectory_from_msg
+from friction_walk.ros.conversions import (MessageError, camera_info_msg, image_to_msg, robot_transforms,
+                                           trajectory_from_msg)
 from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import load_scenario
 from friction_walk.sim.execution import Executor, ExecutionReport
@@ -36,6 +40,8 @@ from friction_walk.sim.render_worker import RenderWorker, RenderWorkerError, Ste
 from friction_walk.sim.world import LEFT_OPTICAL, RIGHT_OPTICAL, SimWorld
 
 IMAGE_QUEUE = 2
+#: the joints a /head_trajectory may move
+HEAD_JOINTS = ("neck_yaw", "neck_pitch")
 
 
 class SimNode:
@@ -73,9 +79,11 @@ class SimNode:
         self.pub_labels = rospy.Publisher("/sim/material_labels", Image, queue_size=IMAGE_QUEUE)
         self.pub_report = rospy.Publisher("/sim/execution_report", ExecutionReportMsg, queue_size=1, latch=True)
         self._pending: JointTrajectoryMsg | None = None
+        self._pending_head: JointTrajectoryMsg | None = None
         self._lock = threading.Lock()
-        self._running = False
+        self._running = ""  # "" (holding the posture), "whole_body" or "head"
         rospy.Subscriber("/whole_body_trajectory", JointTrajectoryMsg, self._on_trajectory, queue_size=1)
+        rospy.Subscriber("/head_trajectory", JointTrajectoryMsg, self._on_head_trajectory, queue_size=1)
         rospy.loginfo("sim: scenario %s, %dx%d camera at %.1f Hz, physics step %.1f ms", self.scenario.name,
                       self.camera.width, self.camera.height, self.camera_rate, 1e3 * self.dt)
 
@@ -84,18 +92,36 @@ class SimNode:
         with self._lock:
             self._pending = msg  # newest wins
 
+    def _on_head_trajectory(self, msg: JointTrajectoryMsg) -> None:
+        with self._lock:
+            self._pending_head = msg  # newest wins
+
     def _start_pending(self, sim_time: float) -> None:
         with self._lock:
             msg, self._pending = self._pending, None
-        if msg is None:
+            head, self._pending_head = self._pending_head, None
+        if msg is not None:
+            try:
+                self.executor.begin(trajectory_from_msg(msg), settle=1.0)
+                self._running = "whole_body"
+                rospy.loginfo("sim: executing a %d-point trajectory of %.2f s at t = %.2f s", len(msg.points),
+                              msg.points[-1].time_from_start.to_sec(), sim_time)
+            except FrictionWalkError as exc:
+                rospy.logerr("sim: dropped /whole_body_trajectory: %s", exc)
+        if head is None:
             return
         try:
-            self.executor.begin(trajectory_from_msg(msg), settle=1.0)
-            self._running = True
-            rospy.loginfo("sim: executing a %d-point trajectory of %.2f s at t = %.2f s", len(msg.points),
-                          msg.points[-1].time_from_start.to_sec(), sim_time)
+            if self._running == "whole_body":
+                raise MessageError("a whole-body trajectory is running; send head motions while the robot stands")
+            other = sorted(set(head.joint_names) - set(HEAD_JOINTS))
+            if other:
+                raise MessageError(f"it names {', '.join(other)}; a head trajectory moves only {', '.join(HEAD_JOINTS)}")
+            self.executor.begin(trajectory_from_msg(head), keep_targets=True)
+            self._running = "head"
+            rospy.loginfo("sim: moving the head (%s) for %.2f s at t = %.2f s", ", ".join(head.joint_names),
+                          head.points[-1].time_from_start.to_sec(), sim_time)
         except FrictionWalkError as exc:
-            rospy.logerr("sim: dropped /whole_body_trajectory: %s", exc)
+            rospy.logerr("sim: dropped /head_trajectory: %s", exc)
 
     # -- output ---------------------------------------------------------------------------------
     def _publish_state(self, stamp: rospy.Time) -> None:
@@ -163,8 +189,9 @@ class SimNode:
                 self.executor.advance(chunk)
                 sim_time += chunk * self.dt
                 if self._running and self.executor.finished:
-                    self._running = False
-                    self._publish_report(self.executor.report(), rospy.Time.from_sec(sim_time))
+                    if self._running == "whole_body":
+                        self._publish_report(self.executor.report(), rospy.Time.from_sec(sim_time))
+                    self._running = ""
                 if self.real_time_factor > 0:
                     ahead = wall0 + sim_time / self.real_time_factor - time.monotonic()
                     if ahead > 0:

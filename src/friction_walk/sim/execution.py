@@ -154,13 +154,17 @@ class Executor:
 
     # -- stepping ---------------------------------------------------------------------------
     def begin(self, traj: JointTrajectory, settle: float = 0.0, stop_on_fall: bool = True,
-              on_step: Callable[[float], None] | None = None) -> None:
-        """Start tracking ``traj`` (then hold its last posture for ``settle`` [s])."""
+              on_step: Callable[[float], None] | None = None, keep_targets: bool = False) -> None:
+        """Start tracking ``traj`` (then hold its last posture for ``settle`` [s]). The joints it
+        does not name hold the measured posture, or with ``keep_targets`` their current targets
+        (a head motion while standing: the legs' targets stay those that hold the robot up, instead
+        of the positions they sag to under load)."""
         self._idx = self._joint_indices(traj)
         self._traj, self._stop_on_fall, self._on_step = traj, stop_on_fall, on_step
         self._steps = int(np.ceil((traj.duration + settle) / self._dt))
         self._k = 0
-        self._target = self.world.body.joint_positions()
+        if not keep_targets:
+            self._target = self.world.body.joint_positions()
         self._rec = {k: [] for k in ("t", "h", "tilt")}
         self._feet = {s: {k: [] for k in ("n", "f", "xy", "mat")} for s in FEET}
         self._fall: tuple[str, float] | None = None
