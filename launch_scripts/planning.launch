@@ -1,15 +1,24 @@
 <launch>
-  <!-- Planning: the footstep planner service on /friction/cloud and the whole-body planner that
-       turns each /footstep_plan into /whole_body_trajectory. -->
+  <!-- Planning: the footstep planner service on a friction map fused from /friction/cloud (the
+       robot's body removed with /joint_states and tf) and the whole-body planner that turns each
+       /footstep_plan into /whole_body_trajectory. -->
   <arg name="planner" default="friction" doc="friction (chance-constrained) or blind (assumes high friction)"/>
   <arg name="time_budget" default="60.0" doc="footstep planning time budget [s]"/>
   <arg name="frame_id" default="map" doc="frame the footsteps are planned in"/>
   <arg name="scenario" default="" doc="scenario YAML whose obstacles join the whole-body collision environment ('' = floor only)"/>
   <arg name="use_mesh" default="true" doc="the whole-body collision environment includes the newest /friction/mesh (tf into frame_id)"/>
+  <arg name="map_max_clouds" default="20" doc="clouds the friction map keeps (the oldest goes first)"/>
+  <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
+  <arg name="map_policy" default="nearest" doc="which observation wins a map voxel: nearest (to the camera), newest or lowest (friction)"/>
+  <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
   <node pkg="friction_walk" type="footstep_planner_node" name="footstep_planner" output="screen">
     <param name="planner" value="$(arg planner)"/>
     <param name="time_budget" value="$(arg time_budget)"/>
     <param name="frame_id" value="$(arg frame_id)"/>
+    <param name="map_max_clouds" value="$(arg map_max_clouds)"/>
+    <param name="map_max_age" value="$(arg map_max_age)"/>
+    <param name="map_policy" value="$(arg map_policy)"/>
+    <param name="self_filter" value="$(arg self_filter)"/>
   </node>
   <node pkg="friction_walk" type="wholebody_node" name="wholebody_planner" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

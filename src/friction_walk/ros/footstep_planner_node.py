@@ -1,10 +1,30 @@
 """The footstep planner as a ROS node.
 
-Keeps the newest ``/friction/cloud`` (transformed into ``~frame_id``, default ``map``), answers
-``~plan`` (friction_walk/PlanFootsteps: start and goal stances -> plan with status and reason), and
-publishes every plan on ``/footstep_plan`` and as sole polygons on ``/footstep_markers``
-(visualization_msgs/MarkerArray, coloured by the friction under each sole). A plan uses the cloud
-that was newest when the request arrived, even if another one comes in while it plans.
+Fuses every ``/friction/cloud`` into a friction map in ``~frame_id`` (default ``map``;
+planning/friction_map.py), answers ``~plan`` (friction_walk/PlanFootsteps: start and goal stances
+-> plan with status and reason), and publishes every plan on ``/footstep_plan`` and as sole
+polygons on ``/footstep_markers`` (visualization_msgs/MarkerArray, coloured by the friction under
+each sole). A plan uses the map as it was when the request arrived (also published, latched, on
+``~map_cloud``), even if clouds come in while it plans.
+
+Each cloud, on arrival:
+
+1. is transformed by tf into ``~frame_id`` at its stamp (the camera's pose when it took the picture);
+2. loses the robot's own body (``~self_filter``, default true): the points inside the URDF's
+   visual primitives (perception/self_filter.py, grown by ``~self_filter_padding``, default
+   0.03 m) with the robot as it was at the cloud's stamp: the joint angles from ``/joint_states``
+   and the base pose from tf (ros/live_cloud.py, which says why this happens here and not in the
+   perception node). Until a first joint state arrives (a cloud from a bag or a test, no robot)
+   clouds are fused unfiltered (one warning); a cloud no joint state covers is dropped (one
+   throttled error);
+3. is fused into the map: at most ``~map_max_clouds`` (default 20) clouds no older than
+   ``~map_max_age`` (default 60 s, by stamps) before the newest; per voxel of ``~map_voxel_size``
+   (default the planner's ``cloud_spacing``, 0.01 m) the observation of ``~map_policy`` wins
+   (``nearest`` to the camera, default; ``newest``; ``lowest`` friction). The defaults hold a
+   standing head scan (config/world.yaml ``head_scan``) with room to spare at the camera's 2 Hz.
+
+After each cloud fused the node publishes ``~map_info`` (friction_walk/FrictionMapInfo, latched:
+the stamps of the clouds held), which the mission node waits on during its head scan.
 """
 
 from __future__ import annotations
@@ -15,21 +35,22 @@ import numpy as np
 import rospy
 import tf2_ros
 from geometry_msgs.msg import Point
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
 from friction_walk.model.dimensions import sole_size
+from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
-from friction_walk.msg import FootstepStance
+from friction_walk.msg import FootstepStance, FrictionMapInfo
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
+from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionMapParams
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle
-from friction_walk.ros.cloud_conversions import msg_to_cloud
-from friction_walk.ros.conversions import transform_matrix
+from friction_walk.ros.cloud_conversions import cloud_to_msg
+from friction_walk.ros.live_cloud import LiveCloud
 from friction_walk.ros.params import get_param, run_node
 from friction_walk.scenario import FootPose, Stance
 from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse
@@ -80,32 +101,61 @@ class FootstepPlannerNode:
         self.from_camera = get_param("~assume_ground_under_feet", True)
         self.sole = sole_size()
         self.oracle = default_oracle(config=self.config)
+        defaults = FrictionMapParams(voxel_size=self.config.cloud_spacing)
+        self.map = FrictionMap(FrictionMapParams(
+            voxel_size=get_param("~map_voxel_size", defaults.voxel_size, lambda v: v > 0, "> 0 m"),
+            max_clouds=get_param("~map_max_clouds", defaults.max_clouds, lambda n: n >= 1, ">= 1"),
+            max_age=get_param("~map_max_age", defaults.max_age, lambda t: t > 0, "> 0 s"),
+            policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
+        ), self.frame_id)
+        self_filter = get_param("~self_filter", True)
+        padding = get_param("~self_filter_padding", 0.03, lambda p: p >= 0, ">= 0 m")
         self.tf = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf)
-        self._cloud: FrictionCloud | None = None
+        # urdf/wabian2.urdf: the URDF sim.launch loads as /robot_description
+        self.live = LiveCloud(self.tf, self.frame_id, RobotModel() if self_filter else None, padding)
         self._lock = threading.Lock()
         self.pub_plan = rospy.Publisher("/footstep_plan", FootstepPlanMsg, queue_size=1, latch=True)
         self.pub_markers = rospy.Publisher("/footstep_markers", MarkerArray, queue_size=1, latch=True)
+        self.pub_info = rospy.Publisher("~map_info", FrictionMapInfo, queue_size=1, latch=True)
+        self.pub_map = rospy.Publisher("~map_cloud", PointCloud2, queue_size=1, latch=True)
+        if self_filter:
+            rospy.Subscriber("/joint_states", JointState, self._on_joints, queue_size=50)
         rospy.Subscriber("/friction/cloud", PointCloud2, self._on_cloud, queue_size=1, buff_size=2 ** 26)
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
-        rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s", planner, self.frame_id, budget)
+        p = self.map.params
+        rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s; map of the last %d clouds "
+                      "(%.0f s), %.3f m voxels, %s wins; self filter %s", planner, self.frame_id, budget,
+                      p.max_clouds, p.max_age, p.voxel_size, p.policy, "on" if self_filter else "off")
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            self.live.add_joint_state(msg)
+        except FrictionWalkError as exc:
+            rospy.logerr_throttle(5.0, f"footstep_planner: dropped a joint state: {exc}")
 
     def _on_cloud(self, msg: PointCloud2) -> None:
         try:
-            cloud = msg_to_cloud(msg)
-            if cloud.frame_id != self.frame_id:
-                t = self.tf.lookup_transform(self.frame_id, cloud.frame_id, msg.header.stamp, rospy.Duration(0.5))
-                cloud = cloud.transformed(transform_matrix(t), self.frame_id)
+            unfiltered = self.live.unfiltered
+            cloud, origin = self.live.convert(msg)
+            if self.live.unfiltered == 1 and unfiltered == 0:
+                rospy.logwarn("footstep_planner: no /joint_states yet: clouds are fused without removing the "
+                              "robot's body")
+            with self._lock:
+                self.map.add(cloud, origin)
+                info = FrictionMapInfo(cloud_stamps=[rospy.Time.from_sec(s) for s in self.map.stamps],
+                                       cloud_cells=list(self.map.cells_per_cloud), policy=self.map.params.policy)
         except (FrictionWalkError, tf2_ros.TransformException) as exc:
             rospy.logerr_throttle(5.0, f"footstep_planner: dropped a cloud: {exc}")
             return
-        with self._lock:
-            self._cloud = cloud
+        info.header.stamp, info.header.frame_id = msg.header.stamp, self.frame_id
+        self.pub_info.publish(info)
 
     def _on_plan(self, req) -> PlanFootstepsResponse:
         with self._lock:
-            cloud = self._cloud  # the plan uses this cloud even if a newer one arrives meanwhile
-        if cloud is None:
+            cloud = self.map.cloud()  # the plan uses this map even if clouds arrive meanwhile
+        self.pub_map.publish(cloud_to_msg(cloud, rospy.Time.from_sec(cloud.stamp)))
+        if len(cloud.xyz) == 0:
             plan = FootstepPlan(False, reason="no /friction/cloud received yet: start perception or publish a cloud")
         else:
             start = Stance(FootPose(req.start_left.x, req.start_left.y, req.start_left.theta),
