@@ -1,7 +1,9 @@
 <launch>
   <!-- Everything: the PyBullet robot in a scenario -> perception (SegNet, friction cloud) -> mesh ->
-       footstep and whole-body planning -> execution in the simulator. The goal is the scenario's,
-       ~goal of the mission node, or a stance sent on /mission/goal. -->
+       footstep and whole-body planning -> execution in the simulator. The mission node scans with
+       the head (config/world.yaml head_scan), waits for each view in the planner's friction map,
+       plans (retrying with a new scan after a failure) to the scenario's goal, ~goal of the
+       mission node, or a stance sent on /mission/goal. -->
   <arg name="scenario" default="$(find friction_walk)/scenarios/lab_cloth.yaml" doc="scenario YAML file"/>
   <arg name="model" default="$(find friction_walk)/models/segnet_default.pt" doc="SegNet checkpoint"/>
   <arg name="planner" default="friction" doc="friction or blind"/>
@@ -9,6 +11,8 @@
   <arg name="image_width" default="512" doc="camera image width [px]"/>
   <arg name="image_height" default="272" doc="camera image height [px]"/>
   <arg name="rviz" default="false" doc="start rviz"/>
+  <arg name="perception" default="segnet" doc="segnet (the camera image) or ground-truth (the sim's true labels: checks the chain apart from SegNet)"/>
+  <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
 
   <include file="$(find friction_walk)/launch_scripts/sim.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -18,15 +22,20 @@
     <arg name="publish_right" value="false"/>
     <arg name="use_sim_time" value="true"/>
   </include>
-  <include file="$(find friction_walk)/launch_scripts/perception.launch">
+  <include if="$(eval perception == 'segnet')" file="$(find friction_walk)/launch_scripts/perception.launch">
     <arg name="model" value="$(arg model)"/>
     <arg name="rviz" value="$(arg rviz)"/>
   </include>
+  <group if="$(eval perception == 'ground-truth')">
+    <node pkg="friction_walk" type="ground_truth_perception_node" name="ground_truth_perception" output="screen"/>
+    <include file="$(find friction_walk)/launch_scripts/mesh.launch"/>
+  </group>
   <include file="$(find friction_walk)/launch_scripts/planning.launch">
     <arg name="planner" value="$(arg planner)"/>
     <arg name="scenario" value="$(arg scenario)"/>
   </include>
   <node pkg="friction_walk" type="mission_node" name="mission" output="screen">
     <param name="scenario" value="$(arg scenario)"/>
+    <param name="max_attempts" value="$(arg max_attempts)"/>
   </node>
 </launch>

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""rostest: bringup.launch on lab_cloth — camera -> SegNet -> plan -> whole body -> the robot walks."""
+"""rostest: bringup.launch on lab_cloth — camera -> perception (SegNet, or the sim's true labels) -> head scan,
+friction map -> plan -> whole body -> the robot walks around the cloth to the goal."""
 
 import sys
 import time
@@ -9,6 +10,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+from std_msgs.msg import String
 
 from friction_walk.model.dimensions import sole_size
 from friction_walk.msg import ExecutionReport, FootstepPlan
@@ -22,10 +24,13 @@ class BringupTest(unittest.TestCase):
         plans, reports = [], []
         rospy.Subscriber("/footstep_plan", FootstepPlan, plans.append)
         rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
+        status = []  # the mission's last word: "failed: ..." once it has given up (no report will come)
+        rospy.Subscriber("/mission/status", String, lambda m: status.append(m.data))
         buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(buffer)
         deadline = time.time() + 540.0  # wall time: the whole system shares two cores
-        while not reports and time.time() < deadline and not rospy.is_shutdown():
+        while (not reports and not (status and status[-1].startswith("failed: ")) and time.time() < deadline
+               and not rospy.is_shutdown()):
             time.sleep(0.5)
         self.assertTrue(plans, "no footstep plan was published")
         plan = plans[-1]
