@@ -22,6 +22,7 @@ of the whole-body pipeline, which replace it through the same interface):
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -50,6 +51,10 @@ class Oracle(Protocol):
     def transition(self, left: Pose2 | None, right: Pose2 | None, next_left: Pose2 | None, next_right: Pose2 | None,
                    friction: float) -> TransitionCost | None:
         """Cheapest timing of stance (left, right) -> (next_left, next_right) with RCOF ≤ ``friction``."""
+
+    def lift_costs(self, left: Pose2, right: Pose2, friction: float) -> tuple[float, float]:
+        """``transition`` costs of double support (left, right) to standing on the left sole and to
+        standing on the right sole (inf = infeasible): the search asks both for each double support."""
 
     def placement_costs(self, stance: Pose2, stance_side: str, new: np.ndarray, friction: np.ndarray) -> np.ndarray:
         """Vectorized single support -> double support: the cost of putting the other sole at each
@@ -97,8 +102,13 @@ class PhysicalModelOracle:
         self._accel_factor = np.maximum(3.0 / self._timings[:, 0] ** 2, 3.0 / self._timings[:, 1] ** 2)
         self._accel_list = self._accel_factor.tolist()
         self._timing_list = [tuple(float(t) for t in p) for p in self._timings]
+        self._timing_sums = [dt[0] + dt[1] for dt in self._timing_list]
+        # the first timing (cheapest first) with factor ≤ need is the first whose running minimum of
+        # the factors is ≤ need; that minimum never increases, so a bisection finds it
+        self._neg_running_min = (-np.minimum.accumulate(self._accel_factor)).tolist()
         self._ss_cache: dict[str, float] = {}
         self._ds_cache: dict[tuple[float, float, float], float] = {}
+        self._last_stance: tuple = (None, None, 0.0)  # (left, right, ‖τ‖²): a stance's two lifts ask in a row
 
     # -- nominal postures -----------------------------------------------------------------------
     def _torque_sq_double(self, rel: tuple[float, float, float]) -> float:
@@ -137,10 +147,15 @@ class PhysicalModelOracle:
 
     def stance_torque_sq(self, left: Pose2 | None, right: Pose2 | None) -> float:
         if left is not None and right is not None:
+            last = self._last_stance
+            if left == last[0] and right == last[1]:
+                return last[2]
             c, s = math.cos(left[2]), math.sin(left[2])
             dx, dy = right[0] - left[0], right[1] - left[1]
             rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(right[2] - left[2]))
-            return self._torque_sq_double(rel)
+            tau_sq = self._torque_sq_double(rel)
+            self._last_stance = (left, right, tau_sq)
+            return tau_sq
         return self._torque_sq_single("l" if left is not None else "r")
 
     # -- the oracle -----------------------------------------------------------------------------
@@ -158,6 +173,26 @@ class PhysicalModelOracle:
                 dt = self._timing_list[i]
                 return TransitionCost(tau_sq * (dt[0] + dt[1]), dt, floor + factor / need * (friction - floor))
         return None
+
+    def lift_costs(self, left: Pose2, right: Pose2, friction: float) -> tuple[float, float]:
+        """Both lifts of ``transition`` at once, the same arithmetic without its result objects."""
+        floor = self.params.rcof_floor
+        if not friction > floor:
+            return math.inf, math.inf
+        ax, ay = (left[0] + right[0]) / 2.0, (left[1] + right[1]) / 2.0
+        neg_min, n = self._neg_running_min, len(self._neg_running_min)
+        costs, tau_sq = [], None
+        for foot in (left, right):
+            d = math.hypot(foot[0] - ax, foot[1] - ay)
+            need = (friction - floor) * GRAVITY / (d if d > 1e-12 else 1e-12)
+            i = bisect_left(neg_min, -need)  # the cheapest timing with factor ≤ need
+            if i == n:
+                costs.append(math.inf)
+                continue
+            if tau_sq is None:
+                tau_sq = self.stance_torque_sq(left, right)
+            costs.append(tau_sq * self._timing_sums[i] if math.isfinite(tau_sq) else math.inf)
+        return costs[0], costs[1]
 
     def placement_costs(self, stance: Pose2, stance_side: str, new: np.ndarray, friction: np.ndarray) -> np.ndarray:
         # single support's COM target is the stance sole, the next double support's the midpoint

@@ -136,11 +136,17 @@ class FootstepPlanner:
             return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
 
         heuristic = self._heuristic(dist, tol)
+        at_goal: tuple[dict[int, bool], dict[int, bool]] = ({}, {})  # per key and side: the goal test is per sole
+
+        def sole_at_goal(key: int, side: int) -> bool:
+            ok = at_goal[side].get(key)
+            if ok is None:
+                ok = at_goal[side][key] = bool(dist(key, side) <= tol and abs(_wrap(graph.pyaw[key] - gyaw[side])) <= ytol)
+            return ok
 
         def is_goal(s: State) -> bool:
             left, right = s
-            return (left != NONE and right != NONE and dist(left, 0) <= tol and dist(right, 1) <= tol
-                    and abs(_wrap(graph.pyaw[left] - gyaw[0])) <= ytol and abs(_wrap(graph.pyaw[right] - gyaw[1])) <= ytol)
+            return left != NONE and right != NONE and sole_at_goal(left, 0) and sole_at_goal(right, 1)
 
         result = ara_star(start_state, graph.successors, heuristic, is_goal, search)
         figures = {"iterations": [{"epsilon": it.epsilon, "bound": it.bound, "cost": it.cost, "time_s": it.time,
@@ -165,21 +171,38 @@ class FootstepPlanner:
         lift + place, so a sole d away from its goal (beyond the tolerance) needs at least
         ceil(d / max_step) cycles: h = (n_left + n_right)·(lift + place) ≥ k·d_xy, the paper's bound.
         In single support the placement still to come is counted, and the lifted sole can land at
-        most ``reach_radius`` from the stance sole.
+        most ``reach_radius`` from the stance sole. The step counts are cached per key and sole: a
+        sole's count does not depend on the other sole.
         """
         step, cycle, place, reach = self.max_step, self.lift_cost + self.place_cost, self.place_cost, self.reach_radius
         ceil = math.ceil
+        # own[side][key]: cycles for the sole at key to reach its goal; other[side][key]: for the
+        # lifted sole (goal ``side``) that lands within ``reach`` of the stance sole at key
+        own: tuple[dict[int, int], dict[int, int]] = ({}, {})
+        other: tuple[dict[int, int], dict[int, int]] = ({}, {})
 
         def steps(d: float) -> int:
             return ceil(d / step - 1e-9) if d > 0.0 else 0
 
+        def n_own(key: int, side: int) -> int:
+            n = own[side].get(key)
+            if n is None:
+                n = own[side][key] = steps(dist(key, side) - tol)
+            return n
+
+        def n_other(key: int, side: int) -> int:
+            n = other[side].get(key)
+            if n is None:
+                n = other[side][key] = steps(dist(key, side) - reach - tol)
+            return n
+
         def heuristic(s: State) -> float:
             left, right = s
             if left != NONE and right != NONE:
-                return cycle * (steps(dist(left, 0) - tol) + steps(dist(right, 1) - tol))
+                return cycle * (n_own(left, 0) + n_own(right, 1))
             if left != NONE:
-                return place + cycle * (steps(dist(left, 0) - tol) + steps(dist(left, 1) - reach - tol))
-            return place + cycle * (steps(dist(right, 1) - tol) + steps(dist(right, 0) - reach - tol))
+                return place + cycle * (n_own(left, 0) + n_other(left, 1))
+            return place + cycle * (n_own(right, 1) + n_other(right, 0))
         return heuristic
 
     def _disconnected(self, start: Stance, goal: Stance, graph: StanceGraph, min_friction: float | None) -> str:

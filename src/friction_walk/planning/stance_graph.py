@@ -25,6 +25,7 @@ from scipy.spatial import cKDTree
 
 from friction_walk.planning.config import StanceParams
 from friction_walk.planning.oracle import Oracle, TransitionCost
+from friction_walk.planning.step_geometry import step_mask
 from friction_walk.planning.terrain import Terrain
 
 State = tuple[int, int]
@@ -69,31 +70,55 @@ class StanceGraph:
         self._obstacles = obstacle
         self._obstacle_tree = cKDTree(obstacle[:, :2]) if len(obstacle) else None
         self._foot_free = np.full(n, -1, np.int8)
+        # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
+        self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
+        self._q: list[float | None] = [None] * n  # friction() of each evaluated key
+        self._cos, self._sin = np.cos(yaws), np.sin(yaws)
+        hl, hw = sole[0] / 2.0, sole[1] / 2.0
+        self._probe = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw], [hl, 0], [-hl, 0], [0, hw], [0, -hw], [0, 0]])
+        self._reach = np.array([*reach.x, *reach.y, *reach.yaw], float)
+        self._successors: dict[State, list[tuple[State, float]]] = {}
+        self._near: dict[int, np.ndarray] = {}  # candidates within reach of a position (grid: by candidate)
 
     # -- placements -------------------------------------------------------------------------
     def placement(self, key: int) -> tuple[float, float, float]:
         return (float(self.px[key]), float(self.py[key]), float(self.pyaw[key]))
 
     def _evaluate(self, keys: np.ndarray) -> None:
-        """Terrain evaluation of the placements not yet evaluated (by candidate, all needed yaws at once)."""
+        """Terrain evaluation of the placements not yet evaluated: a candidate position touched for
+        the first time gets all its yaws at once (one range search and one kernel call serve them;
+        the search tries a few yaws there from each of several stances)."""
         todo = keys[self._valid[keys] < 0]
         if todo.size == 0:
             return
+        n_yaw = self.params.yaw_count
+        for c in np.unique(todo[todo < self.n_grid] // n_yaw).tolist():
+            self._evaluate_at(c * n_yaw + np.arange(n_yaw))
+        for k in np.unique(todo[todo >= self.n_grid]).tolist():  # the exact start/goal placements
+            self._evaluate_at(np.array([k]))
+
+    def _evaluate_at(self, ks: np.ndarray) -> None:
+        """Evaluate keys ``ks`` that share one position (their yaws differ)."""
         length, width = self.sole
-        for k in todo:
-            if self._valid[k] >= 0:
-                continue
-            c = self.terrain.evaluate_foot(self.px[k], self.py[k], self.pyaw[k], length, width)
-            ok = c.valid
-            self._valid[k] = 1 if ok else 0
-            if ok and self.params.friction_margin > 0:  # friction over the sole grown by the margin
-                g = 2.0 * self.params.friction_margin
-                grown = self.terrain.evaluate_foot(self.px[k], self.py[k], self.pyaw[k], length + g, width + g)
-                c = grown if np.isfinite(grown.friction) and grown.friction < c.friction else c
-            self._friction[k] = c.friction if np.isfinite(c.friction) else 0.0
-            self._height[k] = c.height if np.isfinite(c.height) else 0.0
-            if not ok:
-                self.reasons[int(k)] = c.reason
+        x, y, yaws = self.px[ks[0]], self.py[ks[0]], self.pyaw[ks]
+        e = self.terrain.sole_arrays(x, y, yaws, length, width)
+        ok = self.terrain.valid_mask(e)
+        fr, h = e.friction, e.height
+        if self.params.friction_margin > 0 and ok.any():  # friction over the sole grown by the margin
+            g = 2.0 * self.params.friction_margin
+            grown = self.terrain.sole_arrays(x, y, yaws, length + g, width + g)
+            with np.errstate(invalid="ignore"):
+                use = ok & np.isfinite(grown.friction) & (grown.friction < fr)
+            fr, h = np.where(use, grown.friction, fr), np.where(use, grown.height, h)
+        self._valid[ks] = ok
+        self._friction[ks] = np.where(np.isfinite(fr), fr, 0.0)
+        self._height[ks] = np.where(np.isfinite(h), h, 0.0)
+        for i in np.flatnonzero(~ok).tolist():
+            self.reasons[int(ks[i])] = self.terrain.reject(int(e.count[i]), bool(e.fit[i]), float(e.support[i]),
+                                                           float(e.slope[i]), float(e.roughness[i]))
+        q = self._friction[ks].tolist() if self.blind_friction is None else [self.blind_friction] * len(ks)
+        for k, v in zip(ks.tolist(), q):
+            self._q[k] = v
 
     def assume_stood_on(self, key: int, radius: float) -> None:
         """The robot stands on this placement now: accept it even where the camera cannot see under
@@ -106,6 +131,7 @@ class StanceGraph:
         near = np.hypot(pts[:, 0] - self.px[key], pts[:, 1] - self.py[key]) <= radius if len(pts) else np.zeros(0, bool)
         self._valid[key] = 1
         self._friction[key] = float(fr[near].min()) if near.any() else 0.0
+        self._q[key] = self.blind_friction if self.blind_friction is not None else float(self._friction[key])
         self._height[key] = float(np.median(pts[near, 2])) if near.any() else 0.0
         self.reasons.pop(int(key), None)
 
@@ -161,78 +187,74 @@ class StanceGraph:
         return self._box_free(cx, cy, yaw, length, width, z + bottom, z + bottom + height)
 
     # -- feasibility of a double support --------------------------------------------------------
-    def _in_reach(self, stance: int, keys: np.ndarray, new_side: str) -> np.ndarray:
-        """Mask of ``keys`` (placements of the ``new_side`` sole) reachable from the stance sole."""
-        reach = self.params.reach
-        c, s = math.cos(self.pyaw[stance]), math.sin(self.pyaw[stance])
-        dx, dy = self.px[keys] - self.px[stance], self.py[keys] - self.py[stance]
-        lx, ly = c * dx + s * dy, -s * dx + c * dy
-        if new_side == "r":
-            ly = -ly  # the region is given for the left sole relative to the right one
-        dyaw = _wrap(self.pyaw[keys] - self.pyaw[stance]) * (1.0 if new_side == "l" else -1.0)
-        return ((lx >= reach.x[0]) & (lx <= reach.x[1]) & (ly >= reach.y[0]) & (ly <= reach.y[1])
-                & (dyaw >= reach.yaw[0]) & (dyaw <= reach.yaw[1]))
-
-    def _soles_apart(self, stance: int, keys: np.ndarray) -> np.ndarray:
-        """Mask of ``keys`` whose sole keeps ``foot_clearance`` from the stance sole (corner and edge
-        points of each rectangle tested against the other, grown by the clearance)."""
-        hl, hw = self.sole[0] / 2.0, self.sole[1] / 2.0
+    def _step_ok(self, stance: int, keys: np.ndarray, new_side: str) -> np.ndarray:
+        """Mask of ``keys`` (placements of the ``new_side`` sole) in the reach region of the stance
+        sole (given for the left sole relative to the right one, mirrored) whose sole keeps
+        ``foot_clearance`` from it (corner and edge points of each rectangle tested against the
+        other, grown by the clearance): planning/step_geometry.py."""
+        yaw = self.pyaw[stance]
         g = self.params.foot_clearance
-        probe = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw], [hl, 0], [-hl, 0], [0, hw], [0, -hw], [0, 0]])
+        return step_mask(stance, keys, self.px, self.py, self.pyaw, self._cos, self._sin, math.cos(yaw), math.sin(yaw),
+                         1.0 if new_side == "l" else -1.0, self._reach, self._probe,
+                         self.sole[0] / 2.0 + g, self.sole[1] / 2.0 + g)
 
-        def inside(ax, ay, ayaw, bx, by, byaw):
-            # probe points of rectangles B (arrays) in the frame of rectangle A (arrays), test inside A grown by g
-            cb, sb = np.cos(byaw)[:, None], np.sin(byaw)[:, None]
-            wx = bx[:, None] + cb * probe[:, 0] - sb * probe[:, 1]
-            wy = by[:, None] + sb * probe[:, 0] + cb * probe[:, 1]
-            ca, sa = np.cos(ayaw)[:, None], np.sin(ayaw)[:, None]
-            dx, dy = wx - ax[:, None], wy - ay[:, None]
-            lx, ly = ca * dx + sa * dy, -sa * dx + ca * dy
-            return ((np.abs(lx) <= hl + g) & (np.abs(ly) <= hw + g)).any(axis=1)
-
-        n = len(keys)
-        sx, sy, syaw = (np.full(n, v) for v in (self.px[stance], self.py[stance], self.pyaw[stance]))
-        kx, ky, kyaw = self.px[keys], self.py[keys], self.pyaw[keys]
-        return ~(inside(sx, sy, syaw, kx, ky, kyaw) | inside(kx, ky, kyaw, sx, sy, syaw))
-
-    def _placements_near(self, stance: int) -> np.ndarray:
+    def _placements_near(self, stance: int, new_side: str) -> np.ndarray:
+        """Grid keys near the stance sole, only of the yaws the reach region allows (the same test
+        as ``_step_ok``'s on the yaw set: most of the 32 yaws fail it), then the extra keys."""
         if self._cand_tree is None:
             grid = np.zeros(0, int)
         else:
-            idx = np.array(self._cand_tree.query_ball_point([self.px[stance], self.py[stance]], self._reach_radius), int)
-            grid = (idx[:, None] * self.params.yaw_count + np.arange(self.params.yaw_count)).ravel()
+            idx = self._near.get(stance // self.params.yaw_count if stance < self.n_grid else stance)
+            if idx is None:  # one range search per position: its yaws share it
+                idx = np.array(self._cand_tree.query_ball_point([self.px[stance], self.py[stance]], self._reach_radius), int)
+                self._near[stance // self.params.yaw_count if stance < self.n_grid else stance] = idx
+            reach = self.params.reach
+            dyaw = _wrap(self.yaws - self.pyaw[stance]) * (1.0 if new_side == "l" else -1.0)
+            yaw_ok = np.flatnonzero((dyaw >= reach.yaw[0]) & (dyaw <= reach.yaw[1]))
+            grid = (idx[:, None] * self.params.yaw_count + yaw_ok).ravel()
         return np.concatenate([grid, np.array(self.extra_keys, int)])
 
     def placements_for(self, stance: int, new_side: str) -> np.ndarray:
         """Keys where the ``new_side`` sole may be put next to the ``stance`` sole (all checks but the oracle)."""
-        keys = self._placements_near(stance)
-        keys = keys[self._in_reach(stance, keys, new_side)]
-        keys = keys[self._soles_apart(stance, keys)]
+        keys = self._placements_near(stance, new_side)
+        keys = keys[self._step_ok(stance, keys, new_side)]
         self._evaluate(keys)
         keys = keys[self._valid[keys] == 1]
+        if self._obstacle_tree is None:
+            return keys
         return np.array([k for k in keys if self._foot_box_free(int(k))], int)
 
     def double_support_ok(self, left: int, right: int) -> bool:
         """Is (left, right) a feasible double support (used to check the start and goal stances)?"""
         if not (self.contact_ok(left) and self.contact_ok(right)):
             return False
-        ok = self._in_reach(right, np.array([left]), "l")[0] and self._soles_apart(right, np.array([left]))[0]
+        ok = self._step_ok(right, np.array([left]), "l")[0]
         return bool(ok and self._trunk_free(left, right))
 
     # -- the graph ------------------------------------------------------------------------------
     def transition(self, s: State, t: State) -> TransitionCost | None:
         keys = {k for k in (*s, *t) if k != NONE}
         q = min(self.friction(k) for k in keys)
-        p = [None if k == NONE else self.placement(k) for k in (*s, *t)]
+        p = [None if k == NONE else self._pose[k] for k in (*s, *t)]
         return self.oracle.transition(p[0], p[1], p[2], p[3], q)
 
-    def successors(self, s: State):
+    def successors(self, s: State) -> list[tuple[State, float]]:
+        """(next state, cost) pairs, kept: each anytime search of ARA* expands most states again."""
+        out = self._successors.get(s)
+        if out is None:
+            out = self._successors[s] = list(self._generate(s))
+        return out
+
+    def _generate(self, s: State):
         left, right = s
-        if left != NONE and right != NONE:
-            for t in ((left, NONE), (NONE, right)):
-                tc = self.transition(s, t)
-                if tc is not None:
-                    yield t, tc.cost
+        if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
+            ql, qr = self._q[left], self._q[right]
+            q = min(self.friction(left) if ql is None else ql, self.friction(right) if qr is None else qr)
+            on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
+            if on_left != math.inf:
+                yield (left, NONE), on_left
+            if on_right != math.inf:
+                yield (NONE, right), on_right
             return
         stance, side = (left, "r") if left != NONE else (right, "l")
         keys = self.placements_for(stance, side)
@@ -241,10 +263,11 @@ class StanceGraph:
         fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
         fr = np.minimum(fr, self.friction(stance))
         new = np.stack([self.px[keys], self.py[keys], self.pyaw[keys]], axis=1)
-        costs = self.oracle.placement_costs(self.placement(stance), "l" if side == "r" else "r", new, fr)
+        costs = self.oracle.placement_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
+        free = self._obstacle_tree is None
         for k, c in zip(keys.tolist(), costs.tolist()):
             if c == math.inf:
                 continue
             t = (stance, k) if side == "r" else (k, stance)
-            if self._trunk_free(t[0], t[1]):
+            if free or self._trunk_free(t[0], t[1]):
                 yield t, c

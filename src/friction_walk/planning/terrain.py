@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -95,6 +96,19 @@ class FootContact:
         return np.column_stack([x, np.cross(z, x), z])
 
 
+class SoleArrays(NamedTuple):
+    """A sole evaluated at one position for several yaws (one entry per yaw; see FootContact)."""
+
+    count: np.ndarray  # int, cloud points under the sole
+    fit: np.ndarray  # bool, a support plane was fitted
+    support: np.ndarray
+    roughness: np.ndarray
+    slope: np.ndarray  # [rad]
+    height: np.ndarray  # NaN without a plane
+    friction: np.ndarray  # NaN without points
+    normal: np.ndarray  # (n, 3)
+
+
 class Terrain:
     """A friction cloud indexed for foot placement: candidate contacts and sole evaluation."""
 
@@ -136,6 +150,21 @@ class Terrain:
     def evaluate_yaws(self, x: float, y: float, yaws, sole_length: float, sole_width: float,
                       z: float | None = None) -> list[FootContact]:
         """``evaluate_foot`` at one position for every yaw in ``yaws``, with one range search."""
+        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
+        e = self.sole_arrays(x, y, yaws, sole_length, sole_width, z)
+        x, y = float(x), float(y)
+        out = []
+        for k, (yaw, nk, fk, sup, rough, slope, height, mu) in enumerate(zip(
+                yaws.tolist(), e.count.tolist(), e.fit.tolist(), e.support.tolist(), e.roughness.tolist(),
+                e.slope.tolist(), e.height.tolist(), e.friction.tolist())):
+            reason = self.reject(nk, fk, sup, slope, rough)
+            out.append(FootContact(x, y, yaw, height, e.normal[k], sup, rough, mu, nk, not reason, reason))
+        return out
+
+    def sole_arrays(self, x: float, y: float, yaws, sole_length: float, sole_width: float,
+                    z: float | None = None) -> SoleArrays:
+        """``evaluate_yaws`` as arrays, without a FootContact per yaw: the planner evaluates thousands
+        of placements and needs only validity, friction and height of most of them."""
         p = self.params
         if not (sole_length > 0.0 and sole_width > 0.0):
             raise TerrainError(f"sole size must be > 0, got {sole_length} x {sole_width} m")
@@ -157,16 +186,14 @@ class Terrain:
         heights = np.where(fit, z0 + c, np.nan)
         friction = np.where(n > 0, friction, np.nan)
         slopes = np.arccos(1.0 / norm)
-        x, y = float(x), float(y)
-        out = []
-        for k, (yaw, nk, fk, sup, rough, slope, height, mu) in enumerate(zip(
-                yaws.tolist(), n.tolist(), fit.tolist(), support.tolist(), roughness.tolist(), slopes.tolist(),
-                heights.tolist(), friction.tolist())):
-            reason = self._reject(nk, fk, sup, slope, rough)
-            out.append(FootContact(x, y, yaw, height, normals[k], sup, rough, mu, nk, not reason, reason))
-        return out
+        return SoleArrays(n, fit, support, roughness, slopes, heights, friction, normals)
 
-    def _reject(self, n: int, fit: bool, support: float, slope: float, roughness: float) -> str:
+    def valid_mask(self, e: SoleArrays) -> np.ndarray:
+        """``reject(...) == ""`` for every yaw of ``e``, vectorized."""
+        p = self.params
+        return (e.count > 0) & e.fit & (e.support >= p.min_support) & (e.slope <= p.max_slope) & (e.roughness <= p.max_roughness)
+
+    def reject(self, n: int, fit: bool, support: float, slope: float, roughness: float) -> str:
         p = self.params
         if n == 0:
             return "no cloud points under the sole: outside the map or over a hole"
