@@ -135,7 +135,7 @@ class FootstepPlanner:
         def dist(key: int, side: int) -> float:
             return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
 
-        heuristic = self._heuristic(dist, tol)
+        heuristic = self._heuristic(dist, tol, len(graph.px))
         at_goal: tuple[dict[int, bool], dict[int, bool]] = ({}, {})  # per key and side: the goal test is per sole
 
         def sole_at_goal(key: int, side: int) -> bool:
@@ -164,7 +164,7 @@ class FootstepPlanner:
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
 
-    def _heuristic(self, dist, tol: float):
+    def _heuristic(self, dist, tol: float, n_keys: int):
         """h of eq. (5), strengthened by counting whole steps; admissible either way.
 
         A step cycle (lift, then place) moves one sole by at most ``max_step`` and costs at least
@@ -178,23 +178,23 @@ class FootstepPlanner:
         ceil = math.ceil
         # own[side][key]: cycles for the sole at key to reach its goal; other[side][key]: for the
         # lifted sole (goal ``side``) that lands within ``reach`` of the stance sole at key
-        own: tuple[dict[int, int], dict[int, int]] = ({}, {})
-        other: tuple[dict[int, int], dict[int, int]] = ({}, {})
+        own: tuple[list[int | None], ...] = ([None] * n_keys, [None] * n_keys)
+        other: tuple[list[int | None], ...] = ([None] * n_keys, [None] * n_keys)
 
         def steps(d: float) -> int:
             return ceil(d / step - 1e-9) if d > 0.0 else 0
 
         def n_own(key: int, side: int) -> int:
-            n = own[side].get(key)
-            if n is None:
-                n = own[side][key] = steps(dist(key, side) - tol)
-            return n
+            c = own[side][key]
+            if c is None:
+                c = own[side][key] = steps(dist(key, side) - tol)
+            return c
 
         def n_other(key: int, side: int) -> int:
-            n = other[side].get(key)
-            if n is None:
-                n = other[side][key] = steps(dist(key, side) - reach - tol)
-            return n
+            c = other[side][key]
+            if c is None:
+                c = other[side][key] = steps(dist(key, side) - reach - tol)
+            return c
 
         def heuristic(s: State) -> float:
             left, right = s

@@ -242,32 +242,33 @@ class StanceGraph:
         """(next state, cost) pairs, kept: each anytime search of ARA* expands most states again."""
         out = self._successors.get(s)
         if out is None:
-            out = self._successors[s] = list(self._generate(s))
+            out = self._successors[s] = self._generate(s)
         return out
 
-    def _generate(self, s: State):
+    def _generate(self, s: State) -> list[tuple[State, float]]:
         left, right = s
         if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
             ql, qr = self._q[left], self._q[right]
             q = min(self.friction(left) if ql is None else ql, self.friction(right) if qr is None else qr)
             on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
+            out = []
             if on_left != math.inf:
-                yield (left, NONE), on_left
+                out.append(((left, NONE), on_left))
             if on_right != math.inf:
-                yield (NONE, right), on_right
-            return
+                out.append(((NONE, right), on_right))
+            return out
         stance, side = (left, "r") if left != NONE else (right, "l")
         keys = self.placements_for(stance, side)
         if keys.size == 0:
-            return
+            return []
         fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
         fr = np.minimum(fr, self.friction(stance))
         new = np.stack([self.px[keys], self.py[keys], self.pyaw[keys]], axis=1)
         costs = self.oracle.placement_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
-        free = self._obstacle_tree is None
-        for k, c in zip(keys.tolist(), costs.tolist()):
-            if c == math.inf:
-                continue
-            t = (stance, k) if side == "r" else (k, stance)
-            if free or self._trunk_free(t[0], t[1]):
-                yield t, c
+        finite = costs != math.inf
+        keys, costs = keys[finite].tolist(), costs[finite].tolist()
+        out = [((stance, k), c) for k, c in zip(keys, costs)] if side == "r" else \
+            [((k, stance), c) for k, c in zip(keys, costs)]
+        if self._obstacle_tree is None:
+            return out
+        return [(t, c) for t, c in out if self._trunk_free(t[0], t[1])]
