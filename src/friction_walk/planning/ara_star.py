@@ -27,6 +27,7 @@ h(s) = inf marks a dead end: the state never enters OPEN.
 
 from __future__ import annotations
 
+import gc
 import heapq
 import math
 import time
@@ -110,8 +111,18 @@ def ara_star(start: S, successors: SuccessorFn, heuristic: Callable[[S], float],
     """Search from ``start`` to any state passing ``is_goal``; see the module docstring.
 
     ``successors(s)`` yields ``(next_state, cost)`` pairs; ``heuristic`` is evaluated once per state.
+
+    Python's cyclic garbage collector is paused during the search: the search allocates and keeps
+    hundreds of thousands of small tuples (OPEN entries, states), which hold no reference cycles,
+    and each collection would scan all of them again.
     """
-    return _Search(start, successors, heuristic, is_goal, params).run()
+    paused = gc.isenabled()
+    gc.disable()
+    try:
+        return _Search(start, successors, heuristic, is_goal, params).run()
+    finally:
+        if paused:
+            gc.enable()
 
 
 class _Search(Generic[S]):
