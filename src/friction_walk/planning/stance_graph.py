@@ -77,7 +77,6 @@ class StanceGraph:
         hl, hw = sole[0] / 2.0, sole[1] / 2.0
         self._probe = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw], [hl, 0], [-hl, 0], [0, hw], [0, -hw], [0, 0]])
         self._reach = np.array([*reach.x, *reach.y, *reach.yaw], float)
-        self._successors: dict[State, list[tuple[State, float]]] = {}
         self._near: dict[int, np.ndarray] = {}  # candidates within reach of a position (grid: by candidate)
 
     # -- placements -------------------------------------------------------------------------
@@ -239,13 +238,8 @@ class StanceGraph:
         return self.oracle.transition(p[0], p[1], p[2], p[3], q)
 
     def successors(self, s: State) -> list[tuple[State, float]]:
-        """(next state, cost) pairs, kept: each anytime search of ARA* expands most states again."""
-        out = self._successors.get(s)
-        if out is None:
-            out = self._successors[s] = self._generate(s)
-        return out
-
-    def _generate(self, s: State) -> list[tuple[State, float]]:
+        """(next state, cost) pairs. Not kept: only about a tenth of the calls repeat a state (the
+        anytime searches re-expand few), and keeping them doubled the memory of long searches."""
         left, right = s
         if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
             ql, qr = self._q[left], self._q[right]
