@@ -44,6 +44,20 @@ def read_xwd(path: Path) -> np.ndarray:
     return np.ascontiguousarray(bgrx[:, :, 2::-1])
 
 
+def _wait_for_master(port: int, roscore: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Until the master answers on ``port``: a fixed sleep loses the race on a loaded machine, and
+    roslaunch would then start a master of its own that rviz never finds."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        assert roscore.poll() is None, "roscore exited"
+        try:
+            with socket.create_connection(("localhost", port), timeout=1.0):
+                return
+        except OSError:
+            time.sleep(0.2)
+    raise AssertionError(f"roscore did not answer on port {port} within {timeout:.0f} s")
+
+
 @pytest.mark.slow
 def test_rviz_shows_the_friction_cloud(tmp_path):
     display, port = _free_display(), _free_port()
@@ -57,11 +71,11 @@ def test_rviz_shows_the_friction_cloud(tmp_path):
     try:
         procs.append(subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
-        time.sleep(3.0)
+        _wait_for_master(port, procs[-1])
         procs.append(subprocess.Popen(["roslaunch", "friction_walk", "replay.launch", "rviz:=true", "loop:=true",
                                        "delay:=8", f"model:={MODEL}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         view = None
-        deadline = time.time() + 150
+        deadline = time.time() + 300  # a cold start (numba compiles) on a loaded machine takes a while
         while time.time() < deadline:
             time.sleep(5.0)
             shot = read_xwd(fb / "Xvfb_screen0")

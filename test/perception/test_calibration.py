@@ -1,5 +1,3 @@
-# PENDING: not collected by pytest until a shipped model meets the bar (issue 4); rename to
-# test/perception/test_calibration.py then. Written against perception/release.py's evaluation record.
 """Calibration of the shipped model's friction quantile on held-out lab scenes (wood beside ceramic,
 test-split textures): at least a fraction η of floor pixels get Q ≤ the floor's true friction,
 which is the chance constraint's promise. True friction = the table mean, because that is the

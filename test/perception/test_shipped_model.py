@@ -1,8 +1,7 @@
-# PENDING: not collected by pytest until a shipped model meets the bar (issue 4); rename to
-# test/perception/test_shipped_model.py then. Written against perception/release.py's evaluation record.
-"""The shipped model (models/segnet_default.pt): small, loadable, fast enough at its input size,
-meets the issue's bar, and its committed evaluation record belongs to it: the record's sha256 is
-the file's, and its CI-subset figures are recomputed here from a deterministic render."""
+"""The shipped model (models/segnet_default.pt): small, loadable, and its committed evaluation
+record belongs to it: the record's sha256 is the file's, and its CI-subset figures are recomputed
+here from a deterministic render. (Whether it meets the issue's accuracy bar is checked by
+test/perception/pending/test_shipped_model_bar.py.txt, collected once a model does.)"""
 
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ import pytest
 from friction_walk.materials import load_materials
 from friction_walk.paths import DEFAULT_MODEL
 from friction_walk.perception.commands import evaluate_model, file_sha256
-from friction_walk.perception.release import BAR, CI_SUBSET, make_ci_subset
+from friction_walk.perception.release import CI_SUBSET, make_ci_subset
 from friction_walk.perception.segnet import count_parameters, load_checkpoint
 
 RECORD = DEFAULT_MODEL.with_name(DEFAULT_MODEL.stem + "_eval.json")
@@ -34,18 +33,13 @@ def test_model_file_is_small_and_loads():
 
 
 def test_record_belongs_to_the_committed_model(record):
-    assert record["model_sha256"] == file_sha256(DEFAULT_MODEL), "re-run friction_walk.perception.release"
+    assert record["model_sha256"] == file_sha256(DEFAULT_MODEL), "re-run python -m friction_walk.perception.release"
     assert record["model_bytes"] == DEFAULT_MODEL.stat().st_size
-
-
-def test_record_meets_the_bar_on_the_held_out_test_split(record):
     assert record["test_split"]["split"] == "test"
-    assert record["pixel_accuracy"] >= BAR["pixel_accuracy"]
-    assert record["mean_class_accuracy"] >= BAR["mean_class_accuracy"]
     assert all(v["pixels"] > 0 for v in record["per_class"].values())  # every class was tested
 
 
-def test_ci_subset_recomputes_the_record_and_meets_the_bar(record, tmp_path):
+def test_ci_subset_recomputes_the_record(record, tmp_path):
     ci = record["ci_subset"]
     assert (ci["split"], ci["seed"], ci["count"], ci["views_per_scene"]) == (
         CI_SUBSET.split, CI_SUBSET.seed, CI_SUBSET.count, CI_SUBSET.views_per_scene)
@@ -54,5 +48,3 @@ def test_ci_subset_recomputes_the_record_and_meets_the_bar(record, tmp_path):
     assert metrics.n_pixels == ci["n_pixels"]  # the same images and labels were rendered
     assert metrics.pixel_accuracy == pytest.approx(ci["pixel_accuracy"], abs=0.003)
     assert metrics.mean_class_accuracy == pytest.approx(ci["mean_class_accuracy"], abs=0.005)
-    assert metrics.pixel_accuracy >= BAR["pixel_accuracy"]
-    assert metrics.mean_class_accuracy >= BAR["mean_class_accuracy"]
