@@ -239,7 +239,7 @@ class StanceGraph:
 
     def successors(self, s: State) -> list[tuple[State, float]]:
         """(next state, cost) pairs. Not kept: only about a tenth of the calls repeat a state (the
-        anytime searches re-expand few), and keeping them doubled the memory of long searches."""
+        anytime searches re-expand few), and keeping them took 40 % more memory on a 2 m search."""
         left, right = s
         if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
             ql, qr = self._q[left], self._q[right]
