@@ -86,6 +86,16 @@ def _fingerprint(images: np.ndarray, labels: np.ndarray, weights: np.ndarray) ->
             "label_sum": int(labels.astype(np.int64).sum()), "class_weights": [float(w) for w in weights]}
 
 
+#: What a checkpoint written before an option existed meant by its absence.
+_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None}
+
+
+def _run_record(run: RunConfig) -> dict:
+    """The RunConfig options a resumed run must share with its checkpoint, as JSON values."""
+    return {"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
+            "crop": list(run.crop) if run.crop else None}
+
+
 def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer, state: _State, config: TrainConfig,
                           run: RunConfig, fingerprint: dict) -> Path:
     """A model file (fp32) that also holds the training state."""
@@ -101,8 +111,7 @@ def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer,
         "torch_rng": torch.get_rng_state(),
         "optimizer": opt.state_dict(),
         "config": json.dumps(asdict(config)),
-        "run": json.dumps({"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
-                           "crop": list(run.crop) if run.crop else None}),
+        "run": json.dumps(_run_record(run)),
         "fingerprint": json.dumps(fingerprint),
         "history": {"losses": torch.tensor(state.history.losses, dtype=torch.float64),
                     "accuracies": torch.tensor(state.history.accuracies, dtype=torch.float64),
@@ -140,10 +149,8 @@ def _restore(path: Path, model: SegNet, opt: torch.optim.Optimizer, config: Trai
             raise TrainingError(f"{path} was trained with {key} = {saved_cfg[key]!r}, now {getattr(config, key)!r}; "
                                 f"resume with the same options")
     saved_run = json.loads(ts["run"])
-    now = {"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
-           "crop": list(run.crop) if run.crop else None}
-    for key, value in now.items():
-        if saved_run.get(key, False if key == "bf16" else None) != value:
+    for key, value in _run_record(run).items():
+        if saved_run.get(key, _RUN_RECORD_DEFAULTS.get(key)) != value:
             raise TrainingError(f"{path} was trained with {key} = {saved_run.get(key)!r}, now {value!r}")
     if json.loads(ts["fingerprint"]) != fingerprint:
         raise TrainingError(f"{path} was trained on other data (size, labels or class weights differ); resume on "
