@@ -7,6 +7,7 @@
   <arg name="input_height" default="0" doc="SegNet input height [px]; 0 = the model's training size"/>
   <arg name="device" default="cpu" doc="torch device: cpu or cuda[:N]"/>
   <arg name="bf16" default="false" doc="bfloat16 inference (faster on CPUs with AMX)"/>
+  <arg name="flip_average" default="true" doc="average SegNet over the image and its mirror (about 1 point more accurate, 2x the forward time)"/>
   <arg name="rviz" default="false" doc="also start rviz with config/friction.rviz"/>
 
   <node pkg="friction_walk" type="perception_node" name="perception" output="screen">
@@ -16,6 +17,7 @@
     <param name="input_height" value="$(arg input_height)"/>
     <param name="device" value="$(arg device)"/>
     <param name="bf16" value="$(arg bf16)"/>
+    <param name="flip_average" value="$(arg flip_average)"/>
   </node>
   <include file="$(find friction_walk)/launch_scripts/mesh.launch"/>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find friction_walk)/config/friction.rviz"/>

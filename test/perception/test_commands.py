@@ -13,7 +13,7 @@ import torch
 
 from friction_walk.errors import FrictionWalkError
 from friction_walk.perception.commands import register
-from friction_walk.perception.segnet import load_checkpoint
+from friction_walk.perception.segnet import build_segnet, load_checkpoint
 from friction_walk.perception.trainer import load_train_state
 
 
@@ -77,6 +77,47 @@ def test_train_resume_equals_an_uninterrupted_run(data, tmp_path):
                      str(tmp_path / "half.ckpt.pt"), "--checkpoint", str(tmp_path / "x.ckpt.pt"),
                      *[("3" if a == "2" and i == 3 else a) for i, a in enumerate(TRAIN)]])
     assert code == 2 and "batch_size" in msg and "\n" not in msg
+
+
+def test_train_with_a_pretrained_encoder_records_it(data, tmp_path):
+    d = str(data / "train")
+    code, _ = run(["train", "--data", d, "--out", str(tmp_path / "p.pt"), "--iterations", "2", "--pretrain-encoder",
+                   "3", "--pretrain-crop", "32", "--pretrain-batch", "4", "--freeze-encoder", "1",
+                   "--encoder-lr-scale", "0.5", "--checkpoint", str(tmp_path / "p.ckpt.pt"), *TRAIN])
+    assert code == 0
+    _, meta = load_checkpoint(tmp_path / "p.pt")
+    pre = meta.training["encoder_pretraining"]
+    assert pre["iterations"] == 3 and pre["crop"] == 32 and len(pre["windows_per_class"]) == 14
+    assert meta.training["options"]["freeze_encoder"] == 1
+    # a resume must keep the encoder options
+    code, msg = run(["train", "--data", d, "--out", str(tmp_path / "q.pt"), "--iterations", "3", "--resume",
+                     str(tmp_path / "p.ckpt.pt"), "--checkpoint", str(tmp_path / "q.ckpt.pt"), *TRAIN])
+    assert code == 2 and "freeze_encoder" in msg
+
+
+def test_train_init_fine_tunes_a_model_file(data, tmp_path):
+    d = str(data / "train")
+    assert run(["train", "--data", d, "--out", str(tmp_path / "a.pt"), "--iterations", "2",
+                "--checkpoint", str(tmp_path / "a.ckpt.pt"), *TRAIN])[0] == 0
+    start, _ = load_checkpoint(tmp_path / "a.pt")
+    slow = [("1e-6" if a == "0.01" else a) for a in TRAIN]  # a tiny rate: the weights must stay the start's
+    assert run(["train", "--data", d, "--out", str(tmp_path / "b.pt"), "--iterations", "2", "--init",
+                str(tmp_path / "a.pt"), "--checkpoint", str(tmp_path / "b.ckpt.pt"), *slow])[0] == 0
+    tuned, meta = load_checkpoint(tmp_path / "b.pt")
+    assert meta.training["options"]["init"] == str(tmp_path / "a.pt")
+    # fine-tuning starts from the model file, not from a fresh init
+    fresh = build_segnet(14, 0.25, seed=1)
+    w = "encoder.0.0.0.weight"
+    near = (tuned.state_dict()[w] - start.state_dict()[w]).abs().max()
+    far = (fresh.state_dict()[w] - start.state_dict()[w]).abs().max()
+    assert 0 < near < 1e-3 < 0.01 < far
+    wide = [("0.5" if a == "0.25" else a) for a in TRAIN]
+    code, msg = run(["train", "--data", d, "--out", str(tmp_path / "c.pt"), "--iterations", "2", "--init",
+                     str(tmp_path / "a.pt"), *wide])
+    assert code == 2 and "width" in msg
+    code, msg = run(["train", "--data", d, "--out", str(tmp_path / "c.pt"), "--iterations", "2", "--init",
+                     str(tmp_path / "a.pt"), "--resume", str(tmp_path / "a.ckpt.pt"), *TRAIN])
+    assert code == 2 and "exclude" in msg
 
 
 def test_evaluate_and_segment(data, tmp_path):

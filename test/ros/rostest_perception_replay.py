@@ -2,8 +2,8 @@
 """rostest: a replayed lab bag goes through perception and the mesh node. Every frame yields the
 four perception outputs and a mesh, with the image's size and frame; malformed images, depth and
 camera_info sent before the bag plays do not stop the node. The bag starts paused and is resumed
-once the node has subscribed, so a slow start (a cold numba cache) cannot lose frames. (How well the materials are recognized
-is the shipped model's own test: test/perception/.)"""
+once the node has subscribed, so a slow start (a cold numba cache) cannot lose frames. The
+materials of the lab scene are where the sim's true labels (recorded in the bag) put them."""
 
 import sys
 import threading
@@ -21,6 +21,9 @@ from std_srvs.srv import SetBool
 from friction_walk.ros.cloud_conversions import msg_to_cloud
 from friction_walk.ros.conversions import image_to_msg, msg_to_image
 
+# the shipped model on this bag: 0.98 of the labelled pixels per frame, wood and ceramic each >= 0.97
+MIN_FRAME_ACCURACY = 0.9
+MIN_MATERIAL_RECALL = 0.9
 OUTPUTS = {"/friction/material_labels": Image, "/friction/material_image": Image,
            "/friction/quantile_image": Image, "/friction/cloud": PointCloud2, "/friction/mesh": PolygonMesh}
 
@@ -73,17 +76,29 @@ class PerceptionReplayTest(unittest.TestCase):
             s.unregister()
         for topic in OUTPUTS:
             self.assertEqual(sorted(set(frames) & set(got[topic])), sorted(frames), f"{topic}: frames missing")
-        t = sorted(frames)[0]
-        labels = msg_to_image(got["/friction/material_labels"][t], ("mono8",))
-        gt = msg_to_image(truth[t], ("mono8",))
-        self.assertEqual(labels.shape, gt.shape)
-        self.assertTrue(np.all(labels < 14))
-        q = msg_to_image(got["/friction/quantile_image"][t], ("32FC1",))
-        self.assertTrue(np.all((q >= 0) & (q <= 1.5)))
-        cloud = msg_to_cloud(got["/friction/cloud"][t])
-        self.assertEqual(cloud.xyz.shape, (gt.shape[0], gt.shape[1], 3))
-        self.assertEqual(cloud.frame_id, "multisense/left_camera_optical_frame")
-        self.assertGreater(len(got["/friction/mesh"][t].polygons), 1000)
+        for t in sorted(frames):
+            labels = msg_to_image(got["/friction/material_labels"][t], ("mono8",))
+            gt = msg_to_image(truth[t], ("mono8",))
+            self.assertEqual(labels.shape, gt.shape)
+            self.assertTrue(np.all(labels < 14))
+            q = msg_to_image(got["/friction/quantile_image"][t], ("32FC1",))
+            self.assertTrue(np.all((q >= 0) & (q <= 1.5)))
+            cloud = msg_to_cloud(got["/friction/cloud"][t])
+            self.assertEqual(cloud.xyz.shape, (gt.shape[0], gt.shape[1], 3))
+            self.assertEqual(cloud.frame_id, "multisense/left_camera_optical_frame")
+            np.testing.assert_array_equal(cloud.material, labels)
+            self.assertGreater(len(got["/friction/mesh"][t].polygons), 1000)
+            self.assert_materials_where_they_belong(labels, gt, t)
+
+    def assert_materials_where_they_belong(self, labels, gt, stamp):
+        """Each material of the scene (wood and ceramic tiles) is the one SegNet names on most of
+        its own pixels, and the frame's labelled pixels are mostly right."""
+        known = gt != 255
+        self.assertGreaterEqual(float(np.mean(labels[known] == gt[known])), MIN_FRAME_ACCURACY, f"frame {stamp}")
+        for material in np.unique(gt[known]):
+            mine = gt == material
+            self.assertGreaterEqual(float(np.mean(labels[mine] == material)), MIN_MATERIAL_RECALL,
+                                    f"frame {stamp}: material {material}")
 
 
 if __name__ == "__main__":

@@ -97,6 +97,32 @@ def _load_many(dirs: list[str], size: tuple[int, int] | None, unknown: str, prog
     return np.concatenate([s.images for s in sets]), np.concatenate([s.labels for s in sets])
 
 
+def _initial_model(path: str, names: tuple[str, ...], width: float):
+    """The trained model to fine-tune (``--init``), checked against --width-mult and the classes."""
+    from friction_walk.perception.segnet import load_checkpoint
+
+    model, meta = load_checkpoint(path, expected_classes=names)
+    if meta.width != width:
+        raise CommandError(f"--init {path} is a width-{meta.width} SegNet, but --width-mult is {width}")
+    return model.float().train()
+
+
+def _pretrain(args: argparse.Namespace, model, images: np.ndarray, labels: np.ndarray, device: str,
+              progress: bool) -> dict:
+    """Pretrain the encoder on single-material crops and start the decoder as an upsampler."""
+    from friction_walk.perception.encoder_pretraining import PretrainConfig, pretrain_encoder
+    from friction_walk.perception.segnet import init_decoder_as_upsampler
+
+    config = PretrainConfig(iterations=args.pretrain_encoder, crop=args.pretrain_crop, batch_size=args.pretrain_batch,
+                            lr=args.pretrain_lr, seed=args.seed, bf16=args.bf16, device=device, progress=progress)
+    history = pretrain_encoder(model, images, labels, config)
+    init_decoder_as_upsampler(model, seed=args.seed)
+    summary = history.summary()
+    print(f"encoder pretrained: {summary['iterations']} iterations in {summary['seconds']:.0f} s, crop accuracy "
+          f"{summary['last_accuracy']:.3f} (last 100 batches)")
+    return {**summary, "crop": config.crop, "batch": config.batch_size, "lr": config.lr}
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Train SegNet with SGD (the paper: lr 0.1, momentum 0.9), with checkpoints and resume."""
     import torch
@@ -129,10 +155,21 @@ def cmd_train(args: argparse.Namespace) -> int:
                             if k not in ("func", "command") and isinstance(v, (str, int, float, bool, list, tuple,
                                                                                 type(None)))}}
     run = RunConfig(schedule=args.schedule, warmup=args.warmup, flip=not args.no_flip, bf16=args.bf16, crop=args.crop,
-                    checkpoint=checkpoint,
+                    freeze_encoder=args.freeze_encoder, encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
                     checkpoint_every=args.checkpoint_every, class_names=tuple(names), input_size=(int(h), int(w)),
                     metadata=metadata)
     model = build_segnet(len(names), args.width_mult, seed=args.seed)
+    if args.init and args.resume:
+        raise CommandError("--init and --resume exclude each other (a resume continues its checkpoint's weights)")
+    if args.init and args.pretrain_encoder:
+        raise CommandError("--init starts from a trained model; --pretrain-encoder is for a fresh one")
+    if args.init:
+        model = _initial_model(args.init, names, args.width_mult)
+    pretraining = None
+    if args.pretrain_encoder and args.resume:
+        print("--resume: the checkpoint holds the pretrained encoder already; pretraining skipped")
+    elif args.pretrain_encoder:
+        pretraining = _pretrain(args, model, images, labels, device, progress)
 
     def validate(iteration: int, m) -> dict:
         if val is None:
@@ -149,7 +186,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     training = {**metadata, "iterations": history.iterations, "seconds": round(history.seconds, 1),
                 "machine": f"{platform.machine()} {platform.processor() or ''} {torch.get_num_threads()} threads".strip(),
                 "torch": torch.__version__, "history": plain_history(history), "val": final,
-                "class_weights": [round(float(x), 4) for x in history.class_weights]}
+                "class_weights": [round(float(x), 4) for x in history.class_weights],
+                **({"encoder_pretraining": pretraining} if pretraining else {})}
     save_checkpoint(out, model, names, (h, w), training, half=not args.fp32)
     print(f"trained {history.iterations} iterations in {history.seconds:.0f} s: last-50 loss "
           f"{np.mean(history.losses[-50:]):.4f}, batch accuracy {np.nanmean(history.accuracies[-50:]):.3f}"
@@ -172,7 +210,8 @@ def metrics_table(metrics) -> str:
 
 
 def evaluate_model(model_path: Path | str, data: Path | str, size: tuple[int, int] | None = None,
-                   limit: int | None = None, unknown: str = "error", device: str = "cpu", progress: bool = False):
+                   limit: int | None = None, unknown: str = "error", device: str = "cpu", progress: bool = False,
+                   flip_average: bool = True):
     """(metrics, model, meta, dataset) of a model file on a dataset folder at the model's input
     size (or ``size``)."""
     from friction_walk.materials import load_materials
@@ -185,7 +224,8 @@ def evaluate_model(model_path: Path | str, data: Path | str, size: tuple[int, in
     if size is None:
         size = (meta.input_size[1], meta.input_size[0])
     ds = load_dataset(data, size, unknown, limit=limit, progress=progress)
-    metrics = evaluate_segnet(model, ds.images, ds.labels, names, batch_size=8, device=device)
+    metrics = evaluate_segnet(model, ds.images, ds.labels, names, batch_size=8, device=device,
+                              flip_average=flip_average)
     return metrics, model, meta, ds
 
 
@@ -199,12 +239,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     device = _device(args.device)
     t0 = time.perf_counter()
     metrics, model, meta, ds = evaluate_model(args.model, args.data, args.size, args.limit,
-                                              "ignore" if args.ignore_unknown else "error", device, not args.quiet)
+                                              "ignore" if args.ignore_unknown else "error", device, not args.quiet,
+                                              not args.no_flip_average)
     seconds = time.perf_counter() - t0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     extra = {"model": str(args.model), "model_sha256": file_sha256(args.model), "data": str(args.data),
-             "n_images": len(ds), "input_size": list(ds.size), "seconds": round(seconds, 1)}
+             "n_images": len(ds), "input_size": list(ds.size), "seconds": round(seconds, 1),
+             "flip_average": not args.no_flip_average}
     metrics.write_json(out / "metrics.json", extra)
     plot_confusion(metrics.confusion, metrics.class_names, out / "confusion.png",
                    f"{Path(args.model).name} on {Path(args.data).name}: global {metrics.pixel_accuracy:.3f}, "
@@ -212,7 +254,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     picks = np.unique(np.linspace(0, len(ds) - 1, min(args.examples, len(ds))).round().astype(int))
     preds, quants = [], []
     for i in picks:
-        probs = predict_probabilities(model, ds.images[i], device)
+        probs = predict_probabilities(model, ds.images[i], device, flip_average=not args.no_flip_average)
         preds.append(probs.argmax(-1))
         quants.append(pixel_friction(probs, args.eta).quantile)
     plot_examples([ds.images[i] for i in picks], preds, quants, out / "examples.png",
@@ -238,7 +280,8 @@ def cmd_segment(args: argparse.Namespace) -> int:
     if not 0.0 < args.eta < 1.0:
         raise CommandError(f"--eta must lie in (0, 1), got {args.eta}")
     perception = FrictionPerception(args.model, PerceptionParams(eta=args.eta, input_size=args.input_size or (0, 0),
-                                                                 device=_device(args.device)))
+                                                                 device=_device(args.device),
+                                                                 flip_average=not args.no_flip_average))
     fr = perception.segment(rgb)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -298,6 +341,18 @@ def register(subparsers) -> None:
     p.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
     p.add_argument("--crop", type=parse_size, default=None,
                    help="train on random WxH crops (more distinct images per batch for the same compute)")
+    p.add_argument("--init", default=None, metavar="MODEL",
+                   help="start from this model file's weights (fine-tuning, e.g. the shipped model on real data)")
+    p.add_argument("--pretrain-encoder", type=int, default=0, metavar="N",
+                   help="first train the encoder N iterations to classify single-material crops, and start the "
+                        "decoder as an upsampler (SegNet's VGG16 start without ImageNet; default 0: from scratch)")
+    p.add_argument("--pretrain-crop", type=int, default=64, help="side of the pretraining crops in px (default 64)")
+    p.add_argument("--pretrain-batch", type=int, default=64, help="pretraining batch size (default 64)")
+    p.add_argument("--pretrain-lr", type=float, default=1e-3, help="pretraining Adam rate (default 1e-3)")
+    p.add_argument("--freeze-encoder", type=int, default=0, metavar="N",
+                   help="keep the encoder's weights fixed for the first N iterations (default 0)")
+    p.add_argument("--encoder-lr-scale", type=float, default=1.0,
+                   help="the encoder's learning rate relative to the decoder's after that (default 1.0)")
     p.add_argument("--bf16", action="store_true",
                    help="bfloat16 autocast with channels_last (about 3x faster on CPUs with AMX; weights stay float32)")
     p.add_argument("--seed", type=int, default=0, help="seed of the weights and the batch order (default 0)")
@@ -323,6 +378,8 @@ def register(subparsers) -> None:
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default 0: one per core)")
     p.add_argument("--ignore-unknown", action="store_true", help="raw labels that are no material become 255")
+    p.add_argument("--no-flip-average", action="store_true",
+                   help="one forward pass (default: average over the image and its mirror)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_evaluate)
 
@@ -333,5 +390,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="out/segment", help="output folder (default out/segment)")
     p.add_argument("--eta", type=float, default=0.95, help="chance-constraint level (default 0.95)")
     p.add_argument("--input-size", type=parse_size, default=None, help="SegNet input WxH (default: the model's)")
+    p.add_argument("--no-flip-average", action="store_true",
+                   help="one forward pass (default: average over the image and its mirror)")
     p.add_argument("--device", default="cpu", choices=["auto", "cpu", "cuda"])
     p.set_defaults(func=cmd_segment)

@@ -35,6 +35,7 @@ class PerceptionParams:
     input_size: tuple[int, int] = (0, 0)  # (width, height) [px] SegNet runs at; (0, 0) = the model's training size
     device: str = "cpu"
     bf16: bool = False  # bfloat16 autocast with channels_last (faster on CPUs with AMX)
+    flip_average: bool = True  # average SegNet's logits with those of the mirrored image (segnet.predict_logits)
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,8 @@ class FrictionPerception:
         t0 = time.perf_counter()
         h, w = rgb.shape[:2]
         small = rgb if (w, h) == self.input_size else cv2.resize(rgb, self.input_size, interpolation=cv2.INTER_AREA)
-        probs = predict_probabilities(self.model, small, self.params.device, self.params.bf16)
+        probs = predict_probabilities(self.model, small, self.params.device, self.params.bf16,
+                                      self.params.flip_average)
         t1 = time.perf_counter()
         fr = pixel_friction(probs, self.params.eta)
         labels = probs.argmax(axis=-1).astype(np.uint8)

@@ -77,6 +77,7 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
     t0 = time.perf_counter()
     metrics, _, meta, ds = evaluate_model(model_path, test_data, progress=True)
     full_seconds = time.perf_counter() - t0
+    single_pass, *_ = evaluate_model(model_path, test_data, flip_average=False)
     manifest = read_manifest(test_data)
     w, h = meta.input_size[1], meta.input_size[0]
     ci_dir = make_ci_subset(Path(work) / "ci_subset", w, h)
@@ -89,7 +90,9 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
         "bar": BAR,
         "test_split": {"data": str(test_data), "split": manifest.get("split"), "seed": manifest.get("seed"),
                        "n_images": len(ds), "seconds": round(full_seconds, 1)},
+        "flip_average": True,  # the figures below, as the perception node runs by default
         **metrics.to_dict(),
+        "single_pass": summary(single_pass),  # without the mirror average
         "ci_subset": {"split": CI_SUBSET.split, "seed": CI_SUBSET.seed, "count": CI_SUBSET.count,
                       "views_per_scene": CI_SUBSET.views_per_scene, "size": [w, h], **summary(ci_metrics)},
         "calibration": calibration_record(model_path),

@@ -100,6 +100,12 @@ class SegNet(nn.Module):
         if x.ndim != 4 or x.shape[1] != 3:
             raise SegNetError(f"SegNet expects a (N, 3, H, W) batch, got shape {tuple(x.shape)}")
         h, w = x.shape[-2:]
+        return self.classifier(self.decode(*self.encode(x)))[..., :h, :w]
+
+    def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Size]]]:
+        """The encoder alone: (bottleneck, [(pooling indices, size before pooling)] per block), the
+        input padded to a multiple of 32 first."""
+        h, w = x.shape[-2:]
         ph, pw = padded_size(h, w)
         if (ph, pw) != (h, w):
             x = F.pad(x, (0, pw - w, 0, ph - h), mode="replicate")
@@ -109,14 +115,18 @@ class SegNet(nn.Module):
             size = x.shape[-2:]
             x, idx = self.pool(x)
             skips.append((idx, size))
+        return x, skips
+
+    def decode(self, x: torch.Tensor, skips: list[tuple[torch.Tensor, torch.Size]]) -> torch.Tensor:
+        """The decoder alone: unpool with each block's indices, then its convs; the features the
+        classifier reads (padded size)."""
         for block, (idx, size) in zip(self.decoder, reversed(skips)):
             # autocast would run max-unpooling in float32 (then cast back): a copy of values, it is
             # exact in the input's dtype, and keeping bf16 makes the bf16 forward ~1.6x faster
             with torch.autocast(device_type=x.device.type, enabled=False):
                 x = self.unpool(x, idx, output_size=size)
             x = block(x)
-        x = self.classifier(x)
-        return x[..., :h, :w]
+        return x
 
     def conv_layers(self) -> tuple[list[nn.Conv2d], list[nn.Conv2d]]:
         """(encoder convs, decoder convs including the classifier): 13 and 13."""
@@ -140,6 +150,26 @@ def build_segnet(n_classes: int = 14, width: float = 1.0, seed: int | None = Non
         return SegNet(config)
 
 
+def init_decoder_as_upsampler(model: SegNet, noise: float = 0.1, seed: int = 0) -> None:
+    """Start every decoder conv (not the classifier) as a channel-wise 3x3 mean: output channel o
+    averages input channels o, o + C_out, ... over its window, plus ``noise`` times its random
+    init. Right after max-unpooling that spreads each feature over its 2x2 block, so before any
+    training the decoder carries a pretrained encoder's material features up to the classifier
+    as a blurred upsampling (random decoder convs scramble them, and gradients then have to learn
+    both the material and the way back up at once); training learns the sharp boundaries."""
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for conv in (m for m in model.decoder.modules() if isinstance(m, nn.Conv2d)):
+            c_out, c_in = conv.weight.shape[:2]
+            mean = torch.zeros_like(conv.weight)
+            for o in range(c_out):
+                sources = range(o, c_in, c_out) if c_in > c_out else (o % c_in,)
+                for i in sources:
+                    mean[o, i] = 1.0 / 9.0
+            std = math.sqrt(2.0 / (c_out * 9))  # kaiming fan_out, as SegNet's own init
+            conv.weight.copy_(mean + noise * std * torch.randn(conv.weight.shape, generator=gen))
+
+
 def count_parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
@@ -161,9 +191,12 @@ def images_to_tensor(images: np.ndarray, device: str | torch.device = "cpu") -> 
     return (x - mean) / std
 
 
-def predict_logits(model: SegNet, x: torch.Tensor, bf16: bool = False) -> torch.Tensor:
+def predict_logits(model: SegNet, x: torch.Tensor, bf16: bool = False, flip_average: bool = True) -> torch.Tensor:
     """Float32 logits of a normalized batch, in eval mode; bf16 runs the convs in bfloat16 under
-    autocast with channels_last (AMX on recent Xeons), then returns to float32."""
+    autocast with channels_last (AMX on recent Xeons), then returns to float32. ``flip_average``
+    (default) averages the logits of the batch and of its mirror image, mirrored back: a floor
+    is the same material mirrored, and on the held-out test split this is worth about a point
+    of accuracy (models/README.md) for twice the forward time."""
     was_training = model.training
     model.eval()
     try:
@@ -171,23 +204,23 @@ def predict_logits(model: SegNet, x: torch.Tensor, bf16: bool = False) -> torch.
             if bf16:
                 model.to(memory_format=torch.channels_last)
                 x = x.contiguous(memory_format=torch.channels_last)
-                with torch.autocast(device_type=x.device.type, dtype=torch.bfloat16):
-                    logits = model(x)
-            else:
-                logits = model(x)
-            return logits.float()
+            with torch.autocast(device_type=x.device.type, dtype=torch.bfloat16, enabled=bf16):
+                logits = model(x).float()
+                if flip_average:
+                    logits = 0.5 * (logits + model(x.flip(-1)).float().flip(-1))
+            return logits
     finally:
         model.train(was_training)
 
 
 def predict_probabilities(model: SegNet, rgb: np.ndarray, device: str | torch.device = "cpu",
-                          bf16: bool = False) -> np.ndarray:
+                          bf16: bool = False, flip_average: bool = True) -> np.ndarray:
     """Material probabilities (H, W, K) float32 of one uint8 RGB image (H, W, 3); the softmax is
     taken in float32 so rows sum to 1 within ~1e-6 even with bf16."""
     if np.ndim(rgb) != 3:
         raise SegNetError(f"expected one uint8 RGB image (H, W, 3), got shape {np.shape(rgb)}")
     model.to(device)
-    logits = predict_logits(model, images_to_tensor(rgb, device), bf16=bf16)
+    logits = predict_logits(model, images_to_tensor(rgb, device), bf16=bf16, flip_average=flip_average)
     probs = torch.softmax(logits, dim=1)[0].permute(1, 2, 0)
     return np.ascontiguousarray(probs.cpu().numpy(), dtype=np.float32)
 

@@ -40,6 +40,8 @@ class RunConfig:
     flip: bool = True  # random horizontal flips (a mirrored floor is still the same material)
     bf16: bool = False  # bfloat16 autocast + channels_last: ~3x faster on CPUs with AMX; weights stay fp32
     crop: tuple[int, int] | None = None  # (width, height) random crops: more distinct images per FLOP
+    freeze_encoder: int = 0  # iterations at the start with the encoder's weights fixed (a pretrained encoder)
+    encoder_lr_scale: float = 1.0  # the encoder's learning rate relative to the decoder's afterwards
     checkpoint: Path | None = None  # periodic training checkpoint (written atomically)
     checkpoint_every: int = 500  # iterations
     class_names: tuple[str, ...] = ()
@@ -51,6 +53,8 @@ class RunConfig:
             raise TrainingError(f"schedule must be one of {', '.join(SCHEDULES)}, got {self.schedule!r}")
         if self.warmup < 0 or self.checkpoint_every < 1:
             raise TrainingError("warmup must be >= 0 and checkpoint_every >= 1")
+        if self.freeze_encoder < 0 or not 0.0 <= self.encoder_lr_scale <= 1.0:
+            raise TrainingError("freeze_encoder must be >= 0 and encoder_lr_scale in [0, 1]")
         if self.crop is not None and min(self.crop) < 32:
             raise TrainingError(f"crop {self.crop} is too small for SegNet (>= 32x32)")
 
@@ -65,11 +69,19 @@ def learning_rate(config: TrainConfig, run: RunConfig, iteration: int) -> float:
     return lr
 
 
+def group_rates(config: TrainConfig, run: RunConfig, iteration: int) -> tuple[float, float]:
+    """(encoder, decoder and classifier) learning rates at ``iteration``."""
+    lr = learning_rate(config, run, iteration)
+    return (0.0 if iteration < run.freeze_encoder else lr * run.encoder_lr_scale), lr
+
+
 def _optimizer(model: SegNet, config: TrainConfig) -> torch.optim.Optimizer:
+    """Two parameter groups, the encoder's first, so a pretrained encoder can learn slower."""
+    groups = [{"params": list(model.encoder.parameters())},
+              {"params": list(model.decoder.parameters()) + list(model.classifier.parameters())}]
     if config.optimizer == "sgd":
-        return torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
-                               weight_decay=config.weight_decay)
-    return torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        return torch.optim.SGD(groups, lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
+    return torch.optim.Adam(groups, lr=config.lr, weight_decay=config.weight_decay)
 
 
 @dataclass
@@ -87,13 +99,14 @@ def _fingerprint(images: np.ndarray, labels: np.ndarray, weights: np.ndarray) ->
 
 
 #: What a checkpoint written before an option existed meant by its absence.
-_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None}
+_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None, "freeze_encoder": 0, "encoder_lr_scale": 1.0}
 
 
 def _run_record(run: RunConfig) -> dict:
     """The RunConfig options a resumed run must share with its checkpoint, as JSON values."""
     return {"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
-            "crop": list(run.crop) if run.crop else None}
+            "crop": list(run.crop) if run.crop else None, "freeze_encoder": run.freeze_encoder,
+            "encoder_lr_scale": run.encoder_lr_scale}
 
 
 def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer, state: _State, config: TrainConfig,
@@ -159,7 +172,11 @@ def _restore(path: Path, model: SegNet, opt: torch.optim.Optimizer, config: Trai
         raise TrainingError(f"{path} has already done {ts['iteration']} iterations, more than --iterations "
                             f"{config.iterations}")
     model.load_state_dict(ts["state_dict"])
-    opt.load_state_dict(ts["optimizer"])
+    try:
+        opt.load_state_dict(ts["optimizer"])
+    except ValueError:
+        raise TrainingError(f"{path} was written by an older trainer (one optimizer parameter group); it cannot "
+                            f"be resumed, start the run again") from None
     rng = np.random.default_rng()
     rng.bit_generator.state = json.loads(ts["numpy_rng"])
     torch.set_rng_state(ts["torch_rng"])
@@ -217,9 +234,10 @@ def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, confi
         if flips.any():
             xb, yb = xb.copy(), yb.copy()
             xb[flips], yb[flips] = xb[flips][:, :, ::-1], yb[flips][:, :, ::-1]
-        lr = learning_rate(config, run, state.iteration)
-        for group in opt.param_groups:
-            group["lr"] = lr
+        rates = group_rates(config, run, state.iteration)
+        for group, rate in zip(opt.param_groups, rates):
+            group["lr"] = rate
+        lr = rates[1]
         x = images_to_tensor(xb, device).contiguous(memory_format=memory_format)
         y = torch.from_numpy(yb.astype(np.int64)).to(device)
         with torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=run.bf16):

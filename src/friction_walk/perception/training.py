@@ -174,7 +174,7 @@ def metrics_from_confusion(confusion: np.ndarray, class_names: list[str] | tuple
 
 def evaluate_segnet(model: SegNet, images: np.ndarray, labels: np.ndarray,
                     class_names: list[str] | tuple[str, ...] | None = None, batch_size: int = 4, device: str = "cpu",
-                    bf16: bool = False) -> SegmentationMetrics:
+                    bf16: bool = False, flip_average: bool = True) -> SegmentationMetrics:
     """Most-likely-class metrics of ``model`` on a labelled set (pixels labelled 255 skipped).
     ``class_names`` default: the materials table's, for a model with as many classes."""
     n_classes = model.config.n_classes
@@ -187,7 +187,8 @@ def evaluate_segnet(model: SegNet, images: np.ndarray, labels: np.ndarray,
     model.to(device)
     conf = np.zeros((n_classes, n_classes), np.int64)
     for i in range(0, images.shape[0], batch_size):
-        logits = predict_logits(model, images_to_tensor(images[i:i + batch_size], device), bf16=bf16)
+        logits = predict_logits(model, images_to_tensor(images[i:i + batch_size], device), bf16=bf16,
+                                flip_average=flip_average)
         pred = logits.argmax(1).cpu().numpy()
         conf += confusion_matrix(pred, labels[i:i + batch_size], n_classes)
     return metrics_from_confusion(conf, class_names)

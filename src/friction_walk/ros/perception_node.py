@@ -50,6 +50,7 @@ class PerceptionNode:
         height = get_param("~input_height", 0, lambda v: v == 0 or v >= 32, "0 (the model's size) or >= 32 px")
         device = get_param("~device", "cpu", lambda d: d == "cpu" or d.startswith("cuda"), "cpu or cuda[:N]")
         bf16 = get_param("~bf16", False)
+        flip_average = get_param("~flip_average", True)
         self.max_dt = get_param("~max_stamp_difference", 0.02, lambda t: t >= 0.0, ">= 0 s")
         self.info_wait = get_param("~camera_info_wait", 0.5, lambda t: t >= 0.0, ">= 0 s")
         if device.startswith("cuda"):
@@ -58,7 +59,8 @@ class PerceptionNode:
             if not torch.cuda.is_available():
                 rospy.logwarn("perception: ~device %s requested but CUDA is not available; using cpu", device)
                 device = "cpu"
-        self.perception = FrictionPerception(model, PerceptionParams(eta, (width, height), device, bf16))
+        self.perception = FrictionPerception(model, PerceptionParams(eta, (width, height), device, bf16,
+                                                                               flip_average))
         warm = self.perception.warm_up()  # before subscribing: the first live frame must not stall
         self._lock = threading.Condition()
         self._image: Image | None = None

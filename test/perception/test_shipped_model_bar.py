@@ -1,8 +1,6 @@
-# PENDING: not collected by pytest until a shipped model meets the bar (issue 4); rename to
-# test/perception/test_shipped_model_bar.py then. The record's integrity is tested now by
-# test/perception/test_shipped_model.py.
 """The shipped model meets the issue's bar (global >= 0.90, class-average >= 0.80) on the full
-held-out test split (the committed record) and on the CI subset recomputed here."""
+held-out test split (the committed record) and on the CI subset recomputed here, with the
+perception's default inference (the mirror average; the record also keeps the single-pass figures)."""
 
 from __future__ import annotations
 
