@@ -1,6 +1,7 @@
 """Benchmark of SegNet inference per frame (predict_probabilities: normalization, forward, float32
 softmax) at 320x240 and 480x360 (the paper's 360x480 CamVid size) for widths 1.0 / 0.5 / 0.25, in
-float32 and in bfloat16 autocast with channels_last. Random weights (speed does not depend on
+float32 and in bfloat16 autocast with channels_last, one forward pass (the perception's default
+mirror average runs two: bench_pipeline.py measures that). Random weights (speed does not depend on
 them). Medians (and the fastest) of repeated runs after warm-up.
 
 Targets (DESIGN.md section 7, with the quantile and cloud on top): >= 10 Hz at 320x240 with the
@@ -45,7 +46,8 @@ def main() -> None:
             cells = []
             for bf16 in (False, True):
                 model = build_segnet(14, width, seed=0)  # fresh per mode: bf16 converts to channels_last
-                cells.append(timings(lambda: predict_probabilities(model, rgb, bf16=bf16), args.repeats))
+                one_pass = lambda: predict_probabilities(model, rgb, bf16=bf16, flip_average=False)  # noqa: E731
+                cells.append(timings(one_pass, args.repeats))
             ph, pw = padded_size(h, w)
             (fp32, fp32_min), (bf16, bf16_min) = cells
             print(f"{width:5.2f} {count_parameters(model) / 1e6:7.2f}M {w:>4d}x{h:<3d} {pw:>4d}x{ph:<3d} "
