@@ -12,8 +12,8 @@ from torch import nn
 
 from friction_walk.materials import load_materials
 from friction_walk.perception.segnet import (CheckpointError, SegNetError, build_segnet, count_parameters,
-                                             load_checkpoint, padded_size, predict_probabilities,
-                                             save_checkpoint)
+                                             images_to_tensor, load_checkpoint, padded_size, predict_logits,
+                                             predict_probabilities, save_checkpoint)
 
 #: SegNet at width 1.0 with the 14 materials: VGG16's conv weights twice over (conv + BN, no conv
 #: bias before BN), minus the decoder's last block mirrored into the 14-class classifier.
@@ -93,6 +93,18 @@ def test_predict_probabilities_fp32_and_bf16(small_net, rng):
     assert np.abs(pb - p).mean() < 0.01  # bf16 keeps 8 mantissa bits; see the trained-model test too
     with pytest.raises(SegNetError, match="uint8"):
         predict_probabilities(small_net, rgb.astype(np.float32))
+
+
+def test_flip_average_is_the_mean_over_the_mirror_image(small_net, rng):
+    rgb = rng.integers(0, 256, (40, 64, 3), dtype=np.uint8)
+    x = images_to_tensor(rgb)
+    one = predict_logits(small_net, x, flip_average=False)
+    mirrored = predict_logits(small_net, x.flip(-1), flip_average=False).flip(-1)
+    both = predict_logits(small_net, x)  # the default
+    torch.testing.assert_close(both, 0.5 * (one + mirrored))
+    assert not torch.allclose(one, mirrored)  # a random net is not mirror symmetric: the average matters
+    # averaged over the mirror, the prediction of a mirrored image is the mirrored prediction
+    torch.testing.assert_close(predict_logits(small_net, x.flip(-1)), both.flip(-1), atol=1e-5, rtol=1e-5)
 
 
 # ------------------------------------------------------------------------------------------------
