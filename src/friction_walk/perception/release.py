@@ -73,11 +73,12 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
     and write the JSON record ``out``."""
     from friction_walk.perception.commands import evaluate_model, file_sha256
     from friction_walk.perception.synthetic import read_manifest
+    from friction_walk.perception.training import evaluate_segnet
 
     t0 = time.perf_counter()
-    metrics, _, meta, ds = evaluate_model(model_path, test_data, progress=True)
+    metrics, model, meta, ds = evaluate_model(model_path, test_data, progress=True)
     full_seconds = time.perf_counter() - t0
-    single_pass, *_ = evaluate_model(model_path, test_data, flip_average=False)
+    single_pass = evaluate_segnet(model, ds.images, ds.labels, metrics.class_names, batch_size=8, flip_average=False)
     manifest = read_manifest(test_data)
     w, h = meta.input_size[1], meta.input_size[0]
     ci_dir = make_ci_subset(Path(work) / "ci_subset", w, h)
