@@ -64,17 +64,26 @@ def ground_truth_cloud(scenario: Scenario, spacing: float = 0.01, eta: float = D
                          np.concatenate([p[3] for p in parts]).astype(np.float32), frame_id="map")
 
 
-def label_friction(labels: np.ndarray, eta: float = DEFAULT_ETA,
-                   materials: MaterialTable | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Friction mean and quantile (float32, ``labels``' shape) of a ground-truth material-id image
-    (a perfect segmentation: probability 1 on the true class). ``NO_LABEL`` (the robot, the plain
-    ground around the patches, an obstacle) gets friction 0, as the obstacles of
-    ``ground_truth_cloud``: never stood on."""
+def label_friction_tables(eta: float = DEFAULT_ETA,
+                          materials: MaterialTable | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, quantile): float32 look-up tables over the 256 label ids of a perfect segmentation
+    (probability 1 on the true class); ``NO_LABEL`` and other non-material ids get 0. Computed once
+    per η by callers that convert many label images (the ground-truth perception node)."""
     materials = materials or load_materials()
     n = len(materials)
     fr = pixel_friction(np.eye(n, dtype=np.float64), eta)
     mean = np.zeros(256, np.float32)
     quantile = np.zeros(256, np.float32)
     mean[:n], quantile[:n] = fr.mean, fr.quantile
+    return mean, quantile
+
+
+def label_friction(labels: np.ndarray, eta: float = DEFAULT_ETA,
+                   materials: MaterialTable | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Friction mean and quantile (float32, ``labels``' shape) of a ground-truth material-id image
+    (a perfect segmentation: probability 1 on the true class). ``NO_LABEL`` (the robot, the plain
+    ground around the patches, an obstacle) gets friction 0, as the obstacles of
+    ``ground_truth_cloud``: never stood on."""
+    mean, quantile = label_friction_tables(eta, materials)
     ids = np.asarray(labels, dtype=np.uint8)
     return mean[ids], quantile[ids]

@@ -4,7 +4,7 @@ Subscribes the simulator's ground-truth ``/sim/material_labels`` (mono8 material
 ``/multisense/depth`` (32FC1 m or 16UC1 mm) and ``/multisense/left/camera_info``, pairs them by
 exact stamp (the sim stamps all three alike) and publishes the organized ``/friction/cloud`` in
 the camera's optical frame, as the perception node does, with each pixel's friction that of its
-true material (``planning/ground_truth.label_friction``; no material, e.g. the robot's own body,
+true material (``planning/ground_truth.label_friction_tables``; no material, e.g. the robot's own body,
 is friction 0). Everything downstream (self filter, map fusion, planning) runs unchanged;
 ``bringup.launch perception:=ground-truth`` starts this node instead of SegNet.
 """
@@ -19,7 +19,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import NO_LABEL, load_materials
 from friction_walk.perception.cloud_builder import organized_cloud
-from friction_walk.planning.ground_truth import label_friction
+from friction_walk.planning.ground_truth import label_friction_tables
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.ros.conversions import camera_model_from_info, depth_to_meters, msg_to_image
 from friction_walk.ros.params import get_param, run_node
@@ -31,6 +31,7 @@ class GroundTruthPerceptionNode:
     def __init__(self) -> None:
         self.eta = get_param("~eta", 0.95, lambda e: 0.0 < e < 1.0, "in (0, 1)")
         self.materials = load_materials()
+        self.mean_lut, self.quantile_lut = label_friction_tables(self.eta, self.materials)
         self.colors = np.vstack([self.materials.colors, np.full((256 - len(self.materials), 3), 128)]).astype(np.uint8)
         self.pub_cloud = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1)
         subs = [message_filters.Subscriber("/sim/material_labels", Image, queue_size=2, buff_size=BUFF),
@@ -46,7 +47,7 @@ class GroundTruthPerceptionNode:
             labels = msg_to_image(labels_msg, ("mono8", "8UC1"))
             depth = depth_to_meters(depth_msg)
             camera = camera_model_from_info(info)
-            mean, quantile = label_friction(labels, self.eta, self.materials)
+            mean, quantile = self.mean_lut[labels], self.quantile_lut[labels]
             rgb = self.colors[labels]
             cloud = organized_cloud(depth, camera, rgb, labels.astype(np.uint8), mean, quantile,
                                     labels_msg.header.frame_id or info.header.frame_id,
