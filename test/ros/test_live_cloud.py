@@ -117,3 +117,20 @@ def test_a_cloud_in_the_map_frame_is_kept_as_is(robot, poses):
     out, origin = live.convert(cloud_to_msg(cloud))
     np.testing.assert_allclose(out.xyz, cloud.xyz)
     np.testing.assert_array_equal(origin, np.zeros(3))
+
+
+def test_a_cloud_stamped_zero_that_needs_tf_is_refused(robot, poses):
+    """tf reads stamp 0 as "the latest": the camera pose of now, not of the picture."""
+    live = LiveCloud(_tf(robot, poses), "map", robot, timeout=0.0)
+    msg, _ = _cloud_msg(robot, poses[10.0], 10.0, np.zeros((1, 3)))
+    msg.header.stamp = rospy.Time(0)
+    with pytest.raises(FrictionWalkError, match="stamped 0 cannot be placed"):
+        live.convert(msg)
+    q_ = np.full(1, 0.5, np.float32)
+    in_map = FrictionCloud(np.array([[1.0, 0.0, 0.0]], np.float32), np.zeros((1, 3), np.uint8), np.zeros(1, np.uint8),
+                           q_, q_, "map", 0.0)
+    out, _ = live.convert(cloud_to_msg(in_map, rospy.Time(0)))  # no tf needed (no joint state yet): kept
+    np.testing.assert_allclose(out.xyz, in_map.xyz)
+    live.add_joint_state(_joint_state(robot, poses[10.0], 10.0))
+    with pytest.raises(FrictionWalkError, match="stamped 0 cannot be placed"):
+        live.convert(cloud_to_msg(in_map, rospy.Time(0)))  # the body to remove is that of stamp 0

@@ -10,6 +10,10 @@ the joint angles from a short history of ``/joint_states`` (model/joint_history.
 This runs in the footstep planner node, where the cloud meets tf anyway (the map frame and the
 robot's pose at one stamp): the perception node stays free of the robot model, and no separate
 filter node has to copy every multi-megabyte cloud once more over ROS.
+
+A cloud stamped 0 is refused when it needs tf: to tf, time 0 means "the latest transform", which
+is the camera's pose now, not when it took the picture (a frame rendered at sim time 0, fused
+after the head had moved, once put a ghost floor into the map that hid the goal).
 """
 
 from __future__ import annotations
@@ -20,11 +24,16 @@ import tf2_ros
 from sensor_msgs.msg import JointState, PointCloud2
 
 from friction_walk.cloud import FrictionCloud
+from friction_walk.errors import FrictionWalkError
 from friction_walk.model.joint_history import JointStateHistory
 from friction_walk.model.robot import RobotModel
 from friction_walk.perception.self_filter import SelfFilter
 from friction_walk.ros.cloud_conversions import msg_to_cloud
 from friction_walk.ros.conversions import transform_matrix
+
+
+class UnstampedCloudError(FrictionWalkError):
+    """A cloud stamped 0 where its stamp must say where the camera and the body were."""
 
 
 class LiveCloud:
@@ -55,6 +64,11 @@ class LiveCloud:
         (a bad cloud, no joint state at its stamp) or ``tf2_ros.TransformException``."""
         cloud = msg_to_cloud(msg)
         origin = np.zeros(3)
+        needs_tf = cloud.frame_id != self.frame_id or (self.filter is not None and len(self.history))
+        if needs_tf and msg.header.stamp.is_zero():
+            raise UnstampedCloudError(f"a cloud in {cloud.frame_id!r} stamped 0 cannot be placed: tf would give "
+                                      "the latest camera pose, not the one it was taken at; stamp clouds with "
+                                      "their capture time")
         if cloud.frame_id != self.frame_id:
             camera = self._pose(cloud.frame_id, msg.header.stamp)
             cloud, origin = cloud.transformed(camera, self.frame_id), camera[:3, 3].copy()

@@ -163,7 +163,8 @@ class SimNode:
         chunk = max(1, int(round(0.005 / self.dt)))  # 5 ms of physics between checks
         state_every = 1.0 / self.state_rate
         frame_every = 1.0 / self.camera_rate
-        sim_time, next_state, next_frame = 0.0, 0.0, 0.0
+        # nothing is stamped 0: to tf, time 0 means "the latest transform" (ros/live_cloud.py)
+        sim_time, next_state, next_frame = 0.0, chunk * self.dt, chunk * self.dt
         wall0 = time.monotonic()
         try:
             while not rospy.is_shutdown():
