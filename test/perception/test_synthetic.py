@@ -97,6 +97,38 @@ def test_rendered_labels_come_from_the_body_mask():
     assert set(np.unique(looking_down.labels)) <= floor
 
 
+def test_robot_views_see_the_robot_unlabelled_and_leave_other_datasets_unchanged():
+    """A robot view is the standing robot's head camera: its body (unlabelled) at the bottom of a
+    steep view of the floor; drawing robot views changes nothing but the views chosen."""
+    config = replace(SMALL, robot_view_fraction=1.0, robot_neck_pitch=(1.45, 1.45))
+    spec = draw_scene("val", 0, 2, config)
+    plain = draw_scene("val", 0, 2, SMALL)
+    assert all(v.robot is not None and v.neck_pitch == 1.45 and v.wide for v in spec.views)
+    n = len(plain.patches)
+    assert replace(spec, views=(), patches=spec.patches[:n]) == replace(plain, views=())
+    mock_ups = [m for i in range(6) for m in draw_scene("val", 0, i, config).patches[len(draw_scene("val", 0, i, SMALL).patches):]]
+    assert len(mock_ups) >= 3
+    for i in range(6):  # every piece lies in front of one of its scene's robots
+        scene, base = draw_scene("val", 0, i, config), len(draw_scene("val", 0, i, SMALL).patches)
+        for m in scene.patches[base:]:
+            c = np.array([np.mean(m.x), np.mean(m.y)])
+            rel = [(np.array([[np.cos(v.robot[2]), np.sin(v.robot[2])], [-np.sin(v.robot[2]), np.cos(v.robot[2])]])
+                    @ (c - v.robot[:2])) for v in scene.views]
+            assert any(config.mock_up_ahead[0] - 1e-9 <= a <= config.mock_up_ahead[1] + 1e-9 and abs(b) <= 0.5 + 1e-9
+                       for a, b in rel)
+            assert config.mock_up_side[0] - 1e-9 <= m.x[1] - m.x[0] <= config.mock_up_side[1] + 1e-9
+    assert [v.robot[:2] for v in spec.views] == [v.position[:2] for v in plain.views]  # stands where the camera was
+    with_robot = render_scene(replace(spec, views=spec.views[:1]), SMALL)[0]
+    without = render_scene(replace(plain, views=(replace(spec.views[0], robot=None, position=(0.0, 0.0, 1.2),
+                                                         pitch=np.radians(83.0)),)), SMALL)[0]
+    body = with_robot.labels == NO_LABEL
+    assert 0.02 < body.mean() < 0.5, "the robot's body should fill part of the view at the feet pitch"
+    assert body[-8:].mean() > body[:8].mean()  # at the bottom of the image, where the feet are
+    assert (without.labels != NO_LABEL).all()  # the same camera without a robot sees only floor
+    with pytest.raises(GeneratorError, match="robot_view_fraction"):
+        GeneratorConfig(robot_view_fraction=1.5)
+
+
 def test_make_dataset_is_deterministic_and_records_its_seeds(tmp_path):
     a = make_dataset(tmp_path / "a", 3, "train", 4, SMALL, progress=False)
     b = make_dataset(tmp_path / "b", 3, "train", 4, SMALL, progress=False)

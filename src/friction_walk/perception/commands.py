@@ -71,7 +71,7 @@ def cmd_make_dataset(args: argparse.Namespace) -> int:
     from friction_walk.perception.synthetic import GeneratorConfig, make_dataset
 
     config = GeneratorConfig(width=args.width, height=args.height, views_per_scene=args.views_per_scene,
-                             supersample=args.supersample)
+                             supersample=args.supersample, robot_view_fraction=args.robot_views)
     t0 = time.perf_counter()
     result = make_dataset(args.out, args.count, args.split, args.seed, config, progress=not args.quiet,
                           workers=args.workers)
@@ -317,6 +317,9 @@ def register(subparsers) -> None:
     p.add_argument("--views-per-scene", type=int, default=6, help="camera views rendered per scene (default 6)")
     p.add_argument("--supersample", type=int, default=2, help="render at this multiple, then area-average (default 2)")
     p.add_argument("--workers", type=int, default=1, help="parallel rendering processes (same result; default 1)")
+    p.add_argument("--robot-views", type=float, default=0.0, metavar="F",
+                   help="fraction of views from the head camera of a robot standing in the scene, its body "
+                        "unlabelled (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_make_dataset)
 

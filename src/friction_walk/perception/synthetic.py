@@ -17,6 +17,13 @@ Views are rendered at ``supersample`` times the stored size and area-averaged do
 removes the software renderer's texture aliasing and matches how the perception pipeline shrinks
 camera images. A fraction of views use the Multisense SL's wide 1024x544 aspect and are squeezed
 to the stored size, as the pipeline squeezes such a camera's frames to the model's input.
+
+*Robot views* (``robot_view_fraction``): the robot stands on the floor and the view is its own
+head camera's, neck pitched down to ``robot_neck_pitch`` (a head scan looks at its feet, 83° below
+the horizon, far steeper than the free views): its arms, torso and legs are in the picture,
+labelled 255 (no material: the planner's self filter removes them), so the model learns the
+floor right up to the robot's silhouette instead of bleeding the body's colours into it. They are
+drawn from a separate random stream: datasets without them are unchanged.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ from __future__ import annotations
 import contextlib
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Iterator
 
@@ -75,6 +82,11 @@ class GeneratorConfig:
     light_elevation_deg: tuple[float, float] = (25.0, 85.0)
     shadow_fraction: float = 0.5
     sky_distance: tuple[float, float] = (12.0, 20.0)  # [m] backdrop in front of the camera
+    robot_view_fraction: float = 0.0  # views from the head camera of a robot standing in the scene
+    robot_neck_pitch: tuple[float, float] = (0.85, 1.5)  # [rad] (config/world.yaml head_scan: 1.0, 1.45)
+    robot_mock_ups: int = 2  # at most this many pieces of material laid in front of a robot view's robot
+    mock_up_side: tuple[float, float] = (0.25, 0.7)  # [m]
+    mock_up_ahead: tuple[float, float] = (0.25, 1.3)  # [m] their centres ahead of the robot
 
     def __post_init__(self) -> None:
         if self.width < 32 or self.height < 32:
@@ -85,6 +97,8 @@ class GeneratorConfig:
             raise GeneratorError("base_tiles must be >= 1")
         if self.patches[1] + self.base_tiles ** 2 > _BOX_SEED or self.boxes[1] > _SKY_SEED - _BOX_SEED:
             raise GeneratorError(f"at most {_BOX_SEED - 1} patches and {_SKY_SEED - _BOX_SEED} boxes per scene")
+        if not 0.0 <= self.robot_view_fraction <= 1.0:
+            raise GeneratorError(f"robot_view_fraction must lie in [0, 1], got {self.robot_view_fraction}")
 
 
 # -- the scene description (pure data, drawn from the seed) --------------------------------------
@@ -116,6 +130,9 @@ class View:
     light_direction: tuple[float, float, float]
     shadow: bool
     sky_distance: float  # [m]
+    robot: tuple[float, float, float] | None = None  # (x, y, yaw) of a standing robot whose head camera
+    # this is (position, yaw, pitch, roll, hfov and aspect then come from the robot and its camera)
+    neck_pitch: float = 0.0  # [rad] the robot's neck, for a robot view
 
 
 @dataclass(frozen=True)
@@ -187,6 +204,13 @@ def draw_scene(split: str, seed: int, index: int, config: GeneratorConfig = Gene
         boxes.append(Box(str(rng.choice(box_names, p=bw / bw.sum())), (float(cx), float(cy), sz / 2 + 1e-3),
                          (sx, sy, sz), float(rng.uniform(-np.pi, np.pi)), block + _BOX_SEED + j))
     views = [_draw_view(rng, config, L, boxes) for _ in range(config.views_per_scene)]
+    if config.robot_view_fraction > 0.0:
+        robot_rng = np.random.default_rng([SPLITS.index(split), seed, index, 1])
+        views = [_robot_view(robot_rng, config, v) if robot_rng.random() < config.robot_view_fraction else v
+                 for v in views]
+        for v in views:
+            if v.robot is not None:
+                patches += _mock_ups(robot_rng, config, v.robot, _BOX_SEED - len(patches))
     return SceneSpec(split, seed, index, block, _uniform(rng, config.px_per_m), tuple(patches), tuple(boxes),
                      block + _SKY_SEED, tuple(views))
 
@@ -207,6 +231,28 @@ def _draw_view(rng: np.random.Generator, c: GeneratorConfig, L: float, boxes: li
                 float(np.radians(rng.uniform(-c.roll_deg, c.roll_deg))), _uniform(rng, c.hfov_deg),
                 bool(rng.random() < c.wide_fraction), light, bool(rng.random() < c.shadow_fraction),
                 _uniform(rng, c.sky_distance))
+
+
+def _robot_view(rng: np.random.Generator, c: GeneratorConfig, view: View) -> View:
+    """``view`` turned into the head camera of a robot standing where its camera was (clear of boxes)."""
+    return replace(view, robot=(view.position[0], view.position[1], view.yaw), wide=True,
+                   neck_pitch=_uniform(rng, c.robot_neck_pitch))
+
+
+def _mock_ups(rng: np.random.Generator, c: GeneratorConfig, robot: tuple[float, float, float], room: int) -> list[Patch]:
+    """Up to ``robot_mock_ups`` pieces of material laid on the floor in front of a robot (the
+    paper's experiments: cloth or paper on the lab floor), at most ``room`` of them."""
+    out = []
+    names = list(_BOX_WEIGHTS)
+    weights = np.array([_BOX_WEIGHTS[n] for n in names], float)
+    x, y, yaw = robot
+    for _ in range(min(room, int(rng.integers(0, c.robot_mock_ups + 1)))):
+        ahead, side = _uniform(rng, c.mock_up_ahead), rng.uniform(-0.5, 0.5)
+        cx, cy = x + ahead * np.cos(yaw) - side * np.sin(yaw), y + ahead * np.sin(yaw) + side * np.cos(yaw)
+        sx, sy = _uniform(rng, c.mock_up_side), _uniform(rng, c.mock_up_side)
+        out.append(Patch(str(rng.choice(names, p=weights / weights.sum())), (float(cx - sx / 2), float(cx + sx / 2)),
+                         (float(cy - sy / 2), float(cy + sy / 2))))
+    return out
 
 
 def optical_pose(position: tuple[float, float, float], yaw: float, pitch: float, roll: float = 0.0) -> np.ndarray:
@@ -252,7 +298,7 @@ def render_scene(spec: SceneSpec, config: GeneratorConfig = GeneratorConfig(), n
     from friction_walk.scenario import parse_scenario
     from friction_walk.sim.bullet import pb
     from friction_walk.sim.camera import CameraModel, render
-    from friction_walk.sim.world import SimWorld, add_textured_box
+    from friction_walk.sim.world import LEFT_OPTICAL, SimWorld, add_textured_box
     from friction_walk.sim.world_config import WorldConfig
 
     materials = materials or load_materials()
@@ -262,8 +308,10 @@ def render_scene(spec: SceneSpec, config: GeneratorConfig = GeneratorConfig(), n
         "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
         "goal": {"left": [0.5, 0.1, 0.0], "right": [0.5, -0.1, 0.0]},
     }, source=f"synthetic scene {spec.index}", materials=materials)
+    views = spec.views[:n_views]
+    with_robot = any(v.robot is not None for v in views)
     world = SimWorld.build(scenario, WorldConfig(px_per_m=spec.px_per_m, texture_seed=spec.texture_seed),
-                           robot=robot, materials=materials, with_robot=False)
+                           robot=robot, materials=materials, with_robot=with_robot)
     try:
         bodies = dict(world.floor_bodies)
         for b in spec.boxes:
@@ -277,17 +325,25 @@ def render_scene(spec: SceneSpec, config: GeneratorConfig = GeneratorConfig(), n
         for body, material in bodies.items():
             lut[body] = material
         out = []
-        for v in spec.views[:n_views]:
+        for v in views:
             ss = config.supersample
             w = config.width * ss
             h = int(round(w / MULTISENSE_ASPECT)) if v.wide else config.height * ss
-            camera = CameraModel.from_fov(w, h, v.hfov_deg, near=0.05, far=60.0)
-            fwd = np.array([np.cos(v.yaw), np.sin(v.yaw)])
-            centre = np.array(v.position[:2]) + v.sky_distance * fwd
-            pb.resetBasePositionAndOrientation(sky, [*centre, sky_size[2] / 2], pb.getQuaternionFromEuler([0, 0, v.yaw]),
+            if v.robot is None:
+                camera = CameraModel.from_fov(w, h, v.hfov_deg, near=0.05, far=60.0)
+                pose = optical_pose(v.position, v.yaw, v.pitch, v.roll)
+                if with_robot:  # out of sight, under the floor
+                    world.body.reset(_robot_configuration(world, (0.0, 0.0, 0.0), 0.0, z=-50.0))
+            else:
+                camera = replace(world.config.camera.scaled(w, h), far=60.0)
+                q = _robot_configuration(world, v.robot, v.neck_pitch)
+                world.body.reset(q)
+                pose = world.robot.frame_pose(q, LEFT_OPTICAL)
+            yaw = float(np.arctan2(pose[1, 2], pose[0, 2]))
+            centre = pose[:2, 3] + v.sky_distance * np.array([np.cos(yaw), np.sin(yaw)])
+            pb.resetBasePositionAndOrientation(sky, [*centre, sky_size[2] / 2], pb.getQuaternionFromEuler([0, 0, yaw]),
                                                physicsClientId=world.client)
-            frame = render(world.client, camera, optical_pose(v.position, v.yaw, v.pitch, v.roll), v.light_direction,
-                           v.shadow)
+            frame = render(world.client, camera, pose, v.light_direction, v.shadow)
             seg = frame.segmentation
             labels = lut[np.where((seg >= 0) & (seg < lut.size - 1), seg, lut.size - 1)]
             size = (config.width, config.height)
@@ -295,6 +351,17 @@ def render_scene(spec: SceneSpec, config: GeneratorConfig = GeneratorConfig(), n
         return out
     finally:
         world.close()
+
+
+def _robot_configuration(world, stance: tuple[float, float, float], neck_pitch: float, z: float = 0.0) -> np.ndarray:
+    """The world's standing configuration (at the origin, facing +x) moved to ``stance`` (x, y, yaw)
+    and ``z`` up, with the neck at ``neck_pitch``."""
+    x, y, yaw = stance
+    c, s = np.cos(yaw), np.sin(yaw)
+    move = np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, z], [0.0, 0.0, 0.0, 1.0]])
+    q = world.robot.configuration(move @ world.robot.base_pose(world.q_start), world.q_start[7:])
+    q[world.robot.q_index("neck_pitch")] = neck_pitch
+    return q
 
 
 # -- datasets ------------------------------------------------------------------------------------
