@@ -54,16 +54,10 @@ def perceived_cloud(world: SimWorld, model: Path, eta: float) -> FrictionCloud:
 
     perception = FrictionPerception(model, PerceptionParams(eta=eta))
     self_filter = SelfFilter(world.robot)
-    neck = world.robot.q_index("neck_pitch")
     clouds = []
-    for pitch in world.config.head_scan:
-        q = world.q_start.copy()
-        q[neck] = pitch
-        world.body.reset(q)
-        frame = world.render_camera("left", q=q)
+    for _, q, frame in world.head_scan():
         _, cloud = perception.cloud(frame.rgb, frame.depth, frame.camera, "camera")
         clouds.append(self_filter.apply(cloud.transformed(frame.pose, "map"), q))
-    world.body.reset(world.q_start)
     world.body.command_positions(world.q_start[7:], world.gains)
     return concatenate(clouds, "map")
 

@@ -58,3 +58,26 @@ def test_calibration_matches_the_committed_record(result):
     record = json.loads(DEFAULT_MODEL.with_name(DEFAULT_MODEL.stem + "_eval.json").read_text())["calibration"]
     assert result.n_pixels == record["n_pixels"]
     assert result.fraction_below_true == pytest.approx(record["fraction_below_true"], abs=0.003)
+
+
+def test_the_head_scan_views_show_the_lab_floor_and_the_robot_unlabelled():
+    """render_head_scan: the live walk's own views, the robot's body in them without a label."""
+    from friction_walk.materials import NO_LABEL
+    from friction_walk.perception.calibration import render_head_scan
+    from friction_walk.perception.release import HEAD_SCAN_SCENARIO
+    from friction_walk.sim.world_config import load_world_config
+
+    perception = FrictionPerception(DEFAULT_MODEL, PerceptionParams(eta=ETA))
+    views = render_head_scan(perception, HEAD_SCAN_SCENARIO)
+    assert [p for p, *_ in views] == list(load_world_config().head_scan)
+    names = {MAT.by_name(n).id for n in ("wood", "ceramic", "cloth")}
+    for pitch, truth, pred, q in views:
+        assert truth.shape == pred.shape == q.shape == (272, 512)
+        assert set(np.unique(truth)) - {NO_LABEL} == names  # every lab material is in both views
+    feet = views[0][1]  # the steepest view: the arms and legs hide part of the floor
+    assert 0.05 < (feet == NO_LABEL).mean() < 0.6
+    record = json.loads(DEFAULT_MODEL.with_name(DEFAULT_MODEL.stem + "_eval.json").read_text())
+    for (pitch, truth, pred, _), rec in zip(views, record["head_scan"]["views"]):
+        known = truth != NO_LABEL
+        assert rec["neck_pitch"] == pitch
+        assert (pred[known] == truth[known]).mean() == pytest.approx(rec["pixel_accuracy"], abs=0.003)

@@ -91,3 +91,22 @@ def render_lab_frames(perception, scenes: int = 4, views: int = 3, seed: int = 0
             fr = perception.segment(view.rgb)
             frames.append((view.labels, fr.labels, fr.friction_quantile))
     return frames
+
+
+def render_head_scan(perception, scenario_path, size: tuple[int, int] = (512, 272)
+                     ) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
+    """The robot's own head scan (config/world.yaml ``head_scan``) at a scenario's start, rendered
+    at ``size`` (bringup.launch's camera) with the robot in view, and the perception run on it:
+    (neck pitch, true labels, predicted labels, Q) per view; the robot's pixels are unlabelled."""
+    from friction_walk.scenario import load_scenario
+    from friction_walk.sim.world import SimWorld
+
+    world = SimWorld.build(load_scenario(scenario_path))
+    try:
+        out = []
+        for pitch, _, frame in world.head_scan(world.config.camera.scaled(*size)):
+            fr = perception.segment(frame.rgb)
+            out.append((pitch, world.label_image(frame.segmentation), fr.labels, fr.friction_quantile))
+        return out
+    finally:
+        world.close()

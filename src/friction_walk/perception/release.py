@@ -68,9 +68,37 @@ def calibration_record(model_path: Path | str) -> dict:
     return {**CALIBRATION, "eta": ETA, **calibrate(frames).to_dict()}
 
 
-def write_record(model_path: Path | str, test_data: Path | str, out: Path | str, work: Path | str) -> dict:
-    """Evaluate ``model_path`` on the test split folder, the CI subset and lab calibration scenes,
-    and write the JSON record ``out``."""
+#: The live walk's scenario: its head-scan views are reported (block-0 textures, in no split).
+HEAD_SCAN_SCENARIO = "scenarios/lab_cloth.yaml"
+
+
+def head_scan_record(model_path: Path | str, scenario: Path | str) -> dict:
+    """Accuracy, per-material recall and the 10/50/90th percentiles of the friction quantile per
+    true material on the robot's own head-scan views of ``scenario``: what the planner gets."""
+    import numpy as np
+
+    from friction_walk.materials import NO_LABEL, load_materials
+    from friction_walk.perception.calibration import render_head_scan
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+
+    materials = load_materials()
+    views = []
+    for pitch, truth, pred, q in render_head_scan(FrictionPerception(model_path, PerceptionParams(eta=ETA)), scenario):
+        known = truth != NO_LABEL
+        present = [int(m) for m in np.unique(truth[known])]
+        views.append({"neck_pitch": pitch, "pixel_accuracy": float((pred[known] == truth[known]).mean()),
+                      "recall": {materials[m].name: float((pred[truth == m] == m).mean()) for m in present},
+                      "quantile_p10_p50_p90": {materials[m].name: [round(float(v), 4) for v in
+                                                                   np.percentile(q[truth == m], [10, 50, 90])]
+                                               for m in present}})
+    return {"scenario": Path(scenario).name, "views": views}
+
+
+def write_record(model_path: Path | str, test_data: Path | str, out: Path | str, work: Path | str,
+                 robot_test_data: Path | str | None = None) -> dict:
+    """Evaluate ``model_path`` on the test split folder, the CI subset, lab calibration scenes, the
+    robot-view test folder (``make-dataset --robot-views 1``) if given and the live walk's head
+    scan, and write the JSON record ``out``."""
     from friction_walk.perception.commands import evaluate_model, file_sha256
     from friction_walk.perception.synthetic import read_manifest
     from friction_walk.perception.training import evaluate_segnet
@@ -97,8 +125,15 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
         "ci_subset": {"split": CI_SUBSET.split, "seed": CI_SUBSET.seed, "count": CI_SUBSET.count,
                       "views_per_scene": CI_SUBSET.views_per_scene, "size": [w, h], **summary(ci_metrics)},
         "calibration": calibration_record(model_path),
+        "head_scan": head_scan_record(model_path, HEAD_SCAN_SCENARIO),
         "training": meta.training,
     }
+    if robot_test_data is not None:
+        robot_metrics, *_ = evaluate_model(model_path, robot_test_data, progress=True)
+        robot_manifest = read_manifest(robot_test_data)
+        record["robot_views"] = {"data": str(robot_test_data), "split": robot_manifest.get("split"),
+                                 "seed": robot_manifest.get("seed"), "n_images": robot_manifest.get("count"),
+                                 **summary(robot_metrics), "per_class": robot_metrics.to_dict()["per_class"]}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(record, indent=2) + "\n")
@@ -112,10 +147,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--model", default=str(DEFAULT_MODEL))
     p.add_argument("--test-data", required=True, help="the held-out test split folder (make-dataset --split test)")
     p.add_argument("--out", default=str(DEFAULT_MODEL.with_name(DEFAULT_MODEL.stem + "_eval.json")))
+    p.add_argument("--robot-test-data", default=None,
+                   help="a robot-view test folder (make-dataset --split test --robot-views 1) to report too")
     args = p.parse_args(argv)
     try:
         with tempfile.TemporaryDirectory() as work:
-            r = write_record(args.model, args.test_data, args.out, work)
+            r = write_record(args.model, args.test_data, args.out, work, args.robot_test_data)
     except FrictionWalkError as exc:
         print(f"release: error: {exc}", file=sys.stderr)
         return 2

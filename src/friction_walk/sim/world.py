@@ -236,6 +236,19 @@ class SimWorld:
         pose = self.robot.frame_pose(self.body.configuration() if q is None else q, frame)
         return render(self.client, camera, pose, self.config.light_direction, self.config.shadow)
 
+    def head_scan(self, camera: CameraModel | None = None) -> list[tuple[float, np.ndarray, CameraFrame]]:
+        """The standing robot's head scan (config ``head_scan``): (neck pitch, configuration, left
+        camera frame) per view, the robot posed in each; it is put back at ``q_start`` after."""
+        neck = self.robot.q_index("neck_pitch")
+        views = []
+        for pitch in self.config.head_scan:
+            q = self.q_start.copy()
+            q[neck] = pitch
+            self.body.reset(q)
+            views.append((float(pitch), q, self.render_camera("left", camera=camera, q=q)))
+        self.body.reset(self.q_start)
+        return views
+
     def step(self, n: int = 1) -> None:
         for _ in range(n):
             pb.stepSimulation(physicsClientId=self.client)
