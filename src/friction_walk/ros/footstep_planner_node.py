@@ -145,7 +145,13 @@ class FootstepPlannerNode:
                 self.map.add(cloud, origin)
                 info = FrictionMapInfo(cloud_stamps=[rospy.Time.from_sec(s) for s in self.map.stamps],
                                        cloud_cells=list(self.map.cells_per_cloud), policy=self.map.params.policy)
-        except (FrictionWalkError, tf2_ros.TransformException) as exc:
+        except tf2_ros.TransformException as exc:
+            if self.map.stamps:
+                rospy.logerr_throttle(5.0, f"footstep_planner: dropped a cloud: {exc}")
+            else:  # at start-up tf has not filled in yet: expected, not an error
+                rospy.logwarn_throttle(5.0, f"footstep_planner: waiting for tf; dropped a cloud: {exc}")
+            return
+        except FrictionWalkError as exc:
             rospy.logerr_throttle(5.0, f"footstep_planner: dropped a cloud: {exc}")
             return
         info.header.stamp, info.header.frame_id = msg.header.stamp, self.frame_id

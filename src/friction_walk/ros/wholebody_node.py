@@ -82,8 +82,13 @@ class WholeBodyNode:
                 mesh = mesh.transformed(transform_matrix(t), self.frame_id)
         except (FrictionWalkError, tf2_ros.TransformException) as exc:
             reason = str(exc).strip().rstrip(".")
-            rospy.logerr_throttle(5.0, f"wholebody: dropped a /friction/mesh: {reason}; plans keep "
-                                       f"{self._environment()[1]}")
+            with self._mesh_lock:
+                starting = self._mesh is None
+            if starting and isinstance(exc, tf2_ros.TransformException):  # tf has not filled in yet
+                rospy.logwarn_throttle(5.0, f"wholebody: waiting for tf; dropped a /friction/mesh: {reason}")
+            else:
+                rospy.logerr_throttle(5.0, f"wholebody: dropped a /friction/mesh: {reason}; plans keep "
+                                           f"{self._environment()[1]}")
             return
         with self._mesh_lock:
             first, self._mesh = self._mesh is None, (mesh, rospy.get_time())
