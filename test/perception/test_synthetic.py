@@ -106,16 +106,15 @@ def test_robot_views_see_the_robot_unlabelled_and_leave_other_datasets_unchanged
     assert all(v.robot is not None and v.neck_pitch == 1.45 and v.wide for v in spec.views)
     n = len(plain.patches)
     assert replace(spec, views=(), patches=spec.patches[:n]) == replace(plain, views=())
-    mock_ups = [m for i in range(6) for m in draw_scene("val", 0, i, config).patches[len(draw_scene("val", 0, i, SMALL).patches):]]
-    assert len(mock_ups) >= 3
-    for i in range(6):  # every piece lies in front of one of its scene's robots
-        scene, base = draw_scene("val", 0, i, config), len(draw_scene("val", 0, i, SMALL).patches)
+    scenes = [(draw_scene("val", 0, i, config), len(draw_scene("val", 0, i, SMALL).patches)) for i in range(6)]
+    assert sum(len(scene.patches) - base for scene, base in scenes) >= 3
+    for scene, base in scenes:  # every piece lies in front of one of its scene's robots
         for m in scene.patches[base:]:
-            c = np.array([np.mean(m.x), np.mean(m.y)])
-            rel = [(np.array([[np.cos(v.robot[2]), np.sin(v.robot[2])], [-np.sin(v.robot[2]), np.cos(v.robot[2])]])
-                    @ (c - v.robot[:2])) for v in scene.views]
+            centre = np.array([np.mean(m.x), np.mean(m.y)])
+            ahead_side = [np.array([[np.cos(v.robot[2]), np.sin(v.robot[2])], [-np.sin(v.robot[2]), np.cos(v.robot[2])]])
+                          @ (centre - v.robot[:2]) for v in scene.views]
             assert any(config.mock_up_ahead[0] - 1e-9 <= a <= config.mock_up_ahead[1] + 1e-9 and abs(b) <= 0.5 + 1e-9
-                       for a, b in rel)
+                       for a, b in ahead_side)
             assert config.mock_up_side[0] - 1e-9 <= m.x[1] - m.x[0] <= config.mock_up_side[1] + 1e-9
     assert [v.robot[:2] for v in spec.views] == [v.position[:2] for v in plain.views]  # stands where the camera was
     with_robot = render_scene(replace(spec, views=spec.views[:1]), SMALL)[0]

@@ -22,8 +22,10 @@ to the stored size, as the pipeline squeezes such a camera's frames to the model
 head camera's, neck pitched down to ``robot_neck_pitch`` (a head scan looks at its feet, 83° below
 the horizon, far steeper than the free views): its arms, torso and legs are in the picture,
 labelled 255 (no material: the planner's self filter removes them), so the model learns the
-floor right up to the robot's silhouette instead of bleeding the body's colours into it. They are
-drawn from a separate random stream: datasets without them are unchanged.
+floor right up to the robot's silhouette instead of bleeding the body's colours into it. Up to
+``robot_mock_ups`` small pieces of material (mostly cloth and paper, as the boxes) lie on the
+floor in front of it, as in the paper's experiments. Both are drawn from a separate random
+stream: datasets without robot views are unchanged.
 """
 
 from __future__ import annotations
