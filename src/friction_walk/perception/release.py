@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from friction_walk.errors import FrictionWalkError
-from friction_walk.paths import DEFAULT_MODEL
+from friction_walk.paths import DEFAULT_MODEL, SCENARIO_DIR
 
 #: The issue's bar on the held-out synthetic test split.
 BAR = {"pixel_accuracy": 0.90, "mean_class_accuracy": 0.80}
@@ -59,31 +59,28 @@ def summary(metrics) -> dict:
             "mean_iou": metrics.mean_iou, "n_pixels": metrics.n_pixels}
 
 
-def calibration_record(model_path: Path | str) -> dict:
+def calibration_record(perception) -> dict:
     from friction_walk.perception.calibration import calibrate, render_lab_frames
-    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
 
-    perception = FrictionPerception(model_path, PerceptionParams(eta=ETA))
     frames = render_lab_frames(perception, CALIBRATION["scenes"], CALIBRATION["views"], CALIBRATION["seed"])
     return {**CALIBRATION, "eta": ETA, **calibrate(frames).to_dict()}
 
 
 #: The live walk's scenario: its head-scan views are reported (block-0 textures, in no split).
-HEAD_SCAN_SCENARIO = "scenarios/lab_cloth.yaml"
+HEAD_SCAN_SCENARIO = SCENARIO_DIR / "lab_cloth.yaml"
 
 
-def head_scan_record(model_path: Path | str, scenario: Path | str) -> dict:
+def head_scan_record(perception, scenario: Path | str) -> dict:
     """Accuracy, per-material recall and the 10/50/90th percentiles of the friction quantile per
     true material on the robot's own head-scan views of ``scenario``: what the planner gets."""
     import numpy as np
 
     from friction_walk.materials import NO_LABEL, load_materials
     from friction_walk.perception.calibration import render_head_scan
-    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
 
     materials = load_materials()
     views = []
-    for pitch, truth, pred, q in render_head_scan(FrictionPerception(model_path, PerceptionParams(eta=ETA)), scenario):
+    for pitch, truth, pred, q in render_head_scan(perception, scenario):
         known = truth != NO_LABEL
         present = [int(m) for m in np.unique(truth[known])]
         views.append({"neck_pitch": pitch, "pixel_accuracy": float((pred[known] == truth[known]).mean()),
@@ -100,6 +97,7 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
     robot-view test folder (``make-dataset --robot-views 1``) if given and the live walk's head
     scan, and write the JSON record ``out``."""
     from friction_walk.perception.commands import evaluate_model, file_sha256
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
     from friction_walk.perception.synthetic import read_manifest
     from friction_walk.perception.training import evaluate_segnet
 
@@ -111,6 +109,7 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
     w, h = meta.input_size[1], meta.input_size[0]
     ci_dir = make_ci_subset(Path(work) / "ci_subset", w, h)
     ci_metrics, *_ = evaluate_model(model_path, ci_dir)
+    perception = FrictionPerception(model_path, PerceptionParams(eta=ETA))  # the lab scenes, as the node sees them
     record = {
         "model": Path(model_path).name,
         "model_sha256": file_sha256(model_path),
@@ -124,8 +123,8 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
         "single_pass": summary(single_pass),  # without the mirror average
         "ci_subset": {"split": CI_SUBSET.split, "seed": CI_SUBSET.seed, "count": CI_SUBSET.count,
                       "views_per_scene": CI_SUBSET.views_per_scene, "size": [w, h], **summary(ci_metrics)},
-        "calibration": calibration_record(model_path),
-        "head_scan": head_scan_record(model_path, HEAD_SCAN_SCENARIO),
+        "calibration": calibration_record(perception),
+        "head_scan": head_scan_record(perception, HEAD_SCAN_SCENARIO),
         "training": meta.training,
     }
     if robot_test_data is not None:

@@ -171,6 +171,8 @@ _BASE = ("asphalt", "grass", "rock", "sand", "snow", "water", "carpet", "ceramic
 #: Objects on the floor: the paper's mock-ups (cloth, paper) and furniture-like materials.
 _BOX_WEIGHTS = {"cloth": 3, "paper": 3, "metal": 2, "wood": 2, "carpet": 2, "rock": 2, "marble": 1, "ceramic": 1,
                 "asphalt": 1, "snow": 1, "sand": 1, "grass": 1, "water": 1}
+_BOX_NAMES = list(_BOX_WEIGHTS)
+_BOX_P = np.array([_BOX_WEIGHTS[n] for n in _BOX_NAMES], float) / sum(_BOX_WEIGHTS.values())
 _SKY_FLOOR_WEIGHT = 0.25  # relative weight of a sky-textured patch (the backdrop supplies most sky)
 
 
@@ -197,13 +199,11 @@ def draw_scene(split: str, seed: int, index: int, config: GeneratorConfig = Gene
         y = (max(-L, cy - sy / 2), min(L, cy + sy / 2))
         if x[1] - x[0] > 0.1 and y[1] - y[0] > 0.1:
             patches.append(Patch(str(rng.choice(names, p=weights / weights.sum())), x, y))
-    box_names = list(_BOX_WEIGHTS)
-    bw = np.array([_BOX_WEIGHTS[n] for n in box_names], float)
     boxes = []
     for j in range(int(rng.integers(config.boxes[0], config.boxes[1] + 1))):
         sx, sy, sz = _uniform(rng, config.box_side), _uniform(rng, config.box_side), _uniform(rng, config.box_height)
         cx, cy = rng.uniform(-0.8 * L, 0.8 * L, 2)
-        boxes.append(Box(str(rng.choice(box_names, p=bw / bw.sum())), (float(cx), float(cy), sz / 2 + 1e-3),
+        boxes.append(Box(str(rng.choice(_BOX_NAMES, p=_BOX_P)), (float(cx), float(cy), sz / 2 + 1e-3),
                          (sx, sy, sz), float(rng.uniform(-np.pi, np.pi)), block + _BOX_SEED + j))
     views = [_draw_view(rng, config, L, boxes) for _ in range(config.views_per_scene)]
     if config.robot_view_fraction > 0.0:
@@ -245,14 +245,12 @@ def _mock_ups(rng: np.random.Generator, c: GeneratorConfig, robot: tuple[float, 
     """Up to ``robot_mock_ups`` pieces of material laid on the floor in front of a robot (the
     paper's experiments: cloth or paper on the lab floor), at most ``room`` of them."""
     out = []
-    names = list(_BOX_WEIGHTS)
-    weights = np.array([_BOX_WEIGHTS[n] for n in names], float)
     x, y, yaw = robot
     for _ in range(min(room, int(rng.integers(0, c.robot_mock_ups + 1)))):
         ahead, side = _uniform(rng, c.mock_up_ahead), rng.uniform(-0.5, 0.5)
         cx, cy = x + ahead * np.cos(yaw) - side * np.sin(yaw), y + ahead * np.sin(yaw) + side * np.cos(yaw)
         sx, sy = _uniform(rng, c.mock_up_side), _uniform(rng, c.mock_up_side)
-        out.append(Patch(str(rng.choice(names, p=weights / weights.sum())), (float(cx - sx / 2), float(cx + sx / 2)),
+        out.append(Patch(str(rng.choice(_BOX_NAMES, p=_BOX_P)), (float(cx - sx / 2), float(cx + sx / 2)),
                          (float(cy - sy / 2), float(cy + sy / 2))))
     return out
 
@@ -327,6 +325,8 @@ def render_scene(spec: SceneSpec, config: GeneratorConfig = GeneratorConfig(), n
         for body, material in bodies.items():
             lut[body] = material
         out = []
+        # free views in a scene with a robot: the robot out of sight, under the floor
+        hidden = _robot_configuration(world, (0.0, 0.0, 0.0), 0.0, z=-50.0) if with_robot else None
         for v in views:
             ss = config.supersample
             w = config.width * ss
@@ -334,8 +334,8 @@ def render_scene(spec: SceneSpec, config: GeneratorConfig = GeneratorConfig(), n
             if v.robot is None:
                 camera = CameraModel.from_fov(w, h, v.hfov_deg, near=0.05, far=60.0)
                 pose = optical_pose(v.position, v.yaw, v.pitch, v.roll)
-                if with_robot:  # out of sight, under the floor
-                    world.body.reset(_robot_configuration(world, (0.0, 0.0, 0.0), 0.0, z=-50.0))
+                if hidden is not None:
+                    world.body.reset(hidden)
             else:
                 camera = replace(world.config.camera.scaled(w, h), far=60.0)
                 q = _robot_configuration(world, v.robot, v.neck_pitch)

@@ -56,6 +56,10 @@ class LiveCloud:
             self.history.add(msg.header.stamp.to_sec(), msg.name, msg.position)
 
     def _pose(self, child: str, stamp: rospy.Time) -> np.ndarray:
+        if stamp.is_zero():
+            raise UnstampedCloudError(f"a cloud stamped 0 cannot be placed ({child} in {self.frame_id}): tf would "
+                                      "give the latest pose, not the one it was taken at; stamp clouds with their "
+                                      "capture time")
         return transform_matrix(self.tf.lookup_transform(self.frame_id, child, stamp, self.timeout))
 
     def convert(self, msg: PointCloud2) -> tuple[FrictionCloud, np.ndarray]:
@@ -64,11 +68,6 @@ class LiveCloud:
         (a bad cloud, no joint state at its stamp) or ``tf2_ros.TransformException``."""
         cloud = msg_to_cloud(msg)
         origin = np.zeros(3)
-        needs_tf = cloud.frame_id != self.frame_id or (self.filter is not None and len(self.history))
-        if needs_tf and msg.header.stamp.is_zero():
-            raise UnstampedCloudError(f"a cloud in {cloud.frame_id!r} stamped 0 cannot be placed: tf would give "
-                                      "the latest camera pose, not the one it was taken at; stamp clouds with "
-                                      "their capture time")
         if cloud.frame_id != self.frame_id:
             camera = self._pose(cloud.frame_id, msg.header.stamp)
             cloud, origin = cloud.transformed(camera, self.frame_id), camera[:3, 3].copy()
@@ -77,6 +76,6 @@ class LiveCloud:
         if not len(self.history):
             self.unfiltered += 1
             return cloud, origin
-        joints = self.history.at(msg.header.stamp.to_sec())
-        q = self.robot.configuration(self._pose(self.base_frame, msg.header.stamp), joints)
+        base = self._pose(self.base_frame, msg.header.stamp)
+        q = self.robot.configuration(base, self.history.at(msg.header.stamp.to_sec()))
         return self.filter.apply(cloud, q), origin
