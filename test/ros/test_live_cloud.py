@@ -16,7 +16,7 @@ from friction_walk.model.leg_ik import LegIK
 from friction_walk.model.posture import standing_configuration
 from friction_walk.perception.self_filter import visual_primitives
 from friction_walk.ros.cloud_conversions import cloud_to_msg
-from friction_walk.ros.conversions import robot_transforms
+from friction_walk.ros.conversions import pose_at_stamp, robot_transforms
 from friction_walk.ros.live_cloud import LiveCloud
 from friction_walk.sim.world import LEFT_OPTICAL
 
@@ -134,3 +134,12 @@ def test_a_cloud_stamped_zero_that_needs_tf_is_refused(robot, poses):
     live.add_joint_state(_joint_state(robot, poses[10.0], 10.0))
     with pytest.raises(FrictionWalkError, match="stamped 0 cannot be placed"):
         live.convert(cloud_to_msg(in_map, rospy.Time(0)))  # the body to remove is that of stamp 0
+
+
+def test_pose_at_stamp_refuses_stamp_zero_for_any_data(robot, poses):
+    """The whole-body node places meshes with the same helper: a mesh stamped 0 is refused too."""
+    tf = _tf(robot, poses)
+    with pytest.raises(FrictionWalkError, match="a mesh stamped 0 cannot be placed"):
+        pose_at_stamp(tf, "map", LEFT_OPTICAL, rospy.Time(0), rospy.Duration(0.0), "a mesh")
+    pose = pose_at_stamp(tf, "map", LEFT_OPTICAL, rospy.Time.from_sec(10.0), rospy.Duration(0.0), "a mesh")
+    np.testing.assert_allclose(pose, robot.link_poses(poses[10.0])[LEFT_OPTICAL], atol=1e-6)

@@ -105,6 +105,22 @@ def transform_matrix(t: TransformStamped) -> np.ndarray:
     return m
 
 
+class UnstampedError(MessageError):
+    """Data stamped 0 that must be placed by tf at its capture time."""
+
+
+def pose_at_stamp(tf, target: str, source: str, stamp: rospy.Time, timeout: rospy.Duration, what: str) -> np.ndarray:
+    """The 4x4 pose of frame ``source`` in ``target`` when ``what`` (a cloud, a mesh) was captured,
+    from a ``tf2_ros.Buffer``. Stamp 0 is refused (``UnstampedError``): to tf it means "the latest
+    transform", the pose of now, not of the capture (a frame rendered at sim time 0 and fused after
+    the head had moved once put a ghost floor into the map). tf's own failures raise
+    ``tf2_ros.TransformException``."""
+    if stamp.is_zero():
+        raise UnstampedError(f"{what} stamped 0 cannot be placed ({source} in {target}): tf would give the "
+                             "latest pose, not the one it was taken at; stamp it with its capture time")
+    return transform_matrix(tf.lookup_transform(target, source, stamp, timeout))
+
+
 def robot_transforms(robot, q: np.ndarray, stamp: rospy.Time) -> list[TransformStamped]:
     """The robot's tf tree at configuration ``q``: map -> odom (identity) -> base_link -> every link."""
     poses = robot.link_poses(q)

@@ -11,9 +11,8 @@ This runs in the footstep planner node, where the cloud meets tf anyway (the map
 robot's pose at one stamp): the perception node stays free of the robot model, and no separate
 filter node has to copy every multi-megabyte cloud once more over ROS.
 
-A cloud stamped 0 is refused when it needs tf: to tf, time 0 means "the latest transform", which
-is the camera's pose now, not when it took the picture (a frame rendered at sim time 0, fused
-after the head had moved, once put a ghost floor into the map that hid the goal).
+A cloud stamped 0 is refused when it needs tf (``conversions.pose_at_stamp``): to tf, time 0
+means "the latest transform", the camera's pose now, not when it took the picture.
 """
 
 from __future__ import annotations
@@ -24,16 +23,11 @@ import tf2_ros
 from sensor_msgs.msg import JointState, PointCloud2
 
 from friction_walk.cloud import FrictionCloud
-from friction_walk.errors import FrictionWalkError
 from friction_walk.model.joint_history import JointStateHistory
 from friction_walk.model.robot import RobotModel
 from friction_walk.perception.self_filter import SelfFilter
 from friction_walk.ros.cloud_conversions import msg_to_cloud
-from friction_walk.ros.conversions import transform_matrix
-
-
-class UnstampedCloudError(FrictionWalkError):
-    """A cloud stamped 0 where its stamp must say where the camera and the body were."""
+from friction_walk.ros.conversions import pose_at_stamp
 
 
 class LiveCloud:
@@ -56,11 +50,7 @@ class LiveCloud:
             self.history.add(msg.header.stamp.to_sec(), msg.name, msg.position)
 
     def _pose(self, child: str, stamp: rospy.Time) -> np.ndarray:
-        if stamp.is_zero():
-            raise UnstampedCloudError(f"a cloud stamped 0 cannot be placed ({child} in {self.frame_id}): tf would "
-                                      "give the latest pose, not the one it was taken at; stamp clouds with their "
-                                      "capture time")
-        return transform_matrix(self.tf.lookup_transform(self.frame_id, child, stamp, self.timeout))
+        return pose_at_stamp(self.tf, self.frame_id, child, stamp, self.timeout, "a cloud")
 
     def convert(self, msg: PointCloud2) -> tuple[FrictionCloud, np.ndarray]:
         """The cloud in ``frame_id`` without the robot's body, and the camera's position there ((3,)

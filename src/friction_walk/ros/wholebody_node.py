@@ -9,7 +9,8 @@ and a one-line status on ``/whole_body_status`` ("ok: ..." or "failed: <reason>"
 The collision environment is the floor, the obstacles of ``~scenario`` if one is given, and, with
 ``~use_mesh`` (default true), the newest ``/friction/mesh`` (pcl_msgs/PolygonMesh from the mesh
 node) transformed by tf into ``~frame_id`` (default ``map``, the frame the footstep planner plans
-in) at the mesh's stamp. Until a mesh arrives, plans use the floor (and scenario obstacles). A mesh
+in) at the mesh's stamp (a mesh stamped 0 in another frame is refused: tf would give the latest
+pose, not the camera's at capture). Until a mesh arrives, plans use the floor (and scenario obstacles). A mesh
 that cannot be used (empty, NaN vertices, no transform) gets one throttled error and is dropped;
 plans keep the last good one.
 """
@@ -26,7 +27,7 @@ from trajectory_msgs.msg import JointTrajectory
 from friction_walk.errors import FrictionWalkError
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
-from friction_walk.ros.conversions import MessageError, trajectory_to_msg, transform_matrix
+from friction_walk.ros.conversions import MessageError, pose_at_stamp, trajectory_to_msg
 from friction_walk.ros.mesh_conversions import MESH_TYPE, mesh_from_serialized
 from friction_walk.ros.params import get_param, run_node
 from friction_walk.scenario import load_scenario
@@ -77,9 +78,9 @@ class WholeBodyNode:
                 raise MessageError(f"/friction/mesh is a {kind}, expected a {MESH_TYPE}")
             mesh = mesh_from_serialized(msg._buff)
             if mesh.frame_id != self.frame_id:
-                t = self.tf.lookup_transform(self.frame_id, mesh.frame_id, rospy.Time.from_sec(mesh.stamp),
-                                             rospy.Duration(0.5))
-                mesh = mesh.transformed(transform_matrix(t), self.frame_id)
+                pose = pose_at_stamp(self.tf, self.frame_id, mesh.frame_id, rospy.Time.from_sec(mesh.stamp),
+                                     rospy.Duration(0.5), "a mesh")
+                mesh = mesh.transformed(pose, self.frame_id)
         except (FrictionWalkError, tf2_ros.TransformException) as exc:
             reason = str(exc).strip().rstrip(".")
             with self._mesh_lock:
