@@ -152,3 +152,42 @@ def test_random_crops_train_and_bad_crops_are_refused(data):
         train_resumable(model, images, labels, cfg, RunConfig(crop=(96, 32)))
     with pytest.raises(TrainingError, match="too small"):
         RunConfig(crop=(16, 64))
+
+
+def test_zoomed_crops_show_the_region_their_zoom_says():
+    """A zoom of 2 shows a region half the crop's size, 0.5 one twice it (area-averaged), labels
+    resampled nearest (no label a pixel does not have); a zoom too small for the image is raised."""
+    from friction_walk.perception.trainer import zoomed_crops
+
+    h, w = 64, 96
+    yy, xx = np.mgrid[:h, :w]
+    images = np.repeat(np.stack([xx * 2, yy * 3, np.zeros_like(xx)], -1)[None].astype(np.uint8), 3, 0)
+    labels = np.repeat(((xx // 8 + yy // 8) % 2).astype(np.uint8)[None], 3, 0)
+    labels[:, :, :4] = 255
+    rng = np.random.default_rng(0)
+    for zoom in (0.5, 1.0, 2.0):
+        xb, yb = zoomed_crops(images, labels, np.array([0, 1, 2]), (32, 24), (zoom, zoom), rng)
+        assert xb.shape == (3, 24, 32, 3) and yb.shape == (3, 24, 32)
+        span = (xb[:, 0, -1, 0].astype(int) - xb[:, 0, 0, 0]) / 2.0  # columns covered (red = 2 x column)
+        np.testing.assert_allclose(span, 31 / zoom, atol=2.5)
+        assert set(np.unique(yb)) <= {0, 1, 255}
+    xb, _ = zoomed_crops(images, labels, np.array([0]), (64, 48), (0.25, 0.25), rng)  # 256 px would not fit
+    span = (int(xb[0, 0, -1, 0]) - int(xb[0, 0, 0, 0])) / 2.0
+    assert abs(span - (64 / 0.75 - 1)) <= 2.5  # the zoom was raised to 48 / 64: the full height, 85 px wide
+
+
+def test_zoomed_training_runs_is_deterministic_and_refuses_bad_ranges(data):
+    from friction_walk.perception.trainer import RunConfig, train_resumable
+
+    images, labels = data
+    cfg = TrainConfig(iterations=30, batch_size=4, progress=False)
+    runs = []
+    for _ in range(2):
+        model = build_segnet(14, 0.25, seed=0)
+        runs.append(train_resumable(model, images, labels, cfg, RunConfig(crop=(32, 32), scale=(0.7, 1.5))).losses)
+    assert runs[0] == runs[1]
+    assert np.mean(runs[0][-5:]) < np.mean(runs[0][:5])
+    with pytest.raises(TrainingError, match="needs crop"):
+        RunConfig(scale=(0.5, 2.0))
+    with pytest.raises(TrainingError, match="0 < min <= max"):
+        RunConfig(crop=(32, 32), scale=(2.0, 0.5))

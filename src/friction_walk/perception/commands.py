@@ -155,7 +155,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                             if k not in ("func", "command") and isinstance(v, (str, int, float, bool, list, tuple,
                                                                                 type(None)))}}
     run = RunConfig(schedule=args.schedule, warmup=args.warmup, flip=not args.no_flip, bf16=args.bf16, crop=args.crop,
-                    freeze_encoder=args.freeze_encoder, encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
+                    scale=tuple(args.scale) if args.scale else None, freeze_encoder=args.freeze_encoder, encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
                     checkpoint_every=args.checkpoint_every, class_names=tuple(names), input_size=(int(h), int(w)),
                     metadata=metadata)
     model = build_segnet(len(names), args.width_mult, seed=args.seed)
@@ -344,6 +344,9 @@ def register(subparsers) -> None:
     p.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
     p.add_argument("--crop", type=parse_size, default=None,
                    help="train on random WxH crops (more distinct images per batch for the same compute)")
+    p.add_argument("--scale", type=float, nargs=2, default=None, metavar=("MIN", "MAX"),
+                   help="zoom each crop by a random factor in [MIN, MAX] (log-uniform; needs --crop): materials "
+                        "nearer or farther than in the training views, e.g. a head camera's floor a metre away")
     p.add_argument("--init", default=None, metavar="MODEL",
                    help="start from this model file's weights (fine-tuning, e.g. the shipped model on real data)")
     p.add_argument("--pretrain-encoder", type=int, default=0, metavar="N",

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -40,6 +41,10 @@ class RunConfig:
     flip: bool = True  # random horizontal flips (a mirrored floor is still the same material)
     bf16: bool = False  # bfloat16 autocast + channels_last: ~3x faster on CPUs with AMX; weights stay fp32
     crop: tuple[int, int] | None = None  # (width, height) random crops: more distinct images per FLOP
+    # (min, max) random zoom of each crop (log-uniform; > 1 = closer): a material seen nearer or
+    # farther than the training views still looks like itself (a robot's head camera looks at the
+    # floor a metre away, the synthetic views from metres off)
+    scale: tuple[float, float] | None = None
     freeze_encoder: int = 0  # iterations at the start with the encoder's weights fixed (a pretrained encoder)
     encoder_lr_scale: float = 1.0  # the encoder's learning rate relative to the decoder's afterwards
     checkpoint: Path | None = None  # periodic training checkpoint (written atomically)
@@ -57,6 +62,32 @@ class RunConfig:
             raise TrainingError("freeze_encoder must be >= 0 and encoder_lr_scale in [0, 1]")
         if self.crop is not None and min(self.crop) < 32:
             raise TrainingError(f"crop {self.crop} is too small for SegNet (>= 32x32)")
+        if self.scale is not None:
+            if self.crop is None:
+                raise TrainingError("a zoom range (scale) needs crop: the zoomed region is cropped to that size")
+            if not 0.0 < self.scale[0] <= self.scale[1]:
+                raise TrainingError(f"scale must be (min, max) with 0 < min <= max, got {self.scale}")
+
+
+def zoomed_crops(images: np.ndarray, labels: np.ndarray, batch: np.ndarray, crop: tuple[int, int],
+                 scale: tuple[float, float], rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Random ``crop``-sized (W, H) views of ``images[batch]`` zoomed by a log-uniform factor in
+    ``scale``: a region of crop / zoom pixels, resized to the crop (area averaging when it
+    shrinks, bilinear when it grows; labels nearest). A zoom too small for the image is raised
+    to the smallest that fits."""
+    cw, ch = crop
+    h, w = images.shape[1:3]
+    zoom = np.exp(rng.uniform(np.log(scale[0]), np.log(scale[1]), batch.size))
+    zoom = np.maximum(zoom, max(cw / w, ch / h))
+    xb = np.empty((batch.size, ch, cw, 3), images.dtype)
+    yb = np.empty((batch.size, ch, cw), labels.dtype)
+    for j, (i, z) in enumerate(zip(batch.tolist(), zoom.tolist())):
+        rw, rh = min(w, max(1, round(cw / z))), min(h, max(1, round(ch / z)))
+        y, x = int(rng.integers(0, h - rh + 1)), int(rng.integers(0, w - rw + 1))
+        region, lab = images[i, y:y + rh, x:x + rw], labels[i, y:y + rh, x:x + rw]
+        xb[j] = cv2.resize(region, (cw, ch), interpolation=cv2.INTER_AREA if z < 1.0 else cv2.INTER_LINEAR)
+        yb[j] = cv2.resize(lab, (cw, ch), interpolation=cv2.INTER_NEAREST)
+    return xb, yb
 
 
 def learning_rate(config: TrainConfig, run: RunConfig, iteration: int) -> float:
@@ -99,14 +130,14 @@ def _fingerprint(images: np.ndarray, labels: np.ndarray, weights: np.ndarray) ->
 
 
 #: What a checkpoint written before an option existed meant by its absence.
-_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None, "freeze_encoder": 0, "encoder_lr_scale": 1.0}
+_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None, "freeze_encoder": 0, "encoder_lr_scale": 1.0, "scale": None}
 
 
 def _run_record(run: RunConfig) -> dict:
     """The RunConfig options a resumed run must share with its checkpoint, as JSON values."""
     return {"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
             "crop": list(run.crop) if run.crop else None, "freeze_encoder": run.freeze_encoder,
-            "encoder_lr_scale": run.encoder_lr_scale}
+            "encoder_lr_scale": run.encoder_lr_scale, "scale": list(run.scale) if run.scale else None}
 
 
 def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer, state: _State, config: TrainConfig,
@@ -223,7 +254,9 @@ def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, confi
             state.order = np.concatenate([state.order, state.rng.permutation(images.shape[0])])
         batch, state.order = state.order[:config.batch_size], state.order[config.batch_size:]
         flips = state.rng.random(batch.size) < 0.5 if run.flip else np.zeros(batch.size, bool)
-        if run.crop is not None:
+        if run.scale is not None:
+            xb, yb = zoomed_crops(images, labels, batch, run.crop, run.scale, state.rng)
+        elif run.crop is not None:
             cw, ch = run.crop
             ys = state.rng.integers(0, images.shape[1] - ch + 1, batch.size)
             xs = state.rng.integers(0, images.shape[2] - cw + 1, batch.size)
