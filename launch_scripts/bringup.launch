@@ -6,6 +6,8 @@
        mission node, or a stance sent on /mission/goal. -->
   <arg name="scenario" default="$(find friction_walk)/scenarios/lab_cloth.yaml" doc="scenario YAML file"/>
   <arg name="model" default="$(find friction_walk)/models/segnet_default.pt" doc="SegNet checkpoint"/>
+  <arg name="input_width" default="0" doc="SegNet input width [px]; 0 = the model's training size"/>
+  <arg name="input_height" default="0" doc="SegNet input height [px]; 0 = the model's training size"/>
   <arg name="planner" default="friction" doc="friction or blind"/>
   <arg name="camera_rate" default="2.0" doc="camera frame rate [Hz]"/>
   <arg name="image_width" default="512" doc="camera image width [px]"/>
@@ -24,6 +26,8 @@
   </include>
   <include if="$(eval perception == 'segnet')" file="$(find friction_walk)/launch_scripts/perception.launch">
     <arg name="model" value="$(arg model)"/>
+    <arg name="input_width" value="$(arg input_width)"/>
+    <arg name="input_height" value="$(arg input_height)"/>
     <arg name="rviz" value="$(arg rviz)"/>
   </include>
   <group if="$(eval perception == 'ground-truth')">

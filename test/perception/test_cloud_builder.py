@@ -45,7 +45,19 @@ def test_self_filter_removes_the_robot_and_keeps_the_floor():
     assert robot_pixels.mean() > 0.1  # the body is in view
     z = np.zeros(labels.shape, np.float32)
     cloud = organized_cloud(frame.depth, frame.camera, frame.rgb, labels, z, z, "cam").transformed(frame.pose, "map")
-    kept = SelfFilter(world.robot).apply(cloud, q).valid
+    kept = SelfFilter(world.robot, image_margin=0.0).apply(cloud, q).valid
     assert kept[robot_pixels].mean() < 0.01  # the robot's own points are gone
     floor = np.isin(labels, [8, 9, 13])
     assert kept[floor].mean() > 0.95  # the floor stays (a few pixels right at the soles go too)
+
+    # with the image margin, the floor within that many pixels of the body's silhouette goes too
+    # (SegNet reads it partly from the body), the floor farther away stays
+    import cv2
+    margin = SelfFilter(world.robot, image_margin=0.03).apply(cloud, q).valid
+    r = round(0.03 * labels.shape[1])
+    dist = cv2.distanceTransform((~robot_pixels).astype(np.uint8), cv2.DIST_L2, 5)
+    assert not margin[floor & (dist <= r - 1)].any()
+    assert margin[floor & (dist > r + 2)].mean() > 0.97
+    assert margin[robot_pixels].mean() < 0.01
+    flat = cloud.flat_valid()  # an unorganized cloud has no image: only the body's own points go
+    assert SelfFilter(world.robot, image_margin=0.03).apply(flat, q).valid.mean() > 0.5

@@ -4,6 +4,11 @@ When the head looks down it sees its arms, torso and feet; left in the cloud the
 for obstacles and for ground. Each point inside a link's visual primitive (box or cylinder from
 the URDF: what the camera sees, actuator housings included; grown by ``padding``) at the robot's
 configuration becomes NaN.
+
+In an organized cloud the pixels next to the body's silhouette go too (``image_margin``, a fraction
+of the image width): SegNet labels a pixel from a neighbourhood, so floor seen beside the robot's
+legs is read partly from their grey (as snow or metal) — the "shadow" of robot_self_filter. The
+planner assumes the ground it can no longer see there (planning/start_region.py).
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from friction_walk.cloud import FrictionCloud
@@ -51,8 +57,8 @@ def visual_primitives(urdf_xml: str) -> list[_Primitive]:
 
 
 class SelfFilter:
-    def __init__(self, robot: RobotModel, padding: float = 0.03) -> None:
-        self.robot, self.padding = robot, padding
+    def __init__(self, robot: RobotModel, padding: float = 0.03, image_margin: float = 0.03) -> None:
+        self.robot, self.padding, self.image_margin = robot, padding, image_margin
         self.primitives = visual_primitives(robot.urdf_path.read_text()) if robot.urdf_path.exists() else []
 
     def mask(self, points_world: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -72,11 +78,18 @@ class SelfFilter:
         return hit
 
     def apply(self, cloud_world: FrictionCloud, q: np.ndarray) -> FrictionCloud:
-        """The cloud (world frame) with the robot's own points set to NaN."""
+        """The cloud (world frame) with the robot's own points set to NaN (organized: and those
+        within ``image_margin`` of the body's silhouette)."""
         xyz = cloud_world.xyz.reshape(-1, 3)
         valid = np.isfinite(xyz).all(axis=1)
         drop = np.zeros(len(xyz), bool)
         drop[valid] = self.mask(xyz[valid].astype(np.float64), q)
+        if cloud_world.organized and self.image_margin > 0 and drop.any():
+            h, w = cloud_world.xyz.shape[:2]
+            r = int(round(self.image_margin * w))
+            if r > 0:
+                disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+                drop = cv2.dilate(drop.reshape(h, w).astype(np.uint8), disk).ravel().astype(bool)
         out = xyz.copy()
         out[drop] = np.nan
         return FrictionCloud(out.reshape(cloud_world.xyz.shape), cloud_world.rgb, cloud_world.material,

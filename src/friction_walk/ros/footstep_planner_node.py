@@ -12,7 +12,8 @@ Each cloud, on arrival:
 1. is transformed by tf into ``~frame_id`` at its stamp (the camera's pose when it took the picture);
 2. loses the robot's own body (``~self_filter``, default true): the points inside the URDF's
    visual primitives (perception/self_filter.py, grown by ``~self_filter_padding``, default
-   0.03 m) with the robot as it was at the cloud's stamp: the joint angles from ``/joint_states``
+   0.03 m, and the pixels within ``~self_filter_image_margin`` of its silhouette, default 0.03 of
+   the image width: SegNet reads them partly from the body) with the robot as it was at the cloud's stamp: the joint angles from ``/joint_states``
    and the base pose from tf (ros/live_cloud.py, which says why this happens here and not in the
    perception node). Until a first joint state arrives (a cloud from a bag or a test, no robot)
    clouds are fused unfiltered (one warning); a cloud no joint state covers is dropped (one
@@ -110,10 +111,13 @@ class FootstepPlannerNode:
         ), self.frame_id)
         self_filter = get_param("~self_filter", True)
         padding = get_param("~self_filter_padding", 0.03, lambda p: p >= 0, ">= 0 m")
+        margin = get_param("~self_filter_image_margin", 0.03, lambda m: 0 <= m < 0.5,
+                           "a fraction of the image width in [0, 0.5)")
         self.tf = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         # urdf/wabian2.urdf: the URDF sim.launch loads as /robot_description
-        self.live = LiveCloud(self.tf, self.frame_id, RobotModel() if self_filter else None, padding)
+        self.live = LiveCloud(self.tf, self.frame_id, RobotModel() if self_filter else None, padding,
+                              image_margin=margin)
         self._lock = threading.Lock()
         self.pub_plan = rospy.Publisher("/footstep_plan", FootstepPlanMsg, queue_size=1, latch=True)
         self.pub_markers = rospy.Publisher("/footstep_markers", MarkerArray, queue_size=1, latch=True)

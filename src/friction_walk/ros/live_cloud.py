@@ -36,11 +36,11 @@ class LiveCloud:
     robot, they pass as they are and ``unfiltered`` counts them)."""
 
     def __init__(self, tf: tf2_ros.Buffer, frame_id: str, robot: RobotModel | None = None, padding: float = 0.03,
-                 timeout: float = 0.5, base_frame: str = "base_link") -> None:
+                 timeout: float = 0.5, base_frame: str = "base_link", image_margin: float = 0.03) -> None:
         self.tf, self.frame_id, self.base_frame = tf, frame_id, base_frame
         self.timeout = rospy.Duration.from_sec(timeout)
         self.robot = robot
-        self.filter = SelfFilter(robot, padding) if robot is not None else None
+        self.filter = SelfFilter(robot, padding, image_margin) if robot is not None else None
         self.history = JointStateHistory(robot.joint_names) if robot is not None else None
         self.unfiltered = 0
 
