@@ -269,3 +269,40 @@ def test_grid_with_random_obstacles_matches_dijkstra(side, seed):
     assert res.found == math.isfinite(optimal)
     if res.found:
         assert res.cost == pytest.approx(optimal, rel=TOL) and res.iterations[0].cost <= 2.5 * optimal + TOL
+
+
+def test_an_inconsistent_heuristic_needs_the_ratio_bound():
+    """0 -> 1 -> 3 -> 4 costs 1 + 4 + 5, 0 -> 2 -> 3 -> 4 costs 2 + 1 + 5. h(2) = 6 is exact and
+    h = 0 elsewhere: admissible, but not consistent on 0 -> 2, so 3 is closed through 1 first and
+    its better g through 2 waits in INCONS. Taking the ε part of the bound (a consistent h) the first
+    search would be called optimal at 10; with ``consistent_heuristic=False`` the next search at
+    ε = 1 expands 3 again and returns 8."""
+    g = Graph(5, [(0, 1, 1.0), (0, 2, 2.0), (1, 3, 4.0), (2, 3, 1.0), (3, 4, 5.0)], {4})
+    h = {0: 0.0, 1: 0.0, 2: 6.0, 3: 0.0, 4: 0.0}.__getitem__
+    assumed = ara_star(0, g.successors, h, g.is_goal, AraStarParams(initial_epsilon=1.0))
+    assert assumed.cost == pytest.approx(10.0) and assumed.epsilon == 1.0  # wrong: it takes h for consistent
+    honest = ara_star(0, g.successors, h, g.is_goal, AraStarParams(initial_epsilon=1.0, consistent_heuristic=False))
+    assert honest.cost == pytest.approx(8.0) and honest.optimal and honest.stop == STOP_OPTIMAL
+    assert honest.path == (0, 2, 3, 4)
+    assert honest.iterations[0].cost == pytest.approx(10.0) and honest.iterations[0].bound > 1.0
+
+
+@st.composite
+def admissible_heuristics(draw, g: Graph):
+    """Any fraction in [0, 1] of the true cost-to-go per state: admissible, usually inconsistent."""
+    fractions = draw(st.lists(st.floats(0.0, 1.0), min_size=g.n, max_size=g.n))
+    return lambda s: fractions[s] * g.to_goal[s] if s in g.to_goal else math.inf
+
+
+@given(st.data(), graphs(), st.sampled_from([1.0, 2.0, 5.0]))
+def test_an_admissible_inconsistent_heuristic_still_ends_optimal(data, g, eps0):
+    h = data.draw(admissible_heuristics(g))
+    res = ara_star(0, g.successors, h, g.is_goal, AraStarParams(eps0, 0.5, consistent_heuristic=False))
+    if math.isinf(g.optimal):
+        assert not res.found and res.stop == STOP_EXHAUSTED
+        return
+    assert res.found and res.optimal
+    assert res.cost == pytest.approx(g.optimal, rel=TOL, abs=TOL)
+    for it in res.iterations:  # every bound reported holds
+        assert it.cost <= it.bound * g.optimal + 1e-6
+    _check_path(g, res)

@@ -21,7 +21,9 @@ state that passes it, and, as in the paper, g(goal) improves when such a state i
 
 Requirements for the guarantees: costs ≥ 0 (an infinite cost is no edge), h ≥ 0 with h = 0 on goal
 states. With a consistent h (h(s) ≤ c(s, s') + h(s')) every ImprovePath with ε returns a cost
-≤ ε × optimal; with an h that is only admissible the g(goal) / (g + h) part of the bound still holds.
+≤ ε × optimal; with an h that is only admissible (``consistent_heuristic=False``) only the
+g(goal) / (g + h) part of the bound holds: the bound is that ratio alone, and searches at ε = 1
+repeat (each expanding the states improved while closed) until it reaches 1.
 h(s) = inf marks a dead end: the state never enters OPEN.
 """
 
@@ -61,6 +63,7 @@ class AraStarParams:
     epsilon_step: float = 0.5  # Δε > 0: how much ε decreases between searches
     time_budget: float | None = None  # [s] wall clock for the whole call; None = unlimited
     max_expansions: int | None = None  # over all searches together; None = unlimited
+    consistent_heuristic: bool = True  # h(s) ≤ c(s, s') + h(s') everywhere; False: only admissible
 
     def __post_init__(self) -> None:
         if not self.initial_epsilon >= 1.0 or math.isinf(self.initial_epsilon):
@@ -254,7 +257,8 @@ class _Search(Generic[S]):
             if stop is None:
                 eps_done = self.eps
             found = self.g_goal < INF
-            bound = self.bound(eps_done) if found else INF
+            proven = eps_done if self.params.consistent_heuristic else INF  # ε bounds only with a consistent h
+            bound = self.bound(proven) if found else INF
             if found and (stop is None or not iterations or self.g_goal < iterations[-1].cost):
                 iterations.append(Iteration(self.eps, bound, self.g_goal, time.perf_counter() - self.t0,
                                             self.expansions, stop is None))

@@ -84,7 +84,10 @@ class FootstepPlanner:
     def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None) -> FootstepPlan:
         t0 = time.perf_counter()
         cfg = self.config
-        search = search or cfg.search
+        # the step-count heuristic is admissible but not consistent (a lift can lower it by more
+        # than the lift costs: the single-support bound lets the lifted sole land anywhere within
+        # reach of the stance sole), so ARA* proves its bound by g(goal) / min(g + h) alone
+        search = replace(search or cfg.search, consistent_heuristic=False)
         extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
         terrain = self.terrain
         filled, added = (fill_start_region(self.cloud, start, self.sole, cfg.start_margin, cfg.cloud_spacing)
@@ -165,7 +168,8 @@ class FootstepPlanner:
                             time.perf_counter() - t0, extra=figures)
 
     def _heuristic(self, dist, tol: float, n_keys: int):
-        """h of eq. (5), strengthened by counting whole steps; admissible either way.
+        """h of eq. (5), strengthened by counting whole steps; admissible either way, but not
+        consistent (``plan`` tells ARA* so).
 
         A step cycle (lift, then place) moves one sole by at most ``max_step`` and costs at least
         lift + place, so a sole d away from its goal (beyond the tolerance) needs at least
