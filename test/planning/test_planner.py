@@ -160,4 +160,7 @@ def test_heuristic_never_exceeds_the_true_cost_to_go(oracle):
     checked = [s for s in ctg]
     assert len(checked) > 100
     assert all(h(s) <= ctg[s] + 1e-6 for s in checked)
+    own = planner._heuristic(*planner._goal_distances(graph, scenario.goal), tol, len(graph.px))
+    assert all(own(s) <= ctg[s] + 1e-6 for s in checked)  # the planner's step-count heuristic too
+    assert sum(own(s) > h(s) + 1e-6 for s in checked) > len(checked) / 2  # and it is the tighter one
     assert result.plan.cost == pytest.approx(ctg[start], rel=1e-9)  # and ARA* found the optimum

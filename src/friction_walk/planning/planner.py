@@ -130,15 +130,11 @@ class FootstepPlanner:
             return fail(f"no sequence of steps connects start and goal: the {blocked} foot's goal lies beyond "
                         "gaps, obstacles or the edge of the map")
 
-        gx = np.array([goal.left.x, goal.right.x])
-        gy = np.array([goal.left.y, goal.right.y])
         gyaw = (goal.left.yaw, goal.right.yaw)
         tol, ytol = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance
 
-        def dist(key: int, side: int) -> float:
-            return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
-
-        heuristic = self._heuristic(dist, tol, len(graph.px))
+        dist, landing_dist = self._goal_distances(graph, goal)
+        heuristic = self._heuristic(dist, landing_dist, tol, len(graph.px))
         at_goal: tuple[dict[int, bool], dict[int, bool]] = ({}, {})  # per key and side: the goal test is per sole
 
         def sole_at_goal(key: int, side: int) -> bool:
@@ -167,21 +163,42 @@ class FootstepPlanner:
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
 
-    def _heuristic(self, dist, tol: float, n_keys: int):
+    def _goal_distances(self, graph: StanceGraph, goal: Stance):
+        """(dist, landing_dist)(key, side): the distance of the sole at ``key`` to the goal of
+        ``side`` (0 left, 1 right), and a lower bound of that distance for a sole of ``side``
+        placed next to the stance sole at ``key`` (it lands in the reach region: within the
+        region's half-diagonal of its centre, left of a right stance sole, mirrored for the other)."""
+        gx, gy = (goal.left.x, goal.right.x), (goal.left.y, goal.right.y)
+        reach = self.config.stance.reach
+        rx, ry = (reach.x[0] + reach.x[1]) / 2.0, (reach.y[0] + reach.y[1]) / 2.0
+        half_diagonal = math.hypot(reach.x[1] - reach.x[0], reach.y[1] - reach.y[0]) / 2.0
+
+        def dist(key: int, side: int) -> float:
+            return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
+
+        def landing_dist(key: int, side: int) -> float:
+            x, y, yaw = graph.px[key], graph.py[key], graph.pyaw[key]
+            oy = ry if side == 0 else -ry
+            c, sn = math.cos(yaw), math.sin(yaw)
+            return math.hypot(x + c * rx - sn * oy - gx[side], y + sn * rx + c * oy - gy[side]) - half_diagonal
+        return dist, landing_dist
+
+    def _heuristic(self, dist, landing_dist, tol: float, n_keys: int):
         """h of eq. (5), strengthened by counting whole steps; admissible either way, but not
         consistent (``plan`` tells ARA* so).
 
         A step cycle (lift, then place) moves one sole by at most ``max_step`` and costs at least
         lift + place, so a sole d away from its goal (beyond the tolerance) needs at least
         ceil(d / max_step) cycles: h = (n_left + n_right)·(lift + place) ≥ k·d_xy, the paper's bound.
-        In single support the placement still to come is counted, and the lifted sole can land at
-        most ``reach_radius`` from the stance sole. The step counts are cached per key and sole: a
-        sole's count does not depend on the other sole.
+        In single support the placement still to come is counted, and the lifted sole lands in the
+        reach region of the stance sole: at most ``reach_radius`` from it and within the region's
+        half-diagonal of its centre (``landing_dist``; the larger count of the two holds). The step
+        counts are cached per key and sole: a sole's count does not depend on the other sole.
         """
         step, cycle, place, reach = self.max_step, self.lift_cost + self.place_cost, self.place_cost, self.reach_radius
         ceil = math.ceil
         # own[side][key]: cycles for the sole at key to reach its goal; other[side][key]: for the
-        # lifted sole (goal ``side``) that lands within ``reach`` of the stance sole at key
+        # lifted sole (goal ``side``) that lands in the reach region of the stance sole at key
         own: tuple[list[int | None], ...] = ([None] * n_keys, [None] * n_keys)
         other: tuple[list[int | None], ...] = ([None] * n_keys, [None] * n_keys)
 
@@ -197,7 +214,7 @@ class FootstepPlanner:
         def n_other(key: int, side: int) -> int:
             c = other[side][key]
             if c is None:
-                c = other[side][key] = steps(dist(key, side) - reach - tol)
+                c = other[side][key] = max(steps(dist(key, side) - reach - tol), steps(landing_dist(key, side) - tol))
             return c
 
         def heuristic(s: State) -> float:
