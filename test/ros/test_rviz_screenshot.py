@@ -58,9 +58,9 @@ def _wait_for_master(port: int, roscore: subprocess.Popen, timeout: float = 60.0
     raise AssertionError(f"roscore did not answer on port {port} within {timeout:.0f} s")
 
 
-def _tail(path: str, lines: int = 40) -> str:
+def _tail(path: Path, lines: int = 40) -> str:
     """The last lines of a log (rosbag play redraws its status line with carriage returns)."""
-    text = Path(path).read_bytes()[-20000:].decode(errors="replace").replace("\r", "\n")
+    text = path.read_bytes()[-20000:].decode(errors="replace").replace("\r", "\n")
     return "\n".join([ln for ln in text.splitlines() if ln.strip()][-lines:])
 
 
@@ -78,10 +78,11 @@ def test_rviz_shows_the_friction_cloud(tmp_path):
         procs.append(subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
         _wait_for_master(port, procs[-1])
-        launch_log = (tmp_path / "roslaunch.log").open("wb")
-        procs.append(subprocess.Popen(["roslaunch", "friction_walk", "replay.launch", "rviz:=true", "loop:=true",
-                                       "delay:=8", f"model:={MODEL}"], env=env, stdin=subprocess.DEVNULL,
-                                      stdout=launch_log, stderr=subprocess.STDOUT))
+        log = tmp_path / "roslaunch.log"
+        with log.open("wb") as sink:  # the child keeps its own descriptor
+            procs.append(subprocess.Popen(["roslaunch", "friction_walk", "replay.launch", "rviz:=true", "loop:=true",
+                                           "delay:=8", f"model:={MODEL}"], env=env, stdin=subprocess.DEVNULL,
+                                          stdout=sink, stderr=subprocess.STDOUT))
         view = None
         deadline = time.time() + 300  # a cold start (numba compiles) on a loaded machine takes a while
         while time.time() < deadline:
@@ -96,10 +97,9 @@ def test_rviz_shows_the_friction_cloud(tmp_path):
         out.mkdir(exist_ok=True)
         cv2.imwrite(str(out / "rviz.png"), shot[:, :, ::-1])
         saturation = view.max(axis=2) - view.min(axis=2)
-        launch_log.flush()
-        assert view.std() > 10, f"the 3-D view is uniform: nothing drawn; roslaunch said:\n{_tail(launch_log.name)}"
+        assert view.std() > 10, f"the 3-D view is uniform: nothing drawn; roslaunch said:\n{_tail(log)}"
         assert (saturation > 80).mean() > 0.05, \
-            f"no friction colours (rainbow of friction_quantile) in the 3-D view; roslaunch said:\n{_tail(launch_log.name)}"
+            f"no friction colours (rainbow of friction_quantile) in the 3-D view; roslaunch said:\n{_tail(log)}"
     finally:
         for p in reversed(procs):
             p.terminate()
