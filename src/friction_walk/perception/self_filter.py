@@ -7,8 +7,8 @@ configuration becomes NaN.
 
 In an organized cloud the pixels next to the body's silhouette go too (``image_margin``, a fraction
 of the image width): SegNet labels a pixel from a neighbourhood, so floor seen beside the robot's
-legs is read partly from their grey (as snow or metal) — the "shadow" of robot_self_filter. The
-planner assumes the ground it can no longer see there (planning/start_region.py).
+legs is read partly from their grey (as snow or metal) — the "shadow" of robot_self_filter. Around
+the start stance the planner assumes the ground it can no longer see (planning/start_region.py).
 """
 
 from __future__ import annotations

@@ -85,8 +85,8 @@ class FootstepPlanner:
         t0 = time.perf_counter()
         cfg = self.config
         # the step-count heuristic is admissible but not consistent (a lift can lower it by more
-        # than the lift costs: the single-support bound lets the lifted sole land anywhere within
-        # reach of the stance sole), so ARA* proves its bound by g(goal) / min(g + h) alone
+        # than the lift costs: the single-support bound lets the lifted sole land anywhere in the
+        # reach region of the stance sole), so ARA* proves its bound by g(goal) / min(g + h) alone
         search = replace(search or cfg.search, consistent_heuristic=False)
         extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
         terrain = self.terrain

@@ -14,10 +14,10 @@ Each cloud, on arrival:
    visual primitives (perception/self_filter.py, grown by ``~self_filter_padding``, default
    0.03 m, and the pixels within ``~self_filter_image_margin`` of its silhouette, default 0.03 of
    the image width: SegNet reads them partly from the body) with the robot as it was at the
-   cloud's stamp: the joint angles from ``/joint_states`` and the base pose from tf (ros/live_cloud.py, which says why this happens here and not in the
-   perception node). Until a first joint state arrives (a cloud from a bag or a test, no robot)
-   clouds are fused unfiltered (one warning); a cloud no joint state covers is dropped (one
-   throttled error);
+   cloud's stamp: the joint angles from ``/joint_states`` and the base pose from tf
+   (ros/live_cloud.py, which says why this happens here and not in the perception node). Until
+   a first joint state arrives (a cloud from a bag or a test, no robot) clouds are fused
+   unfiltered (one warning); a cloud no joint state covers is dropped (one throttled error);
 3. is fused into the map: at most ``~map_max_clouds`` (default 20) clouds no older than
    ``~map_max_age`` (default 60 s, by stamps) before the newest; per voxel of ``~map_voxel_size``
    (default the planner's ``cloud_spacing``, 0.01 m) the observation of ``~map_policy`` wins
