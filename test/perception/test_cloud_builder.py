@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -52,7 +53,6 @@ def test_self_filter_removes_the_robot_and_keeps_the_floor():
 
     # with the image margin, the floor within that many pixels of the body's silhouette goes too
     # (SegNet reads it partly from the body), the floor farther away stays
-    import cv2
     margin = SelfFilter(world.robot, image_margin=0.03).apply(cloud, q).valid
     r = round(0.03 * labels.shape[1])
     dist = cv2.distanceTransform((~robot_pixels).astype(np.uint8), cv2.DIST_L2, 5)

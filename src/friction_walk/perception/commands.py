@@ -155,7 +155,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                             if k not in ("func", "command") and isinstance(v, (str, int, float, bool, list, tuple,
                                                                                 type(None)))}}
     run = RunConfig(schedule=args.schedule, warmup=args.warmup, flip=not args.no_flip, bf16=args.bf16, crop=args.crop,
-                    scale=tuple(args.scale) if args.scale else None, freeze_encoder=args.freeze_encoder, encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
+                    scale=tuple(args.scale) if args.scale else None, freeze_encoder=args.freeze_encoder,
+                    encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
                     checkpoint_every=args.checkpoint_every, class_names=tuple(names), input_size=(int(h), int(w)),
                     metadata=metadata)
     model = build_segnet(len(names), args.width_mult, seed=args.seed)

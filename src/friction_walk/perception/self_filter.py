@@ -56,8 +56,12 @@ def visual_primitives(urdf_xml: str) -> list[_Primitive]:
     return out
 
 
+PADDING = 0.03  # [m] the visual primitives grown by this
+IMAGE_MARGIN = 0.03  # fraction of the image width around the body's silhouette
+
+
 class SelfFilter:
-    def __init__(self, robot: RobotModel, padding: float = 0.03, image_margin: float = 0.03) -> None:
+    def __init__(self, robot: RobotModel, padding: float = PADDING, image_margin: float = IMAGE_MARGIN) -> None:
         self.robot, self.padding, self.image_margin = robot, padding, image_margin
         self.primitives = visual_primitives(robot.urdf_path.read_text()) if robot.urdf_path.exists() else []
 

@@ -45,6 +45,7 @@ from friction_walk.model.dimensions import sole_size
 from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
 from friction_walk.msg import FootstepStance, FrictionMapInfo
+from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionMapParams
@@ -110,8 +111,8 @@ class FootstepPlannerNode:
             policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
         ), self.frame_id)
         self_filter = get_param("~self_filter", True)
-        padding = get_param("~self_filter_padding", 0.03, lambda p: p >= 0, ">= 0 m")
-        margin = get_param("~self_filter_image_margin", 0.03, lambda m: 0 <= m < 0.5,
+        padding = get_param("~self_filter_padding", PADDING, lambda p: p >= 0, ">= 0 m")
+        margin = get_param("~self_filter_image_margin", IMAGE_MARGIN, lambda m: 0 <= m < 0.5,
                            "a fraction of the image width in [0, 0.5)")
         self.tf = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf)

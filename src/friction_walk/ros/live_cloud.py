@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState, PointCloud2
 from friction_walk.cloud import FrictionCloud
 from friction_walk.model.joint_history import JointStateHistory
 from friction_walk.model.robot import RobotModel
-from friction_walk.perception.self_filter import SelfFilter
+from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING, SelfFilter
 from friction_walk.ros.cloud_conversions import msg_to_cloud
 from friction_walk.ros.conversions import pose_at_stamp
 
@@ -35,8 +35,8 @@ class LiveCloud:
     given (and once a joint state has arrived: until then, e.g. a cloud from a bag or a test with no
     robot, they pass as they are and ``unfiltered`` counts them)."""
 
-    def __init__(self, tf: tf2_ros.Buffer, frame_id: str, robot: RobotModel | None = None, padding: float = 0.03,
-                 timeout: float = 0.5, base_frame: str = "base_link", image_margin: float = 0.03) -> None:
+    def __init__(self, tf: tf2_ros.Buffer, frame_id: str, robot: RobotModel | None = None, padding: float = PADDING,
+                 timeout: float = 0.5, base_frame: str = "base_link", image_margin: float = IMAGE_MARGIN) -> None:
         self.tf, self.frame_id, self.base_frame = tf, frame_id, base_frame
         self.timeout = rospy.Duration.from_sec(timeout)
         self.robot = robot

@@ -10,8 +10,8 @@ The collision environment is the floor, the obstacles of ``~scenario`` if one is
 ``~use_mesh`` (default true), the newest ``/friction/mesh`` (pcl_msgs/PolygonMesh from the mesh
 node) transformed by tf into ``~frame_id`` (default ``map``, the frame the footstep planner plans
 in) at the mesh's stamp (a mesh stamped 0 in another frame is refused: tf would give the latest
-pose, not the camera's at capture). Until a mesh arrives, plans use the floor (and scenario obstacles). A mesh
-that cannot be used (empty, NaN vertices, no transform) gets one throttled error and is dropped;
+pose, not the camera's at capture). Until a mesh arrives, plans use the floor (and scenario
+obstacles). A mesh that cannot be used (empty, NaN vertices, no transform) gets one throttled error and is dropped;
 plans keep the last good one.
 """
 
