@@ -6,6 +6,10 @@ terrain:
   min_support: 0.9         # fraction of the sole that must rest on points near its plane
   height_tolerance: 0.01   # [m]
   support_cell: 0.025      # [m]
+  friction_closing: 0.0    # [m] radius of a closing of the quantiles before the minimum under a sole:
+                           # low-friction specks thinner than twice this (segmentation noise) are
+                           # ignored, wider regions kept to their borders (planning/friction_closing.py).
+                           # 0 = DESIGN.md's plain minimum; 0.02-0.03 helps with SegNet clouds
 stance:
   yaw_count: 32            # size of the global discrete yaw set (0.196 rad apart)
   # reachable region of the swing sole frame relative to the stance sole frame (left foot

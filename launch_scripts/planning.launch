@@ -10,6 +10,7 @@
   <arg name="map_max_clouds" default="20" doc="clouds the friction map keeps (the oldest goes first)"/>
   <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
   <arg name="map_policy" default="nearest" doc="which observation wins a map voxel: nearest (to the camera), newest or lowest (friction)"/>
+  <arg name="friction_closing" default="" doc="[m] (empty = config/planner.yaml terrain.friction_closing) radius of the closing of the friction quantiles before the minimum under a sole: low-friction specks thinner than twice this are ignored (0 = none, DESIGN.md's plain minimum; 0.02-0.03 for SegNet clouds)"/>
   <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
   <node pkg="friction_walk" type="footstep_planner_node" name="footstep_planner" output="screen">
     <param name="planner" value="$(arg planner)"/>
@@ -19,6 +20,7 @@
     <param name="map_max_age" value="$(arg map_max_age)"/>
     <param name="map_policy" value="$(arg map_policy)"/>
     <param name="self_filter" value="$(arg self_filter)"/>
+    <param if="$(eval friction_closing != '')" name="friction_closing" value="$(arg friction_closing)"/>
   </node>
   <node pkg="friction_walk" type="wholebody_node" name="wholebody_planner" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

@@ -46,7 +46,8 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             eta=float(d["eta"]),
             cloud_spacing=float(t["cloud_spacing"]),
             terrain=TerrainParams(voxel_size=float(t["voxel_size"]), min_support=float(t["min_support"]),
-                                  height_tolerance=float(t["height_tolerance"]), support_cell=float(t["support_cell"])),
+                                  height_tolerance=float(t["height_tolerance"]), support_cell=float(t["support_cell"]),
+                                  friction_closing=float(t.get("friction_closing", 0.0))),
             stance=StanceParams(
                 yaw_count=int(s["yaw_count"]),
                 reach=ReachRegion(tuple(map(float, s["step_x"])), tuple(map(float, s["step_y"])),

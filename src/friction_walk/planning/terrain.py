@@ -12,7 +12,10 @@ for floors under overhangs):
   sole show up as empty cells even where the plane fit itself looks fine;
 - its roughness, the largest distance of a point under the sole from the plane;
 - its friction, the MINIMUM friction quantile over the points under the sole (conservative). A
-  point with data but no finite quantile counts as friction 0 (unknown is not safe).
+  point with data but no finite quantile counts as friction 0 (unknown is not safe). The quantiles
+  are first closed over balls of ``friction_closing`` (planning/friction_closing.py): low-friction
+  specks thinner than twice that, below what a segmentation resolves, do not count; regions wider
+  than that count to their borders.
 
 Friction does not make a contact invalid here: zero friction is the oracle's infinite cost.
 One range search serves every yaw tried at a position (the planner tries a discrete set); the test
@@ -32,6 +35,7 @@ from scipy.spatial import cKDTree
 
 from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
+from friction_walk.planning.friction_closing import close_friction
 
 
 class TerrainError(FrictionWalkError):
@@ -52,6 +56,7 @@ class TerrainParams:
     max_roughness: float = 0.03  # [m] largest distance of a point under the sole from its plane
     vertical_window: float = 0.15  # [m] with a height hint, points farther above or below are ignored
     obstacle_clearance: float = 0.03  # [m] points higher than this above a support plane are obstacles
+    friction_closing: float = 0.0  # [m] radius of the closing of the quantiles; 0 = the raw minimum
 
     def __post_init__(self) -> None:
         for name in ("voxel_size", "normal_radius", "height_tolerance", "support_cell", "max_slope",
@@ -62,6 +67,8 @@ class TerrainParams:
             raise TerrainError(f"terrain parameter min_support must lie in [0, 1], got {self.min_support}")
         if self.normal_max_nn < 3:
             raise TerrainError(f"terrain parameter normal_max_nn must be ≥ 3, got {self.normal_max_nn}")
+        if not self.friction_closing >= 0.0:
+            raise TerrainError(f"terrain parameter friction_closing must be ≥ 0 m, got {self.friction_closing}")
         if not self.obstacle_clearance >= 0.0:
             raise TerrainError(f"terrain parameter obstacle_clearance must be ≥ 0, got {self.obstacle_clearance}")
 
@@ -120,7 +127,8 @@ class Terrain:
             msg = "the friction cloud has no points with data (empty or all NaN): nothing to stand on"
             raise TerrainError(msg)
         q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
-        self.friction = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)  # (N,) quantile Q per point
+        raw = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)
+        self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
         self.frame_id = cloud.frame_id
         self._tree = cKDTree(self.points[:, :2])
 

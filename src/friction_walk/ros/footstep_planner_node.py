@@ -24,6 +24,10 @@ Each cloud, on arrival:
    (``nearest`` to the camera, default; ``newest``; ``lowest`` friction). The defaults hold a
    standing head scan (config/world.yaml ``head_scan``) with room to spare at the camera's 2 Hz.
 
+Plans read the friction under a sole as the minimum quantile over its points (DESIGN.md section 4),
+after a closing of radius ``~friction_closing`` (default config/planner.yaml's, 0 = none:
+planning/friction_closing.py) that drops low-friction specks too small for a segmentation to resolve.
+
 After each cloud fused the node publishes ``~map_info`` (friction_walk/FrictionMapInfo, latched:
 the stamps of the clouds held), which the mission node waits on during its head scan.
 """
@@ -97,7 +101,10 @@ class FootstepPlannerNode:
         budget = get_param("~time_budget", float(self.config.search.time_budget), lambda t: t > 0, "> 0 s")
         from dataclasses import replace
 
-        self.config = replace(self.config, search=replace(self.config.search, time_budget=budget))
+        closing = get_param("~friction_closing", float(self.config.terrain.friction_closing), lambda r: r >= 0,
+                            ">= 0 m")
+        self.config = replace(self.config, search=replace(self.config.search, time_budget=budget),
+                              terrain=replace(self.config.terrain, friction_closing=closing))
         self.blind = planner == "blind"
         # clouds from the robot's camera miss the ground its body hides around the feet (start_region.py)
         self.from_camera = get_param("~assume_ground_under_feet", True)
