@@ -114,6 +114,25 @@ def test_friction_is_the_minimum_quantile_under_the_sole(floor_cloud, floor, x, 
     assert c.n_points == under.sum()
 
 
+@pytest.mark.parametrize("x, y, yaw", [(0.67, 0.2, 0.0), (0.66, 0.25, 0.4), (1.02, 0.2, 2.0)])
+def test_friction_margin_grows_only_the_friction_rectangle(floor_cloud, floor, x, y, yaw):
+    # soles just beside the low-friction patch: the margin brings it in, nothing else changes
+    margin = 0.03
+    pts = floor_cloud.xyz.reshape(-1, 3)
+    q = floor_cloud.friction_quantile.reshape(-1)
+    ok = np.isfinite(pts).all(axis=1)
+    u = math.cos(yaw) * (pts[:, 0] - x) + math.sin(yaw) * (pts[:, 1] - y)
+    v = -math.sin(yaw) * (pts[:, 0] - x) + math.cos(yaw) * (pts[:, 1] - y)
+    grown = ok & (np.abs(u) <= SOLE_L / 2 + margin) & (np.abs(v) <= SOLE_W / 2 + margin)
+    plain = floor.sole_arrays(x, y, [yaw], SOLE_L, SOLE_W)
+    wide = floor.sole_arrays(x, y, [yaw], SOLE_L, SOLE_W, friction_margin=margin)
+    assert wide.friction[0] == pytest.approx(q[grown].min()) and wide.friction[0] < 0.79 < plain.friction[0]
+    for field in ("count", "fit", "support", "roughness", "slope", "height", "normal"):
+        np.testing.assert_array_equal(getattr(wide, field), getattr(plain, field))
+    with pytest.raises(TerrainError, match="friction margin"):
+        floor.sole_arrays(x, y, [yaw], SOLE_L, SOLE_W, friction_margin=-0.01)
+
+
 def test_batched_yaws_equal_single_evaluations(floor):
     yaws = np.arange(16) * 2 * math.pi / 16
     batch = floor.evaluate_yaws(0.92, 0.25, yaws, SOLE_L, SOLE_W)

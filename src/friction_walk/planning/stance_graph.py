@@ -100,15 +100,10 @@ class StanceGraph:
         """Evaluate keys ``ks`` that share one position (their yaws differ)."""
         length, width = self.sole
         x, y, yaws = self.px[ks[0]], self.py[ks[0]], self.pyaw[ks]
-        e = self.terrain.sole_arrays(x, y, yaws, length, width)
+        # friction over the sole grown by the margin: a slippery strip just outside it still counts
+        e = self.terrain.sole_arrays(x, y, yaws, length, width, friction_margin=self.params.friction_margin)
         ok = self.terrain.valid_mask(e)
         fr, h = e.friction, e.height
-        if self.params.friction_margin > 0 and ok.any():  # friction over the sole grown by the margin
-            g = 2.0 * self.params.friction_margin
-            grown = self.terrain.sole_arrays(x, y, yaws, length + g, width + g)
-            with np.errstate(invalid="ignore"):
-                use = ok & np.isfinite(grown.friction) & (grown.friction < fr)
-            fr, h = np.where(use, grown.friction, fr), np.where(use, grown.height, h)
         self._valid[ks] = ok
         self._friction[ks] = np.where(np.isfinite(fr), fr, 0.0)
         self._height[ks] = np.where(np.isfinite(h), h, 0.0)

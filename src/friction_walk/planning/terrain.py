@@ -170,15 +170,20 @@ class Terrain:
         return out
 
     def sole_arrays(self, x: float, y: float, yaws, sole_length: float, sole_width: float,
-                    z: float | None = None) -> SoleArrays:
+                    z: float | None = None, friction_margin: float = 0.0) -> SoleArrays:
         """``evaluate_yaws`` as arrays, without a FootContact per yaw: the planner evaluates thousands
-        of placements and needs only validity, friction and height of most of them."""
+        of placements and needs only validity, friction and height of most of them. With a
+        ``friction_margin`` [m] the friction is read over the sole grown by it on every side (a
+        slippery strip just outside the sole still counts); all else is the sole's own."""
         p = self.params
         if not (sole_length > 0.0 and sole_width > 0.0):
             raise TerrainError(f"sole size must be > 0, got {sole_length} x {sole_width} m")
+        if not friction_margin >= 0.0:
+            raise TerrainError(f"friction margin must be >= 0 m, got {friction_margin}")
         yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
         half_l, half_w = 0.5 * sole_length, 0.5 * sole_width
-        idx = np.asarray(self._tree.query_ball_point((x, y), math.hypot(half_l, half_w)), dtype=np.intp)
+        reach = math.hypot(half_l + friction_margin, half_w + friction_margin)
+        idx = np.asarray(self._tree.query_ball_point((x, y), reach), dtype=np.intp)
         pts = self.points[idx]
         if z is not None:
             keep = np.abs(pts[:, 2] - z) <= p.vertical_window
@@ -188,7 +193,7 @@ class Terrain:
         n_w = max(1, math.ceil(sole_width / p.support_cell - 1e-9))
         n, fit, a, b, c, support, roughness, friction = _sole_kernel(
             pts[:, 0] - x, pts[:, 1] - y, pts[:, 2] - z0, self.friction[idx], np.cos(yaws), np.sin(yaws),
-            half_l, half_w, n_l, n_w, p.height_tolerance, 1e-6 * p.support_cell ** 4)
+            half_l, half_w, friction_margin, n_l, n_w, p.height_tolerance, 1e-6 * p.support_cell ** 4)
         norm = np.sqrt(1.0 + a * a + b * b)
         normals = np.where(fit[:, None], np.column_stack([-a, -b, np.ones_like(a)]) / norm[:, None], np.nan)
         heights = np.where(fit, z0 + c, np.nan)
@@ -231,10 +236,10 @@ class Terrain:
 
 
 @nb.njit(cache=True)
-def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, n_l, n_w, tol, min_spread):
+def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, margin, n_l, n_w, tol, min_spread):
     """Per yaw: points inside the sole rectangle, their least-squares plane dz = a·dx + b·dy + c,
-    the supported fraction of the n_l × n_w cells, the largest distance to the plane and the
-    minimum quantile. A loop over points per yaw (numba): numpy's dozens of small array operations
+    the supported fraction of the n_l × n_w cells, the largest distance to the plane, and the
+    minimum quantile inside the rectangle grown by ``margin`` (NaN-free: inf without points). A loop over points per yaw (numba): numpy's dozens of small array operations
     per sole cost ten times more. ``min_spread`` bounds var(x)·var(y) − cov(x, y)² from below, so
     points on a line give no plane."""
     n_yaw, n_pts = len(cos), len(dx)
@@ -257,6 +262,8 @@ def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, n_l, n_w, tol, min_spr
             v = cs * dy[i] - sn * dx[i]
             ins = abs(u) <= half_l and abs(v) <= half_w
             inside[i] = ins
+            if abs(u) <= half_l + margin and abs(v) <= half_w + margin:
+                fmin = min(fmin, q[i])
             if ins:
                 n += 1
                 x, y, z = dx[i], dy[i], dz[i]
@@ -268,7 +275,6 @@ def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, n_l, n_w, tol, min_spr
                 syy += y * y
                 sxz += x * z
                 syz += y * z
-                fmin = min(fmin, q[i])
                 cell[i] = min(int((u + half_l) * scale_l), n_l - 1) * n_w + min(int((v + half_w) * scale_w), n_w - 1)
         count[k] = n
         friction[k] = fmin
