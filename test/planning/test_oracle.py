@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.scenario_planning import default_oracle
@@ -42,6 +44,31 @@ def test_vectorized_placements_agree_with_single_transitions(oracle):
     for row, q, c in zip(new, friction, costs):
         tc = oracle.transition(L, None, L, tuple(row), float(q))
         assert (tc is None and math.isinf(c)) or tc.cost == pytest.approx(c)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.sampled_from(["l", "r"]), st.booleans())
+def test_step_costs_are_placement_then_lift_bit_for_bit(oracle, seed, stance_side, on_grid):
+    # poses on a 5 mm grid make relative poses land exactly on the table's rounding ties (-0.225 ...)
+    rng = np.random.default_rng(seed)
+    stance = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-math.pi, math.pi)))
+    if on_grid:
+        stance = (round(stance[0] / 0.005) * 0.005, round(stance[1] / 0.005) * 0.005, 0.0)
+    c, s = math.cos(stance[2]), math.sin(stance[2])
+    side = 1.0 if stance_side == "r" else -1.0  # the new sole is left of a right stance sole
+    fx, fy = rng.uniform(-0.12, 0.12, 30), side * rng.uniform(0.15, 0.32, 30)
+    if on_grid:
+        fx, fy = np.round(fx / 0.005) * 0.005, np.round(fy / 0.005) * 0.005
+    new = np.column_stack([stance[0] + c * fx - s * fy, stance[1] + s * fx + c * fy,
+                           stance[2] + (0.0 if on_grid else 1.0) * rng.uniform(-0.3, 0.3, 30)])
+    friction = rng.choice([0.0, 0.04, 0.08, 0.2, 0.5, 0.9], 30) * rng.uniform(0.9, 1.0, 30)
+    place, lift = oracle.step_costs(stance, stance_side, new, friction)
+    np.testing.assert_array_equal(place, oracle.placement_costs(stance, stance_side, new, friction))
+    for row, q, p, got in zip(new.tolist(), friction.tolist(), place.tolist(), lift.tolist()):
+        left, right = (stance, tuple(row)) if stance_side == "l" else (tuple(row), stance)
+        on_left, on_right = oracle.lift_costs(left, right, q)
+        want = on_right if stance_side == "l" else on_left  # standing on the new sole
+        assert got == want or (math.isinf(p) and math.isinf(got)), (row, q, got, want)
 
 
 def test_heuristic_constants_are_lower_bounds(oracle):

@@ -99,6 +99,11 @@ def test_a_tiny_time_budget_is_reported(oracle):
         assert "time budget" in plan.reason
 
 
+def test_unfold_puts_back_the_double_supports_between_steps():
+    folded = [(0, 1), (0, NONE), (NONE, 5), (7, NONE), (7, 9)]  # start, steps, a goal double support
+    assert StanceGraph.unfold(folded) == [(0, 1), (0, NONE), (0, 5), (NONE, 5), (7, 5), (7, NONE), (7, 9)]
+
+
 def test_heuristic_never_exceeds_the_true_cost_to_go(oracle):
     """Backward Dijkstra over the whole stance graph of a small scenario."""
     data = {"name": "small", "floor": [{"material": "wood", "x": [-0.2, 0.55], "y": [-0.3, 0.3]},

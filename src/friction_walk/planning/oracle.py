@@ -60,6 +60,11 @@ class Oracle(Protocol):
         """Vectorized single support -> double support: the cost of putting the other sole at each
         row (x, y, yaw) of ``new`` with friction ``friction`` (min over both soles); inf = infeasible."""
 
+    def step_costs(self, stance: Pose2, stance_side: str, new: np.ndarray,
+                   friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``placement_costs``, and for each row the ``lift_costs`` entry of the double support it
+        makes for standing on the new sole (the stance sole lifted next): one step in two arrays."""
+
     def min_step_costs(self, reach: "ReachRegion") -> tuple[float, float]:
         """Lower bounds of the cost of lifting a foot (double -> single support) and of placing it
         (single -> double support), over all stances of the reach region: the heuristic's constants."""
@@ -108,6 +113,12 @@ class PhysicalModelOracle:
         self._neg_running_min = (-np.minimum.accumulate(self._accel_factor)).tolist()
         self._ss_cache: dict[str, float] = {}
         self._ds_cache: dict[tuple[float, float, float], float] = {}
+        # the same values on a dense grid of cm / 0.01 rad indices for vectorized lookups (NaN = not
+        # computed yet), over the relative poses a double support can have (keys outside: the dict)
+        self._ds_lo = np.array(_DS_TABLE_LO)
+        self._ds_table = np.full(tuple(np.array(_DS_TABLE_HI) - self._ds_lo + 1), np.nan)
+        self._neg_min_array = -np.minimum.accumulate(self._accel_factor)
+        self._timing_sum_array = self._timings.sum(axis=1)
         self._last_stance: tuple = (None, None, 0.0)  # (left, right, ‖τ‖²): a stance's two lifts ask in a row
 
     # -- nominal postures -----------------------------------------------------------------------
@@ -117,6 +128,34 @@ class PhysicalModelOracle:
         if key not in self._ds_cache:
             self._ds_cache[key] = self._double(*key)
         return self._ds_cache[key]
+
+    def _torque_sq_double_many(self, rel_x: np.ndarray, rel_y: np.ndarray, rel_yaw: np.ndarray) -> np.ndarray:
+        """``_torque_sq_double`` of many relative poses at once, on the same 1 cm / 0.01 rad keys (the
+        rounding of ``round(v, 2)``, as an integer index) and the same cached values."""
+        rel = np.column_stack([rel_x, rel_y, rel_yaw])
+        scaled = rel * 100.0
+        steps = np.rint(scaled)
+        # np.rint rounds the product's ties to even; round(v, 2) rounds v's exact decimal value, which
+        # differs only next to a tie (-0.225 is -0.2250000000000000056: round gives -0.23, rint -0.22)
+        for i, j in zip(*np.nonzero(np.abs(np.abs(scaled - np.floor(scaled)) - 0.5) < 1e-9)):
+            steps[i, j] = round(round(float(rel[i, j]), 2) * 100.0)
+        idx = steps.astype(np.int64) - self._ds_lo
+        inside = np.all((idx >= 0) & (idx < np.array(self._ds_table.shape)), axis=1)
+        out = np.empty(len(idx))
+        flat = np.ravel_multi_index(idx[inside].T, self._ds_table.shape) if inside.any() else np.zeros(0, np.int64)
+        table = self._ds_table.reshape(-1)
+        vals = table[flat]
+        missing = np.unique(flat[np.isnan(vals)])
+        for f in missing.tolist():  # first use of a key: the nominal posture's IK and statics
+            ix, iy, iz = (np.array(np.unravel_index(f, self._ds_table.shape)) + self._ds_lo).tolist()
+            key = (ix / 100.0, iy / 100.0, iz / 100.0)
+            if key not in self._ds_cache:
+                self._ds_cache[key] = self._double(*key)
+            table[f] = self._ds_cache[key]
+        out[inside] = table[flat] if len(missing) else vals
+        for i in np.flatnonzero(~inside).tolist():
+            out[i] = self._torque_sq_double((float(rel_x[i]), float(rel_y[i]), float(rel_yaw[i])))
+        return out
 
     def _double(self, dx: float, dy: float, dyaw: float) -> float:
         left = (0.0, 0.0, 0.0)
@@ -205,6 +244,34 @@ class PhysicalModelOracle:
         cost[~ok.any(axis=0) | ~(friction > self.params.rcof_floor)] = np.inf
         return cost
 
+    def step_costs(self, stance: Pose2, stance_side: str, new: np.ndarray,
+                   friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        place = self.placement_costs(stance, stance_side, new, friction)
+        floor = self.params.rcof_floor
+        sx, sy, syaw = stance
+        nx, ny, nyaw = new[:, 0], new[:, 1], new[:, 2]
+        if stance_side == "l":  # the new sole is the right one: relative pose in the stance sole's frame
+            c, s = math.cos(syaw), math.sin(syaw)
+            dx, dy = nx - sx, ny - sy
+            rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(nyaw - syaw))
+            ax, ay = (sx + nx) / 2.0, (sy + ny) / 2.0
+        else:  # the new sole is the left one: the stance (right) sole in the new sole's frame
+            yaws = nyaw.tolist()  # math's cos and sin, as stance_torque_sq: the keys round the same way
+            c, s = np.array([math.cos(v) for v in yaws]), np.array([math.sin(v) for v in yaws])
+            dx, dy = sx - nx, sy - ny
+            rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(syaw - nyaw))
+            ax, ay = (nx + sx) / 2.0, (ny + sy) / 2.0
+        d = np.hypot(nx - ax, ny - ay)  # the COM moves from the soles' midpoint onto the new sole
+        with np.errstate(divide="ignore", invalid="ignore"):
+            need = (friction - floor) * GRAVITY / np.maximum(d, 1e-12)
+        i = np.searchsorted(self._neg_min_array, -need, side="left")  # lift_costs' bisection
+        lift = np.full(len(new), math.inf)
+        ok = (i < len(self._neg_min_array)) & (friction > floor) & np.isfinite(place)
+        if ok.any():
+            tau_sq = self._torque_sq_double_many(rel[0][ok], rel[1][ok], rel[2][ok])
+            lift[ok] = np.where(np.isfinite(tau_sq), tau_sq * self._timing_sum_array[i[ok]], math.inf)
+        return place, lift
+
     def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
         """(cheapest lift, cheapest placement) at the fastest timing.
 
@@ -221,5 +288,10 @@ class PhysicalModelOracle:
         return 0.9 * double * fastest, single * fastest
 
 
-def _wrap(a: float) -> float:
+def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+#: Index bounds (cm, cm, 0.01 rad) of the dense double-support torque table: right sole relative to
+#: the left one, beyond any reach region (a wider key falls back to the dict).
+_DS_TABLE_LO, _DS_TABLE_HI = (-40, -60, -80), (40, 10, 80)

@@ -135,19 +135,19 @@ class FootstepPlanner:
 
         dist, landing_dist = self._goal_distances(graph, goal)
         heuristic = self._heuristic(dist, landing_dist, tol, len(graph.px))
-        at_goal: tuple[dict[int, bool], dict[int, bool]] = ({}, {})  # per key and side: the goal test is per sole
-
-        def sole_at_goal(key: int, side: int) -> bool:
-            ok = at_goal[side].get(key)
-            if ok is None:
-                ok = at_goal[side][key] = bool(dist(key, side) <= tol and abs(_wrap(graph.pyaw[key] - gyaw[side])) <= ytol)
-            return ok
+        # per side, a mask over all keys: that sole is at its goal (the goal test is per sole)
+        at_goal = tuple((np.hypot(graph.px - foot.x, graph.py - foot.y) <= tol)
+                        & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= ytol) for foot in (goal.left, goal.right))
+        goal_l, goal_r = at_goal[0].tolist(), at_goal[1].tolist()
 
         def is_goal(s: State) -> bool:
             left, right = s
-            return left != NONE and right != NONE and sole_at_goal(left, 0) and sole_at_goal(right, 1)
+            return left != NONE and right != NONE and goal_l[left] and goal_r[right]
 
-        result = ara_star(start_state, graph.successors, heuristic, is_goal, search)
+        def successors(s: State):
+            return graph.step_successors(s, at_goal)
+
+        result = ara_star(start_state, successors, heuristic, is_goal, search)
         figures = {"iterations": [{"epsilon": it.epsilon, "bound": it.bound, "cost": it.cost, "time_s": it.time,
                                    "expansions": it.expansions} for it in result.iterations],
                    "planner": "blind" if self.blind else "friction"}
@@ -159,7 +159,7 @@ class FootstepPlanner:
                           f"({result.expansions} expansions): raise search.time_budget")
             return FootstepPlan(False, cost=math.inf, expansions=result.expansions,
                                 planning_time_s=time.perf_counter() - t0, reason=reason, extra=figures)
-        stances = self._stances(graph, list(result.path))
+        stances = self._stances(graph, graph.unfold(list(result.path)))
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
 

@@ -232,6 +232,14 @@ class StanceGraph:
         p = [None if k == NONE else self._pose[k] for k in (*s, *t)]
         return self.oracle.transition(p[0], p[1], p[2], p[3], q)
 
+    def _placements_with_friction(self, stance: int, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``placements_for``'s keys, the friction of each double support they make (the lower sole's)
+        and their (x, y, yaw) rows."""
+        keys = self.placements_for(stance, side)
+        fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
+        fr = np.minimum(fr, self.friction(stance))
+        return keys, fr, np.stack([self.px[keys], self.py[keys], self.pyaw[keys]], axis=1)
+
     def successors(self, s: State) -> list[tuple[State, float]]:
         """(next state, cost) pairs. Not kept: only about a tenth of the calls repeat a state (the
         anytime searches re-expand few), and keeping them took 40 % more memory on a 2 m search."""
@@ -247,12 +255,9 @@ class StanceGraph:
                 out.append(((NONE, right), on_right))
             return out
         stance, side = (left, "r") if left != NONE else (right, "l")
-        keys = self.placements_for(stance, side)
+        keys, fr, new = self._placements_with_friction(stance, side)
         if keys.size == 0:
             return []
-        fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
-        fr = np.minimum(fr, self.friction(stance))
-        new = np.stack([self.px[keys], self.py[keys], self.pyaw[keys]], axis=1)
         costs = self.oracle.placement_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
         finite = costs != math.inf
         keys, costs = keys[finite].tolist(), costs[finite].tolist()
@@ -261,3 +266,52 @@ class StanceGraph:
         if self._obstacle_tree is None:
             return out
         return [(t, c) for t, c in out if self._trunk_free(t[0], t[1])]
+
+    def step_successors(self, s: State, at_goal: tuple[np.ndarray, np.ndarray]) -> list[tuple[State, float]]:
+        """``successors`` with the double supports between steps folded in (the search the planner runs).
+
+        A double support reached by placing a sole has two successors: lift the sole just placed,
+        which returns to the single support it came from at a positive cost (never on a shortest
+        path), or lift the other one. So a single support's successors here are the single supports
+        one whole step on (place, then lift the old stance sole: cost place + lift), and the double
+        supports where both soles are at their goals (``at_goal``: per side, a mask over all keys),
+        where the search ends. Every other double support (the start) keeps ``successors``. Shortest
+        paths are the same as ``successors``' (``unfold`` gives back their double supports), with ~20x
+        fewer expansions: the ones the search spent on a double support's two lifts, one at a time.
+        """
+        left, right = s
+        if left != NONE and right != NONE:
+            return self.successors(s)
+        stance, side = (left, "r") if left != NONE else (right, "l")
+        keys, fr, new = self._placements_with_friction(stance, side)
+        if keys.size == 0:
+            return []
+        place, lift = self.oracle.step_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
+        new_side = 1 if side == "r" else 0
+        goal = at_goal[new_side][keys] if at_goal[1 - new_side][stance] else np.zeros(keys.size, bool)
+        keep = np.isfinite(place) & (goal | np.isfinite(lift))
+        keys, place, lift, goal = keys[keep].tolist(), place[keep].tolist(), lift[keep].tolist(), goal[keep].tolist()
+        out = []
+        check_trunk = self._obstacle_tree is not None
+        for k, p, c, g in zip(keys, place, lift, goal):
+            ds = (stance, k) if side == "r" else (k, stance)
+            if check_trunk and not self._trunk_free(ds[0], ds[1]):
+                continue
+            if g:
+                out.append((ds, p))
+            else:
+                out.append((((NONE, k) if side == "r" else (k, NONE)), p + c))
+        return out
+
+    @staticmethod
+    def unfold(path: list[State]) -> list[State]:
+        """A ``step_successors`` path with its folded double supports put back: between single
+        supports on the left sole a and the right sole b, the double support (a, b)."""
+        out: list[State] = []
+        for i, s in enumerate(path):
+            out.append(s)
+            if i + 1 < len(path):
+                t = path[i + 1]
+                if (s[0] == NONE) != (s[1] == NONE) and (t[0] == NONE) != (t[1] == NONE):
+                    out.append((s[0], t[1]) if s[0] != NONE else (t[0], s[1]))
+        return out
