@@ -1,5 +1,6 @@
 """Benchmark of the footstep planner: time to the first and to the optimal plan on both lab
-scenarios (the paper: 20 s, 10 s with the cloth; target here ≤ 0.5 s to optimal), expansions per
+scenarios (the paper: 20 s, 10 s with the cloth; target here ≤ 0.5 s to optimal), expansions (of the
+folded stance graph: one per single support, StanceGraph.step_successors) per
 second, and how time grows with goal distance (1, 2, 4, 8 m on a larger floor). Medians of repeats.
 
 Usage: python bench/bench_planner.py [--repeats 3] [--max-distance 8]

@@ -26,6 +26,7 @@ from bisect import bisect_left
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba as nb
 import numpy as np
 
 from friction_walk.config import StandingConfig
@@ -246,30 +247,24 @@ class PhysicalModelOracle:
 
     def step_costs(self, stance: Pose2, stance_side: str, new: np.ndarray,
                    friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        place = self.placement_costs(stance, stance_side, new, friction)
-        floor = self.params.rcof_floor
-        sx, sy, syaw = stance
-        nx, ny, nyaw = new[:, 0], new[:, 1], new[:, 2]
-        if stance_side == "l":  # the new sole is the right one: relative pose in the stance sole's frame
-            c, s = math.cos(syaw), math.sin(syaw)
-            dx, dy = nx - sx, ny - sy
-            rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(nyaw - syaw))
-            ax, ay = (sx + nx) / 2.0, (sy + ny) / 2.0
-        else:  # the new sole is the left one: the stance (right) sole in the new sole's frame
-            yaws = nyaw.tolist()  # math's cos and sin, as stance_torque_sq: the keys round the same way
-            c, s = np.array([math.cos(v) for v in yaws]), np.array([math.sin(v) for v in yaws])
-            dx, dy = sx - nx, sy - ny
-            rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(syaw - nyaw))
-            ax, ay = (nx + sx) / 2.0, (ny + sy) / 2.0
-        d = np.hypot(nx - ax, ny - ay)  # the COM moves from the soles' midpoint onto the new sole
-        with np.errstate(divide="ignore", invalid="ignore"):
-            need = (friction - floor) * GRAVITY / np.maximum(d, 1e-12)
-        i = np.searchsorted(self._neg_min_array, -need, side="left")  # lift_costs' bisection
-        lift = np.full(len(new), math.inf)
-        ok = (i < len(self._neg_min_array)) & (friction > floor) & np.isfinite(place)
-        if ok.any():
-            tau_sq = self._torque_sq_double_many(rel[0][ok], rel[1][ok], rel[2][ok])
-            lift[ok] = np.where(np.isfinite(tau_sq), tau_sq * self._timing_sum_array[i[ok]], math.inf)
+        sx, sy, syaw = (float(v) for v in stance)
+        new = np.ascontiguousarray(new, dtype=np.float64)
+        friction = np.ascontiguousarray(friction, dtype=np.float64)
+        place, lift, timing, unresolved = _step_kernel(
+            sx, sy, syaw, math.cos(syaw), math.sin(syaw), stance_side == "l", new[:, 0], new[:, 1], new[:, 2],
+            friction, self.params.rcof_floor, GRAVITY, self._accel_factor, self._timing_sum_array,
+            self._neg_min_array, self._torque_sq_single(stance_side), self._ds_table, self._ds_lo)
+        rows = np.flatnonzero(unresolved)  # a key on a rounding tie, not in the table yet, or beyond it
+        if rows.size:
+            nx, ny, nyaw = new[rows, 0], new[rows, 1], new[rows, 2]
+            if stance_side == "l":  # the new sole is the right one: relative pose in the stance sole's frame
+                c, s = math.cos(syaw), math.sin(syaw)
+                dx, dy, dyaw = nx - sx, ny - sy, _wrap(nyaw - syaw)
+            else:  # the new sole is the left one: the stance (right) sole in the new sole's frame
+                c, s = np.array([math.cos(v) for v in nyaw.tolist()]), np.array([math.sin(v) for v in nyaw.tolist()])
+                dx, dy, dyaw = sx - nx, sy - ny, _wrap(syaw - nyaw)
+            tau_sq = self._torque_sq_double_many(c * dx + s * dy, -s * dx + c * dy, dyaw)
+            lift[rows] = np.where(np.isfinite(tau_sq), tau_sq * self._timing_sum_array[timing[rows]], math.inf)
         return place, lift
 
     def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
@@ -290,6 +285,70 @@ class PhysicalModelOracle:
 
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@nb.njit(cache=True)
+def _step_kernel(sx, sy, syaw, cs, ss, stance_left, nx, ny, nyaw, friction, floor, gravity, accel, tsum, neg_min,
+                 single_tau_sq, table, lo):
+    """``placement_costs`` and the lift of ``lift_costs`` per row, in one compiled loop with the same
+    float operations in the same order (numpy's and Python's versions are the reference: tested
+    bit for bit). The lift's double-support torque comes from ``table``; a row whose key is on a
+    rounding tie, not in the table yet, or beyond it is left ``unresolved`` for Python, with its
+    timing index."""
+    n, n_t = len(nx), len(accel)
+    place = np.full(n, np.inf)
+    lift = np.full(n, np.inf)
+    timing = np.zeros(n, np.int64)
+    unresolved = np.zeros(n, np.bool_)
+    two_pi = 2.0 * math.pi
+    for r in range(n):
+        fr = friction[r]
+        if not fr > floor:
+            continue
+        d_place = 0.5 * np.hypot(nx[r] - sx, ny[r] - sy)
+        for t in range(n_t):
+            if floor + accel[t] * d_place / gravity <= fr:
+                place[r] = single_tau_sq * tsum[t]
+                break
+        if place[r] == np.inf:
+            continue
+        if stance_left:
+            c, s = cs, ss
+            dx, dy, dyaw = nx[r] - sx, ny[r] - sy, nyaw[r] - syaw
+            ax, ay = (sx + nx[r]) / 2.0, (sy + ny[r]) / 2.0
+        else:
+            c, s = math.cos(nyaw[r]), math.sin(nyaw[r])
+            dx, dy, dyaw = sx - nx[r], sy - ny[r], syaw - nyaw[r]
+            ax, ay = (nx[r] + sx) / 2.0, (ny[r] + sy) / 2.0
+        d = np.hypot(nx[r] - ax, ny[r] - ay)
+        need = (fr - floor) * gravity / max(d, 1e-12)
+        i = 0
+        while i < n_t and neg_min[i] < -need:  # bisect_left
+            i += 1
+        if i == n_t:
+            continue
+        timing[r] = i
+        rel = (c * dx + s * dy, -s * dx + c * dy, (dyaw + math.pi) % two_pi - math.pi)
+        k = np.empty(3, np.int64)
+        ok = True
+        for j in range(3):
+            scaled = rel[j] * 100.0
+            if abs(abs(scaled - np.floor(scaled)) - 0.5) < 1e-9:
+                ok = False
+                break
+            k[j] = np.int64(np.rint(scaled)) - lo[j]
+            if k[j] < 0 or k[j] >= table.shape[j]:
+                ok = False
+                break
+        if not ok:
+            unresolved[r] = True
+            continue
+        val = table[k[0], k[1], k[2]]
+        if np.isnan(val):
+            unresolved[r] = True
+        elif np.isfinite(val):
+            lift[r] = val * tsum[i]
+    return place, lift, timing, unresolved
 
 
 #: Index bounds (cm, cm, 0.01 rad) of the dense double-support torque table: right sole relative to
