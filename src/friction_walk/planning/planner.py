@@ -130,7 +130,6 @@ class FootstepPlanner:
             return fail(f"no sequence of steps connects start and goal: the {blocked} foot's goal lies beyond "
                         "gaps, obstacles or the edge of the map")
 
-        gyaw = (goal.left.yaw, goal.right.yaw)
         tol, ytol = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance
 
         dist, landing_dist = self._goal_distances(graph, goal)
