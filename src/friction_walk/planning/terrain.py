@@ -240,8 +240,8 @@ def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, margin, n_l, n_w, tol,
     """Per yaw: points inside the sole rectangle, their least-squares plane dz = a·dx + b·dy + c,
     the supported fraction of the n_l × n_w cells, the largest distance to the plane, and the
     minimum quantile inside the rectangle grown by ``margin`` (inf without points). A loop over
-    points per yaw (numba): numpy's dozens of small array operations per sole cost ten times more. ``min_spread`` bounds var(x)·var(y) − cov(x, y)² from below, so
-    points on a line give no plane."""
+    points per yaw (numba): numpy's dozens of small array operations per sole cost ten times more.
+    ``min_spread`` bounds var(x)·var(y) − cov(x, y)² from below, so points on a line give no plane."""
     n_yaw, n_pts = len(cos), len(dx)
     count = np.zeros(n_yaw, np.int64)
     fit = np.zeros(n_yaw, np.bool_)
