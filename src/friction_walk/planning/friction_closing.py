@@ -11,10 +11,10 @@ name is a region many input pixels wide; a speck of a few pixels is below its re
 Closing (a max filter, then a min filter, over balls of ``radius`` in 3-D, point to point) is the
 filter with exactly that meaning: a low-friction feature the ball cannot fit into (narrower than
 2 × ``radius`` across: a speck, or a strip that thin however long it is) takes the friction around
-it, while a region the ball fits into keeps every one of its points, border included (its convex corners are rounded by about 0.3 ×
-``radius``, which the planner's friction margin around the sole covers). It never raises a point
-above the highest friction within ``radius`` of it and never lowers any point. 3-D balls keep a
-floor and a box top apart. ``radius`` = 0 leaves the quantiles as they are (the plain minimum).
+it, while a region the ball fits into keeps every one of its points, border included (its convex
+corners are rounded by about 0.3 × ``radius``, which the planner's friction margin around the sole
+covers). It never raises a point above the highest friction within ``radius`` of it and never
+lowers any point. 3-D balls keep a floor and a box top apart. ``radius`` = 0 leaves the quantiles as they are (the plain minimum).
 """
 
 from __future__ import annotations
