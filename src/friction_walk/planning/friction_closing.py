@@ -14,7 +14,8 @@ filter with exactly that meaning: a low-friction feature the ball cannot fit int
 it, while a region the ball fits into keeps every one of its points, border included (its convex
 corners are rounded by about 0.3 × ``radius``, which the planner's friction margin around the sole
 covers). It never raises a point above the highest friction within ``radius`` of it and never
-lowers any point. 3-D balls keep a floor and a box top apart. ``radius`` = 0 leaves the quantiles as they are (the plain minimum).
+lowers any point. 3-D balls keep a floor and a box top apart. ``radius`` = 0 leaves the quantiles
+as they are (the plain minimum).
 """
 
 from __future__ import annotations
