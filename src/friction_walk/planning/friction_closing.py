@@ -3,7 +3,7 @@ perception can resolve are removed, large low-friction regions are kept to their
 
 Why: a segmentation network's per-pixel probabilities are calibrated, not clean. At η = 0.95 a
 pixel's quantile is 0 as soon as 5 % of its probability lies on a zero-friction class, and with the
-shipped SegNet that holds for about one traversable pixel in five, scattered in specks of a few
+shipped SegNet that holds for about one traversable pixel in five, many of them in specks of a few
 pixels. The sole's friction is the minimum over the ~300 points under it (DESIGN.md section 4), so
 a few such specks make every sole on wood or ceramic "untraversable". A material the network can
 name is a region many input pixels wide; a speck of a few pixels is below its resolution.
