@@ -1,0 +1,66 @@
+#!/usr/bin/env python3
+"""rostest: ~friction_closing reaches the planner node; it plans through segmentation specks, but
+not onto the cloth, where the node without it finds a speck under the start foot."""
+
+import sys
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+from geometry_msgs.msg import Pose2D
+from sensor_msgs.msg import PointCloud2
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.paths import SCENARIO_DIR
+from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.ros.cloud_conversions import cloud_to_msg
+from friction_walk.scenario import load_scenario
+from friction_walk.srv import PlanFootsteps
+
+SPECK_PITCH = 0.06  # [m] a 2 cm square of friction 0 every 6 cm: under every sole, thinner than 2 x 3 cm
+
+
+def speckled(cloud: FrictionCloud) -> FrictionCloud:
+    x, y = cloud.xyz[:, 0], cloud.xyz[:, 1]
+    speck = ((np.mod(x, SPECK_PITCH) < 0.02) & (np.mod(y, SPECK_PITCH) < 0.02))
+    q = np.where(speck, 0.0, cloud.friction_quantile).astype(np.float32)
+    return FrictionCloud(cloud.xyz, cloud.rgb, cloud.material, cloud.friction_mean, q, cloud.frame_id, cloud.stamp)
+
+
+def pose(f):
+    return Pose2D(x=f.x, y=f.y, theta=f.yaw)
+
+
+class FrictionClosingTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_footstep_planner_closing", anonymous=True)
+        cls.scenario = load_scenario(SCENARIO_DIR / "lab_cloth.yaml")
+        cls.pub = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1, latch=True)
+        for name in ("planner_closed", "planner_raw"):
+            rospy.wait_for_service(f"/{name}/plan", timeout=60.0)
+        cls.pub.publish(cloud_to_msg(speckled(ground_truth_cloud(cls.scenario)), rospy.Time.now()))
+        rospy.sleep(3.0)  # both nodes convert the cloud
+
+    def plan(self, node):
+        s, g = self.scenario.start, self.scenario.goal
+        return rospy.ServiceProxy(f"/{node}/plan", PlanFootsteps)(pose(s.left), pose(s.right), pose(g.left),
+                                                                   pose(g.right)).plan
+
+    def test_the_closed_planner_goes_around_the_cloth_through_the_specks(self):
+        res = self.plan("planner_closed")
+        self.assertTrue(res.plan_found, res.reason)
+        for st in res.stances:
+            for down, p in ((st.left_in_contact, st.left), (st.right_in_contact, st.right)):
+                if down:
+                    self.assertNotEqual(int(self.scenario.material_at(p.x, p.y)), 9, "a sole on the cloth")
+
+    def test_without_closing_a_speck_under_the_start_foot_stops_the_plan(self):
+        res = self.plan("planner_raw")
+        self.assertFalse(res.plan_found)
+        self.assertIn("friction quantile 0.00", res.reason)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("friction_walk", "footstep_planner_closing", FrictionClosingTest, sys.argv)
