@@ -29,11 +29,12 @@ class MeshNodeTest(unittest.TestCase):
     def test_meshes_and_survives_bad_clouds(self):
         rospy.init_node("test_mesh_node", anonymous=True)
         meshes, markers = [], []
-        rospy.Subscriber("/friction/mesh", PolygonMesh, meshes.append)
-        rospy.Subscriber("/friction/mesh_marker", Marker, markers.append)
+        subs = (rospy.Subscriber("/friction/mesh", PolygonMesh, meshes.append),
+                rospy.Subscriber("/friction/mesh_marker", Marker, markers.append))
         pub = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=10)
         deadline = rospy.Time.now() + rospy.Duration(20)
-        while pub.get_num_connections() == 0 and rospy.Time.now() < deadline:
+        # the node's subscription and this test's own ones to its outputs connect separately
+        while min(e.get_num_connections() for e in (pub, *subs)) == 0 and rospy.Time.now() < deadline:
             rospy.sleep(0.1)
         good = cloud_to_msg(floor_cloud(), rospy.Time.now())
         flat = cloud_to_msg(FrictionCloud(np.zeros((10, 3), np.float32), np.zeros((10, 3), np.uint8),

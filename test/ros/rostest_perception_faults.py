@@ -23,14 +23,17 @@ class PerceptionFaultsTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("test_perception_faults", anonymous=True)
         cls.out = []
-        rospy.Subscriber("/friction/quantile_image", Image, lambda m: cls.out.append((time.time(), m.header.stamp.to_sec())),
-                         queue_size=100)
+        cls.sub = rospy.Subscriber("/friction/quantile_image", Image,
+                                   lambda m: cls.out.append((time.time(), m.header.stamp.to_sec())), queue_size=100)
         cls.img = rospy.Publisher("/multisense/left/image_rect_color", Image, queue_size=100)
         cls.depth = rospy.Publisher("/multisense/depth", Image, queue_size=100)
         cls.info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=10, latch=True)
         deadline = time.time() + 90
-        while time.time() < deadline and min(p.get_num_connections() for p in (cls.img, cls.depth, cls.info)) == 0:
-            time.sleep(0.2)  # the node subscribes once warmed up
+        # the node subscribes once warmed up; this test's own subscription to its output connects
+        # separately (the master tells it of the node's publisher): an output sent before that is lost
+        ends = (cls.img, cls.depth, cls.info, cls.sub)
+        while time.time() < deadline and min(e.get_num_connections() for e in ends) == 0:
+            time.sleep(0.2)
         rng = np.random.default_rng(0)
         cls.rgb = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
         cls.z = np.full((480, 640), 1.5, np.float32)
