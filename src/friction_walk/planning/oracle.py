@@ -106,20 +106,21 @@ class PhysicalModelOracle:
         pairs = sorted(((a, b) for a in ts for b in ts), key=lambda p: (p[0] + p[1], abs(p[0] - p[1])))
         self._timings = np.array(pairs)  # cheapest first: the cost grows with Δt + Δt'
         self._accel_factor = np.maximum(3.0 / self._timings[:, 0] ** 2, 3.0 / self._timings[:, 1] ** 2)
-        self._accel_list = self._accel_factor.tolist()
-        self._timing_list = [tuple(float(t) for t in p) for p in self._timings]
-        self._timing_sums = [dt[0] + dt[1] for dt in self._timing_list]
+        self._timing_sum_array = self._timings.sum(axis=1)
         # the first timing (cheapest first) with factor ≤ need is the first whose running minimum of
         # the factors is ≤ need; that minimum never increases, so a bisection finds it
-        self._neg_running_min = (-np.minimum.accumulate(self._accel_factor)).tolist()
+        self._neg_min_array = -np.minimum.accumulate(self._accel_factor)
+        # Python lists of the same for the scalar paths (list indexing is ~10x numpy scalar indexing)
+        self._accel_list = self._accel_factor.tolist()
+        self._timing_list = [tuple(float(t) for t in p) for p in self._timings]
+        self._timing_sums = self._timing_sum_array.tolist()
+        self._neg_running_min = self._neg_min_array.tolist()
         self._ss_cache: dict[str, float] = {}
         self._ds_cache: dict[tuple[float, float, float], float] = {}
         # the same values on a dense grid of cm / 0.01 rad indices for vectorized lookups (NaN = not
         # computed yet), over the relative poses a double support can have (keys outside: the dict)
         self._ds_lo = np.array(_DS_TABLE_LO)
         self._ds_table = np.full(tuple(np.array(_DS_TABLE_HI) - self._ds_lo + 1), np.nan)
-        self._neg_min_array = -np.minimum.accumulate(self._accel_factor)
-        self._timing_sum_array = self._timings.sum(axis=1)
         self._last_stance: tuple = (None, None, 0.0)  # (left, right, ‖τ‖²): a stance's two lifts ask in a row
 
     # -- nominal postures -----------------------------------------------------------------------
@@ -240,7 +241,7 @@ class PhysicalModelOracle:
         feasible = self.params.rcof_floor + self._accel_factor[:, None] * d[None, :] / GRAVITY  # (timings, N)
         ok = feasible <= friction[None, :]
         first = np.argmax(ok, axis=0)
-        total = self._timings.sum(axis=1)[first]
+        total = self._timing_sum_array[first]
         cost = self._torque_sq_single(stance_side) * total
         cost[~ok.any(axis=0) | ~(friction > self.params.rcof_floor)] = np.inf
         return cost
@@ -250,20 +251,13 @@ class PhysicalModelOracle:
         sx, sy, syaw = (float(v) for v in stance)
         new = np.ascontiguousarray(new, dtype=np.float64)
         friction = np.ascontiguousarray(friction, dtype=np.float64)
-        place, lift, timing, unresolved = _step_kernel(
+        place, lift, timing, rel, unresolved = _step_kernel(
             sx, sy, syaw, math.cos(syaw), math.sin(syaw), stance_side == "l", new[:, 0], new[:, 1], new[:, 2],
             friction, self.params.rcof_floor, GRAVITY, self._accel_factor, self._timing_sum_array,
             self._neg_min_array, self._torque_sq_single(stance_side), self._ds_table, self._ds_lo)
         rows = np.flatnonzero(unresolved)  # a key on a rounding tie, not in the table yet, or beyond it
         if rows.size:
-            nx, ny, nyaw = new[rows, 0], new[rows, 1], new[rows, 2]
-            if stance_side == "l":  # the new sole is the right one: relative pose in the stance sole's frame
-                c, s = math.cos(syaw), math.sin(syaw)
-                dx, dy, dyaw = nx - sx, ny - sy, _wrap(nyaw - syaw)
-            else:  # the new sole is the left one: the stance (right) sole in the new sole's frame
-                c, s = np.array([math.cos(v) for v in nyaw.tolist()]), np.array([math.sin(v) for v in nyaw.tolist()])
-                dx, dy, dyaw = sx - nx, sy - ny, _wrap(syaw - nyaw)
-            tau_sq = self._torque_sq_double_many(c * dx + s * dy, -s * dx + c * dy, dyaw)
+            tau_sq = self._torque_sq_double_many(rel[rows, 0], rel[rows, 1], rel[rows, 2])
             lift[rows] = np.where(np.isfinite(tau_sq), tau_sq * self._timing_sum_array[timing[rows]], math.inf)
         return place, lift
 
@@ -294,11 +288,12 @@ def _step_kernel(sx, sy, syaw, cs, ss, stance_left, nx, ny, nyaw, friction, floo
     float operations in the same order (numpy's and Python's versions are the reference: tested
     bit for bit). The lift's double-support torque comes from ``table``; a row whose key is on a
     rounding tie, not in the table yet, or beyond it is left ``unresolved`` for Python, with its
-    timing index."""
+    timing index and its relative pose (the right sole in the left sole's frame)."""
     n, n_t = len(nx), len(accel)
     place = np.full(n, np.inf)
     lift = np.full(n, np.inf)
     timing = np.zeros(n, np.int64)
+    rel_out = np.zeros((n, 3))
     unresolved = np.zeros(n, np.bool_)
     two_pi = 2.0 * math.pi
     for r in range(n):
@@ -329,6 +324,7 @@ def _step_kernel(sx, sy, syaw, cs, ss, stance_left, nx, ny, nyaw, friction, floo
             continue
         timing[r] = i
         rel = (c * dx + s * dy, -s * dx + c * dy, (dyaw + math.pi) % two_pi - math.pi)
+        rel_out[r, 0], rel_out[r, 1], rel_out[r, 2] = rel
         k = np.empty(3, np.int64)
         ok = True
         for j in range(3):
@@ -348,7 +344,7 @@ def _step_kernel(sx, sy, syaw, cs, ss, stance_left, nx, ny, nyaw, friction, floo
             unresolved[r] = True
         elif np.isfinite(val):
             lift[r] = val * tsum[i]
-    return place, lift, timing, unresolved
+    return place, lift, timing, rel_out, unresolved
 
 
 #: Index bounds (cm, cm, 0.01 rad) of the dense double-support torque table: right sole relative to
