@@ -132,11 +132,13 @@ class FootstepPlanner:
 
         tol, ytol = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance
 
-        dist, landing_dist = self._goal_distances(graph, goal)
+        distances = self._sole_goal_distances(graph, goal)
+        dist, landing_dist = self._goal_distances(graph, goal, distances)
         heuristic = self._heuristic(dist, landing_dist, tol, len(graph.px))
-        # per side, a mask over all keys: that sole is at its goal (the goal test is per sole)
-        at_goal = tuple((np.hypot(graph.px - foot.x, graph.py - foot.y) <= tol)
-                        & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= ytol) for foot in (goal.left, goal.right))
+        # per side, a mask over all keys: that sole is at its goal (the goal test is per sole), on
+        # the heuristic's own distances, so h is 0 wherever the test passes
+        at_goal = tuple((distances[side] <= tol) & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= ytol)
+                        for side, foot in enumerate((goal.left, goal.right)))
         goal_l, goal_r = at_goal[0].tolist(), at_goal[1].tolist()
 
         def is_goal(s: State) -> bool:
@@ -162,18 +164,25 @@ class FootstepPlanner:
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
 
-    def _goal_distances(self, graph: StanceGraph, goal: Stance):
+    @staticmethod
+    def _sole_goal_distances(graph: StanceGraph, goal: Stance) -> tuple[np.ndarray, np.ndarray]:
+        """Per side (0 left, 1 right), the horizontal distance of every key's sole to that side's goal."""
+        return tuple(np.hypot(graph.px - foot.x, graph.py - foot.y) for foot in (goal.left, goal.right))
+
+    def _goal_distances(self, graph: StanceGraph, goal: Stance, distances: tuple[np.ndarray, np.ndarray] | None = None):
         """(dist, landing_dist)(key, side): the distance of the sole at ``key`` to the goal of
-        ``side`` (0 left, 1 right), and a lower bound of that distance for a sole of ``side``
-        placed next to the stance sole at ``key`` (it lands in the reach region: within the
-        region's half-diagonal of its centre, left of a right stance sole, mirrored for the other)."""
+        ``side`` (0 left, 1 right; ``_sole_goal_distances``, given or computed), and a lower bound
+        of that distance for a sole of ``side`` placed next to the stance sole at ``key`` (it lands
+        in the reach region: within the region's half-diagonal of its centre, left of a right stance
+        sole, mirrored for the other)."""
         gx, gy = (goal.left.x, goal.right.x), (goal.left.y, goal.right.y)
         reach = self.config.stance.reach
         rx, ry = (reach.x[0] + reach.x[1]) / 2.0, (reach.y[0] + reach.y[1]) / 2.0
         half_diagonal = math.hypot(reach.x[1] - reach.x[0], reach.y[1] - reach.y[0]) / 2.0
+        as_lists = tuple(d.tolist() for d in (distances or self._sole_goal_distances(graph, goal)))
 
         def dist(key: int, side: int) -> float:
-            return math.hypot(graph.px[key] - gx[side], graph.py[key] - gy[side])
+            return as_lists[side][key]
 
         def landing_dist(key: int, side: int) -> float:
             x, y, yaw = graph.px[key], graph.py[key], graph.pyaw[key]
