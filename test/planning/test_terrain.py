@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from friction_walk.cloud import FrictionCloud
-from friction_walk.planning.terrain import FootContact, Terrain, TerrainError, TerrainParams
+from friction_walk.planning.terrain import FootContact, SoleArrays, Terrain, TerrainError, TerrainParams
 
 SOLE_L, SOLE_W = 0.22, 0.12  # [m]
 SPACING = 0.01  # [m] of the synthetic grids
@@ -235,3 +237,37 @@ def test_contact_is_a_plain_record(floor):
     c = floor.evaluate_foot(0.25, 0.6, 0.0, SOLE_L, SOLE_W)
     assert isinstance(c, FootContact)
     np.testing.assert_allclose(c.position, [0.25, 0.6, 0.0], atol=1e-6)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_batched_positions_equal_one_evaluation_each(seed):
+    """Terrain.sole_batch (many positions, a yaw group each, one compiled call) gives bit for bit
+    what sole_arrays gives position by position, on bumpy unorganized clouds with holes."""
+    rng = np.random.default_rng(seed)
+    xy = jittered_grid(rng, 0.8)
+    z = 0.02 * np.sin(7.0 * xy[:, 0]) + rng.normal(0.0, 0.003, len(xy))
+    q = rng.uniform(0.0, 1.0, len(xy))
+    keep = np.hypot(xy[:, 0] - 0.4, xy[:, 1] - 0.4) > 0.1  # a hole in the middle
+    terrain = Terrain(make_cloud(np.column_stack([xy, z])[keep], q[keep]))
+    n = int(rng.integers(1, 8))
+    xs, ys = rng.uniform(-0.1, 0.9, n), rng.uniform(-0.1, 0.9, n)
+    sizes = rng.integers(1, 5, n)
+    start = np.r_[0, np.cumsum(sizes)]
+    yaws = rng.uniform(-math.pi, math.pi, start[-1])
+    batch = terrain.sole_batch(xs, ys, start, yaws, SOLE_L, SOLE_W, friction_margin=0.02)
+    for g in range(n):
+        one = terrain.sole_arrays(xs[g], ys[g], yaws[start[g]:start[g + 1]], SOLE_L, SOLE_W, friction_margin=0.02)
+        for field in SoleArrays._fields:
+            np.testing.assert_array_equal(getattr(batch, field)[start[g]:start[g + 1]], getattr(one, field))
+        for k, yaw in zip(range(start[g], start[g + 1]), yaws[start[g]:start[g + 1]]):
+            assert batch.count[k] == inside(xs[g], ys[g], yaw, terrain.points[:, 0], terrain.points[:, 1]).sum()
+
+
+def test_friction_within_counts_and_lowest_quantile(floor, rng):
+    xy = rng.uniform(-0.1, 2.1, (200, 2))
+    count, lowest = floor.friction_within(xy, 0.06)
+    d = np.hypot(floor.points[None, :, 0] - xy[:, None, 0], floor.points[None, :, 1] - xy[:, None, 1])
+    near = d <= 0.06
+    np.testing.assert_array_equal(count, near.sum(axis=1))
+    np.testing.assert_array_equal(lowest, np.where(near, floor.friction[None, :], np.inf).min(axis=1))

@@ -22,6 +22,7 @@ from friction_walk.planning.ara_star import STOP_EXHAUSTED, AraStarParams, ara_s
 from friction_walk.planning.config import PlannerConfig
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.planning.oracle import Oracle
+from friction_walk.planning.reachability import connected_labels
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
 from friction_walk.planning.start_region import fill_start_region
 from friction_walk.planning.terrain import Terrain
@@ -110,7 +111,7 @@ class FootstepPlanner:
                                 ("goal left", g_l, goal.left), ("goal right", g_r, goal.right)):
             where = f"{name} foot at ({pose.x:.2f}, {pose.y:.2f})"
             if not graph.contact_ok(key):
-                return fail(f"{where} cannot be stood on: {graph.reasons.get(key, 'unsupported')}")
+                return fail(f"{where} cannot be stood on: {graph.reason(key) or 'unsupported'}")
             q = graph.friction(key)
             if q <= floor:
                 return fail(f"{where} is on {self._material_near(pose.x, pose.y)} with friction quantile {q:.2f}, "
@@ -241,24 +242,15 @@ class FootstepPlanner:
         Over-approximates usable positions (a sole needs at least its inscribed circle on points,
         with friction above ``min_friction`` when given), so it never rejects a feasible request.
         """
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-        from scipy.spatial import cKDTree
-
-        pts, fr = graph.terrain.points, graph.terrain.friction
-        if len(pts) == 0:
+        if len(graph.terrain.points) == 0:
             return "left"
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
-        tree = cKDTree(pts[:, :2])
-        near = tree.query_ball_point(nodes, self.sole[1] / 2.0)
-        usable = np.array([len(ix) > 0 and (min_friction is None or fr[ix].min() > min_friction) for ix in near])
+        count, lowest = graph.terrain.friction_within(nodes, self.sole[1] / 2.0)
+        usable = (count > 0) & (True if min_friction is None else lowest > min_friction)
         usable[-4:] = True  # start and goal soles were checked in full already
         idx = np.flatnonzero(usable)
-        pairs = cKDTree(nodes[idx]).query_pairs(self.max_step, output_type="ndarray")
-        n = len(idx)
-        adj = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-        _, label = connected_components(adj, directed=False)
+        label = connected_labels(nodes[idx], self.max_step)
         where = {int(v): i for i, v in enumerate(idx)}
         m = len(nodes)
         for side, a, b in (("left", m - 4, m - 2), ("right", m - 3, m - 1)):

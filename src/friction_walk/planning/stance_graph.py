@@ -25,7 +25,7 @@ from scipy.spatial import cKDTree
 
 from friction_walk.planning.config import StanceParams
 from friction_walk.planning.oracle import Oracle, TransitionCost
-from friction_walk.planning.step_geometry import step_mask
+from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
 from friction_walk.planning.terrain import Terrain
 
 State = tuple[int, int]
@@ -61,7 +61,7 @@ class StanceGraph:
         self._valid = np.full(n, -1, np.int8)  # -1 = not evaluated yet
         self._friction = np.zeros(n)
         self._height = np.zeros(n)
-        self.reasons: dict[int, str] = {}
+        self._diagnosis = np.zeros((n, 5))  # count, fit, support, slope, roughness (Terrain.reject)
         self.extra_keys = list(range(self.n_grid, n))
         self._cand_tree = cKDTree(cand[:, :2]) if len(cand) else None
         reach = params.reach
@@ -72,47 +72,49 @@ class StanceGraph:
         self._foot_free = np.full(n, -1, np.int8)
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
         self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
-        self._q: list[float | None] = [None] * n  # friction() of each evaluated key
         self._cos, self._sin = np.cos(yaws), np.sin(yaws)
         hl, hw = sole[0] / 2.0, sole[1] / 2.0
         self._probe = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw], [hl, 0], [-hl, 0], [0, hw], [0, -hw], [0, 0]])
         self._reach = np.array([*reach.x, *reach.y, *reach.yaw], float)
         self._near: dict[int, np.ndarray] = {}  # candidates within reach of a position (grid: by candidate)
+        self._extra = np.array(self.extra_keys, np.int64)
+        # the range searches of evaluated positions (grid candidates, then extra keys), kept: the
+        # search asks for new yaws at a position many times (step_geometry.evaluate_keys)
+        self._search_start = np.full(len(cand) + len(extra), -1, np.int64)
+        self._search_length = np.zeros(len(cand) + len(extra), np.int64)
+        self._search_pool = np.empty(max(1 << 16, 2 * len(terrain.points)), np.int64)  # one search fits, always
+        self._search_used = np.zeros(1, np.int64)
+        self._sole_half = terrain.sole_half_sizes(sole[0], sole[1], params.friction_margin)
 
     # -- placements -------------------------------------------------------------------------
     def placement(self, key: int) -> tuple[float, float, float]:
         return (float(self.px[key]), float(self.py[key]), float(self.pyaw[key]))
 
     def _evaluate(self, keys: np.ndarray) -> None:
-        """Terrain evaluation of the placements not yet evaluated: a candidate position touched for
-        the first time gets all its yaws at once (one range search and one kernel call serve them;
-        the search tries a few yaws there from each of several stances)."""
+        """Terrain evaluation of the placements not yet evaluated (step_geometry.evaluate_keys): only
+        the yaws asked for (the search tries about a third of the yaw set at a position, a few from
+        each of several stances)."""
         todo = keys[self._valid[keys] < 0]
         if todo.size == 0:
             return
-        n_yaw = self.params.yaw_count
-        for c in np.unique(todo[todo < self.n_grid] // n_yaw).tolist():
-            self._evaluate_at(c * n_yaw + np.arange(n_yaw))
-        for k in np.unique(todo[todo >= self.n_grid]).tolist():  # the exact start/goal placements
-            self._evaluate_at(np.array([k]))
+        todo = np.unique(todo)
+        evaluate_keys(todo, self.n_grid, self.params.yaw_count, self.px, self.py, self._cos, self._sin, self._valid,
+                      self._friction, self._height, self._diagnosis, *self._sole_half, self.params.friction_margin,
+                      self.terrain.kernel_data, self._searches())
 
-    def _evaluate_at(self, ks: np.ndarray) -> None:
-        """Evaluate keys ``ks`` that share one position (their yaws differ)."""
-        length, width = self.sole
-        x, y, yaws = self.px[ks[0]], self.py[ks[0]], self.pyaw[ks]
-        # friction over the sole grown by the margin: a slippery strip just outside it still counts
-        e = self.terrain.sole_arrays(x, y, yaws, length, width, friction_margin=self.params.friction_margin)
-        ok = self.terrain.valid_mask(e)
-        fr, h = e.friction, e.height
-        self._valid[ks] = ok
-        self._friction[ks] = np.where(np.isfinite(fr), fr, 0.0)
-        self._height[ks] = np.where(np.isfinite(h), h, 0.0)
-        for i in np.flatnonzero(~ok).tolist():
-            self.reasons[int(ks[i])] = self.terrain.reject(int(e.count[i]), bool(e.fit[i]), float(e.support[i]),
-                                                           float(e.slope[i]), float(e.roughness[i]))
-        q = self._friction[ks].tolist() if self.blind_friction is None else [self.blind_friction] * len(ks)
-        for k, v in zip(ks.tolist(), q):
-            self._q[k] = v
+    def _searches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The kept range searches (pool, used, start, length), the pool grown while half of it is free."""
+        if self._search_used[0] > len(self._search_pool) // 2:
+            self._search_pool = np.concatenate([self._search_pool, np.empty(len(self._search_pool), np.int64)])
+        return self._search_pool, self._search_used, self._search_start, self._search_length
+
+    def reason(self, key: int) -> str:
+        """Why the sole at ``key`` cannot be stood on, in words ("" when it can)."""
+        self._evaluate(np.array([key]))
+        if self._valid[key] == 1:
+            return ""
+        n, fit, support, slope, roughness = self._diagnosis[key].tolist()
+        return self.terrain.reject(int(n), bool(fit), support, slope, roughness)
 
     def assume_stood_on(self, key: int, radius: float) -> None:
         """The robot stands on this placement now: accept it even where the camera cannot see under
@@ -125,9 +127,7 @@ class StanceGraph:
         near = np.hypot(pts[:, 0] - self.px[key], pts[:, 1] - self.py[key]) <= radius if len(pts) else np.zeros(0, bool)
         self._valid[key] = 1
         self._friction[key] = float(fr[near].min()) if near.any() else 0.0
-        self._q[key] = self.blind_friction if self.blind_friction is not None else float(self._friction[key])
         self._height[key] = float(np.median(pts[near, 2])) if near.any() else 0.0
-        self.reasons.pop(int(key), None)
 
     def contact_ok(self, key: int) -> bool:
         self._evaluate(np.array([key]))
@@ -192,28 +192,22 @@ class StanceGraph:
                          1.0 if new_side == "l" else -1.0, self._reach, self._probe,
                          self.sole[0] / 2.0 + g, self.sole[1] / 2.0 + g)
 
-    def _placements_near(self, stance: int, new_side: str) -> np.ndarray:
-        """Grid keys near the stance sole, only of the yaws the reach region allows (the same test
-        as ``_step_ok``'s on the yaw set: most of the 32 yaws fail it), then the extra keys."""
-        if self._cand_tree is None:
-            grid = np.zeros(0, int)
-        else:
-            idx = self._near.get(stance // self.params.yaw_count if stance < self.n_grid else stance)
-            if idx is None:  # one range search per position: its yaws share it
-                idx = np.array(self._cand_tree.query_ball_point([self.px[stance], self.py[stance]], self._reach_radius), int)
-                self._near[stance // self.params.yaw_count if stance < self.n_grid else stance] = idx
-            reach = self.params.reach
-            dyaw = _wrap(self.yaws - self.pyaw[stance]) * (1.0 if new_side == "l" else -1.0)
-            yaw_ok = np.flatnonzero((dyaw >= reach.yaw[0]) & (dyaw <= reach.yaw[1]))
-            grid = (idx[:, None] * self.params.yaw_count + yaw_ok).ravel()
-        return np.concatenate([grid, np.array(self.extra_keys, int)])
-
     def placements_for(self, stance: int, new_side: str) -> np.ndarray:
-        """Keys where the ``new_side`` sole may be put next to the ``stance`` sole (all checks but the oracle)."""
-        keys = self._placements_near(stance, new_side)
-        keys = keys[self._step_ok(stance, keys, new_side)]
-        self._evaluate(keys)
-        keys = keys[self._valid[keys] == 1]
+        """Keys where the ``new_side`` sole may be put next to the ``stance`` sole (all checks but
+        the oracle): the candidates within reach of the stance position (one range search per
+        position, cached), then step_geometry.landing_keys."""
+        pos = stance // self.params.yaw_count if stance < self.n_grid else stance
+        near = self._near.get(pos)
+        if near is None:
+            near = self._near[pos] = (np.zeros(0, np.int64) if self._cand_tree is None else np.array(
+                self._cand_tree.query_ball_point([self.px[stance], self.py[stance]], self._reach_radius), np.int64))
+        yaw = self._pose[stance][2]
+        g = self.params.foot_clearance
+        keys = landing_keys(stance, near, self.yaws, self.n_grid, self._extra, self.px, self.py, self.pyaw,
+                            self._cos, self._sin, math.cos(yaw), math.sin(yaw), 1.0 if new_side == "l" else -1.0,
+                            self._reach, self._probe, self.sole[0] / 2.0 + g, self.sole[1] / 2.0 + g, self._valid,
+                            self._friction, self._height, self._diagnosis, *self._sole_half,
+                            self.params.friction_margin, self.terrain.kernel_data, self._searches())
         if self._obstacle_tree is None:
             return keys
         return np.array([k for k in keys if self._foot_box_free(int(k))], int)
@@ -245,8 +239,7 @@ class StanceGraph:
         anytime searches re-expand few), and keeping them took 40 % more memory on a 2 m search."""
         left, right = s
         if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
-            ql, qr = self._q[left], self._q[right]
-            q = min(self.friction(left) if ql is None else ql, self.friction(right) if qr is None else qr)
+            q = min(self.friction(left), self.friction(right))
             on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
             out = []
             if on_left != math.inf:

@@ -1,5 +1,6 @@
 """Where a swing sole may land next to the stance sole: the reach-region and sole-clearance tests of
-the stance graph, for all candidate keys of one stance in one compiled loop (numba).
+the stance graph, for all candidate keys of one stance in one compiled loop (numba), and the terrain
+evaluation of the keys that pass them (``landing_keys``: one compiled call per expansion).
 
 Why compiled: the search runs these tests once per single-support expansion on a few hundred keys;
 as numpy they were a dozen small array operations each, most of the cost of adding a contact. The
@@ -13,6 +14,8 @@ import math
 
 import numba as nb
 import numpy as np
+
+from friction_walk.planning.terrain import sole_batch_kernel, sole_valid
 
 TWO_PI = 2.0 * math.pi
 
@@ -62,3 +65,70 @@ def step_mask(stance, keys, px, py, pyaw, cos_yaw, sin_yaw, c, s, mirror, reach,
             continue
         out[i] = True
     return out
+
+
+@nb.njit(cache=True)
+def landing_keys(stance, near, yaws, n_grid, extra, px, py, pyaw, cos_yaw, sin_yaw, c, s, mirror, reach, probe,
+                 hl_g, hw_g, valid, friction, height, diagnosis, half_l, half_w, margin, terrain, searches):
+    """The placement keys where the swing sole may land next to ``stance``, supported by the terrain.
+
+    Candidates: the grid keys of the ``near`` positions (candidate indices; key = index · yaw count
+    + yaw index) at the yaws the reach region allows, then the ``extra`` keys (start and goal
+    placements). Kept: those ``step_mask`` passes and the terrain supports (terrain.py's compiled
+    sole evaluation, run here for keys not yet evaluated: ``valid`` −1; it fills ``valid``,
+    ``friction``, ``height`` and ``diagnosis`` = count, fit, support, slope, roughness; ``searches``:
+    ``evaluate_keys``'). One
+    compiled call per expansion: the search's cost was the Python between these steps.
+    """
+    n_yaw = len(yaws)
+    syaw = pyaw[stance]
+    sign = 1.0 if mirror > 0 else -1.0
+    yaw_ok = np.empty(n_yaw, np.int64)
+    m = 0
+    for j in range(n_yaw):
+        dyaw = _wrap(yaws[j] - syaw) * sign
+        if dyaw >= reach[4] and dyaw <= reach[5]:
+            yaw_ok[m] = j
+            m += 1
+    keys = np.empty(len(near) * m + len(extra), np.int64)
+    for i in range(len(near)):
+        for j in range(m):
+            keys[i * m + j] = near[i] * n_yaw + yaw_ok[j]
+    keys[len(near) * m:] = extra
+    keys = keys[step_mask(stance, keys, px, py, pyaw, cos_yaw, sin_yaw, c, s, mirror, reach, probe, hl_g, hw_g)]
+    evaluate_keys(keys[valid[keys] < 0], n_grid, n_yaw, px, py, cos_yaw, sin_yaw, valid, friction, height,
+                  diagnosis, half_l, half_w, margin, terrain, searches)
+    return keys[valid[keys] == 1]
+
+
+@nb.njit(cache=True)
+def evaluate_keys(todo, n_grid, n_yaw, px, py, cos_yaw, sin_yaw, valid, friction, height, diagnosis, half_l, half_w,
+                  margin, terrain, searches):
+    """Terrain evaluation of the placement keys ``todo`` (distinct; a grid position's keys
+    contiguous): fills ``valid`` (0/1), ``friction`` and ``height`` (0 where undefined) and
+    ``diagnosis`` (count, fit, support, slope, roughness: Terrain.reject's arguments). One range
+    search per position, kept in ``searches`` = (pool, used, start, length) by position (grid
+    candidate, then the extra keys: sole_batch_kernel's cache); only the yaws asked for are evaluated."""
+    if len(todo) == 0:
+        return
+    group = np.empty(len(todo) + 1, np.int64)  # one group per position; each extra key is its own
+    n_groups = 0
+    for i in range(len(todo)):
+        if i == 0 or todo[i] >= n_grid or todo[i] // n_yaw != todo[i - 1] // n_yaw:
+            group[n_groups] = i
+            n_groups += 1
+    group[n_groups] = len(todo)
+    group = group[:n_groups + 1]
+    first = todo[group[:-1]]
+    slot = np.where(first < n_grid, first // n_yaw, n_grid // n_yaw + first - n_grid)
+    count, fit, support, roughness, slope, h, fr, _ = sole_batch_kernel(
+        px[first], py[first], np.full(n_groups, np.nan), group, cos_yaw[todo], sin_yaw[todo], half_l, half_w,
+        margin, terrain, (slot, searches[0], searches[1], searches[2], searches[3]))
+    ok = sole_valid(count, fit, support, slope, roughness, terrain)
+    for i in range(len(todo)):
+        k = todo[i]
+        valid[k] = 1 if ok[i] else 0
+        friction[k] = fr[i] if np.isfinite(fr[i]) else 0.0
+        height[k] = h[i] if np.isfinite(h[i]) else 0.0
+        diagnosis[k, 0], diagnosis[k, 1], diagnosis[k, 2] = count[i], fit[i], support[i]
+        diagnosis[k, 3], diagnosis[k, 4] = slope[i], roughness[i]

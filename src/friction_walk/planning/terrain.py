@@ -131,6 +131,9 @@ class Terrain:
         self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
         self.frame_id = cloud.frame_id
         self._tree = cKDTree(self.points[:, :2])
+        p = params
+        self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]), p.vertical_window,
+                                          p.support_cell, p.height_tolerance, p.min_support, p.max_slope, p.max_roughness)
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
         down = pcd.voxel_down_sample(params.voxel_size)
@@ -175,36 +178,43 @@ class Terrain:
         of placements and needs only validity, friction and height of most of them. With a
         ``friction_margin`` [m] the friction is read over the sole grown by it on every side (a
         slippery strip just outside the sole still counts); all else is the sole's own."""
-        p = self.params
+        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
+        return self.sole_batch(np.array([x], np.float64), np.array([y], np.float64),
+                               np.array([0, len(yaws)], np.int64), yaws, sole_length, sole_width,
+                               None if z is None else np.array([z], np.float64), friction_margin)
+
+    def sole_batch(self, xs: np.ndarray, ys: np.ndarray, group_start: np.ndarray, yaws: np.ndarray,
+                   sole_length: float, sole_width: float, zs: np.ndarray | None = None,
+                   friction_margin: float = 0.0) -> SoleArrays:
+        """``sole_arrays`` for many positions in one compiled call: position g = (xs[g], ys[g]) with
+        the yaws ``yaws[group_start[g]:group_start[g + 1]]`` (one entry per yaw, in that order).
+        Why: the planner asks for a few new yaws at many positions per expansion, and a Python
+        call per position cost more than the evaluation itself."""
+        half_l, half_w = self.sole_half_sizes(sole_length, sole_width, friction_margin)
+        zs = np.full(len(xs), np.nan) if zs is None else np.ascontiguousarray(zs, dtype=np.float64)
+        yaws = np.asarray(yaws, dtype=np.float64)
+        return SoleArrays(*sole_batch_kernel(
+            np.ascontiguousarray(xs, dtype=np.float64), np.ascontiguousarray(ys, dtype=np.float64), zs,
+            np.ascontiguousarray(group_start, dtype=np.int64), np.cos(yaws), np.sin(yaws), half_l, half_w,
+            friction_margin, self.kernel_data, NO_CACHE))
+
+    def sole_half_sizes(self, sole_length: float, sole_width: float, friction_margin: float) -> tuple[float, float]:
+        """Half length and width of a sole, after checking them and the margin."""
         if not (sole_length > 0.0 and sole_width > 0.0):
             raise TerrainError(f"sole size must be > 0, got {sole_length} x {sole_width} m")
         if not friction_margin >= 0.0:
             raise TerrainError(f"friction margin must be >= 0 m, got {friction_margin}")
-        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
-        half_l, half_w = 0.5 * sole_length, 0.5 * sole_width
-        reach = math.hypot(half_l + friction_margin, half_w + friction_margin)
-        idx = np.asarray(self._tree.query_ball_point((x, y), reach), dtype=np.intp)
-        pts = self.points[idx]
-        if z is not None:
-            keep = np.abs(pts[:, 2] - z) <= p.vertical_window
-            idx, pts = idx[keep], pts[keep]
-        z0 = float(pts[:, 2].mean()) if len(pts) else 0.0
-        n_l = max(1, math.ceil(sole_length / p.support_cell - 1e-9))
-        n_w = max(1, math.ceil(sole_width / p.support_cell - 1e-9))
-        n, fit, a, b, c, support, roughness, friction = _sole_kernel(
-            pts[:, 0] - x, pts[:, 1] - y, pts[:, 2] - z0, self.friction[idx], np.cos(yaws), np.sin(yaws),
-            half_l, half_w, friction_margin, n_l, n_w, p.height_tolerance, 1e-6 * p.support_cell ** 4)
-        norm = np.sqrt(1.0 + a * a + b * b)
-        normals = np.where(fit[:, None], np.column_stack([-a, -b, np.ones_like(a)]) / norm[:, None], np.nan)
-        heights = np.where(fit, z0 + c, np.nan)
-        friction = np.where(n > 0, friction, np.nan)
-        slopes = np.arccos(1.0 / norm)
-        return SoleArrays(n, fit, support, roughness, slopes, heights, friction, normals)
+        return 0.5 * sole_length, 0.5 * sole_width
+
+    def friction_within(self, xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per (N, 2) position: the number of points within ``radius`` [m] horizontally and their
+        lowest friction quantile (inf where there are none). Compiled, on the points' grid."""
+        xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+        return _friction_within(xy, float(radius), self.points, self.friction, self.kernel_data.grid)
 
     def valid_mask(self, e: SoleArrays) -> np.ndarray:
         """``reject(...) == ""`` for every yaw of ``e``, vectorized."""
-        p = self.params
-        return (e.count > 0) & e.fit & (e.support >= p.min_support) & (e.slope <= p.max_slope) & (e.roughness <= p.max_roughness)
+        return sole_valid(e.count, e.fit, e.support, e.slope, e.roughness, self.kernel_data)
 
     def reject(self, n: int, fit: bool, support: float, slope: float, roughness: float) -> str:
         p = self.params
@@ -235,71 +245,207 @@ class Terrain:
         return pts[(pts - np.asarray(plane_point, dtype=np.float64)) @ normal > clearance]
 
 
+class _PointGrid(NamedTuple):
+    """The points' xy binned into square cells (CSR: ``order[start[c]:start[c + 1]]`` are the points
+    of cell c = ix * ny + iy, by index): the range search of the compiled sole evaluation."""
+
+    x0: float
+    y0: float
+    inv_cell: float
+    nx: int
+    ny: int
+    start: np.ndarray
+    order: np.ndarray
+
+
+class SoleKernelData(NamedTuple):
+    """What the compiled sole evaluation needs of a terrain (its points, their grid, its params)."""
+
+    points: np.ndarray  # (N, 3)
+    friction: np.ndarray  # (N,)
+    grid: _PointGrid
+    vertical_window: float
+    support_cell: float
+    height_tolerance: float
+    min_support: float
+    max_slope: float
+    max_roughness: float
+
+
+_EMPTY = np.zeros(0, np.int64)
+NO_CACHE = (_EMPTY, _EMPTY, np.zeros(1, np.int64), _EMPTY, _EMPTY)  # sole_batch_kernel keeps no range search
+
+
+def _point_grid(xy: np.ndarray, cell: float = 0.05, max_cells: int = 1 << 20) -> _PointGrid:
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    cell = max(cell, float(np.sqrt((hi[0] - lo[0] + cell) * (hi[1] - lo[1] + cell) / max_cells)))
+    nx, ny = int((hi[0] - lo[0]) / cell) + 1, int((hi[1] - lo[1]) / cell) + 1
+    ix = np.minimum(((xy[:, 0] - lo[0]) / cell).astype(np.int64), nx - 1)
+    iy = np.minimum(((xy[:, 1] - lo[1]) / cell).astype(np.int64), ny - 1)
+    key = ix * ny + iy
+    order = np.argsort(key, kind="stable").astype(np.int64)
+    start = np.searchsorted(key[order], np.arange(nx * ny + 1)).astype(np.int64)
+    return _PointGrid(float(lo[0]), float(lo[1]), 1.0 / cell, nx, ny, start, order)
+
+
 @nb.njit(cache=True)
-def _sole_kernel(dx, dy, dz, q, cos, sin, half_l, half_w, margin, n_l, n_w, tol, min_spread):
-    """Per yaw: points inside the sole rectangle, their least-squares plane dz = a·dx + b·dy + c,
-    the supported fraction of the n_l × n_w cells, the largest distance to the plane, and the
-    minimum quantile inside the rectangle grown by ``margin`` (inf without points). A loop over
-    points per yaw (numba): numpy's dozens of small array operations per sole cost ten times more.
-    ``min_spread`` bounds var(x)·var(y) − cov(x, y)² from below, so points on a line give no plane."""
-    n_yaw, n_pts = len(cos), len(dx)
-    count = np.zeros(n_yaw, np.int64)
-    fit = np.zeros(n_yaw, np.bool_)
-    a, b, c = np.zeros(n_yaw), np.zeros(n_yaw), np.zeros(n_yaw)
-    support, roughness = np.zeros(n_yaw), np.full(n_yaw, np.nan)
-    friction = np.full(n_yaw, np.inf)
-    inside = np.empty(n_pts, np.bool_)
-    cell = np.empty(n_pts, np.int64)
+def _points_within(x, y, r, points, grid):
+    """Indices (ascending) of the points within ``r`` of (x, y) horizontally."""
+    x0, y0, inv_cell, nx, ny, start, order = grid
+    i0, i1 = max(int(math.floor((x - r - x0) * inv_cell)), 0), min(int(math.floor((x + r - x0) * inv_cell)), nx - 1)
+    j0, j1 = max(int(math.floor((y - r - y0) * inv_cell)), 0), min(int(math.floor((y + r - y0) * inv_cell)), ny - 1)
+    n = 0
+    for i in range(i0, i1 + 1):
+        n += start[i * ny + j1 + 1] - start[i * ny + j0] if j1 >= j0 else 0
+    buf = np.empty(n, np.int64)
+    n = 0
+    r2 = r * r
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            cell = i * ny + j
+            for t in range(start[cell], start[cell + 1]):
+                p = order[t]
+                dx, dy = points[p, 0] - x, points[p, 1] - y
+                if dx * dx + dy * dy <= r2:
+                    buf[n] = p
+                    n += 1
+    return np.sort(buf[:n])
+
+
+@nb.njit(cache=True)
+def _friction_within(xy, radius, points, q, grid):
+    count, lowest = np.zeros(len(xy), np.int64), np.full(len(xy), np.inf)
+    for i in range(len(xy)):
+        near = _points_within(xy[i, 0], xy[i, 1], radius, points, grid)
+        count[i] = len(near)
+        for p in near:
+            lowest[i] = min(lowest[i], q[p])
+    return count, lowest
+
+
+@nb.njit(cache=True)
+def sole_valid(count, fit, support, slope, roughness, data):
+    """``Terrain.reject(...) == ""`` per entry (compiled: the planner's placement kernel uses it too)."""
+    out = np.empty(len(count), np.bool_)
+    for k in range(len(count)):
+        out[k] = (count[k] > 0 and fit[k] and support[k] >= data.min_support and slope[k] <= data.max_slope
+                  and roughness[k] <= data.max_roughness)
+    return out
+
+
+@nb.njit(cache=True)
+def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin, data, cache):
+    """``Terrain.sole_batch``'s SoleArrays fields. Per position g: the points within reach (and the
+    vertical window of zs[g] unless it is NaN), then per yaw (cos, sin) of its group: the points inside the
+    sole rectangle, their least-squares plane dz = a·dx + b·dy + c (dz from the points' mean
+    height), the supported fraction of the cells over the sole, the largest distance to the plane,
+    and the minimum quantile inside the rectangle grown by ``margin``. Loops over points (numba):
+    numpy's dozens of small array operations per sole cost ten times more.
+
+    ``cache`` = (slot, pool, used, start, length) keeps range searches: group g's points are
+    ``pool[start[slot[g]]:][:length[slot[g]]]`` once searched (start −1: not yet; slot −1: do not
+    keep), appended while the pool has room (``used[0]`` entries taken). Without a height hint only."""
+    points, q = data.points, data.friction
+    n_l = max(1, math.ceil(2.0 * half_l / data.support_cell - 1e-9))
+    n_w = max(1, math.ceil(2.0 * half_w / data.support_cell - 1e-9))
+    min_spread = 1e-6 * data.support_cell ** 4  # var(x)·var(y) − cov(x, y)² above it: not points on a line
+    reach = math.hypot(half_l + margin, half_w + margin)
+    n_req = len(cos)
+    count = np.zeros(n_req, np.int64)
+    fit = np.zeros(n_req, np.bool_)
+    support, roughness = np.zeros(n_req), np.full(n_req, np.nan)
+    slope, height, friction = np.full(n_req, np.nan), np.full(n_req, np.nan), np.full(n_req, np.nan)
+    normal = np.full((n_req, 3), np.nan)
     occupied = np.empty(n_l * n_w, np.bool_)
     scale_l, scale_w = n_l / (2.0 * half_l), n_w / (2.0 * half_w)
-    for k in range(n_yaw):
-        cs, sn = cos[k], sin[k]
-        n = 0
-        sx = sy = sz = sxx = sxy = syy = sxz = syz = 0.0
-        fmin = np.inf
+    for g in range(len(xs)):
+        slot, pool, used, start, length = cache
+        k = slot[g] if len(slot) else -1
+        if k >= 0 and start[k] >= 0:
+            near = pool[start[k]:start[k] + length[k]]
+        else:
+            near = _points_within(xs[g], ys[g], reach, points, data.grid)
+            if k >= 0 and used[0] + len(near) <= len(pool):
+                start[k], length[k] = used[0], len(near)
+                pool[used[0]:used[0] + len(near)] = near
+                used[0] += len(near)
+        if not math.isnan(zs[g]):
+            near = near[np.abs(points[near, 2] - zs[g]) <= data.vertical_window]
+        n_pts = len(near)
+        dx, dy, dz, qg = np.empty(n_pts), np.empty(n_pts), np.empty(n_pts), np.empty(n_pts)
+        z0 = 0.0
         for i in range(n_pts):
-            u = cs * dx[i] + sn * dy[i]
-            v = cs * dy[i] - sn * dx[i]
-            ins = abs(u) <= half_l and abs(v) <= half_w
-            inside[i] = ins
-            if abs(u) <= half_l + margin and abs(v) <= half_w + margin:
-                fmin = min(fmin, q[i])
-            if ins:
-                n += 1
-                x, y, z = dx[i], dy[i], dz[i]
-                sx += x
-                sy += y
-                sz += z
-                sxx += x * x
-                sxy += x * y
-                syy += y * y
-                sxz += x * z
-                syz += y * z
-                cell[i] = min(int((u + half_l) * scale_l), n_l - 1) * n_w + min(int((v + half_w) * scale_w), n_w - 1)
-        count[k] = n
-        friction[k] = fmin
-        if n < 3:
-            continue
-        mx, my, mz = sx / n, sy / n, sz / n
-        cxx, cxy, cyy = sxx / n - mx * mx, sxy / n - mx * my, syy / n - my * my
-        cxz, cyz = sxz / n - mx * mz, syz / n - my * mz
-        det = cxx * cyy - cxy * cxy
-        if not det > min_spread:
-            continue
-        fit[k] = True
-        ak = (cyy * cxz - cxy * cyz) / det
-        bk = (cxx * cyz - cxy * cxz) / det
-        ck = mz - ak * mx - bk * my
-        a[k], b[k], c[k] = ak, bk, ck
-        inv_norm = 1.0 / np.sqrt(1.0 + ak * ak + bk * bk)
-        occupied[:] = False
-        worst = 0.0
+            z0 += points[near[i], 2]
+        z0 = z0 / n_pts if n_pts else 0.0
         for i in range(n_pts):
-            if inside[i]:
-                d = abs(dz[i] - ak * dx[i] - bk * dy[i] - ck) * inv_norm
-                worst = max(worst, d)
-                if d <= tol:
-                    occupied[cell[i]] = True
-        roughness[k] = worst
-        support[k] = occupied.sum() / (n_l * n_w)
-    return count, fit, a, b, c, support, roughness, friction
+            p = near[i]
+            dx[i], dy[i], dz[i], qg[i] = points[p, 0] - xs[g], points[p, 1] - ys[g], points[p, 2] - z0, q[p]
+        inside = np.empty(n_pts, np.bool_)
+        cell = np.empty(n_pts, np.int64)
+        for k in range(group_start[g], group_start[g + 1]):
+            n, fmin, ok, a, b, c, worst, supported = _one_yaw(
+                cos[k], sin[k], dx, dy, dz, qg, half_l, half_w, margin, n_l, n_w,
+                data.height_tolerance, min_spread, scale_l, scale_w, inside, cell, occupied)
+            count[k] = n
+            if n > 0:
+                friction[k] = fmin
+            if ok:
+                fit[k] = True
+                norm = np.sqrt(1.0 + a * a + b * b)
+                normal[k, 0], normal[k, 1], normal[k, 2] = -a / norm, -b / norm, 1.0 / norm
+                height[k] = z0 + c
+                roughness[k] = worst
+                support[k] = supported
+            slope[k] = np.arccos(1.0 / np.sqrt(1.0 + a * a + b * b))
+    return count, fit, support, roughness, slope, height, friction, normal
+
+
+@nb.njit(cache=True)
+def _one_yaw(cs, sn, dx, dy, dz, q, half_l, half_w, margin, n_l, n_w, tol, min_spread, scale_l, scale_w,
+             inside, cell, occupied):
+    """The sole at yaw (cos, sin) over the points (dx, dy, dz, q) relative to its centre:
+    (points inside, min quantile over the grown rectangle, plane fitted, a, b, c, roughness, support)."""
+    n_pts = len(dx)
+    n = 0
+    sx = sy = sz = sxx = sxy = syy = sxz = syz = 0.0
+    fmin = np.inf
+    for i in range(n_pts):
+        u = cs * dx[i] + sn * dy[i]
+        v = cs * dy[i] - sn * dx[i]
+        ins = abs(u) <= half_l and abs(v) <= half_w
+        inside[i] = ins
+        if abs(u) <= half_l + margin and abs(v) <= half_w + margin:
+            fmin = min(fmin, q[i])
+        if ins:
+            n += 1
+            x, y, z = dx[i], dy[i], dz[i]
+            sx += x
+            sy += y
+            sz += z
+            sxx += x * x
+            sxy += x * y
+            syy += y * y
+            sxz += x * z
+            syz += y * z
+            cell[i] = min(int((u + half_l) * scale_l), n_l - 1) * n_w + min(int((v + half_w) * scale_w), n_w - 1)
+    if n < 3:
+        return n, fmin, False, 0.0, 0.0, 0.0, np.nan, 0.0
+    mx, my, mz = sx / n, sy / n, sz / n
+    cxx, cxy, cyy = sxx / n - mx * mx, sxy / n - mx * my, syy / n - my * my
+    cxz, cyz = sxz / n - mx * mz, syz / n - my * mz
+    det = cxx * cyy - cxy * cxy
+    if not det > min_spread:
+        return n, fmin, False, 0.0, 0.0, 0.0, np.nan, 0.0
+    a = (cyy * cxz - cxy * cyz) / det
+    b = (cxx * cyz - cxy * cxz) / det
+    c = mz - a * mx - b * my
+    inv_norm = 1.0 / np.sqrt(1.0 + a * a + b * b)
+    occupied[:] = False
+    worst = 0.0
+    for i in range(n_pts):
+        if inside[i]:
+            d = abs(dz[i] - a * dx[i] - b * dy[i] - c) * inv_norm
+            worst = max(worst, d)
+            if d <= tol:
+                occupied[cell[i]] = True
+    return n, fmin, True, a, b, c, worst, occupied.sum() / (n_l * n_w)

@@ -1,0 +1,61 @@
+"""Which positions a sole can get between by steps: the planner's quick proof that no plan exists.
+
+A sole moves at most one step's travel per step and only between positions where it could stand,
+so two positions further apart than that in every chain of usable positions are disconnected. The
+components come from a union-find over a grid of cells one step wide (numba): each position is
+compared with those of its own and the neighbouring cells only, not all pairs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def _find(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@nb.njit(cache=True)
+def _components(x, y, r):
+    n = len(x)
+    parent = np.arange(n)
+    if n == 0:
+        return parent
+    x0, y0 = x.min(), y.min()
+    nx, ny = int((x.max() - x0) / r) + 1, int((y.max() - y0) / r) + 1
+    cx, cy = np.empty(n, np.int64), np.empty(n, np.int64)
+    for i in range(n):
+        cx[i], cy[i] = min(int((x[i] - x0) / r), nx - 1), min(int((y[i] - y0) / r), ny - 1)
+    key = cx * ny + cy
+    order = np.argsort(key)
+    start = np.searchsorted(key[order], np.arange(nx * ny + 1))
+    r2 = r * r
+    for i in range(n):
+        for ix in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):
+            for iy in range(max(cy[i] - 1, 0), min(cy[i] + 2, ny)):
+                c = ix * ny + iy
+                for t in range(start[c], start[c + 1]):
+                    j = order[t]
+                    if j > i and (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= r2:
+                        a, b = _find(parent, i), _find(parent, j)
+                        if a != b:
+                            parent[max(a, b)] = min(a, b)
+    for i in range(n):
+        parent[i] = _find(parent, i)
+    return parent
+
+
+def connected_labels(xy: np.ndarray, step: float) -> np.ndarray:
+    """(N,) component label of each of the (N, 2) positions ``xy`` [m], two positions being
+    connected when a chain of positions joins them with gaps of at most ``step`` [m]."""
+    if not step > 0.0 or not math.isfinite(step):
+        raise ValueError(f"step must be a positive length, got {step}")
+    xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+    return _components(xy[:, 0].copy(), xy[:, 1].copy(), float(step))
