@@ -73,6 +73,7 @@ class StanceGraph:
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
         self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
         self._cos, self._sin = np.cos(yaws), np.sin(yaws)
+        self._poses = np.column_stack([xs, ys, yaws])  # (x, y, yaw) rows, as the oracle takes them
         hl, hw = sole[0] / 2.0, sole[1] / 2.0
         self._probe = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw], [hl, 0], [-hl, 0], [0, hw], [0, -hw], [0, 0]])
         self._reach = np.array([*reach.x, *reach.y, *reach.yaw], float)
@@ -232,7 +233,7 @@ class StanceGraph:
         keys = self.placements_for(stance, side)
         fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
         fr = np.minimum(fr, self.friction(stance))
-        return keys, fr, np.stack([self.px[keys], self.py[keys], self.pyaw[keys]], axis=1)
+        return keys, fr, self._poses[keys]
 
     def successors(self, s: State) -> list[tuple[State, float]]:
         """(next state, cost) pairs. Not kept: only about a tenth of the calls repeat a state (the
@@ -281,6 +282,11 @@ class StanceGraph:
             return []
         place, lift = self.oracle.step_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
         new_side = 1 if side == "r" else 0
+        if not at_goal[1 - new_side][stance] and self._obstacle_tree is None:  # most expansions: one step on
+            keep = np.isfinite(place) & np.isfinite(lift)
+            keys, cost = keys[keep].tolist(), (place[keep] + lift[keep]).tolist()
+            return [((NONE, k), c) for k, c in zip(keys, cost)] if side == "r" else \
+                [((k, NONE), c) for k, c in zip(keys, cost)]
         goal = at_goal[new_side][keys] if at_goal[1 - new_side][stance] else np.zeros(keys.size, bool)
         keep = np.isfinite(place) & (goal | np.isfinite(lift))
         keys, place, lift, goal = keys[keep].tolist(), place[keep].tolist(), lift[keep].tolist(), goal[keep].tolist()

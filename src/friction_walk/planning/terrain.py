@@ -132,8 +132,9 @@ class Terrain:
         self.frame_id = cloud.frame_id
         self._tree = cKDTree(self.points[:, :2])
         p = params
-        self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]), p.vertical_window,
-                                          p.support_cell, p.height_tolerance, p.min_support, p.max_slope, p.max_roughness)
+        self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]),
+                                          p.vertical_window, p.support_cell, p.height_tolerance, p.min_support,
+                                          p.max_slope, p.max_roughness)
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
         down = pcd.voxel_down_sample(params.voxel_size)
