@@ -48,7 +48,7 @@ def _expected_landing(graph: StanceGraph, terrain: Terrain, stance: int, side: s
     for k in keys.tolist():
         e = terrain.sole_arrays(graph.px[k], graph.py[k], [graph.pyaw[k]], *SOLE,
                                 friction_margin=CONFIG.stance.friction_margin)
-        if terrain.valid_mask(e)[0] and graph.height(k) == e.height[0] and graph._foot_box_free(k):
+        if terrain.valid_mask(e)[0] and graph.contact_ok(k) and graph._foot_box_free(k):
             out.append(k)
     return out
 
@@ -73,9 +73,10 @@ def test_landing_keys_equal_the_per_placement_tests(oracle, seed, small_pool):
     for k in rng.choice(evaluated, min(40, evaluated.size), replace=False).tolist():
         e = terrain.sole_arrays(graph.px[k], graph.py[k], [graph.pyaw[k]], *SOLE,
                                 friction_margin=CONFIG.stance.friction_margin)
+        # the same compiled evaluation, here inlined into the graph's kernel: heights agree to rounding
         assert graph.true_friction(k) == (e.friction[0] if math.isfinite(e.friction[0]) else 0.0)
-        assert graph.height(k) == (e.height[0] if math.isfinite(e.height[0]) else 0.0)
+        assert graph.height(k) == pytest.approx(e.height[0] if math.isfinite(e.height[0]) else 0.0, abs=1e-12)
         assert graph.contact_ok(k) == bool(terrain.valid_mask(e)[0])
         reason = terrain.reject(int(e.count[0]), bool(e.fit[0]), float(e.support[0]), float(e.slope[0]),
                                 float(e.roughness[0]))
-        assert graph.reason(k) == reason
+        assert graph.reason(k) == reason  # (its figures are rounded to a tenth of a cm or a degree)

@@ -291,7 +291,8 @@ def _point_grid(xy: np.ndarray, cell: float = 0.05, max_cells: int = 1 << 20) ->
 
 @nb.njit(cache=True)
 def _points_within(x, y, r, points, grid):
-    """Indices (ascending) of the points within ``r`` of (x, y) horizontally."""
+    """Indices of the points within ``r`` of (x, y) horizontally, cell by cell (a fixed order: sums
+    over them come out the same wherever they are taken; sorting them cost eight times the search)."""
     x0, y0, inv_cell, nx, ny, start, order = grid
     i0, i1 = max(int(math.floor((x - r - x0) * inv_cell)), 0), min(int(math.floor((x + r - x0) * inv_cell)), nx - 1)
     j0, j1 = max(int(math.floor((y - r - y0) * inv_cell)), 0), min(int(math.floor((y + r - y0) * inv_cell)), ny - 1)
@@ -310,7 +311,7 @@ def _points_within(x, y, r, points, grid):
                 if dx * dx + dy * dy <= r2:
                     buf[n] = p
                     n += 1
-    return np.sort(buf[:n])
+    return buf[:n]
 
 
 @nb.njit(cache=True)
