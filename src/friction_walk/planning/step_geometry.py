@@ -76,9 +76,9 @@ def landing_keys(stance, near, yaws, n_grid, extra, px, py, pyaw, cos_yaw, sin_y
     + yaw index) at the yaws the reach region allows, then the ``extra`` keys (start and goal
     placements). Kept: those ``step_mask`` passes and the terrain supports (terrain.py's compiled
     sole evaluation, run here for keys not yet evaluated: ``valid`` −1; it fills ``valid``,
-    ``friction``, ``height`` and ``diagnosis`` = count, fit, support, slope, roughness; ``searches``:
-    ``evaluate_keys``'). One
-    compiled call per expansion: the search's cost was the Python between these steps.
+    ``friction``, ``height`` and ``diagnosis`` = count, fit, support, slope, roughness; for
+    ``searches`` see ``evaluate_keys``). One compiled call per expansion: the search's cost was the
+    Python between these steps.
     """
     n_yaw = len(yaws)
     syaw = pyaw[stance]
