@@ -133,6 +133,8 @@ def test_friction_margin_grows_only_the_friction_rectangle(floor_cloud, floor, x
         np.testing.assert_array_equal(getattr(wide, field), getattr(plain, field))
     with pytest.raises(TerrainError, match="friction margin"):
         floor.sole_arrays(x, y, [yaw], SOLE_L, SOLE_W, friction_margin=-0.01)
+    with pytest.raises(TerrainError, match="finite"):
+        floor.sole_arrays(float("nan"), y, [yaw], SOLE_L, SOLE_W)
 
 
 def test_batched_yaws_equal_single_evaluations(floor):

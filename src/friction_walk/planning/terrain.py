@@ -192,6 +192,8 @@ class Terrain:
         Why: the planner asks for a few new yaws at many positions per expansion, and a Python
         call per position cost more than the evaluation itself."""
         half_l, half_w = self.sole_half_sizes(sole_length, sole_width, friction_margin)
+        if not (np.isfinite(xs).all() and np.isfinite(ys).all() and np.isfinite(yaws).all()):
+            raise TerrainError("sole positions and yaws must be finite numbers")
         zs = np.full(len(xs), np.nan) if zs is None else np.ascontiguousarray(zs, dtype=np.float64)
         yaws = np.asarray(yaws, dtype=np.float64)
         return SoleArrays(*sole_batch_kernel(
