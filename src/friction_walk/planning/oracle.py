@@ -28,6 +28,7 @@ from typing import Protocol
 
 import numba as nb
 import numpy as np
+import pinocchio as pin
 
 from friction_walk.config import StandingConfig
 from friction_walk.model.leg_ik import LegIK, LegIKError
@@ -35,6 +36,7 @@ from friction_walk.model.posture import planar_pose
 from friction_walk.model.robot import RobotModel
 from friction_walk.model.statics import static_torques
 from friction_walk.sim.physics import GRAVITY
+from friction_walk.wholebody.kinematics import batch_leg_ik
 
 Pose2 = tuple[float, float, float]  # x [m], y [m], yaw [rad] of a sole
 
@@ -148,11 +150,13 @@ class PhysicalModelOracle:
         table = self._ds_table.reshape(-1)
         vals = table[flat]
         missing = np.unique(flat[np.isnan(vals)])
-        for f in missing.tolist():  # first use of a key: the nominal posture's IK and statics
-            ix, iy, iz = (np.array(np.unravel_index(f, self._ds_table.shape)) + self._ds_lo).tolist()
-            key = (ix / 100.0, iy / 100.0, iz / 100.0)
-            if key not in self._ds_cache:
-                self._ds_cache[key] = self._double(*key)
+        keys = [tuple(v / 100.0 for v in (np.array(np.unravel_index(f, self._ds_table.shape)) + self._ds_lo).tolist())
+                for f in missing.tolist()]
+        new = [k for k in keys if k not in self._ds_cache]
+        if new:  # first use of these keys: the nominal postures' IK and statics, all at once
+            for k, v in zip(new, self._double_many(*np.array(new).T).tolist()):
+                self._ds_cache[k] = v
+        for f, key in zip(missing.tolist(), keys):
             table[f] = self._ds_cache[key]
         out[inside] = table[flat] if len(missing) else vals
         for i in np.flatnonzero(~inside).tolist():
@@ -160,16 +164,34 @@ class PhysicalModelOracle:
         return out
 
     def _double(self, dx: float, dy: float, dyaw: float) -> float:
-        left = (0.0, 0.0, 0.0)
-        right = (dx, dy, dyaw)
-        yaw = dyaw / 2.0
-        pelvis = planar_pose(dx / 2.0, dy / 2.0, yaw, self.standing.pelvis_height)
+        return float(self._double_many(np.array([dx]), np.array([dy]), np.array([dyaw]))[0])
+
+    def _double_many(self, dx: np.ndarray, dy: np.ndarray, dyaw: np.ndarray) -> np.ndarray:
+        """‖τ_static‖² of the nominal double supports with the right sole at (dx, dy, dyaw) in the
+        left sole frame (inf where a leg cannot reach). The legs' IK runs vectorized over all poses
+        (wholebody.kinematics.batch_leg_ik; a batch with an unreachable pose is redone pose by
+        pose), the statics per pose: a cold oracle spent most of its first plans in the scalar IK."""
+        dx, dy, dyaw = (np.atleast_1d(np.asarray(v, dtype=np.float64)) for v in (dx, dy, dyaw))
+        n = len(dx)
+        pelvis = np.stack([planar_pose(x / 2.0, y / 2.0, a / 2.0, self.standing.pelvis_height)
+                           for x, y, a in zip(dx.tolist(), dy.tolist(), dyaw.tolist())])
+        soles = {"l": np.repeat(planar_pose(0.0, 0.0, 0.0)[None], n, axis=0),
+                 "r": np.stack([planar_pose(x, y, a) for x, y, a in zip(dx.tolist(), dy.tolist(), dyaw.tolist())])}
         try:
-            q = self.ik.solve(pelvis, {"l": planar_pose(*left), "r": planar_pose(*right)}, self.q_upper)
+            legs = {side: batch_leg_ik(self.ik.legs[side], pelvis, soles[side]) for side in ("l", "r")}
         except LegIKError:
-            return math.inf
-        tau, _ = static_torques(self.robot, q, ["l_sole", "r_sole"])
-        return float(tau @ tau)
+            if n == 1:
+                return np.array([math.inf])
+            return np.concatenate([self._double_many(dx[i:i + 1], dy[i:i + 1], dyaw[i:i + 1]) for i in range(n)])
+        out = np.empty(n)
+        for i in range(n):
+            q = self.q_upper.copy()
+            q[:7] = pin.SE3ToXYZQUAT(pin.SE3(pelvis[i, :3, :3], pelvis[i, :3, 3]))
+            for side in ("l", "r"):
+                q[self.robot.leg_q_indices(side)] = legs[side][i]
+            tau, _ = static_torques(self.robot, q, ["l_sole", "r_sole"])
+            out[i] = float(tau @ tau)
+        return out
 
     def _torque_sq_single(self, side: str) -> float:
         """‖τ_static‖² standing on one sole, the COM moved above it, the other sole lifted."""
@@ -273,7 +295,8 @@ class PhysicalModelOracle:
         xs = np.arange(reach.x[0], reach.x[1] + 1e-9, 0.02)
         ys = np.arange(reach.y[0], reach.y[1] + 1e-9, 0.02)
         yaws = np.linspace(reach.yaw[0], reach.yaw[1], 5)
-        double = min(self._double(x, -y, a) for x in xs for y in ys for a in yaws)
+        grid = np.array([(x, -y, a) for x in xs for y in ys for a in yaws])
+        double = float(self._double_many(grid[:, 0], grid[:, 1], grid[:, 2]).min())
         return 0.9 * double * fastest, single * fastest
 
 
