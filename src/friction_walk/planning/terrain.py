@@ -3,8 +3,8 @@
 The paper constrains contact positions to the point cloud: candidate positions are the cloud
 voxel-downsampled (open3d; the voxel size sets the planner's resolution), each with a normal. A
 sole placed at (x, y, yaw) is judged on the full-resolution points under it, found by a range
-search in a KD-tree over their xy (2.5-D: a height hint restricts the points to a vertical window,
-for floors under overhangs):
+search on a grid of square cells over their xy (2.5-D: a height hint restricts the points to a
+vertical window, for floors under overhangs):
 
 - its support plane, a least-squares fit z = a·x + b·y + c (height at the sole centre, normal);
 - its support fraction: the sole is cut into cells of about ``support_cell`` and a cell counts
@@ -18,8 +18,9 @@ for floors under overhangs):
   than that count to their borders.
 
 Friction does not make a contact invalid here: zero friction is the oracle's infinite cost.
-One range search serves every yaw tried at a position (the planner tries a discrete set); the test
-of the points against each rotated rectangle and the fit run in one compiled loop (numba).
+One range search serves every yaw tried at a position (the planner tries a discrete set, and keeps
+the search for the yaws it asks for later); the range search, the test of the points against each
+rotated rectangle and the fit run in one compiled call for many positions (numba).
 """
 
 from __future__ import annotations
