@@ -9,6 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from friction_walk.model.leg_ik import LegIKError
+from friction_walk.model.posture import planar_pose
+from friction_walk.model.statics import static_torques
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.scenario_planning import default_oracle
 
@@ -80,3 +83,24 @@ def test_heuristic_constants_are_lower_bounds(oracle):
         assert tc is None or tc.cost >= lift
         tp = oracle.transition(L, None, L, right, 2.0)
         assert tp is None or tp.cost >= place
+
+
+def test_batched_double_supports_equal_the_scalar_ik_and_statics(oracle):
+    """The vectorized IK of many double supports against LegIK.solve + static_torques pose by
+    pose (what the oracle computed before), an unreachable pose (feet 0.9 m apart) included."""
+    rng = np.random.default_rng(5)
+    poses = np.column_stack([rng.uniform(-0.15, 0.15, 12), rng.uniform(-0.32, -0.16, 12), rng.uniform(-0.3, 0.3, 12)])
+    poses[4] = (0.0, -0.9, 0.0)
+    got = oracle._double_many(poses[:, 0], poses[:, 1], poses[:, 2])
+    for (dx, dy, dyaw), value in zip(poses.tolist(), got.tolist()):
+        pelvis = planar_pose(dx / 2.0, dy / 2.0, dyaw / 2.0, oracle.standing.pelvis_height)
+        try:
+            q = oracle.ik.solve(pelvis, {"l": planar_pose(0.0, 0.0, 0.0), "r": planar_pose(dx, dy, dyaw)},
+                                oracle.q_upper)
+        except LegIKError:
+            assert value == math.inf
+            continue
+        tau, _ = static_torques(oracle.robot, q, ["l_sole", "r_sole"])
+        assert value == pytest.approx(float(tau @ tau), rel=1e-12)
+    assert math.isinf(got[4]) and np.isfinite(np.delete(got, 4)).all()
+    assert oracle._double(*poses[0]) == got[0]  # one pose takes the same path
