@@ -104,7 +104,8 @@ class StanceGraph:
                       self.terrain.kernel_data, self._searches())
 
     def _searches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The kept range searches (pool, used, start, length), the pool grown while half of it is free."""
+        """The kept range searches (pool, used, start, length); the pool doubles once more than half of
+        it is used, so a call starts with room for at least one search of the whole cloud."""
         if self._search_used[0] > len(self._search_pool) // 2:
             self._search_pool = np.concatenate([self._search_pool, np.empty(len(self._search_pool), np.int64)])
         return self._search_pool, self._search_used, self._search_start, self._search_length
