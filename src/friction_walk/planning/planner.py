@@ -242,8 +242,6 @@ class FootstepPlanner:
         Over-approximates usable positions (a sole needs at least its inscribed circle on points,
         with friction above ``min_friction`` when given), so it never rejects a feasible request.
         """
-        if len(graph.terrain.points) == 0:
-            return "left"
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
         count, lowest = graph.terrain.friction_within(nodes, self.sole[1] / 2.0)

@@ -63,7 +63,6 @@ class StanceGraph:
         self._height = np.zeros(n)
         self._diagnosis = np.zeros((n, 5))  # count, fit, support, slope, roughness (Terrain.reject)
         self.extra_keys = list(range(self.n_grid, n))
-        self._cand_tree = cKDTree(cand[:, :2]) if len(cand) else None
         reach = params.reach
         self._reach_radius = math.hypot(max(abs(reach.x[0]), abs(reach.x[1])), reach.y[1])
         obstacle = terrain.points[terrain.points[:, 2] > params.obstacle_height] if len(terrain.points) else np.zeros((0, 3))
@@ -201,8 +200,8 @@ class StanceGraph:
         pos = stance // self.params.yaw_count if stance < self.n_grid else stance
         near = self._near.get(pos)
         if near is None:
-            near = self._near[pos] = (np.zeros(0, np.int64) if self._cand_tree is None else np.array(
-                self._cand_tree.query_ball_point([self.px[stance], self.py[stance]], self._reach_radius), np.int64))
+            near = self._near[pos] = self.terrain.candidates_near(self.px[stance], self.py[stance],
+                                                                  self._reach_radius).astype(np.int64)
         yaw = self._pose[stance][2]
         g = self.params.foot_clearance
         keys = landing_keys(stance, near, self.yaws, self.n_grid, self._extra, self.px, self.py, self.pyaw,

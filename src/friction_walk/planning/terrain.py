@@ -131,7 +131,6 @@ class Terrain:
         raw = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)
         self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
         self.frame_id = cloud.frame_id
-        self._tree = cKDTree(self.points[:, :2])
         p = params
         self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]),
                                           p.vertical_window, p.support_cell, p.height_tolerance, p.min_support,
@@ -244,8 +243,7 @@ class Terrain:
         clearance = self.params.obstacle_clearance if clearance is None else clearance
         normal = np.asarray(plane_normal, dtype=np.float64)
         normal = normal / np.linalg.norm(normal) * (1.0 if normal[2] >= 0.0 else -1.0)
-        idx = np.asarray(self._tree.query_ball_point((x, y), radius), dtype=np.intp)
-        pts = self.points[idx]
+        pts = self.points[_points_within(float(x), float(y), float(radius), self.points, self.kernel_data.grid)]
         return pts[(pts - np.asarray(plane_point, dtype=np.float64)) @ normal > clearance]
 
 
