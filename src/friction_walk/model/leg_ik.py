@@ -170,8 +170,14 @@ class LegIK:
 
         Joints not in the legs keep their values from ``q`` (zero if None).
         """
+        return self.configuration(pelvis, {side: solve_leg_ik(self.legs[side], pelvis, target)
+                                           for side, target in soles.items()}, q)
+
+    def configuration(self, pelvis: np.ndarray, legs: dict[str, np.ndarray], q: np.ndarray | None = None) -> np.ndarray:
+        """Configuration with the base at ``pelvis`` and the 6 angles of each leg in ``legs``
+        ({'l': angles, 'r': angles}, hip yaw first); the other joints from ``q`` (zero if None)."""
         out = self.robot.neutral() if q is None else np.array(q, dtype=float)
         out[:7] = pin.SE3ToXYZQUAT(pin.SE3(pelvis[:3, :3], pelvis[:3, 3]))
-        for side, target in soles.items():
-            out[self._qi[side]] = solve_leg_ik(self.legs[side], pelvis, target)
+        for side, angles in legs.items():
+            out[self._qi[side]] = angles
         return out

@@ -28,10 +28,9 @@ from typing import Protocol
 
 import numba as nb
 import numpy as np
-import pinocchio as pin
 
 from friction_walk.config import StandingConfig
-from friction_walk.model.leg_ik import LegIK, LegIKError
+from friction_walk.model.leg_ik import LegIK
 from friction_walk.model.posture import planar_pose
 from friction_walk.model.robot import RobotModel
 from friction_walk.model.statics import static_torques
@@ -169,26 +168,19 @@ class PhysicalModelOracle:
     def _double_many(self, dx: np.ndarray, dy: np.ndarray, dyaw: np.ndarray) -> np.ndarray:
         """‖τ_static‖² of the nominal double supports with the right sole at (dx, dy, dyaw) in the
         left sole frame (inf where a leg cannot reach). The legs' IK runs vectorized over all poses
-        (wholebody.kinematics.batch_leg_ik; a batch with an unreachable pose is redone pose by
-        pose), the statics per pose: a cold oracle spent most of its first plans in the scalar IK."""
-        dx, dy, dyaw = (np.atleast_1d(np.asarray(v, dtype=np.float64)) for v in (dx, dy, dyaw))
-        n = len(dx)
-        pelvis = np.stack([planar_pose(x / 2.0, y / 2.0, a / 2.0, self.standing.pelvis_height)
-                           for x, y, a in zip(dx.tolist(), dy.tolist(), dyaw.tolist())])
-        soles = {"l": np.repeat(planar_pose(0.0, 0.0, 0.0)[None], n, axis=0),
-                 "r": np.stack([planar_pose(x, y, a) for x, y, a in zip(dx.tolist(), dy.tolist(), dyaw.tolist())])}
-        try:
-            legs = {side: batch_leg_ik(self.ik.legs[side], pelvis, soles[side]) for side in ("l", "r")}
-        except LegIKError:
-            if n == 1:
-                return np.array([math.inf])
-            return np.concatenate([self._double_many(dx[i:i + 1], dy[i:i + 1], dyaw[i:i + 1]) for i in range(n)])
-        out = np.empty(n)
-        for i in range(n):
-            q = self.q_upper.copy()
-            q[:7] = pin.SE3ToXYZQUAT(pin.SE3(pelvis[i, :3, :3], pelvis[i, :3, 3]))
-            for side in ("l", "r"):
-                q[self.robot.leg_q_indices(side)] = legs[side][i]
+        (wholebody.kinematics.batch_leg_ik), the statics per pose: a cold oracle spent most of its
+        first plans in the scalar IK."""
+        poses = list(zip(*(np.atleast_1d(np.asarray(v, dtype=np.float64)).tolist() for v in (dx, dy, dyaw))))
+        pelvis = np.stack([planar_pose(x / 2.0, y / 2.0, a / 2.0, self.standing.pelvis_height) for x, y, a in poses])
+        soles = {"l": np.repeat(planar_pose(0.0, 0.0, 0.0)[None], len(poses), axis=0),
+                 "r": np.stack([planar_pose(x, y, a) for x, y, a in poses])}
+        legs, reachable = {}, np.ones(len(poses), bool)
+        for side in ("l", "r"):
+            legs[side], ok = batch_leg_ik(self.ik.legs[side], pelvis, soles[side], strict=False)
+            reachable &= ok
+        out = np.full(len(poses), math.inf)
+        for i in np.flatnonzero(reachable).tolist():
+            q = self.ik.configuration(pelvis[i], {side: legs[side][i] for side in ("l", "r")}, self.q_upper)
             tau, _ = static_torques(self.robot, q, ["l_sole", "r_sole"])
             out[i] = float(tau @ tau)
         return out

@@ -113,9 +113,11 @@ class BatchKinematics:
         return np.tensordot(self.link_coms(poses), self.mass, axes=([1], [0])) / self.mass.sum()
 
 
-def batch_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray) -> np.ndarray:
+def batch_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray, strict: bool = True):
     """(N, 6) leg angles for (N, 4, 4) pelvis and sole world poses — ``solve_leg_ik`` vectorized
-    (the branch with the hip above the foot); ``LegIKError`` names the first bad sample."""
+    (the branch with the hip above the foot); ``LegIKError`` names the first bad sample. With
+    ``strict=False`` nothing is raised: (angles, reachable), the (N,) mask of the samples in reach
+    and within the joint limits (the others' angles mean nothing)."""
     rel = np.linalg.solve(pelvis, sole)
     r_s, p_s = rel[:, :3, :3], rel[:, :3, 3]
     ankle = p_s + r_s[:, :, 2] * leg.ankle_height
@@ -123,8 +125,9 @@ def batch_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray) -> np.n
     c2 = np.einsum("na,na->n", r, r)
     l1, l2 = leg.thigh, leg.shank
     cos_knee = (c2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    bad = np.flatnonzero((cos_knee > 1.0 + 1e-12) | (cos_knee < -1.0 - 1e-12))
-    if len(bad):
+    out_of_reach = (cos_knee > 1.0 + 1e-12) | (cos_knee < -1.0 - 1e-12)
+    bad = np.flatnonzero(out_of_reach)
+    if strict and len(bad):
         i = int(bad[0])
         raise LegIKError(f"{leg.side} sole out of reach at sample {i}: hip-ankle distance "
                          f"{np.sqrt(c2[i]):.3f} m, leg {l1 + l2:.3f} m")
@@ -138,6 +141,8 @@ def batch_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray) -> np.n
     hip_pitch = np.arctan2(-m[:, 2, 0], m[:, 2, 2])
     q = np.stack([hip_yaw, hip_roll, hip_pitch, knee, pitch, roll], axis=1)
     out = (q < leg.lower - LIMIT_TOLERANCE) | (q > leg.upper + LIMIT_TOLERANCE)
+    if not strict:
+        return q, ~out_of_reach & ~out.any(axis=1)
     if out.any():
         i, k = (int(v) for v in np.argwhere(out)[0])
         raise LegIKError(f"{leg.side} leg at sample {i} needs {leg.side}_{LEG_JOINTS[k]} = {q[i, k]:.3f} rad, "
