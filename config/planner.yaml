@@ -35,6 +35,18 @@ search:
   epsilon_step: 0.5        # decrement per anytime iteration
   time_budget: 60.0        # [s]
 blind_friction: 1.0        # the friction every surface is assumed to have by the friction-blind planner
-oracle:                    # the physical-model oracle (planning/oracle.py)
+oracle:
+  kind: physical           # physical: the explicit LIPM + statics model (planning/oracle.py);
+                           # tables: what the whole-body pipeline made of sampled transitions
+                           # (planning/oracle_tables.py, built by `friction_walk build-oracle`)
+  tables: models/oracle_tables.npz   # the tables file (relative paths: to the package root)
+  # the physical model's parameters
   timings: [0.5, 0.6, 0.7, 0.8, 1.0, 1.2]   # [s] candidate values of each of dt and dt'
   rcof_floor: 0.05         # RCOF a stance needs at rest (internal lateral forces of a wide stance)
+  # build-oracle's sample grid: the moving sole relative to a left stance sole, [first, last, count]
+  # (x spans both signs: a lift reads the other sole's pose, the mirror of a step's)
+  grid:
+    x: [-0.12, 0.12, 5]    # [m]
+    y: [-0.30, -0.18, 3]   # [m] (the right sole: negative)
+    yaw: [-0.25, 0.25, 3]  # [rad]
+    timings: [0.5, 0.6, 0.8, 1.0, 1.2]   # [s] each of dt and dt' (25 pairs)

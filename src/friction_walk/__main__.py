@@ -2,4 +2,5 @@
 
 from friction_walk.cli import main
 
-raise SystemExit(main())
+if __name__ == "__main__":  # not when a spawned worker process (build-oracle) imports this module
+    raise SystemExit(main())

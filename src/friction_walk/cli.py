@@ -146,6 +146,24 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 1
 
 
+def _cmd_build_oracle(args: argparse.Namespace) -> int:
+    """Fill the oracle tables by running the whole-body pipeline (optimization, interpolation, ZMP
+    stabilization) on every sampled transition of config/planner.yaml's oracle grid; write them as
+    a versioned .npz. Plan with them by setting oracle.kind: tables."""
+    from friction_walk.planning.config import load_planner_config
+    from friction_walk.planning.oracle_build import build_tables
+
+    config = load_planner_config()
+    out = Path(args.out) if args.out else config.oracle_tables
+    tables = build_tables(config.oracle_grid, workers=args.workers, progress=not args.quiet)
+    tables.save(out)
+    m = tables.meta
+    failed = sum(m["failures"].values())
+    print(f"oracle tables: {m['runs']} pipeline runs in {m['build_time_s']:.0f} s, {failed} failed "
+          f"{m['failures'] or ''} -> {out}")
+    return 0
+
+
 def _cmd_bag_to_clouds(args: argparse.Namespace) -> int:
     """Friction clouds (PLY with friction attributes) and quantile images from a ROS 1 bag, without ROS."""
     from friction_walk.perception.bag_to_clouds import bag_to_clouds
@@ -241,6 +259,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, default=0.95, help="chance-constraint level (default 0.95)")
     p.add_argument("--max-frames", type=int, default=None, help="process at most this many frames")
     p.set_defaults(func=_cmd_bag_to_clouds)
+
+    p = sub.add_parser("build-oracle", help="fill the oracle tables by running the whole-body pipeline",
+                       description=_cmd_build_oracle.__doc__)
+    p.add_argument("--out", default=None, help="tables to write (default: config/planner.yaml oracle.tables)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_build_oracle)
 
     from friction_walk.perception.commands import register as register_perception
 

@@ -6,9 +6,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from friction_walk.config import ConfigError, load_yaml
-from friction_walk.paths import CONFIG_DIR
+from friction_walk.paths import CONFIG_DIR, PACKAGE_ROOT
 from friction_walk.planning.ara_star import AraStarParams
 from friction_walk.planning.oracle import PhysicalModelParams, ReachRegion
+from friction_walk.planning.oracle_tables import OracleGrid
 from friction_walk.planning.terrain import TerrainParams
 
 
@@ -36,6 +37,23 @@ class PlannerConfig:
     start_radius: float = 0.25  # [m] around an unseen start sole, where its friction is read
     start_margin: float = 0.2  # [m] unseen ground this close to the start soles is assumed (start_region.py)
     oracle: PhysicalModelParams = PhysicalModelParams()
+    oracle_kind: str = "physical"  # ORACLE_KINDS
+    oracle_tables: Path = PACKAGE_ROOT / "models" / "oracle_tables.npz"
+    oracle_grid: OracleGrid = OracleGrid((-0.12, 0.0, 0.12), (-0.3, -0.24, -0.18), (-0.25, 0.0, 0.25),
+                                         (0.5, 0.6, 0.8, 1.0, 1.2))
+
+    def __post_init__(self) -> None:
+        if self.oracle_kind not in ORACLE_KINDS:
+            raise ConfigError(f"unknown oracle kind {self.oracle_kind!r}; choose one of {', '.join(ORACLE_KINDS)}")
+
+
+#: physical: planning/oracle.py's explicit model; tables: planning/oracle_tables.py
+ORACLE_KINDS = ("physical", "tables")
+
+
+def _package_path(value: str) -> Path:
+    path = Path(value)
+    return path if path.is_absolute() else PACKAGE_ROOT / path
 
 
 def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConfig:
@@ -62,6 +80,11 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             start_radius=float(g.get("start_radius", 0.25)),
             start_margin=float(g.get("start_margin", 0.2)),
             oracle=PhysicalModelParams(timings=tuple(map(float, o["timings"])), rcof_floor=float(o["rcof_floor"])),
+            oracle_kind=str(o.get("kind", "physical")),
+            oracle_tables=_package_path(str(o.get("tables", "models/oracle_tables.npz"))),
+            oracle_grid=(OracleGrid.from_ranges(*(tuple(o["grid"][k]) for k in ("x", "y", "yaw")),
+                                                tuple(map(float, o["grid"]["timings"])))
+                         if "grid" in o else PlannerConfig.oracle_grid),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise ConfigError(f"{path}: bad planner configuration ({exc!r})") from exc

@@ -16,6 +16,7 @@ from friction_walk.planning.config import PlannerConfig, load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.oracle import Oracle, PhysicalModelOracle
+from friction_walk.planning.oracle_tables import OracleTables, TableOracle
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.scenario import Scenario
 
@@ -30,7 +31,10 @@ class ScenarioPlan:
 
 
 def default_oracle(robot: RobotModel | None = None, config: PlannerConfig | None = None) -> Oracle:
+    """The oracle config/planner.yaml names (``oracle.kind``): the physical model or the tables."""
     config = config or load_planner_config()
+    if config.oracle_kind == "tables":
+        return TableOracle(OracleTables.load(config.oracle_tables))
     return PhysicalModelOracle(robot or RobotModel(), load_robot_config().standing, config.oracle)
 
 

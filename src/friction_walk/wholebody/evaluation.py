@@ -96,6 +96,7 @@ class TrajectoryCosts:
     rcof: float  # max ‖f_t‖ / f_n over samples and contacts (inf if a foot down would pull)
     rcof_per_side: dict[str, float]
     torque_sq: np.ndarray  # (N,) ‖τ_static‖² [N²·m²]
+    ratio: np.ndarray  # (N,) max ‖f_t‖ / f_n over the feet down at each sample (the oracle's windows)
 
 
 def evaluate(kin: BatchKinematics, poses: np.ndarray, dynamics: Dynamics, soles: dict[str, np.ndarray],
@@ -105,7 +106,7 @@ def evaluate(kin: BatchKinematics, poses: np.ndarray, dynamics: Dynamics, soles:
     sq = np.einsum("na,na->n", tau, tau)
     f_cost = float(np.trapezoid(sq, dx=dt)) if len(sq) > 1 else 0.0
     wrench = distribute_wrench(dynamics.force, dynamics.moment, soles, contacts, moment_length)
-    per_side = {}
+    per_side, per_sample = {}, np.zeros(len(sq))
     for s in SIDES:
         down = np.array([s in c for c in contacts])
         if not down.any():
@@ -115,4 +116,5 @@ def evaluate(kin: BatchKinematics, poses: np.ndarray, dynamics: Dynamics, soles:
         fn = w[:, 2]
         ratio = np.where(fn > 1e-6, np.linalg.norm(w[:, :2], axis=1) / np.maximum(fn, 1e-6), np.inf)
         per_side[s] = float(ratio.max())
-    return TrajectoryCosts(f_cost, max(per_side.values()), per_side, sq)
+        per_sample[down] = np.maximum(per_sample[down], ratio)
+    return TrajectoryCosts(f_cost, max(per_side.values()), per_side, sq, per_sample)

@@ -69,11 +69,24 @@ class WholeBodyResult:
     cost: float  # f_cost = ∫ ‖τ_static‖² dt [N²·m²·s]
     rcof: float  # f_RCOF (dimensionless)
     rcof_per_side: dict[str, float]
+    torque_sq: np.ndarray  # (N,) ‖τ_static‖² per sample [N²·m²]
+    rcof_samples: np.ndarray  # (N,) max ‖f_t‖ / f_n over the feet down at each sample
     timings_s: dict[str, float] = field(default_factory=dict)  # per stage
 
     @property
     def duration(self) -> float:
         return float(self.times[-1])
+
+    def stance_window(self, k: int) -> tuple[float, float]:
+        """(f_cost, f_RCOF) of the part of the trajectory that stance ``k`` of the plan stands for:
+        from its first waypoint to the next stance's (the time its timing p = (Δt, Δt') spans), the
+        cost integrated over it by the trapezoid rule. The oracle tables are filled from these."""
+        wt = self.waypoint_times
+        if not 0 <= k < len(wt) // 2 - 1:
+            raise WholeBodyError(f"stance {k} has no following stance in a plan of {len(wt) // 2}")
+        inside = (self.times >= wt[2 * k] - 1e-9) & (self.times <= wt[2 * k + 2] + 1e-9)
+        t = self.times[inside]
+        return float(np.trapezoid(self.torque_sq[inside], t)), float(self.rcof_samples[inside].max())
 
     def summary(self) -> dict:
         return {"duration_s": self.duration, "cost": self.cost, "rcof": self.rcof,
@@ -185,7 +198,7 @@ class WholeBodyPlanner:
         return WholeBodyResult(samples.times, stab.Q, traj, sqp.Q, samples.waypoint_times, motion.zmp_reference,
                                stab.dynamics.zmp, stab.dynamics.com, tuple(contacts), samples.segment, sole_poses,
                                sqp.report, stab.errors, stab.converged, costs.f_cost, costs.rcof, costs.rcof_per_side,
-                               timings)
+                               costs.torque_sq, costs.ratio, timings)
 
     def _check_start(self, schedule: Schedule, q_start: np.ndarray) -> None:
         for side, target in schedule.waypoints[0].contacts.items():

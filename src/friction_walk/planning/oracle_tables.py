@@ -1,0 +1,304 @@
+"""The paper's oracle: tables of what the whole lower pipeline made of sampled transitions.
+
+Each entry is one run of whole-body optimization → Hermite interpolation → ZMP stabilization on a
+small plan that contains the transition (``oracle_build.py``), read back as f_cost and f_RCOF over
+the part of the trajectory the transition's stance stands for (``WholeBodyResult.stance_window``).
+Two kinds of transition, in the frame of the sole that stays down (the stance side):
+
+- ``LIFT``: double support → single support, the other sole at ``rel`` lifted;
+- ``PLACE``: single support → double support, the other sole put down at ``rel``.
+
+``rel`` = (x, y, yaw) of the moving sole in the stance sole's frame, tabulated for a left stance
+sole (the right sole moving, y < 0); a right stance sole reads the mirror image (x, −y, −yaw): the
+robot is left–right symmetric. Between grid points the cost is interpolated multilinearly and
+f_RCOF is the largest of the cell's corners (a conservative chance constraint); outside the grid
+the pose is clamped to it. For each query ``TableOracle`` returns the cheapest timing whose f_RCOF
+fits under the friction quantile (eq. 2-3), exactly what the planner's ``Oracle`` interface asks.
+
+Stored as a versioned ``.npz`` without pickles (``OracleTables.save`` / ``load``), with the
+parameters that built it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.planning.oracle import Pose2, ReachRegion, TransitionCost
+
+LIFT, PLACE = 0, 1
+#: the format of the ``.npz``; a table of another version is refused with a message
+FORMAT_VERSION = 1
+
+
+class OracleTableError(FrictionWalkError):
+    """A missing, malformed or incompatible oracle table file."""
+
+
+@dataclass(frozen=True)
+class OracleGrid:
+    """Where the tables are sampled: the moving sole relative to a left stance sole, and the timings."""
+
+    x: tuple[float, ...]  # [m] forward, increasing
+    y: tuple[float, ...]  # [m] lateral (negative: the right sole), increasing
+    yaw: tuple[float, ...]  # [rad], increasing
+    timings: tuple[float, ...]  # [s] candidate values of each of Δt and Δt'
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "yaw", "timings"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.ndim != 1 or len(v) < 1 or not np.all(np.isfinite(v)) or np.any(np.diff(v) <= 0):
+                raise OracleTableError(f"oracle grid axis {name} must be finite and increasing, got {list(v)}")
+        if min(self.timings) <= 0:
+            raise OracleTableError(f"oracle timings must be positive, got {list(self.timings)}")
+
+    @property
+    def timing_pairs(self) -> np.ndarray:
+        """(n, 2) every (Δt, Δt'), in the order of the tables' last axis."""
+        return np.array([(a, b) for a in self.timings for b in self.timings], dtype=float)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(n, 3) every grid pose, in C order of the tables' pose axes."""
+        return np.array([(x, y, a) for x in self.x for y in self.y for a in self.yaw], dtype=float)
+
+    @classmethod
+    def from_ranges(cls, x: tuple[float, float, int], y: tuple[float, float, int], yaw: tuple[float, float, int],
+                    timings: tuple[float, ...]) -> "OracleGrid":
+        """Evenly spaced axes from (first, last, count) each."""
+        def axis(lo, hi, n):
+            return tuple(float(v) for v in np.linspace(lo, hi, int(n))) if int(n) > 1 else (float(lo),)
+        return cls(axis(*x), axis(*y), axis(*yaw), tuple(float(t) for t in timings))
+
+
+@dataclass(frozen=True)
+class OracleTables:
+    """f_cost and f_RCOF per (kind, x, y, yaw, timing pair); inf where the pipeline failed."""
+
+    grid: OracleGrid
+    cost: np.ndarray  # (2, nx, ny, nyaw, n_timing_pairs) [N²·m²·s]
+    rcof: np.ndarray  # same shape
+    meta: dict = field(default_factory=dict)  # how they were built (parameters, failures, time)
+
+    def __post_init__(self) -> None:
+        g = self.grid
+        shape = (2, len(g.x), len(g.y), len(g.yaw), len(g.timings) ** 2)
+        for name in ("cost", "rcof"):
+            a = getattr(self, name)
+            if a.shape != shape:
+                raise OracleTableError(f"oracle table {name} has shape {a.shape}, expected {shape} for its grid")
+            if np.isnan(a).any():
+                raise OracleTableError(f"oracle table {name} has NaN entries")
+
+    def save(self, path: Path | str) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        g = self.grid
+        np.savez_compressed(path, format_version=np.array(FORMAT_VERSION), x=np.array(g.x), y=np.array(g.y),
+                            yaw=np.array(g.yaw), timings=np.array(g.timings), cost=self.cost, rcof=self.rcof,
+                            meta=np.array(json.dumps(self.meta, sort_keys=True)))
+        return path
+
+    @classmethod
+    def load(cls, path: Path | str) -> "OracleTables":
+        path = Path(path)
+        if not path.is_file():
+            raise OracleTableError(f"oracle tables {path} not found: build them with `friction_walk build-oracle`")
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                version = int(d["format_version"])
+                if version != FORMAT_VERSION:
+                    raise OracleTableError(f"oracle tables {path} have format {version}, this code reads "
+                                           f"{FORMAT_VERSION}: rebuild them with `friction_walk build-oracle`")
+                grid = OracleGrid(*(tuple(float(v) for v in d[k]) for k in ("x", "y", "yaw", "timings")))
+                return cls(grid, np.array(d["cost"], dtype=float), np.array(d["rcof"], dtype=float),
+                           json.loads(str(d["meta"])))
+        except OracleTableError:
+            raise
+        except (OSError, KeyError, ValueError, TypeError) as e:
+            raise OracleTableError(f"oracle tables {path} are not a readable table file: {e}") from None
+
+
+class TableOracle:
+    """The ``Oracle`` interface (planning/oracle.py) answered from ``OracleTables``."""
+
+    def __init__(self, tables: OracleTables) -> None:
+        self.tables = tables
+        g = tables.grid
+        self._axes = tuple(np.array(a, dtype=float) for a in (g.x, g.y, g.yaw))
+        self._pairs = g.timing_pairs
+        self._sums = self._pairs.sum(axis=1)
+        self._cost = np.ascontiguousarray(tables.cost)
+        self._rcof = np.ascontiguousarray(tables.rcof)
+        self._fastest = int(np.argmin(self._sums))
+
+    def _query(self, kind: int, stance_left: bool, stance: Pose2 | np.ndarray, moving: np.ndarray,
+               friction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(cost, timing index, rcof) per row of ``moving`` (x, y, yaw) relative to ``stance``; inf/-1 = infeasible."""
+        moving = np.ascontiguousarray(np.atleast_2d(moving), dtype=np.float64)
+        friction = np.ascontiguousarray(np.broadcast_to(np.asarray(friction, dtype=np.float64), len(moving)))
+        sx, sy, syaw = (float(v) for v in stance)
+        return _query_kernel(kind, stance_left, sx, sy, syaw, moving[:, 0], moving[:, 1], moving[:, 2], friction,
+                             *self._axes, self._cost, self._rcof, self._sums)
+
+    def _one(self, kind: int, stance_left: bool, stance: Pose2, moving: Pose2,
+             friction: float) -> TransitionCost | None:
+        cost, t, rcof = self._query(kind, stance_left, stance, np.array([moving], dtype=float), np.array([friction]))
+        if t[0] < 0:
+            return None
+        return TransitionCost(float(cost[0]), tuple(float(v) for v in self._pairs[t[0]]), float(rcof[0]))
+
+    def transition(self, left, right, next_left, next_right, friction: float) -> TransitionCost | None:
+        before, after = (left, right), (next_left, next_right)
+        if None not in before and tuple(before) == tuple(after):  # the plan's last stance, held
+            return self._held(left, right, friction)
+        if None not in before and sum(f is None for f in after) == 1:  # a lift: the stance sole stays
+            stance_left = next_left is not None
+            stance, moving = (left, right) if stance_left else (right, left)
+            return self._one(LIFT, stance_left, stance, moving, friction)
+        if sum(f is None for f in before) == 1 and None not in after:  # a placement
+            stance_left = left is not None
+            stance, moving = (next_left, next_right) if stance_left else (next_right, next_left)
+            return self._one(PLACE, stance_left, stance, moving, friction)
+        return None
+
+    def _held(self, left: Pose2, right: Pose2, friction: float) -> TransitionCost | None:
+        """A double support held at the end: the fastest timing, at what lifting a sole would cost then
+        (the cheaper side), if its f_RCOF fits."""
+        best = None
+        for stance_left in (True, False):
+            stance, moving = (left, right) if stance_left else (right, left)
+            cost, rcof = _entry(LIFT, stance_left, stance, moving, self._fastest, *self._axes, self._cost, self._rcof)
+            if math.isfinite(cost) and rcof <= friction and (best is None or cost < best.cost):
+                best = TransitionCost(cost, tuple(float(v) for v in self._pairs[self._fastest]), rcof)
+        return best
+
+    def lift_costs(self, left: Pose2, right: Pose2, friction: float) -> tuple[float, float]:
+        on_left = self._query(LIFT, True, left, np.array([right], dtype=float), np.array([friction]))[0][0]
+        on_right = self._query(LIFT, False, right, np.array([left], dtype=float), np.array([friction]))[0][0]
+        return float(on_left), float(on_right)
+
+    def placement_costs(self, stance: Pose2, stance_side: str, new: np.ndarray, friction: np.ndarray) -> np.ndarray:
+        return self._query(PLACE, stance_side == "l", stance, new, friction)[0]
+
+    def step_costs(self, stance: Pose2, stance_side: str, new: np.ndarray,
+                   friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        new = np.ascontiguousarray(np.atleast_2d(new), dtype=np.float64)
+        friction = np.ascontiguousarray(np.broadcast_to(np.asarray(friction, dtype=np.float64), len(new)))
+        place = self._query(PLACE, stance_side == "l", stance, new, friction)[0]
+        lift = _lift_from_new_kernel(stance_side != "l", float(stance[0]), float(stance[1]), float(stance[2]),
+                                     new[:, 0], new[:, 1], new[:, 2], friction, place, *self._axes, self._cost,
+                                     self._rcof, self._sums)
+        return place, lift
+
+    def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
+        """(cheapest lift, cheapest placement) over the whole table: an interpolated cost is a convex
+        combination of grid values and a clamped pose reads grid values, so no answer is lower."""
+        out = []
+        for kind in (LIFT, PLACE):
+            finite = self._cost[kind][np.isfinite(self._cost[kind])]
+            out.append(float(finite.min()) if finite.size else math.inf)
+        return out[0], out[1]
+
+
+@nb.njit(cache=True)
+def _cell(v, axis):
+    """Lower index and weight of the upper neighbour of ``v`` on ``axis``, clamped to its ends."""
+    n = len(axis)
+    if n == 1 or v <= axis[0]:
+        return 0, 0.0
+    if v >= axis[n - 1]:
+        return n - 2, 1.0
+    i = np.searchsorted(axis, v, side="right") - 1
+    return i, (v - axis[i]) / (axis[i + 1] - axis[i])
+
+
+@nb.njit(cache=True)
+def _relative(stance_left, sx, sy, syaw, mx, my, myaw):
+    """The moving sole in the stance sole's frame, mirrored to a left stance sole."""
+    c, s = math.cos(syaw), math.sin(syaw)
+    dx, dy = mx - sx, my - sy
+    x, y = c * dx + s * dy, -s * dx + c * dy
+    a = (myaw - syaw + math.pi) % (2.0 * math.pi) - math.pi
+    if not stance_left:
+        y, a = -y, -a
+    return x, y, a
+
+
+@nb.njit(cache=True)
+def _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t):
+    """Interpolated cost and the cell's largest RCOF at timing pair ``t``."""
+    ix, wx = _cell(x, ax)
+    iy, wy = _cell(y, ay)
+    ia, wa = _cell(a, aa)
+    c_sum, r_max = 0.0, 0.0
+    for dx in range(2):
+        fx = wx if dx else 1.0 - wx
+        if fx <= 1e-12:
+            continue
+        for dy in range(2):
+            fy = wy if dy else 1.0 - wy
+            if fy <= 1e-12:
+                continue
+            for da in range(2):
+                fa = wa if da else 1.0 - wa
+                if fa <= 1e-12:
+                    continue
+                cv = cost[kind, ix + dx, iy + dy, ia + da, t]
+                rv = rcof[kind, ix + dx, iy + dy, ia + da, t]
+                if not (math.isfinite(cv) and math.isfinite(rv)):
+                    return math.inf, math.inf
+                c_sum += fx * fy * fa * cv
+                r_max = max(r_max, rv)
+    return c_sum, r_max
+
+
+@nb.njit(cache=True)
+def _entry(kind, stance_left, stance, moving, t, ax, ay, aa, cost, rcof):
+    x, y, a = _relative(stance_left, stance[0], stance[1], stance[2], moving[0], moving[1], moving[2])
+    return _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t)
+
+
+@nb.njit(cache=True)
+def _best(kind, x, y, a, fr, ax, ay, aa, cost, rcof, sums):
+    """The cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none."""
+    best_c, best_t, best_r = math.inf, -1, math.inf
+    if not fr > 0.0:
+        return best_c, best_t, best_r
+    for t in range(len(sums)):
+        c, r = _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t)
+        if r <= fr and c < best_c:
+            best_c, best_t, best_r = c, t, r
+    return best_c, best_t, best_r
+
+
+@nb.njit(cache=True)
+def _query_kernel(kind, stance_left, sx, sy, syaw, mx, my, myaw, friction, ax, ay, aa, cost, rcof, sums):
+    n = len(mx)
+    out_c = np.full(n, np.inf)
+    out_t = np.full(n, -1, np.int64)
+    out_r = np.full(n, np.inf)
+    for i in range(n):
+        x, y, a = _relative(stance_left, sx, sy, syaw, mx[i], my[i], myaw[i])
+        out_c[i], out_t[i], out_r[i] = _best(kind, x, y, a, friction[i], ax, ay, aa, cost, rcof, sums)
+    return out_c, out_t, out_r
+
+
+@nb.njit(cache=True)
+def _lift_from_new_kernel(new_left, sx, sy, syaw, nx, ny, nyaw, friction, place, ax, ay, aa, cost, rcof, sums):
+    """Per row whose placement is feasible: the lift of the old stance sole from the double support
+    it makes, standing on the new sole (``new_left``: the new sole is the left one)."""
+    n = len(nx)
+    out = np.full(n, np.inf)
+    for i in range(n):
+        if not math.isfinite(place[i]):
+            continue
+        x, y, a = _relative(new_left, nx[i], ny[i], nyaw[i], sx, sy, syaw)
+        out[i] = _best(LIFT, x, y, a, friction[i], ax, ay, aa, cost, rcof, sums)[0]
+    return out

@@ -1,0 +1,201 @@
+"""The oracle tables: filled from real whole-body pipeline runs, stored safely, and answered
+exactly as the chance-constrained minimum over the tabulated timings (paper eq. 2-3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from friction_walk.planning.oracle_build import SAMPLED_STANCE, build_tables, compose, inverse, sample_plan
+from friction_walk.planning.oracle_tables import (FORMAT_VERSION, LIFT, PLACE, OracleGrid, OracleTableError,
+                                                  OracleTables, TableOracle)
+from friction_walk.wholebody.pipeline import WholeBodyPlanner
+from friction_walk.wholebody.schedule import build_schedule
+
+TINY = OracleGrid((-0.06, 0.06), (-0.2,), (0.0,), (0.5, 1.0))
+
+
+@pytest.fixture(scope="module")
+def built():
+    """Tables of 2 poses x 4 timing pairs x 2 kinds, each entry one run of the whole pipeline."""
+    return build_tables(TINY, workers=1, progress=False)
+
+
+def test_every_entry_is_what_the_pipeline_made_of_its_sample(built):
+    assert built.meta["runs"] == 16 and built.meta["failures"] == {}
+    assert np.all(np.isfinite(built.cost)) and np.all(built.cost > 0) and np.all(built.rcof > 0)
+    # one entry again, straight through the pipeline: the same window of the same trajectory
+    planner = WholeBodyPlanner()
+    pose, pair = TINY.poses[1], TINY.timing_pairs[2]
+    result = planner.plan(sample_plan(LIFT, tuple(pose), tuple(pair), built.meta["fill_timing"]))
+    cost, rcof = result.stance_window(SAMPLED_STANCE[LIFT])
+    assert built.cost[LIFT, 1, 0, 0, 2] == pytest.approx(cost, rel=1e-6)
+    assert built.rcof[LIFT, 1, 0, 0, 2] == pytest.approx(rcof, rel=1e-6)
+
+
+def test_slower_transitions_cost_more_and_need_less_friction(built):
+    pairs = TINY.timing_pairs
+    fast, slow = int(np.argmin(pairs.sum(1))), int(np.argmax(pairs.sum(1)))
+    for kind in (LIFT, PLACE):
+        c, r = built.cost[kind].reshape(-1, len(pairs)), built.rcof[kind].reshape(-1, len(pairs))
+        assert np.all(c[:, slow] > c[:, fast])
+        assert np.all(r[:, slow] < r[:, fast])
+
+
+def test_sample_walks_alternate_the_feet_around_the_sampled_stance():
+    rel = (0.08, -0.22, 0.2)
+    for kind in (LIFT, PLACE):
+        plan = sample_plan(kind, rel, (0.5, 0.6), (0.8, 0.8))
+        build_schedule(plan)  # a valid plan for the optimizer
+        sampled = plan.stances[SAMPLED_STANCE[kind]]
+        assert sampled.timing == (0.5, 0.6)
+        ds = plan.stances[2]
+        assert ds.double_support and (ds.right.x, ds.right.y, ds.right.yaw) == pytest.approx(compose((0, 0, 0), rel))
+        sides = [tuple(s.contacts()) for s in plan.stances]
+        assert sides[1] != sides[3]  # single supports on alternate feet
+    assert compose(rel, inverse(rel)) == pytest.approx((0.0, 0.0, 0.0))
+
+
+def test_tables_round_trip_and_bad_files_get_one_line_errors(built, tmp_path):
+    path = built.save(tmp_path / "t.npz")
+    back = OracleTables.load(path)
+    assert back.grid == built.grid and np.array_equal(back.cost, built.cost) and back.meta == built.meta
+    with pytest.raises(OracleTableError, match="build-oracle"):
+        OracleTables.load(tmp_path / "missing.npz")
+    old = dict(np.load(path))
+    old["format_version"] = np.array(FORMAT_VERSION + 1)
+    np.savez(tmp_path / "old.npz", **old)
+    with pytest.raises(OracleTableError, match="format"):
+        OracleTables.load(tmp_path / "old.npz")
+    pickled = dict(old, format_version=np.array(FORMAT_VERSION), meta=np.array([{"a": 1}], dtype=object))
+    np.savez(tmp_path / "pickled.npz", **pickled)
+    with pytest.raises(OracleTableError, match="not a readable"):
+        OracleTables.load(tmp_path / "pickled.npz")  # object arrays need pickles: refused
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(OracleTableError):
+        OracleTables.load(tmp_path / "junk.npz")
+    with pytest.raises(OracleTableError, match="shape"):
+        OracleTables(built.grid, built.cost[:, :1], built.rcof)
+
+
+# -- answering from tables: synthetic tables, so that every branch is exercised -----------------
+GRID = OracleGrid((-0.12, 0.0, 0.12), (-0.3, -0.24, -0.18), (-0.25, 0.0, 0.25), (0.5, 0.8, 1.2))
+
+
+def synthetic(seed: int, holes: bool = False) -> OracleTables:
+    """Costs growing with the timing sum, RCOF shrinking with it, random per pose."""
+    rng = np.random.default_rng(seed)
+    pairs = GRID.timing_pairs
+    shape = (2, 3, 3, 3, len(pairs))
+    cost = rng.uniform(3e3, 6e3, shape[:4])[..., None] * pairs.sum(1) + rng.uniform(0, 500, shape)
+    rcof = rng.uniform(0.02, 0.3, shape[:4])[..., None] / pairs.max(1) + rng.uniform(0, 0.05, shape)
+    if holes:
+        cost[rng.random(shape) < 0.1] = math.inf
+    return OracleTables(GRID, cost, rcof)
+
+
+def brute(tables: OracleTables, kind: int, idx: tuple[int, int, int], friction: float):
+    c, r = tables.cost[(kind, *idx)], tables.rcof[(kind, *idx)]
+    ok = np.flatnonzero((r <= friction) & np.isfinite(c))
+    if not len(ok) or not friction > 0:
+        return None
+    t = ok[np.argmin(c[ok])]
+    return c[t], tuple(tables.grid.timing_pairs[t]), r[t]
+
+
+def world(stance, rel):
+    return compose(stance, rel)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 1000), st.integers(0, 2), st.integers(0, 2), st.integers(0, 2), st.floats(0.0, 0.5),
+       st.sampled_from([LIFT, PLACE]), st.booleans())
+def test_on_grid_answers_are_the_cheapest_timing_that_fits(seed, i, j, k, friction, kind, stance_left):
+    tables = synthetic(seed, holes=True)
+    oracle = TableOracle(tables)
+    stance = (0.3, -0.2, 0.7)
+    rel = (GRID.x[i], GRID.y[j], GRID.yaw[k])
+    if not stance_left:  # the mirror image: the left sole moving, relative to a right stance sole
+        rel = (rel[0], -rel[1], -rel[2])
+    moving = world(stance, rel)
+    if kind == LIFT:
+        args = (stance, moving, stance, None) if stance_left else (moving, stance, None, stance)
+    else:
+        args = (stance, None, stance, moving) if stance_left else (None, stance, moving, stance)
+    got = oracle.transition(*args, friction)
+    want = brute(tables, kind, (i, j, k), friction)
+    if want is None:
+        assert got is None
+    else:
+        assert got is not None and got.cost == pytest.approx(want[0], rel=1e-9)
+        assert got.timing == want[1] and got.rcof == pytest.approx(want[2]) and got.rcof <= friction
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 1000), st.floats(-0.2, 0.2), st.floats(-0.35, -0.15), st.floats(-0.3, 0.3), st.floats(0.01, 0.5))
+def test_between_grid_points_the_constraint_holds_at_every_corner(seed, x, y, yaw, friction):
+    tables = synthetic(seed)
+    oracle = TableOracle(tables)
+    got = oracle.transition((0.0, 0.0, 0.0), None, (0.0, 0.0, 0.0), (x, y, yaw), friction)
+    cx = np.clip(x, GRID.x[0], GRID.x[-1])
+    cy = np.clip(y, GRID.y[0], GRID.y[-1])
+    ca = np.clip(yaw, GRID.yaw[0], GRID.yaw[-1])
+
+    def corners(axis, v):  # the grid points whose interpolation weight is not negligible (> 1e-12)
+        i = min(max(int(np.searchsorted(axis, v, side="right")) - 1, 0), len(axis) - 2)
+        w = (v - axis[i]) / (axis[i + 1] - axis[i])
+        return {n for n, weight in ((i, 1.0 - w), (i + 1, w)) if weight > 1e-12}
+    idx = [(a, b, c) for a in corners(GRID.x, cx) for b in corners(GRID.y, cy) for c in corners(GRID.yaw, ca)]
+    feasible_everywhere = [t for t in range(len(GRID.timing_pairs))
+                           if all(tables.rcof[(PLACE, *n, t)] <= friction for n in idx)]
+    if not feasible_everywhere:
+        assert got is None
+        return
+    t = list(map(tuple, GRID.timing_pairs)).index(got.timing)
+    assert t in feasible_everywhere and got.rcof <= friction
+    lo = min(tables.cost[(PLACE, *n, t)] for n in idx)
+    hi = max(tables.cost[(PLACE, *n, t)] for n in idx)
+    assert lo - 1e-6 <= got.cost <= hi + 1e-6
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 1000), st.sampled_from(["l", "r"]))
+def test_vectorized_steps_equal_single_transitions_and_the_heuristic_stays_below(seed, stance_side):
+    tables = synthetic(seed, holes=True)
+    oracle = TableOracle(tables)
+    rng = np.random.default_rng(seed)
+    stance = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-math.pi, math.pi)))
+    sign = -1.0 if stance_side == "l" else 1.0
+    rels = np.column_stack([rng.uniform(-0.15, 0.15, 30), sign * rng.uniform(0.16, 0.32, 30),
+                            rng.uniform(-0.3, 0.3, 30)])
+    new = np.array([world(stance, tuple(r)) for r in rels])
+    friction = rng.uniform(0.0, 0.4, 30)
+    place, lift = oracle.step_costs(stance, stance_side, new, friction)
+    assert np.array_equal(place, oracle.placement_costs(stance, stance_side, new, friction))
+    min_lift, min_place = oracle.min_step_costs(None)
+    for row, q, p, li in zip(new, friction, place, lift):
+        row = tuple(row)
+        single = (stance, None) if stance_side == "l" else (None, stance)
+        both = (stance, row) if stance_side == "l" else (row, stance)
+        tc = oracle.transition(*single, *both, float(q))
+        assert (tc is None and math.isinf(p)) or (tc is not None and tc.cost == pytest.approx(p, rel=1e-12))
+        if math.isinf(p):
+            assert math.isinf(li)
+            continue
+        on_new = oracle.lift_costs(*both, float(q))[1 if stance_side == "l" else 0]
+        assert li == pytest.approx(on_new, rel=1e-12) or (math.isinf(li) and math.isinf(on_new))
+        assert p >= min_place and li >= min_lift
+
+
+def test_zero_friction_is_infeasible_and_a_held_stance_takes_the_fastest_timing():
+    oracle = TableOracle(synthetic(1))
+    left, right = (0.0, 0.12, 0.0), (0.0, -0.12, 0.0)
+    assert oracle.transition(left, right, left, None, 0.0) is None
+    assert math.isinf(oracle.placement_costs(left, "l", np.array([right]), np.array([0.0]))[0])
+    held = oracle.transition(left, right, left, right, 1.0)
+    assert held is not None and held.timing == (0.5, 0.5)
+    assert oracle.transition(left, right, left, right, 1e-4) is None  # even standing needs some friction
