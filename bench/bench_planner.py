@@ -14,7 +14,7 @@ from dataclasses import replace
 
 from friction_walk.benchmarking import machine_info
 from friction_walk.paths import SCENARIO_DIR
-from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.config import ORACLE_KINDS, load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
 from friction_walk.scenario import load_scenario, parse_scenario
@@ -38,10 +38,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--max-distance", type=float, default=8.0)
+    parser.add_argument("--oracle", choices=ORACLE_KINDS, default=None, help="default: config/planner.yaml's")
     args = parser.parse_args()
     config = load_planner_config()
+    if args.oracle:
+        config = replace(config, oracle_kind=args.oracle)
     oracle = default_oracle(config=config)
     print(f"machine: {machine_info()}")
+    print(f"oracle: {config.oracle_kind}")
     print(f"{'scenario':28s} {'first [s]':>9s} {'final [s]':>9s} {'bound':>6s} {'stances':>7s} {'expansions':>10s} {'exp/s':>8s}")
     for name in ("lab_wood_ceramic", "lab_cloth"):
         f, t, e, eps, n, ok = _run(load_scenario(SCENARIO_DIR / f"{name}.yaml"), config, oracle, args.repeats)

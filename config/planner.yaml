@@ -36,7 +36,7 @@ search:
   time_budget: 60.0        # [s]
 blind_friction: 1.0        # the friction every surface is assumed to have by the friction-blind planner
 oracle:
-  kind: physical           # physical: the explicit LIPM + statics model (planning/oracle.py);
+  kind: tables             # physical: the explicit LIPM + statics model (planning/oracle.py);
                            # tables: what the whole-body pipeline made of sampled transitions
                            # (planning/oracle_tables.py, built by `friction_walk build-oracle`)
   tables: models/oracle_tables.npz   # the tables file (relative paths: to the package root)

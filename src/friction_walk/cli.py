@@ -158,9 +158,8 @@ def _cmd_build_oracle(args: argparse.Namespace) -> int:
     tables = build_tables(config.oracle_grid, workers=args.workers, progress=not args.quiet)
     tables.save(out)
     m = tables.meta
-    failed = sum(m["failures"].values())
-    print(f"oracle tables: {m['runs']} pipeline runs in {m['build_time_s']:.0f} s, {failed} failed "
-          f"{m['failures'] or ''} -> {out}")
+    failed = f"{sum(m['failures'].values())} failed {m['failures']}" if m["failures"] else "none failed"
+    print(f"oracle tables: {m['runs']} pipeline runs in {m['build_time_s']:.0f} s, {failed} -> {out}")
     return 0
 
 

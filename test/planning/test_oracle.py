@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from friction_walk.model.leg_ik import LegIKError
 from friction_walk.model.posture import planar_pose
 from friction_walk.model.statics import static_torques
 from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.oracle import PhysicalModelOracle
 from friction_walk.planning.scenario_planning import default_oracle
 
 CONFIG = load_planner_config()
@@ -20,7 +22,9 @@ CONFIG = load_planner_config()
 
 @pytest.fixture(scope="module")
 def oracle():
-    return default_oracle(config=CONFIG)
+    oracle = default_oracle(config=replace(CONFIG, oracle_kind="physical"))
+    assert isinstance(oracle, PhysicalModelOracle)
+    return oracle
 
 
 L, R = (0.0, 0.1, 0.0), (0.0, -0.1, 0.0)

@@ -4,15 +4,21 @@ exactly as the chance-constrained minimum over the tabulated timings (paper eq. 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from friction_walk.model.dimensions import sole_size
+from friction_walk.paths import SCENARIO_DIR as SCENARIOS
+from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.oracle_build import SAMPLED_STANCE, build_tables, compose, inverse, sample_plan
 from friction_walk.planning.oracle_tables import (FORMAT_VERSION, LIFT, PLACE, OracleGrid, OracleTableError,
                                                   OracleTables, TableOracle)
+from friction_walk.planning.scenario_planning import default_oracle, plan_scenario
+from friction_walk.scenario import load_scenario
 from friction_walk.wholebody.pipeline import WholeBodyPlanner
 from friction_walk.wholebody.schedule import build_schedule
 
@@ -199,3 +205,50 @@ def test_zero_friction_is_infeasible_and_a_held_stance_takes_the_fastest_timing(
     held = oracle.transition(left, right, left, right, 1.0)
     assert held is not None and held.timing == (0.5, 0.5)
     assert oracle.transition(left, right, left, right, 1e-4) is None  # even standing needs some friction
+
+
+# -- the shipped tables ---------------------------------------------------------------------------
+def test_shipped_tables_come_from_the_configured_grid_and_the_pipeline_reproduces_them():
+    config = load_planner_config()
+    tables = OracleTables.load(config.oracle_tables)
+    assert tables.grid == config.oracle_grid, "config/planner.yaml's oracle.grid changed: run build-oracle"
+    assert tables.meta["failures"] == {} and np.all(np.isfinite(tables.cost))
+    planner = WholeBodyPlanner()
+    rng = np.random.default_rng(0)
+    for kind in (LIFT, PLACE):  # one random entry of each kind, run again
+        pose, pair = int(rng.integers(len(tables.grid.poses))), int(rng.integers(len(tables.grid.timing_pairs)))
+        plan = sample_plan(kind, tuple(tables.grid.poses[pose]), tuple(tables.grid.timing_pairs[pair]),
+                           tuple(tables.meta["fill_timing"]))
+        cost, rcof = planner.plan(plan).stance_window(SAMPLED_STANCE[kind])
+        idx = (kind, *np.unravel_index(pose, tables.cost.shape[1:4]), pair)
+        assert tables.cost[idx] == pytest.approx(cost, rel=1e-3) and tables.rcof[idx] == pytest.approx(rcof, rel=1e-2)
+
+
+def test_planning_on_the_tables_goes_around_the_cloth_with_timings_from_them():
+    config = replace(load_planner_config(), oracle_kind="tables")
+    scenario = load_scenario(SCENARIOS / "lab_cloth.yaml")
+    oracle = default_oracle(config=config)
+    assert isinstance(oracle, TableOracle)
+    plan = plan_scenario(scenario, config=config, oracle=oracle).plan
+    assert plan.plan_found and plan.epsilon == 1.0, plan.reason
+    last = plan.stances[-1]
+    assert math.hypot(last.left.x - scenario.goal.left.x, last.left.y - scenario.goal.left.y) <= 0.05
+    pairs = set(map(tuple, oracle.tables.grid.timing_pairs))
+    length, width = sole_size()
+    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * np.array([length / 2, width / 2])
+    for stance in plan.stances:
+        assert stance.timing in pairs
+        for foot in stance.contacts().values():
+            c, s = math.cos(foot.yaw), math.sin(foot.yaw)
+            corners = local @ np.array([[c, s], [-s, c]]) + (foot.x, foot.y)
+            assert not np.any(scenario.material_at(corners[:, 0], corners[:, 1]) == 9), "a sole touches the cloth"
+
+
+def test_on_the_shipped_tables_less_friction_needs_slower_steps_that_cost_more():
+    oracle = default_oracle(config=replace(load_planner_config(), oracle_kind="tables"))
+    left, right = (0.0, 0.1, 0.0), (0.0, -0.1, 0.0)
+    fast = oracle.transition(left, right, left, None, 0.9)
+    assert fast is not None and fast.timing == (0.5, 0.5)
+    slow = oracle.transition(left, right, left, None, 0.99 * fast.rcof)  # just too little for the fastest
+    assert slow is not None and sum(slow.timing) > sum(fast.timing) and slow.cost > fast.cost
+    assert slow.rcof <= 0.99 * fast.rcof

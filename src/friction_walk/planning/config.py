@@ -37,7 +37,7 @@ class PlannerConfig:
     start_radius: float = 0.25  # [m] around an unseen start sole, where its friction is read
     start_margin: float = 0.2  # [m] unseen ground this close to the start soles is assumed (start_region.py)
     oracle: PhysicalModelParams = PhysicalModelParams()
-    oracle_kind: str = "physical"  # ORACLE_KINDS
+    oracle_kind: str = "tables"  # ORACLE_KINDS
     oracle_tables: Path = PACKAGE_ROOT / "models" / "oracle_tables.npz"
     oracle_grid: OracleGrid = OracleGrid((-0.12, 0.0, 0.12), (-0.3, -0.24, -0.18), (-0.25, 0.0, 0.25),
                                          (0.5, 0.6, 0.8, 1.0, 1.2))
@@ -80,7 +80,7 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             start_radius=float(g.get("start_radius", 0.25)),
             start_margin=float(g.get("start_margin", 0.2)),
             oracle=PhysicalModelParams(timings=tuple(map(float, o["timings"])), rcof_floor=float(o["rcof_floor"])),
-            oracle_kind=str(o.get("kind", "physical")),
+            oracle_kind=str(o.get("kind", "tables")),
             oracle_tables=_package_path(str(o.get("tables", "models/oracle_tables.npz"))),
             oracle_grid=(OracleGrid.from_ranges(*(tuple(o["grid"][k]) for k in ("x", "y", "yaw")),
                                                 tuple(map(float, o["grid"]["timings"])))

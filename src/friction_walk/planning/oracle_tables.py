@@ -134,18 +134,29 @@ class TableOracle:
         self._axes = tuple(np.array(a, dtype=float) for a in (g.x, g.y, g.yaw))
         self._pairs = g.timing_pairs
         self._sums = self._pairs.sum(axis=1)
-        self._cost = np.ascontiguousarray(tables.cost)
-        self._rcof = np.ascontiguousarray(tables.rcof)
+        flat = (2, -1, tables.cost.shape[-1])  # (kind, flat pose index, timing pair)
+        self._cost = np.ascontiguousarray(tables.cost.reshape(flat))
+        self._rcof = np.ascontiguousarray(tables.rcof.reshape(flat))
         self._fastest = int(np.argmin(self._sums))
+        self._cand_start, self._cand, self._beats = _undominated(self._cost, self._rcof,
+                                                                 tuple(len(a) for a in self._axes))
+        # per entry of the candidate lists: that pair beats every pair after it in its list
+        beats_rest = np.zeros(len(self._cand), np.bool_)
+        for kind in range(2):
+            for cell in range(self._beats.shape[1]):
+                a, b = self._cand_start[kind, cell], self._cand_start[kind, cell + 1]
+                for q in range(a, b):
+                    beats_rest[q] = bool(self._beats[kind, cell, self._cand[q], self._cand[q + 1:b]].all())
+        self._tables_args = (*self._axes, self._cost, self._rcof, self._cand_start, self._cand, self._beats,
+                             beats_rest)
 
     def _query(self, kind: int, stance_left: bool, stance: Pose2 | np.ndarray, moving: np.ndarray,
                friction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(cost, timing index, rcof) per row of ``moving`` (x, y, yaw) relative to ``stance``; inf/-1 = infeasible."""
-        moving = np.ascontiguousarray(np.atleast_2d(moving), dtype=np.float64)
-        friction = np.ascontiguousarray(np.broadcast_to(np.asarray(friction, dtype=np.float64), len(moving)))
+        moving, friction = _rows(moving, friction)
         sx, sy, syaw = (float(v) for v in stance)
         return _query_kernel(kind, stance_left, sx, sy, syaw, moving[:, 0], moving[:, 1], moving[:, 2], friction,
-                             *self._axes, self._cost, self._rcof, self._sums)
+                             *self._tables_args)
 
     def _one(self, kind: int, stance_left: bool, stance: Pose2, moving: Pose2,
              friction: float) -> TransitionCost | None:
@@ -189,13 +200,9 @@ class TableOracle:
 
     def step_costs(self, stance: Pose2, stance_side: str, new: np.ndarray,
                    friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        new = np.ascontiguousarray(np.atleast_2d(new), dtype=np.float64)
-        friction = np.ascontiguousarray(np.broadcast_to(np.asarray(friction, dtype=np.float64), len(new)))
-        place = self._query(PLACE, stance_side == "l", stance, new, friction)[0]
-        lift = _lift_from_new_kernel(stance_side != "l", float(stance[0]), float(stance[1]), float(stance[2]),
-                                     new[:, 0], new[:, 1], new[:, 2], friction, place, *self._axes, self._cost,
-                                     self._rcof, self._sums)
-        return place, lift
+        new, friction = _rows(new, friction)
+        return _step_kernel(stance_side == "l", float(stance[0]), float(stance[1]), float(stance[2]),
+                            new[:, 0], new[:, 1], new[:, 2], friction, *self._tables_args)
 
     def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
         """(cheapest lift, cheapest placement) over the whole table: an interpolated cost is a convex
@@ -207,6 +214,53 @@ class TableOracle:
         return out[0], out[1]
 
 
+def _rows(poses: np.ndarray, friction) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) float64 poses and (N,) float64 friction (a scalar is repeated), contiguous."""
+    poses = np.ascontiguousarray(np.atleast_2d(poses), dtype=np.float64)
+    friction = np.ascontiguousarray(friction, dtype=np.float64)
+    if friction.shape != (len(poses),):
+        friction = np.full(len(poses), float(friction.reshape(-1)[0]) if friction.size == 1 else np.nan)
+    return poses, friction
+
+
+def _undominated(cost: np.ndarray, rcof: np.ndarray,
+                 shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per kind and grid cell, the timing pairs a query in that cell can answer with (CSR: start, list).
+
+    A pair t is left out when another pair u needs no more friction at every corner of the cell and
+    costs less at every corner (or no more, and comes first): then u is feasible wherever t is and
+    at least as cheap at any point of the cell (costs interpolate linearly, RCOFs take the corners'
+    maximum), so the answer with and without t is the same. The kept pairs are ordered by their
+    cheapest corner, and ``beats[kind, cell, u, t]`` (u costs less than t at every corner, or no more
+    and comes first) lets a query skip t once some feasible u beats it."""
+    cells = [max(n - 1, 1) for n in shape]
+    n_t = cost.shape[-1]
+    starts, lists = np.zeros((2, int(np.prod(cells)) + 1), np.int64), []
+    beats = np.zeros((2, int(np.prod(cells)), n_t, n_t), np.bool_)
+    order = np.arange(n_t)
+    for kind in range(2):
+        count = 0
+        for ci, (i, j, k) in enumerate(np.ndindex(*cells)):
+            corners = sorted({(min(i + a, shape[0] - 1) * shape[1] + min(j + b, shape[1] - 1)) * shape[2]
+                              + min(k + c, shape[2] - 1) for a in (0, 1) for b in (0, 1) for c in (0, 1)})
+            c, r = cost[kind, corners], rcof[kind, corners]  # (corners, timings)
+            r_le = np.all(r[:, :, None] <= r[:, None, :], axis=0)  # [u, t]: u needs no more friction than t
+            c_lt = np.all(c[:, :, None] < c[:, None, :], axis=0)
+            c_le = np.all(c[:, :, None] <= c[:, None, :], axis=0)
+            dominated = (r_le & (c_lt | (c_le & (order[:, None] < order[None, :])))).any(axis=0)
+            keep = np.flatnonzero(~dominated)
+            keep = keep[np.argsort(c[:, keep].min(axis=0), kind="stable")]  # cheapest lower bound first
+            lists.append(keep)
+            # [u, t]: a feasible u makes t pointless anywhere in the cell, whatever t's own RCOF
+            beats[kind, ci] = c_lt | (c_le & (order[:, None] < order[None, :]))
+            count += len(keep)
+            starts[kind, ci + 1] = count
+    per_kind = len(lists) // 2
+    flat = [np.concatenate(lists[k * per_kind:(k + 1) * per_kind]) for k in range(2)]
+    offset = np.array([0, len(flat[0])])
+    return starts + offset[:, None], np.concatenate(flat).astype(np.int64), beats
+
+
 @nb.njit(cache=True)
 def _cell(v, axis):
     """Lower index and weight of the upper neighbour of ``v`` on ``axis``, clamped to its ends."""
@@ -215,7 +269,9 @@ def _cell(v, axis):
         return 0, 0.0
     if v >= axis[n - 1]:
         return n - 2, 1.0
-    i = np.searchsorted(axis, v, side="right") - 1
+    i = 0
+    while axis[i + 1] <= v:  # a few points per axis: a scan beats a bisection
+        i += 1
     return i, (v - axis[i]) / (axis[i + 1] - axis[i])
 
 
@@ -232,12 +288,15 @@ def _relative(stance_left, sx, sy, syaw, mx, my, myaw):
 
 
 @nb.njit(cache=True)
-def _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t):
-    """Interpolated cost and the cell's largest RCOF at timing pair ``t``."""
+def _corners(x, y, a, ax, ay, aa, idx, w):
+    """Into ``idx``/``w`` (length 8): flat pose indices and weights of the grid points around
+    (x, y, a) with weight > 1e-12; returns their count and the cell's flat index."""
     ix, wx = _cell(x, ax)
     iy, wy = _cell(y, ay)
     ia, wa = _cell(a, aa)
-    c_sum, r_max = 0.0, 0.0
+    ny, na = len(ay), len(aa)
+    cell = (ix * max(ny - 1, 1) + iy) * max(na - 1, 1) + ia
+    n = 0
     for dx in range(2):
         fx = wx if dx else 1.0 - wx
         if fx <= 1e-12:
@@ -250,12 +309,24 @@ def _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t):
                 fa = wa if da else 1.0 - wa
                 if fa <= 1e-12:
                     continue
-                cv = cost[kind, ix + dx, iy + dy, ia + da, t]
-                rv = rcof[kind, ix + dx, iy + dy, ia + da, t]
-                if not (math.isfinite(cv) and math.isfinite(rv)):
-                    return math.inf, math.inf
-                c_sum += fx * fy * fa * cv
-                r_max = max(r_max, rv)
+                idx[n] = ((ix + dx) * ny + iy + dy) * na + ia + da
+                w[n] = fx * fy * fa
+                n += 1
+    return n, cell
+
+
+@nb.njit(cache=True)
+def _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t):
+    """Interpolated cost and the cell's largest RCOF at timing pair ``t`` (inf if a corner failed)."""
+    idx, w = np.empty(8, np.int64), np.empty(8)
+    n, _ = _corners(x, y, a, ax, ay, aa, idx, w)
+    c_sum, r_max = 0.0, 0.0
+    for j in range(n):
+        cv, rv = cost[kind, idx[j], t], rcof[kind, idx[j], t]
+        if not (math.isfinite(cv) and math.isfinite(rv)):
+            return math.inf, math.inf
+        c_sum += w[j] * cv
+        r_max = max(r_max, rv)
     return c_sum, r_max
 
 
@@ -266,39 +337,75 @@ def _entry(kind, stance_left, stance, moving, t, ax, ay, aa, cost, rcof):
 
 
 @nb.njit(cache=True)
-def _best(kind, x, y, a, fr, ax, ay, aa, cost, rcof, sums):
-    """The cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none."""
+def _best(kind, x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest, idx, w, found):
+    """The cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none
+    (ties: the first pair). Only the cell's undominated pairs are tried (``_undominated``), cheapest
+    first, and a pair is skipped once a feasible pair found before it beats it at every corner.
+    ``idx``, ``w`` (8) and ``found`` (timing pairs) are scratch space: no allocation per query."""
     best_c, best_t, best_r = math.inf, -1, math.inf
     if not fr > 0.0:
         return best_c, best_t, best_r
-    for t in range(len(sums)):
-        c, r = _timing_values(kind, x, y, a, ax, ay, aa, cost, rcof, t)
-        if r <= fr and c < best_c:
-            best_c, best_t, best_r = c, t, r
+    n, cell = _corners(x, y, a, ax, ay, aa, idx, w)
+    n_found = 0
+    for q in range(cand_start[kind, cell], cand_start[kind, cell + 1]):
+        t = cand[q]
+        beaten = False
+        for f in range(n_found):
+            if beats[kind, cell, found[f], t]:
+                beaten = True
+                break
+        if beaten:
+            continue
+        c_sum, r_max = 0.0, 0.0
+        for j in range(n):
+            rv = rcof[kind, idx[j], t]
+            if not rv <= fr:  # too little friction here (or a failed run: inf)
+                r_max = math.inf
+                break
+            r_max = max(r_max, rv)
+            c_sum += w[j] * cost[kind, idx[j], t]
+        if not (r_max <= fr and math.isfinite(c_sum)):
+            continue
+        found[n_found] = t
+        n_found += 1
+        if c_sum < best_c or (c_sum == best_c and t < best_t):
+            best_c, best_t, best_r = c_sum, t, r_max
+        if beats_rest[q]:  # it beats every pair after it in the list (typically the first one does)
+            break
     return best_c, best_t, best_r
 
 
 @nb.njit(cache=True)
-def _query_kernel(kind, stance_left, sx, sy, syaw, mx, my, myaw, friction, ax, ay, aa, cost, rcof, sums):
+def _query_kernel(kind, stance_left, sx, sy, syaw, mx, my, myaw, friction, ax, ay, aa, cost, rcof, cand_start, cand,
+                  beats, beats_rest):
     n = len(mx)
+    idx, w, found = np.empty(8, np.int64), np.empty(8), np.empty(cost.shape[2], np.int64)
     out_c = np.full(n, np.inf)
     out_t = np.full(n, -1, np.int64)
     out_r = np.full(n, np.inf)
     for i in range(n):
         x, y, a = _relative(stance_left, sx, sy, syaw, mx[i], my[i], myaw[i])
-        out_c[i], out_t[i], out_r[i] = _best(kind, x, y, a, friction[i], ax, ay, aa, cost, rcof, sums)
+        out_c[i], out_t[i], out_r[i] = _best(kind, x, y, a, friction[i], ax, ay, aa, cost, rcof, cand_start, cand,
+                                             beats, beats_rest, idx, w, found)
     return out_c, out_t, out_r
 
 
 @nb.njit(cache=True)
-def _lift_from_new_kernel(new_left, sx, sy, syaw, nx, ny, nyaw, friction, place, ax, ay, aa, cost, rcof, sums):
-    """Per row whose placement is feasible: the lift of the old stance sole from the double support
-    it makes, standing on the new sole (``new_left``: the new sole is the left one)."""
+def _step_kernel(stance_left, sx, sy, syaw, nx, ny, nyaw, friction, ax, ay, aa, cost, rcof, cand_start, cand, beats,
+                 beats_rest):
+    """Per row: the cost of putting the other sole down there, and (where that is feasible) of then
+    lifting the stance sole from the double support it makes, standing on the new sole."""
     n = len(nx)
-    out = np.full(n, np.inf)
+    idx, w, found = np.empty(8, np.int64), np.empty(8), np.empty(cost.shape[2], np.int64)
+    place = np.full(n, np.inf)
+    lift = np.full(n, np.inf)
     for i in range(n):
+        x, y, a = _relative(stance_left, sx, sy, syaw, nx[i], ny[i], nyaw[i])
+        place[i] = _best(PLACE, x, y, a, friction[i], ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest,
+                         idx, w, found)[0]
         if not math.isfinite(place[i]):
             continue
-        x, y, a = _relative(new_left, nx[i], ny[i], nyaw[i], sx, sy, syaw)
-        out[i] = _best(LIFT, x, y, a, friction[i], ax, ay, aa, cost, rcof, sums)[0]
-    return out
+        x, y, a = _relative(not stance_left, nx[i], ny[i], nyaw[i], sx, sy, syaw)
+        lift[i] = _best(LIFT, x, y, a, friction[i], ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest,
+                         idx, w, found)[0]
+    return place, lift
