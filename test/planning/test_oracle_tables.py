@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from friction_walk.model.dimensions import sole_size
+from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.paths import SCENARIO_DIR as SCENARIOS
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.oracle_build import SAMPLED_STANCE, build_tables, compose, inverse, sample_plan
@@ -64,6 +65,20 @@ def test_sample_walks_alternate_the_feet_around_the_sampled_stance():
         sides = [tuple(s.contacts()) for s in plan.stances]
         assert sides[1] != sides[3]  # single supports on alternate feet
     assert compose(rel, inverse(rel)) == pytest.approx((0.0, 0.0, 0.0))
+
+
+def test_the_pipeline_is_left_right_symmetric_so_right_stances_read_the_mirror_image():
+    # the tables hold left stance soles only; a right one reads (x, -y, -yaw): check that premise
+    plan = sample_plan(PLACE, (0.06, -0.24, 0.25), (0.5, 0.6), (0.8, 0.8))
+
+    def mirrored(f):
+        return None if f is None else FootPlacement(f.x, -f.y, -f.yaw)
+    mirror = FootstepPlan(True, tuple(PlannedStance(mirrored(s.right), mirrored(s.left), s.timing)
+                                      for s in plan.stances))
+    planner = WholeBodyPlanner()
+    k = SAMPLED_STANCE[PLACE]
+    (c1, r1), (c2, r2) = planner.plan(plan).stance_window(k), planner.plan(mirror).stance_window(k)
+    assert c2 == pytest.approx(c1, rel=1e-6) and r2 == pytest.approx(r1, rel=1e-6)  # equal to ~1e-10 here
 
 
 def test_tables_round_trip_and_bad_files_get_one_line_errors(built, tmp_path):
