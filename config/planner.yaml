@@ -40,7 +40,8 @@ oracle:
                            # tables: what the whole-body pipeline made of sampled transitions
                            # (planning/oracle_tables.py, built by `friction_walk build-oracle`)
   tables: models/oracle_tables.npz   # the tables file (relative paths: to the package root)
-  # the physical model's parameters
+  # the physical model's parameters (the tables carry their own timings and RCOFs; with them the
+  # least friction a stance can stand on is the tables' least f_RCOF)
   timings: [0.5, 0.6, 0.7, 0.8, 1.0, 1.2]   # [s] candidate values of each of dt and dt'
   rcof_floor: 0.05         # RCOF a stance needs at rest (internal lateral forces of a wide stance)
   # build-oracle's sample grid: the moving sole relative to a left stance sole, [first, last, count]

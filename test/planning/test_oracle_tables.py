@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from friction_walk.model.dimensions import sole_size
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.paths import SCENARIO_DIR as SCENARIOS
 from friction_walk.planning.config import load_planner_config
@@ -239,24 +238,18 @@ def test_shipped_tables_come_from_the_configured_grid_and_the_pipeline_reproduce
         assert tables.cost[idx] == pytest.approx(cost, rel=1e-3) and tables.rcof[idx] == pytest.approx(rcof, rel=1e-2)
 
 
-def test_planning_on_the_tables_goes_around_the_cloth_with_timings_from_them():
+def test_plans_on_the_tables_carry_their_timings_and_their_friction_floor():
+    # (test_planner.py plans the lab scenarios on the default oracle, the tables: around the cloth)
     config = replace(load_planner_config(), oracle_kind="tables")
     scenario = load_scenario(SCENARIOS / "lab_cloth.yaml")
     oracle = default_oracle(config=config)
     assert isinstance(oracle, TableOracle)
+    assert 0 < oracle.friction_floor() < oracle.tables.rcof.min() + 1e-12
+    assert oracle.transition((0, 0.1, 0), (0, -0.1, 0), (0, 0.1, 0), None, oracle.friction_floor()) is None
     plan = plan_scenario(scenario, config=config, oracle=oracle).plan
     assert plan.plan_found and plan.epsilon == 1.0, plan.reason
-    last = plan.stances[-1]
-    assert math.hypot(last.left.x - scenario.goal.left.x, last.left.y - scenario.goal.left.y) <= 0.05
     pairs = set(map(tuple, oracle.tables.grid.timing_pairs))
-    length, width = sole_size()
-    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * np.array([length / 2, width / 2])
-    for stance in plan.stances:
-        assert stance.timing in pairs
-        for foot in stance.contacts().values():
-            c, s = math.cos(foot.yaw), math.sin(foot.yaw)
-            corners = local @ np.array([[c, s], [-s, c]]) + (foot.x, foot.y)
-            assert not np.any(scenario.material_at(corners[:, 0], corners[:, 1]) == 9), "a sole touches the cloth"
+    assert all(stance.timing in pairs for stance in plan.stances)
 
 
 def test_on_the_shipped_tables_less_friction_needs_slower_steps_that_cost_more():

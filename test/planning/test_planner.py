@@ -51,7 +51,7 @@ def test_lab_wood_ceramic_plan(lab_plans):
     _check_plan_shape(lab_plans["lab_wood_ceramic"].plan, scenario)
 
 
-def test_lab_cloth_plan_goes_around_the_cloth_and_costs_more(lab_plans):
+def test_lab_cloth_plan_goes_around_the_cloth_and_costs_more(lab_plans, oracle):
     scenario = load_scenario(SCENARIOS / "lab_cloth.yaml")
     plan = lab_plans["lab_cloth"].plan
     _check_plan_shape(plan, scenario)
@@ -62,7 +62,7 @@ def test_lab_cloth_plan_goes_around_the_cloth_and_costs_more(lab_plans):
         for f in s.contacts().values():
             corners = FootPose(f.x, f.y, f.yaw).corners(sole)
             assert not np.any(scenario.material_at(corners[:, 0], corners[:, 1]) == 9), "a sole touches the cloth"
-            assert f.friction > CONFIG.oracle.rcof_floor
+            assert f.friction > oracle.friction_floor()
     assert plan.cost > lab_plans["lab_wood_ceramic"].plan.cost
 
 

@@ -71,6 +71,11 @@ class Oracle(Protocol):
         """Lower bounds of the cost of lifting a foot (double -> single support) and of placing it
         (single -> double support), over all stances of the reach region: the heuristic's constants."""
 
+    def friction_floor(self) -> float:
+        """No transition is feasible at a friction quantile ≤ this: the planner's test for a stance
+        that cannot be stood on, and the bound of its no-plan proof (which must never reject a
+        transition the oracle would accept)."""
+
 
 @dataclass(frozen=True)
 class ReachRegion:
@@ -274,6 +279,9 @@ class PhysicalModelOracle:
             tau_sq = self._torque_sq_double_many(rel[rows, 0], rel[rows, 1], rel[rows, 2])
             lift[rows] = np.where(np.isfinite(tau_sq), tau_sq * self._timing_sum_array[timing[rows]], math.inf)
         return place, lift
+
+    def friction_floor(self) -> float:
+        return self.params.rcof_floor  # every transition asks for friction > rcof_floor
 
     def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
         """(cheapest lift, cheapest placement) at the fastest timing.

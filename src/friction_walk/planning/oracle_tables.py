@@ -204,6 +204,12 @@ class TableOracle:
         return _step_kernel(stance_side == "l", float(stance[0]), float(stance[1]), float(stance[2]),
                             new[:, 0], new[:, 1], new[:, 2], friction, *self._tables_args)
 
+    def friction_floor(self) -> float:
+        """Just below the least f_RCOF in the tables: a transition needs RCOF ≤ Q, so at or below
+        this no entry (hence no interpolation, which takes the corners' maximum) fits."""
+        finite = self._rcof[np.isfinite(self._rcof)]
+        return float(np.nextafter(finite.min(), 0.0)) if finite.size else math.inf
+
     def min_step_costs(self, reach: ReachRegion) -> tuple[float, float]:
         """(cheapest lift, cheapest placement) over the whole table: an interpolated cost is a convex
         combination of grid values and a clamped pose reads grid values, so no answer is lower."""
@@ -219,7 +225,9 @@ def _rows(poses: np.ndarray, friction) -> tuple[np.ndarray, np.ndarray]:
     poses = np.ascontiguousarray(np.atleast_2d(poses), dtype=np.float64)
     friction = np.ascontiguousarray(friction, dtype=np.float64)
     if friction.shape != (len(poses),):
-        friction = np.full(len(poses), float(friction.reshape(-1)[0]) if friction.size == 1 else np.nan)
+        if friction.size != 1:
+            raise ValueError(f"{friction.size} friction values for {len(poses)} poses")
+        friction = np.full(len(poses), float(friction.reshape(-1)[0]))
     return poses, friction
 
 

@@ -106,7 +106,7 @@ class FootstepPlanner:
         def fail(reason: str, **extra_fields) -> FootstepPlan:
             return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)
 
-        floor = cfg.oracle.rcof_floor
+        floor = self.oracle.friction_floor()
         for name, key, pose in (("start left", s_l, start.left), ("start right", s_r, start.right),
                                 ("goal left", g_l, goal.left), ("goal right", g_r, goal.right)):
             where = f"{name} foot at ({pose.x:.2f}, {pose.y:.2f})"
