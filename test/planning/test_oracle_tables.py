@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.paths import SCENARIO_DIR as SCENARIOS
-from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.config import PlannerConfig, load_planner_config
 from friction_walk.planning.oracle_build import SAMPLED_STANCE, build_tables, compose, inverse, sample_plan
 from friction_walk.planning.oracle_tables import (FORMAT_VERSION, LIFT, PLACE, OracleGrid, OracleTableError,
                                                   OracleTables, TableOracle)
@@ -226,6 +226,7 @@ def test_shipped_tables_come_from_the_configured_grid_and_the_pipeline_reproduce
     config = load_planner_config()
     tables = OracleTables.load(config.oracle_tables)
     assert tables.grid == config.oracle_grid, "config/planner.yaml's oracle.grid changed: run build-oracle"
+    assert PlannerConfig().oracle_grid == config.oracle_grid  # the code's default is the file's
     assert tables.meta["failures"] == {} and np.all(np.isfinite(tables.cost))
     planner = WholeBodyPlanner()
     rng = np.random.default_rng(0)

@@ -39,8 +39,8 @@ class PlannerConfig:
     oracle: PhysicalModelParams = PhysicalModelParams()
     oracle_kind: str = "tables"  # ORACLE_KINDS
     oracle_tables: Path = PACKAGE_ROOT / "models" / "oracle_tables.npz"
-    oracle_grid: OracleGrid = OracleGrid((-0.12, 0.0, 0.12), (-0.3, -0.24, -0.18), (-0.25, 0.0, 0.25),
-                                         (0.5, 0.6, 0.8, 1.0, 1.2))
+    oracle_grid: OracleGrid = OracleGrid.from_ranges((-0.12, 0.12, 5), (-0.30, -0.18, 3), (-0.25, 0.25, 3),
+                                                     (0.5, 0.6, 0.8, 1.0, 1.2))  # as config/planner.yaml
 
     def __post_init__(self) -> None:
         if self.oracle_kind not in ORACLE_KINDS:
