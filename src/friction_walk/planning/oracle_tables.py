@@ -345,8 +345,9 @@ def _entry(kind, stance_left, stance, moving, t, ax, ay, aa, cost, rcof):
 
 
 @nb.njit(cache=True)
-def _best(kind, x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest, idx, w, found):
-    """The cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none
+def _best(x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest, idx, w, found):
+    """For one kind's tables (``cost``, ``rcof``: (pose, timing pair); ``cand_start``, ``beats``: its
+    rows of ``_undominated``'s): the cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none
     (ties: the first pair). Only the cell's undominated pairs are tried (``_undominated``), cheapest
     first, and a pair is skipped once a feasible pair found before it beats it at every corner.
     ``idx``, ``w`` (8) and ``found`` (timing pairs) are scratch space: no allocation per query."""
@@ -355,23 +356,53 @@ def _best(kind, x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, be
         return best_c, best_t, best_r
     n, cell = _corners(x, y, a, ax, ay, aa, idx, w)
     n_found = 0
-    for q in range(cand_start[kind, cell], cand_start[kind, cell + 1]):
+    for q in range(cand_start[cell], cand_start[cell + 1]):
+        t = cand[q]
+        if n_found > 0:
+            beaten = False
+            for f in range(n_found):
+                if beats[cell, found[f], t]:
+                    beaten = True
+                    break
+            if beaten:
+                continue
+        ok, c_sum, r_max = True, 0.0, 0.0
+        for j in range(n):
+            rv = rcof[idx[j], t]
+            if not rv <= fr:  # too little friction here (or a failed run: inf)
+                ok = False
+                break
+            if rv > r_max:
+                r_max = rv
+            c_sum += w[j] * cost[idx[j], t]
+        if not ok or c_sum == math.inf:
+            continue
+        found[n_found] = t
+        n_found += 1
+        if c_sum < best_c or (c_sum == best_c and t < best_t):
+            best_c, best_t, best_r = c_sum, t, r_max
+        if beats_rest[q]:  # it beats every pair after it in the list (typically the first one does)
+            break
+    return best_c, best_t, best_r
+    n, cell = _corners(x, y, a, ax, ay, aa, idx, w)
+    n_found = 0
+    for q in range(cand_start[cell], cand_start[cell + 1]):
         t = cand[q]
         beaten = False
         for f in range(n_found):
-            if beats[kind, cell, found[f], t]:
+            if beats[cell, found[f], t]:
                 beaten = True
                 break
         if beaten:
             continue
         c_sum, r_max = 0.0, 0.0
         for j in range(n):
-            rv = rcof[kind, idx[j], t]
+            rv = rcof[idx[j], t]
             if not rv <= fr:  # too little friction here (or a failed run: inf)
                 r_max = math.inf
                 break
             r_max = max(r_max, rv)
-            c_sum += w[j] * cost[kind, idx[j], t]
+            c_sum += w[j] * cost[idx[j], t]
         if not (r_max <= fr and math.isfinite(c_sum)):
             continue
         found[n_found] = t
@@ -388,13 +419,14 @@ def _query_kernel(kind, stance_left, sx, sy, syaw, mx, my, myaw, friction, ax, a
                   beats, beats_rest):
     n = len(mx)
     idx, w, found = np.empty(8, np.int64), np.empty(8), np.empty(cost.shape[2], np.int64)
+    cost_k, rcof_k, start_k, beats_k = cost[kind], rcof[kind], cand_start[kind], beats[kind]
     out_c = np.full(n, np.inf)
     out_t = np.full(n, -1, np.int64)
     out_r = np.full(n, np.inf)
     for i in range(n):
         x, y, a = _relative(stance_left, sx, sy, syaw, mx[i], my[i], myaw[i])
-        out_c[i], out_t[i], out_r[i] = _best(kind, x, y, a, friction[i], ax, ay, aa, cost, rcof, cand_start, cand,
-                                             beats, beats_rest, idx, w, found)
+        out_c[i], out_t[i], out_r[i] = _best(x, y, a, friction[i], ax, ay, aa, cost_k, rcof_k, start_k, cand, beats_k,
+                                             beats_rest, idx, w, found)
     return out_c, out_t, out_r
 
 
@@ -405,15 +437,17 @@ def _step_kernel(stance_left, sx, sy, syaw, nx, ny, nyaw, friction, ax, ay, aa, 
     lifting the stance sole from the double support it makes, standing on the new sole."""
     n = len(nx)
     idx, w, found = np.empty(8, np.int64), np.empty(8), np.empty(cost.shape[2], np.int64)
+    cost_p, rcof_p, start_p, beats_p = cost[PLACE], rcof[PLACE], cand_start[PLACE], beats[PLACE]
+    cost_l, rcof_l, start_l, beats_l = cost[LIFT], rcof[LIFT], cand_start[LIFT], beats[LIFT]
     place = np.full(n, np.inf)
     lift = np.full(n, np.inf)
     for i in range(n):
         x, y, a = _relative(stance_left, sx, sy, syaw, nx[i], ny[i], nyaw[i])
-        place[i] = _best(PLACE, x, y, a, friction[i], ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest,
+        place[i] = _best(x, y, a, friction[i], ax, ay, aa, cost_p, rcof_p, start_p, cand, beats_p, beats_rest,
                          idx, w, found)[0]
         if not math.isfinite(place[i]):
             continue
         x, y, a = _relative(not stance_left, nx[i], ny[i], nyaw[i], sx, sy, syaw)
-        lift[i] = _best(LIFT, x, y, a, friction[i], ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest,
-                         idx, w, found)[0]
+        lift[i] = _best(x, y, a, friction[i], ax, ay, aa, cost_l, rcof_l, start_l, cand, beats_l, beats_rest,
+                        idx, w, found)[0]
     return place, lift
