@@ -184,7 +184,7 @@ class TableOracle:
         (the cheaper side), if its f_RCOF fits."""
         best = None
         for stance_left in (True, False):
-            stance, moving = (left, right) if stance_left else (right, left)
+            stance, moving = (tuple(map(float, p)) for p in ((left, right) if stance_left else (right, left)))
             cost, rcof = _entry(LIFT, stance_left, stance, moving, self._fastest, *self._axes, self._cost, self._rcof)
             if math.isfinite(cost) and rcof <= friction and (best is None or cost < best.cost):
                 best = TransitionCost(cost, tuple(float(v) for v in self._pairs[self._fastest]), rcof)
@@ -346,10 +346,11 @@ def _entry(kind, stance_left, stance, moving, t, ax, ay, aa, cost, rcof):
 
 @nb.njit(cache=True)
 def _best(x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_rest, idx, w, found):
-    """For one kind's tables (``cost``, ``rcof``: (pose, timing pair); ``cand_start``, ``beats``: its
-    rows of ``_undominated``'s): the cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none
-    (ties: the first pair). Only the cell's undominated pairs are tried (``_undominated``), cheapest
-    first, and a pair is skipped once a feasible pair found before it beats it at every corner.
+    """The cheapest timing pair whose RCOF ≤ ``fr``: (cost, index, rcof), (inf, -1, inf) if none
+    (ties: the first pair), from one kind's tables (``cost``, ``rcof``: (pose, timing pair);
+    ``cand_start``, ``beats``: that kind's part of ``_undominated``'s). Only the cell's undominated
+    pairs are tried, cheapest first, and a pair is skipped once a feasible pair found before it
+    beats it at every corner.
     ``idx``, ``w`` (8) and ``found`` (timing pairs) are scratch space: no allocation per query."""
     best_c, best_t, best_r = math.inf, -1, math.inf
     if not fr > 0.0:
