@@ -4,8 +4,9 @@ friction at its contacts (paper eq. 2-3).
 An oracle answers c(s, s') = min over p of f̂_cost(s, s', p) subject to f̂_RCOF(s, s', p) ≤ Q at
 every contact, with its argmin p = (Δt, Δt'), or "infeasible" (the paper's infinite cost).
 
-``PhysicalModelOracle`` is the first oracle, an explicit physical model (not the learned tables
-of the whole-body pipeline, which replace it through the same interface):
+``PhysicalModelOracle`` is the first oracle, an explicit physical model; the default is now the
+paper's tables filled by the whole-body pipeline (planning/oracle_tables.py), through the same
+interface, and this model stays selectable (``oracle.kind: physical`` in config/planner.yaml):
 
 - **RCOF**: the centre of mass moves between the stances' COM targets (the midpoint of the feet in
   double support, the stance sole in single support) along the optimizer's two cubic Hermite
