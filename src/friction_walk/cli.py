@@ -152,14 +152,21 @@ def _cmd_build_oracle(args: argparse.Namespace) -> int:
     a versioned .npz. Plan with them by setting oracle.kind: tables."""
     from friction_walk.planning.config import load_planner_config
     from friction_walk.planning.oracle_build import build_tables
+    from friction_walk.planning.oracle_plot import plot_oracle_tables
+    from friction_walk.planning.oracle_tables import OracleTables
 
     config = load_planner_config()
     out = Path(args.out) if args.out else config.oracle_tables
-    tables = build_tables(config.oracle_grid, workers=args.workers, progress=not args.quiet)
-    tables.save(out)
-    m = tables.meta
-    failed = f"{sum(m['failures'].values())} failed {m['failures']}" if m["failures"] else "none failed"
-    print(f"oracle tables: {m['runs']} pipeline runs in {m['build_time_s']:.0f} s, {failed} -> {out}")
+    if args.plot_only:
+        tables = OracleTables.load(out)
+    else:
+        tables = build_tables(config.oracle_grid, workers=args.workers, progress=not args.quiet)
+        tables.save(out)
+        m = tables.meta
+        failed = f"{sum(m['failures'].values())} failed {m['failures']}" if m["failures"] else "none failed"
+        print(f"oracle tables: {m['runs']} pipeline runs in {m['build_time_s']:.0f} s, {failed} -> {out}")
+    if args.plot:
+        print(f"picture of the tables -> {plot_oracle_tables(tables, args.plot)}")
     return 0
 
 
@@ -264,6 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="tables to write (default: config/planner.yaml oracle.tables)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--plot", default=None, metavar="PNG", help="also write a picture of the tables")
+    p.add_argument("--plot-only", action="store_true", help="no build: picture the tables at --out (with --plot)")
     p.set_defaults(func=_cmd_build_oracle)
 
     from friction_walk.perception.commands import register as register_perception

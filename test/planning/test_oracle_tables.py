@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.paths import SCENARIO_DIR as SCENARIOS
 from friction_walk.planning.config import PlannerConfig, load_planner_config
+from friction_walk.planning.oracle_plot import plot_oracle_tables
 from friction_walk.planning.oracle_build import SAMPLED_STANCE, build_tables, compose, inverse, sample_plan
 from friction_walk.planning.oracle_tables import (FORMAT_VERSION, LIFT, PLACE, OracleGrid, OracleTableError,
                                                   OracleTables, TableOracle)
@@ -50,6 +51,14 @@ def test_slower_transitions_cost_more_and_need_less_friction(built):
         c, r = built.cost[kind].reshape(-1, len(pairs)), built.rcof[kind].reshape(-1, len(pairs))
         assert np.all(c[:, slow] > c[:, fast])
         assert np.all(r[:, slow] < r[:, fast])
+
+
+def test_the_tables_picture_is_drawn(built, tmp_path):
+    from PIL import Image
+
+    path = plot_oracle_tables(built, tmp_path / "oracle.png")
+    img = np.asarray(Image.open(path).convert("L"), dtype=float)
+    assert img.shape[0] > 300 and img.std() > 10  # drawn, not blank
 
 
 def test_sample_walks_alternate_the_feet_around_the_sampled_stance():
