@@ -12,6 +12,7 @@
   <arg name="map_policy" default="nearest" doc="which observation wins a map voxel: nearest (to the camera), newest or lowest (friction)"/>
   <arg name="friction_closing" default="" doc="[m] (empty = config/planner.yaml terrain.friction_closing) radius of the closing of the friction quantiles before the minimum under a sole: low-friction specks thinner than twice this are ignored (0 = none, DESIGN.md's plain minimum; 0.02-0.03 for SegNet clouds)"/>
   <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
+  <arg name="oracle" default="" doc="step costs and timings: tables (the whole-body pipeline's, built by friction_walk build-oracle) or physical (the explicit model); empty = config/planner.yaml oracle.kind"/>
   <node pkg="friction_walk" type="footstep_planner_node" name="footstep_planner" output="screen">
     <param name="planner" value="$(arg planner)"/>
     <param name="time_budget" value="$(arg time_budget)"/>
@@ -21,6 +22,7 @@
     <param name="map_policy" value="$(arg map_policy)"/>
     <param name="self_filter" value="$(arg self_filter)"/>
     <param if="$(eval friction_closing != '')" name="friction_closing" value="$(arg friction_closing)"/>
+    <param if="$(eval oracle != '')" name="oracle" value="$(arg oracle)"/>
   </node>
   <node pkg="friction_walk" type="wholebody_node" name="wholebody_planner" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

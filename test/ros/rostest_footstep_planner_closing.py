@@ -38,10 +38,10 @@ class FrictionClosingTest(unittest.TestCase):
         rospy.init_node("test_footstep_planner_closing", anonymous=True)
         cls.scenario = load_scenario(SCENARIO_DIR / "lab_cloth.yaml")
         cls.pub = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1, latch=True)
-        for name in ("planner_closed", "planner_raw"):
+        for name in ("planner_closed", "planner_raw", "planner_physical"):
             rospy.wait_for_service(f"/{name}/plan", timeout=60.0)
         cls.pub.publish(cloud_to_msg(speckled(ground_truth_cloud(cls.scenario)), rospy.Time.now()))
-        rospy.sleep(3.0)  # both nodes convert the cloud
+        rospy.sleep(3.0)  # the nodes convert the cloud
 
     def plan(self, node):
         s, g = self.scenario.start, self.scenario.goal
@@ -55,6 +55,12 @@ class FrictionClosingTest(unittest.TestCase):
             for down, p in ((st.left_in_contact, st.left), (st.right_in_contact, st.right)):
                 if down:
                     self.assertNotEqual(int(self.scenario.material_at(p.x, p.y)), 9, "a sole on the cloth")
+
+    def test_the_oracle_parameter_reaches_the_node(self):
+        tables, physical = self.plan("planner_closed"), self.plan("planner_physical")
+        self.assertTrue(tables.plan_found and physical.plan_found, physical.reason)
+        # the same chance constraints, other cost models: the tables' f_cost is ~10 % above the model's
+        self.assertGreater(tables.cost, 1.02 * physical.cost)
 
     def test_without_closing_a_speck_under_the_start_foot_stops_the_plan(self):
         res = self.plan("planner_raw")

@@ -51,7 +51,8 @@ class PlannerConfig:
 ORACLE_KINDS = ("physical", "tables")
 
 
-def _package_path(value: str) -> Path:
+def package_path(value: str) -> Path:
+    """``value`` as a path, relative ones taken from the package root (as config/ files name them)."""
     path = Path(value)
     return path if path.is_absolute() else PACKAGE_ROOT / path
 
@@ -81,7 +82,7 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             start_margin=float(g.get("start_margin", 0.2)),
             oracle=PhysicalModelParams(timings=tuple(map(float, o["timings"])), rcof_floor=float(o["rcof_floor"])),
             oracle_kind=str(o.get("kind", "tables")),
-            oracle_tables=_package_path(str(o.get("tables", "models/oracle_tables.npz"))),
+            oracle_tables=package_path(str(o.get("tables", "models/oracle_tables.npz"))),
             oracle_grid=(OracleGrid.from_ranges(*(tuple(o["grid"][k]) for k in ("x", "y", "yaw")),
                                                 tuple(map(float, o["grid"]["timings"])))
                          if "grid" in o else PlannerConfig.oracle_grid),

@@ -27,6 +27,8 @@ Each cloud, on arrival:
 Plans read the friction under a sole as the minimum quantile over its points (DESIGN.md section 4),
 after a closing of radius ``~friction_closing`` (default config/planner.yaml's, 0 = none:
 planning/friction_closing.py) that drops low-friction specks too small for a segmentation to resolve.
+Costs and timings come from ``~oracle`` (default config/planner.yaml's ``oracle.kind``: ``tables``,
+the whole-body pipeline's tables at ``~oracle_tables``, default ``oracle.tables``; or ``physical``).
 
 After each cloud fused the node publishes ``~map_info`` (friction_walk/FrictionMapInfo, latched:
 the stamps of the clouds held), which the mission node waits on during its head scan.
@@ -50,7 +52,7 @@ from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
 from friction_walk.msg import FootstepStance, FrictionMapInfo
 from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING
-from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.config import ORACLE_KINDS, load_planner_config, package_path
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionMapParams
 from friction_walk.planning.planner import FootstepPlanner
@@ -103,8 +105,12 @@ class FootstepPlannerNode:
 
         closing = get_param("~friction_closing", float(self.config.terrain.friction_closing), lambda r: r >= 0,
                             ">= 0 m")
+        oracle_kind = get_param("~oracle", self.config.oracle_kind, lambda k: k in ORACLE_KINDS,
+                                f"one of {', '.join(ORACLE_KINDS)}")
+        tables = get_param("~oracle_tables", str(self.config.oracle_tables), lambda p: bool(p), "a file path")
         self.config = replace(self.config, search=replace(self.config.search, time_budget=budget),
-                              terrain=replace(self.config.terrain, friction_closing=closing))
+                              terrain=replace(self.config.terrain, friction_closing=closing),
+                              oracle_kind=oracle_kind, oracle_tables=package_path(tables))
         self.blind = planner == "blind"
         # clouds from the robot's camera miss the ground its body hides around the feet (start_region.py)
         self.from_camera = get_param("~assume_ground_under_feet", True)
