@@ -46,3 +46,12 @@ def test_bad_input_is_one_line_and_nonzero(tmp_path):
 def test_urdf_is_up_to_date():
     res = _run("generate-urdf", "--check")
     assert res.returncode == 0, res.stderr
+
+
+def test_build_oracle_pictures_the_shipped_tables_and_refuses_a_missing_file_in_one_line(tmp_path):
+    res = _run("build-oracle", "--plot-only", "--plot", str(tmp_path / "oracle.png"))
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "oracle.png").stat().st_size > 10000
+    res = _run("build-oracle", "--plot-only", "--out", str(tmp_path / "none.npz"), "--plot", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert "build-oracle" in res.stderr and not (tmp_path / "x.png").exists()
