@@ -44,6 +44,14 @@ def test_every_entry_is_what_the_pipeline_made_of_its_sample(built):
     assert built.rcof[LIFT, 1, 0, 0, 2] == pytest.approx(rcof, rel=1e-6)
 
 
+def test_worker_processes_fill_the_same_tables(built):
+    grid = OracleGrid((TINY.x[1],), TINY.y, TINY.yaw, (TINY.timings[0],))
+    parallel = build_tables(grid, tuple(built.meta["fill_timing"]), workers=2, progress=False)  # spawned processes
+    for kind in (LIFT, PLACE):
+        assert parallel.cost[kind, 0, 0, 0, 0] == pytest.approx(built.cost[kind, 1, 0, 0, 0], rel=1e-9)
+        assert parallel.rcof[kind, 0, 0, 0, 0] == pytest.approx(built.rcof[kind, 1, 0, 0, 0], rel=1e-9)
+
+
 def test_slower_transitions_cost_more_and_need_less_friction(built):
     pairs = TINY.timing_pairs
     fast, slow = int(np.argmin(pairs.sum(1))), int(np.argmax(pairs.sum(1)))

@@ -23,6 +23,8 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -71,7 +73,7 @@ def sample_plan(kind: int, rel: tuple[float, float, float], timing: tuple[float,
     """The walk of the module docstring for ``kind`` with the right sole at ``rel`` of the left one."""
     left = (0.0, 0.0, 0.0)
     right = compose(left, rel)
-    lr = {PLACE: 1, LIFT: 2}[kind]
+    lr = SAMPLED_STANCE[kind]
 
     def ds(a, b, t):
         return PlannedStance(FootPlacement(*a), FootPlacement(*b), t)
@@ -96,11 +98,11 @@ def sample_plan(kind: int, rel: tuple[float, float, float], timing: tuple[float,
 
 
 _PLANNER = None
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _worker_init() -> None:
     global _PLANNER
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     _PLANNER = WholeBodyPlanner()
 
@@ -137,10 +139,22 @@ def build_tables(grid: OracleGrid, fill_timing: tuple[float, float] | None = Non
     with tqdm(total=len(jobs), desc="oracle tables", unit="run", disable=not progress) as bar:
         if workers > 1:
             ctx = multiprocessing.get_context("spawn")  # fresh interpreters: no forked Pinocchio/numba state
-            with ctx.Pool(workers, initializer=_worker_init) as pool:
-                for r in pool.imap_unordered(run_sample, jobs, chunksize=4):
-                    _store(r, grid, cost, rcof, failures)
-                    bar.update()
+            saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+            os.environ.update({k: "1" for k in _THREAD_VARS})  # one BLAS thread per worker, read at its start
+            try:
+                # an executor, not a Pool: a worker that dies fails the build instead of hanging it
+                with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init) as pool:
+                    for r in pool.map(run_sample, jobs, chunksize=4):
+                        _store(r, grid, cost, rcof, failures)
+                        bar.update()
+            except BrokenProcessPool as e:
+                raise FrictionWalkError(f"a build-oracle worker process died ({e}); try --workers 1") from None
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
         else:
             for job in jobs:
                 _store(run_sample(job), grid, cost, rcof, failures)
