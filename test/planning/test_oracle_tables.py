@@ -115,6 +115,9 @@ def test_tables_round_trip_and_bad_files_get_one_line_errors(built, tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(OracleTableError):
         OracleTables.load(tmp_path / "junk.npz")
+    (tmp_path / "cut.npz").write_bytes(path.read_bytes()[:2000])  # a download or copy cut short
+    with pytest.raises(OracleTableError):
+        OracleTables.load(tmp_path / "cut.npz")
     with pytest.raises(OracleTableError, match="shape"):
         OracleTables(built.grid, built.cost[:, :1], built.rcof)
 

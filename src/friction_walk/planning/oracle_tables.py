@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -121,7 +122,7 @@ class OracleTables:
                            json.loads(str(d["meta"])))
         except OracleTableError:
             raise
-        except (OSError, KeyError, ValueError, TypeError) as e:
+        except (OSError, EOFError, KeyError, ValueError, TypeError, zipfile.BadZipFile) as e:
             raise OracleTableError(f"oracle tables {path} are not a readable table file: {e}") from None
 
 
