@@ -55,3 +55,5 @@ def test_build_oracle_pictures_the_shipped_tables_and_refuses_a_missing_file_in_
     res = _run("build-oracle", "--plot-only", "--out", str(tmp_path / "none.npz"), "--plot", str(tmp_path / "x.png"))
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
     assert "build-oracle" in res.stderr and not (tmp_path / "x.png").exists()
+    res = _run("build-oracle", "--plot-only")  # nothing to do: says so rather than building for 12 min
+    assert res.returncode == 2 and "--plot" in res.stderr

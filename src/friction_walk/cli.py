@@ -149,12 +149,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_build_oracle(args: argparse.Namespace) -> int:
     """Fill the oracle tables by running the whole-body pipeline (optimization, interpolation, ZMP
     stabilization) on every sampled transition of config/planner.yaml's oracle grid; write them as
-    a versioned .npz. Plan with them by setting oracle.kind: tables."""
+    a versioned .npz, which the planner reads (oracle.kind: tables, the default)."""
     from friction_walk.planning.config import load_planner_config
     from friction_walk.planning.oracle_build import build_tables
     from friction_walk.planning.oracle_plot import plot_oracle_tables
     from friction_walk.planning.oracle_tables import OracleTables
 
+    if args.plot_only and not args.plot:
+        raise FrictionWalkError("--plot-only draws the tables: give --plot PNG")
     config = load_planner_config()
     out = Path(args.out) if args.out else config.oracle_tables
     if args.plot_only:
