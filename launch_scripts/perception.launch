@@ -20,5 +20,8 @@
     <param name="flip_average" value="$(arg flip_average)"/>
   </node>
   <include file="$(find friction_walk)/launch_scripts/mesh.launch"/>
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find friction_walk)/config/friction.rviz"/>
+  <!-- respawn: rviz on software OpenGL (a headless or remote display) now and then crashes while it
+       creates its GL context; roslaunch starts it again -->
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find friction_walk)/config/friction.rviz"
+        respawn="true" respawn_delay="2"/>
 </launch>

@@ -47,3 +47,41 @@ def test_bad_samples_and_an_empty_history_are_named():
         h.add(0.0, ["a"], [float("nan")])
     with pytest.raises(JointHistoryError, match="shape"):
         JointStateHistory(NAMES, initial=np.zeros(2))
+
+
+def test_adding_while_another_thread_reads_never_breaks_the_reader():
+    # a ROS node adds /joint_states in one callback thread and reads at cloud stamps in another
+    import threading
+
+    from friction_walk.model.joint_history import JointHistoryError, JointStateHistory
+
+    import sys
+
+    history = JointStateHistory(["a"], horizon=1.0)  # ~1000 samples for the reader to walk through
+    errors: list[BaseException] = []
+    done = threading.Event()
+
+    def reader():
+        while not done.is_set():
+            try:
+                span = history.span
+                if span:
+                    history.at(0.5 * (span[0] + span[1]))
+            except JointHistoryError:
+                pass  # the stamp fell out of the history meanwhile: a clear, expected error
+            except BaseException as e:  # noqa: BLE001 - what the race used to raise
+                errors.append(e)
+                return
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads often, as a loaded machine does
+    try:
+        t = threading.Thread(target=reader)
+        t.start()
+        for k in range(30000):
+            history.add(k * 1e-3, ["a"], [float(k)])
+        done.set()
+        t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert not errors, f"reader failed: {errors[0]!r}"

@@ -58,6 +58,20 @@ def _wait_for_master(port: int, roscore: subprocess.Popen, timeout: float = 60.0
     raise AssertionError(f"roscore did not answer on port {port} within {timeout:.0f} s")
 
 
+def _wait_for_display(display: int, xvfb: subprocess.Popen, timeout: float = 30.0) -> None:
+    """Until the X server accepts connections: rviz started before it is ready can crash in GL setup."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        assert xvfb.poll() is None, "Xvfb exited"
+        try:
+            with socket.socket(socket.AF_UNIX) as s:
+                s.connect(f"/tmp/.X11-unix/X{display}")
+                return
+        except OSError:
+            time.sleep(0.2)
+    raise AssertionError(f"Xvfb :{display} did not accept connections within {timeout:.0f} s")
+
+
 def _tail(path: Path, lines: int = 40) -> str:
     """The last lines of a log (rosbag play redraws its status line with carriage returns)."""
     text = path.read_bytes()[-20000:].decode(errors="replace").replace("\r", "\n")
@@ -75,6 +89,7 @@ def test_rviz_shows_the_friction_cloud(tmp_path):
     procs = [subprocess.Popen(["Xvfb", f":{display}", "-screen", "0", f"{W}x{H}x24", "-fbdir", str(fb), "-nolisten", "tcp"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
+        _wait_for_display(display, procs[0])
         procs.append(subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
         _wait_for_master(port, procs[-1])

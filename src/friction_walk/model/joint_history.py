@@ -9,6 +9,7 @@ cloud's stamp. ``JointStateHistory`` keeps ``horizon`` seconds of joint states (
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 from collections.abc import Sequence
 
@@ -28,6 +29,9 @@ class JointStateHistory:
     angle, ``initial`` before any; joints not in ``joint_names`` are ignored). Samples older than
     ``horizon`` before the newest are dropped. A stamp earlier than the newest held one means time
     went backwards (a bag restarted, the sim reset): the history starts again from it.
+
+    Thread-safe: a ROS node adds joint states in one subscriber's thread while another's asks for
+    angles (rospy runs each subscription's callbacks in a thread of its own).
     """
 
     def __init__(self, joint_names: Sequence[str], initial: np.ndarray | None = None, horizon: float = 10.0,
@@ -46,6 +50,7 @@ class JointStateHistory:
             raise JointHistoryError(msg)
         self.horizon, self.max_gap = horizon, max_gap
         self._samples: deque[tuple[float, np.ndarray]] = deque()
+        self._lock = threading.Lock()
 
     def __len__(self) -> int:
         return len(self._samples)
@@ -53,31 +58,37 @@ class JointStateHistory:
     @property
     def span(self) -> tuple[float, float] | None:
         """(oldest, newest) stamp held [s], or None when empty."""
-        return (self._samples[0][0], self._samples[-1][0]) if self._samples else None
+        with self._lock:
+            return (self._samples[0][0], self._samples[-1][0]) if self._samples else None
 
     def add(self, stamp: float, names: Sequence[str], positions: Sequence[float]) -> None:
         """One joint state: the angles ``positions`` [rad] of the joints ``names`` at ``stamp`` [s]."""
         if len(names) != len(positions):
             msg = f"a joint state names {len(names)} joints but has {len(positions)} positions"
             raise JointHistoryError(msg)
-        q = self._last.copy()
-        for name, value in zip(names, positions):
-            i = self._index.get(name)
-            if i is not None:
-                q[i] = float(value)
-        if not np.all(np.isfinite(q)):
-            msg = f"a joint state at {stamp:.3f} s holds NaN or inf"
-            raise JointHistoryError(msg)
-        if self._samples and stamp < self._samples[-1][0]:
-            self._samples.clear()
-        self._last = q
-        self._samples.append((float(stamp), q))
-        while self._samples[0][0] < stamp - self.horizon:
-            self._samples.popleft()
+        with self._lock:
+            q = self._last.copy()
+            for name, value in zip(names, positions):
+                i = self._index.get(name)
+                if i is not None:
+                    q[i] = float(value)
+            if not np.all(np.isfinite(q)):
+                msg = f"a joint state at {stamp:.3f} s holds NaN or inf"
+                raise JointHistoryError(msg)
+            if self._samples and stamp < self._samples[-1][0]:
+                self._samples.clear()
+            self._last = q
+            self._samples.append((float(stamp), q))
+            while self._samples[0][0] < stamp - self.horizon:
+                self._samples.popleft()
 
     def at(self, stamp: float) -> np.ndarray:
         """The angles at ``stamp`` [s]: linear between the two samples around it, the end sample
         within ``max_gap`` outside the history; ``JointHistoryError`` otherwise."""
+        with self._lock:
+            return self._at(stamp)
+
+    def _at(self, stamp: float) -> np.ndarray:
         if not self._samples:
             msg = "no joint state received yet"
             raise JointHistoryError(msg)
