@@ -360,14 +360,13 @@ def _best(x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_re
     n_found = 0
     for q in range(cand_start[cell], cand_start[cell + 1]):
         t = cand[q]
-        if n_found > 0:
-            beaten = False
-            for f in range(n_found):
-                if beats[cell, found[f], t]:
-                    beaten = True
-                    break
-            if beaten:
-                continue
+        beaten = False
+        for f in range(n_found):
+            if beats[cell, found[f], t]:
+                beaten = True
+                break
+        if beaten:
+            continue
         ok, c_sum, r_max = True, 0.0, 0.0
         for j in range(n):
             rv = rcof[idx[j], t]
@@ -378,34 +377,6 @@ def _best(x, y, a, fr, ax, ay, aa, cost, rcof, cand_start, cand, beats, beats_re
                 r_max = rv
             c_sum += w[j] * cost[idx[j], t]
         if not ok or c_sum == math.inf:
-            continue
-        found[n_found] = t
-        n_found += 1
-        if c_sum < best_c or (c_sum == best_c and t < best_t):
-            best_c, best_t, best_r = c_sum, t, r_max
-        if beats_rest[q]:  # it beats every pair after it in the list (typically the first one does)
-            break
-    return best_c, best_t, best_r
-    n, cell = _corners(x, y, a, ax, ay, aa, idx, w)
-    n_found = 0
-    for q in range(cand_start[cell], cand_start[cell + 1]):
-        t = cand[q]
-        beaten = False
-        for f in range(n_found):
-            if beats[cell, found[f], t]:
-                beaten = True
-                break
-        if beaten:
-            continue
-        c_sum, r_max = 0.0, 0.0
-        for j in range(n):
-            rv = rcof[idx[j], t]
-            if not rv <= fr:  # too little friction here (or a failed run: inf)
-                r_max = math.inf
-                break
-            r_max = max(r_max, rv)
-            c_sum += w[j] * cost[idx[j], t]
-        if not (r_max <= fr and math.isfinite(c_sum)):
             continue
         found[n_found] = t
         n_found += 1
