@@ -130,6 +130,9 @@ def test_evaluate_and_segment(data, tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert {"pixel_accuracy", "mean_class_accuracy", "mean_iou", "per_class", "confusion", "model_sha256"} <= set(metrics)
     assert len(metrics["per_class"]) == 14 and metrics["n_images"] == 4
+    trav = metrics["traversability"]  # what the planner reads, over the same labelled pixels
+    assert trav["eta"] == 0.95 and trav["n_traversable"] + trav["n_untraversable"] == metrics["n_pixels"]
+    assert sum(b["pixels"] for b in trav["p0_reliability"]) == metrics["n_pixels"]
     for png in ("confusion.png", "examples.png"):
         assert cv2.imread(str(out / png)) is not None
     image = data / "train" / "images" / "s00000_v01.png"

@@ -212,9 +212,9 @@ def metrics_table(metrics) -> str:
 
 def evaluate_model(model_path: Path | str, data: Path | str, size: tuple[int, int] | None = None,
                    limit: int | None = None, unknown: str = "error", device: str = "cpu", progress: bool = False,
-                   flip_average: bool = True):
+                   flip_average: bool = True, traversability_eta: float | None = None):
     """(metrics, model, meta, dataset) of a model file on a dataset folder at the model's input
-    size (or ``size``)."""
+    size (or ``size``); with ``traversability_eta`` also what the planner reads (metrics.traversability)."""
     from friction_walk.materials import load_materials
     from friction_walk.perception.dataset import load_dataset
     from friction_walk.perception.segnet import load_checkpoint
@@ -226,12 +226,14 @@ def evaluate_model(model_path: Path | str, data: Path | str, size: tuple[int, in
         size = (meta.input_size[1], meta.input_size[0])
     ds = load_dataset(data, size, unknown, limit=limit, progress=progress)
     metrics = evaluate_segnet(model, ds.images, ds.labels, names, batch_size=8, device=device,
-                              flip_average=flip_average)
+                              flip_average=flip_average, traversability_eta=traversability_eta)
     return metrics, model, meta, ds
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    """Global and class-average accuracy, mIoU, per-class table, confusion matrix and a Fig.-3 picture."""
+    """Global and class-average accuracy, mIoU, per-class table, confusion matrix, a Fig.-3 picture,
+    and what the planner reads at --eta: traversable ground read as friction 0, zero-friction
+    materials read as friction > 0, the reliability of P(zero-friction material)."""
     from friction_walk.perception.figures import plot_confusion, plot_examples
     from friction_walk.perception.friction import pixel_friction
     from friction_walk.perception.segnet import predict_probabilities
@@ -241,7 +243,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     metrics, model, meta, ds = evaluate_model(args.model, args.data, args.size, args.limit,
                                               "ignore" if args.ignore_unknown else "error", device, not args.quiet,
-                                              not args.no_flip_average)
+                                              not args.no_flip_average, args.eta)
     seconds = time.perf_counter() - t0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -261,6 +263,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     plot_examples([ds.images[i] for i in picks], preds, quants, out / "examples.png",
                   [ds.labels[i] for i in picks], args.eta)
     print(metrics_table(metrics))
+    print(metrics.traversability.table())
     print(f"{len(ds)} images at {ds.size[0]}x{ds.size[1]} in {seconds:.1f} s -> {out}/metrics.json, confusion.png, "
           f"examples.png")
     return 0

@@ -8,14 +8,19 @@ SegNet's authors trained it; the paper's optimizer is SGD with lr 0.1 and moment
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import torch
 
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import NO_LABEL, load_materials
 from friction_walk.perception.segnet import SegNet, images_to_tensor, predict_logits
+
+if TYPE_CHECKING:
+    from friction_walk.perception.traversability import TraversabilityReport
 
 
 class TrainingError(FrictionWalkError):
@@ -118,6 +123,8 @@ class SegmentationMetrics:
     class_iou: tuple[float | None, ...]
     mean_class_accuracy: float  # "class-average accuracy", over classes present
     mean_iou: float
+    # what the planner reads (perception/traversability.py), when evaluate_segnet was given an η
+    traversability: TraversabilityReport | None = None
 
     @property
     def n_pixels(self) -> int:
@@ -129,7 +136,8 @@ class SegmentationMetrics:
                 "mean_iou": self.mean_iou,
                 "per_class": {n: {"accuracy": a, "iou": i, "pixels": int(c)} for n, a, i, c in
                               zip(self.class_names, self.class_accuracy, self.class_iou, self.confusion.sum(1))},
-                "confusion": self.confusion.tolist()}
+                "confusion": self.confusion.tolist(),
+                **({"traversability": self.traversability.to_dict()} if self.traversability is not None else {})}
 
     def write_json(self, path: str | Path, extra: dict | None = None) -> Path:
         """Write to_dict() (plus ``extra``, e.g. the model's checksum) as JSON."""
@@ -174,9 +182,12 @@ def metrics_from_confusion(confusion: np.ndarray, class_names: list[str] | tuple
 
 def evaluate_segnet(model: SegNet, images: np.ndarray, labels: np.ndarray,
                     class_names: list[str] | tuple[str, ...] | None = None, batch_size: int = 4, device: str = "cpu",
-                    bf16: bool = False, flip_average: bool = True) -> SegmentationMetrics:
+                    bf16: bool = False, flip_average: bool = True,
+                    traversability_eta: float | None = None) -> SegmentationMetrics:
     """Most-likely-class metrics of ``model`` on a labelled set (pixels labelled 255 skipped).
-    ``class_names`` default: the materials table's, for a model with as many classes."""
+    ``class_names`` default: the materials table's, for a model with as many classes.
+    ``traversability_eta``: also what the planner would read at that η (``metrics.traversability``;
+    needs the materials table's classes)."""
     n_classes = model.config.n_classes
     check_dataset(images, labels, n_classes)
     if class_names is None:
@@ -186,9 +197,21 @@ def evaluate_segnet(model: SegNet, images: np.ndarray, labels: np.ndarray,
         raise TrainingError(f"{len(class_names)} class names for a {n_classes}-class model")
     model.to(device)
     conf = np.zeros((n_classes, n_classes), np.int64)
+    tally = None
+    if traversability_eta is not None:
+        from friction_walk.perception.traversability import TraversabilityTally
+
+        tally = TraversabilityTally(traversability_eta)
+        if len(tally.materials) != n_classes:
+            raise TrainingError(f"a {n_classes}-class model has no friction table (the materials have "
+                                f"{len(tally.materials)} classes)")
     for i in range(0, images.shape[0], batch_size):
         logits = predict_logits(model, images_to_tensor(images[i:i + batch_size], device), bf16=bf16,
                                 flip_average=flip_average)
         pred = logits.argmax(1).cpu().numpy()
         conf += confusion_matrix(pred, labels[i:i + batch_size], n_classes)
-    return metrics_from_confusion(conf, class_names)
+        if tally is not None:
+            probs = torch.softmax(logits.float(), dim=1).permute(0, 2, 3, 1).cpu().numpy()
+            tally.add(probs, labels[i:i + batch_size])
+    metrics = metrics_from_confusion(conf, class_names)
+    return metrics if tally is None else replace(metrics, traversability=tally.report())
