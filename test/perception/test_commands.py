@@ -133,7 +133,7 @@ def test_evaluate_and_segment(data, tmp_path):
     trav = metrics["traversability"]  # what the planner reads, over the same labelled pixels
     assert trav["eta"] == 0.95 and trav["n_traversable"] + trav["n_untraversable"] == metrics["n_pixels"]
     assert sum(b["pixels"] for b in trav["p0_reliability"]) == metrics["n_pixels"]
-    for png in ("confusion.png", "examples.png"):
+    for png in ("confusion.png", "examples.png", "traversability.png"):
         assert cv2.imread(str(out / png)) is not None
     image = data / "train" / "images" / "s00000_v01.png"
     seg = tmp_path / "seg"

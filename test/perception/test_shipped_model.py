@@ -44,7 +44,10 @@ def test_ci_subset_recomputes_the_record(record, tmp_path):
     assert (ci["split"], ci["seed"], ci["count"], ci["views_per_scene"]) == (
         CI_SUBSET.split, CI_SUBSET.seed, CI_SUBSET.count, CI_SUBSET.views_per_scene)
     data = make_ci_subset(tmp_path / "ci", *ci["size"])
-    metrics, *_ = evaluate_model(DEFAULT_MODEL, data)
+    metrics, *_ = evaluate_model(DEFAULT_MODEL, data, traversability_eta=record["calibration"]["eta"])
     assert metrics.n_pixels == ci["n_pixels"]  # the same images and labels were rendered
     assert metrics.pixel_accuracy == pytest.approx(ci["pixel_accuracy"], abs=0.003)
     assert metrics.mean_class_accuracy == pytest.approx(ci["mean_class_accuracy"], abs=0.005)
+    t = metrics.traversability  # what the planner reads from it at the record's η (perception/traversability.py)
+    assert t.traversable_read_zero == pytest.approx(ci["traversable_read_zero"], abs=0.005)
+    assert t.untraversable_read_positive == pytest.approx(ci["untraversable_read_positive"], abs=0.005)

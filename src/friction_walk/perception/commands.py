@@ -234,7 +234,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """Global and class-average accuracy, mIoU, per-class table, confusion matrix, a Fig.-3 picture,
     and what the planner reads at --eta: traversable ground read as friction 0, zero-friction
     materials read as friction > 0, the reliability of P(zero-friction material)."""
-    from friction_walk.perception.figures import plot_confusion, plot_examples
+    from friction_walk.perception.figures import plot_confusion, plot_examples, plot_traversability
     from friction_walk.perception.friction import pixel_friction
     from friction_walk.perception.segnet import predict_probabilities
 
@@ -254,6 +254,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     plot_confusion(metrics.confusion, metrics.class_names, out / "confusion.png",
                    f"{Path(args.model).name} on {Path(args.data).name}: global {metrics.pixel_accuracy:.3f}, "
                    f"class-average {metrics.mean_class_accuracy:.3f}")
+    plot_traversability(metrics.traversability, out / "traversability.png")
     picks = np.unique(np.linspace(0, len(ds) - 1, min(args.examples, len(ds))).round().astype(int))
     preds, quants = [], []
     for i in picks:
@@ -265,7 +266,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(metrics_table(metrics))
     print(metrics.traversability.table())
     print(f"{len(ds)} images at {ds.size[0]}x{ds.size[1]} in {seconds:.1f} s -> {out}/metrics.json, confusion.png, "
-          f"examples.png")
+          f"examples.png, traversability.png")
     return 0
 
 

@@ -90,3 +90,33 @@ def plot_examples(images: list[np.ndarray], predictions: list[np.ndarray], quant
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def plot_traversability(report, path: Path | str, title: str = "") -> Path:
+    """Reliability of P(zero-friction material): per bin of P0, its mean against the share of those
+    pixels truly zero-friction (on the diagonal = as likely as it says), dots sized by pixel count;
+    the 1 - η line is where the planner's quantile drops to 0."""
+    plt = _pyplot()
+    bins = [b for b in report.bins if b[2] > 0]
+    fig, ax = plt.subplots(figsize=(5.2, 4.6), dpi=110)
+    ax.plot([0, 1], [0, 1], color="0.6", lw=1, label="as likely as it says")
+    if bins:
+        n = np.array([b[2] for b in bins], float)
+        ax.scatter([b[3] for b in bins], [b[4] for b in bins], s=20 + 300 * n / n.max(), color="tab:blue",
+                   zorder=3, label="bins of P0 (area: pixels)")
+        ax.plot([b[3] for b in bins], [b[4] for b in bins], color="tab:blue", lw=1)
+    ax.axvline(1.0 - report.eta, color="tab:red", ls="--", lw=1, label=f"1 - η = {1.0 - report.eta:.2f}: Q = 0 beyond")
+    ax.set_xscale("symlog", linthresh=0.01)
+    ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("predicted P(zero-friction material)")
+    ax.set_ylabel("share truly zero-friction")
+    ax.set_title(title or f"traversable read as 0: {report.traversable_read_zero:.3f}; "
+                          f"zero-friction read as > 0: {report.untraversable_read_positive:.3f}", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

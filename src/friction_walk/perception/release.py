@@ -55,8 +55,13 @@ def make_ci_subset(out: Path | str, width: int, height: int, subset: CiSubset = 
 
 def summary(metrics) -> dict:
     """The figures compared between the record and a recomputation."""
-    return {"pixel_accuracy": metrics.pixel_accuracy, "mean_class_accuracy": metrics.mean_class_accuracy,
-            "mean_iou": metrics.mean_iou, "n_pixels": metrics.n_pixels}
+    out = {"pixel_accuracy": metrics.pixel_accuracy, "mean_class_accuracy": metrics.mean_class_accuracy,
+           "mean_iou": metrics.mean_iou, "n_pixels": metrics.n_pixels}
+    if metrics.traversability is not None:  # what the planner reads at ETA
+        t = metrics.traversability
+        out.update(traversable_read_zero=t.traversable_read_zero,
+                   untraversable_read_positive=t.untraversable_read_positive)
+    return out
 
 
 def calibration_record(perception) -> dict:
@@ -102,13 +107,13 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
     from friction_walk.perception.training import evaluate_segnet
 
     t0 = time.perf_counter()
-    metrics, model, meta, ds = evaluate_model(model_path, test_data, progress=True)
+    metrics, model, meta, ds = evaluate_model(model_path, test_data, progress=True, traversability_eta=ETA)
     full_seconds = time.perf_counter() - t0
     single_pass = evaluate_segnet(model, ds.images, ds.labels, metrics.class_names, batch_size=8, flip_average=False)
     manifest = read_manifest(test_data)
     w, h = meta.input_size[1], meta.input_size[0]
     ci_dir = make_ci_subset(Path(work) / "ci_subset", w, h)
-    ci_metrics, *_ = evaluate_model(model_path, ci_dir)
+    ci_metrics, *_ = evaluate_model(model_path, ci_dir, traversability_eta=ETA)
     perception = FrictionPerception(model_path, PerceptionParams(eta=ETA))  # the lab scenes, as the node sees them
     record = {
         "model": Path(model_path).name,
@@ -128,7 +133,7 @@ def write_record(model_path: Path | str, test_data: Path | str, out: Path | str,
         "training": meta.training,
     }
     if robot_test_data is not None:
-        robot_metrics, *_ = evaluate_model(model_path, robot_test_data, progress=True)
+        robot_metrics, *_ = evaluate_model(model_path, robot_test_data, progress=True, traversability_eta=ETA)
         robot_manifest = read_manifest(robot_test_data)
         record["robot_views"] = {"data": str(robot_test_data), "split": robot_manifest.get("split"),
                                  "seed": robot_manifest.get("seed"), "n_images": robot_manifest.get("count"),
