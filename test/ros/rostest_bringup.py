@@ -1,6 +1,11 @@
 #!/usr/bin/env python3
 """rostest: bringup.launch on lab_cloth — camera -> perception (SegNet, or the sim's true labels) -> head scan,
-friction map -> plan -> whole body -> the robot walks around the cloth to the goal."""
+friction map -> plan -> whole body -> execution.
+
+``~expect`` = ``walk``: the robot walks around the cloth to the goal, without falling or slipping.
+``~expect`` = ``refuse``: where the perception cannot vouch for the ground the mission must not walk:
+it gives up after its attempts with the planner's reason, nothing is executed, and the robot stands
+where it started (what the shipped SegNet gets here today; bringup_lab_cloth_segnet_refuses.test)."""
 
 import sys
 import time
@@ -10,6 +15,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 from friction_walk.model.dimensions import sole_size
@@ -18,12 +24,15 @@ from friction_walk.scenario import FootPose, load_scenario
 
 
 class BringupTest(unittest.TestCase):
-    def test_walks_around_the_cloth_to_the_goal(self):
+    def test_bringup_on_the_lab_cloth(self):
         rospy.init_node("test_bringup", anonymous=True)
         scenario = load_scenario(rospy.get_param("~scenario"))
-        plans, reports = [], []
+        expect = rospy.get_param("~expect", "walk")
+        self.assertIn(expect, ("walk", "refuse"))
+        plans, reports, clouds = [], [], []
         rospy.Subscriber("/footstep_plan", FootstepPlan, plans.append)
         rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
+        rospy.Subscriber("/friction/cloud", PointCloud2, lambda m: clouds.append(m.width * m.height))
         status = []  # the mission's last word: "failed: ..." once it has given up (no report will come)
         rospy.Subscriber("/mission/status", String, lambda m: status.append(m.data))
         buffer = tf2_ros.Buffer()
@@ -33,7 +42,13 @@ class BringupTest(unittest.TestCase):
                and not rospy.is_shutdown()):
             time.sleep(0.5)
         self.assertTrue(plans, "no footstep plan was published")
-        plan = plans[-1]
+        self.assertTrue(clouds and max(clouds) > 0, "no friction cloud came from the camera")
+        if expect == "walk":
+            self._walked_around_the_cloth(scenario, plans[-1], reports, buffer)
+        else:
+            self._refused_to_walk(scenario, plans, reports, status, buffer)
+
+    def _walked_around_the_cloth(self, scenario, plan, reports, buffer):
         self.assertTrue(plan.plan_found, plan.reason)
         self.assertTrue(reports, "the robot never finished a trajectory")
         report = reports[-1]
@@ -44,9 +59,20 @@ class BringupTest(unittest.TestCase):
                 if down:
                     c = FootPose(p.x, p.y, p.theta).corners(sole_size())
                     self.assertFalse(np.any(scenario.material_at(c[:, 0], c[:, 1]) == 9), "a sole on the cloth")
-        for link, goal in (("l_sole", scenario.goal.left), ("r_sole", scenario.goal.right)):
+        self._soles_at(buffer, scenario.goal, 0.05, "the goal")
+
+    def _refused_to_walk(self, scenario, plans, reports, status, buffer):
+        self.assertTrue(status and status[-1].startswith("failed: no plan after "), status[-1:] or "no status")
+        self.assertIn("friction quantile", status[-1])  # the planner's one-line reason, passed on
+        self.assertFalse([p for p in plans if p.plan_found], "a plan was made on ground the map cannot vouch for")
+        time.sleep(2.0)  # a trajectory sent now would start moving the robot
+        self.assertFalse(reports, "a trajectory was executed")
+        self._soles_at(buffer, scenario.start, 0.01, "the start")
+
+    def _soles_at(self, buffer, stance, tolerance, where):
+        for link, foot in (("l_sole", stance.left), ("r_sole", stance.right)):
             t = buffer.lookup_transform("map", link, rospy.Time(0), rospy.Duration(5.0)).transform.translation
-            self.assertLess(np.hypot(t.x - goal.x, t.y - goal.y), 0.05, f"{link} is not at the goal")
+            self.assertLess(np.hypot(t.x - foot.x, t.y - foot.y), tolerance, f"{link} is not at {where}")
 
 
 if __name__ == "__main__":
