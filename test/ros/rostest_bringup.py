@@ -17,6 +17,7 @@ import rostest
 import tf2_ros
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
 
 from friction_walk.model.dimensions import sole_size
 from friction_walk.msg import ExecutionReport, FootstepPlan
@@ -29,7 +30,8 @@ class BringupTest(unittest.TestCase):
         scenario = load_scenario(rospy.get_param("~scenario"))
         expect = rospy.get_param("~expect", "walk")
         self.assertIn(expect, ("walk", "refuse"))
-        plans, reports, clouds = [], [], []
+        plans, reports, clouds, trajectories = [], [], [], []
+        rospy.Subscriber("/whole_body_trajectory", JointTrajectory, trajectories.append)
         rospy.Subscriber("/footstep_plan", FootstepPlan, plans.append)
         rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
         rospy.Subscriber("/friction/cloud", PointCloud2, lambda m: clouds.append(m.width * m.height))
@@ -46,7 +48,7 @@ class BringupTest(unittest.TestCase):
         if expect == "walk":
             self._walked_around_the_cloth(scenario, plans[-1], reports, buffer)
         else:
-            self._refused_to_walk(scenario, plans, reports, status, buffer)
+            self._refused_to_walk(scenario, plans, trajectories, reports, status, buffer)
 
     def _walked_around_the_cloth(self, scenario, plan, reports, buffer):
         self.assertTrue(plan.plan_found, plan.reason)
@@ -61,11 +63,11 @@ class BringupTest(unittest.TestCase):
                     self.assertFalse(np.any(scenario.material_at(c[:, 0], c[:, 1]) == 9), "a sole on the cloth")
         self._soles_at(buffer, scenario.goal, 0.05, "the goal")
 
-    def _refused_to_walk(self, scenario, plans, reports, status, buffer):
+    def _refused_to_walk(self, scenario, plans, trajectories, reports, status, buffer):
         self.assertTrue(status and status[-1].startswith("failed: no plan after "), status[-1:] or "no status")
         self.assertIn("friction quantile", status[-1])  # the planner's one-line reason, passed on
         self.assertFalse([p for p in plans if p.plan_found], "a plan was made on ground the map cannot vouch for")
-        time.sleep(2.0)  # a trajectory sent now would start moving the robot
+        self.assertFalse(trajectories, "a whole-body trajectory was sent to the robot")
         self.assertFalse(reports, "a trajectory was executed")
         self._soles_at(buffer, scenario.start, 0.01, "the start")
 

@@ -1,13 +1,17 @@
-"""Evaluation pictures: the confusion matrix, and the paper's Fig. 3 layout (image | most likely
-material | friction quantile, white μ = 0 and black μ = 1)."""
+"""Evaluation pictures: the confusion matrix, the reliability of P(zero-friction material), and the
+paper's Fig. 3 layout (image | most likely material | friction quantile, white μ = 0 and black μ = 1)."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from friction_walk.materials import NO_LABEL, MaterialTable, load_materials
+
+if TYPE_CHECKING:
+    from friction_walk.perception.traversability import TraversabilityReport
 
 
 def _pyplot():
@@ -92,7 +96,7 @@ def plot_examples(images: list[np.ndarray], predictions: list[np.ndarray], quant
     return path
 
 
-def plot_traversability(report, path: Path | str, title: str = "") -> Path:
+def plot_traversability(report: TraversabilityReport, path: Path | str, title: str = "") -> Path:
     """Reliability of P(zero-friction material): per bin of P0, its mean against the share of those
     pixels truly zero-friction (on the diagonal = as likely as it says), dots sized by pixel count;
     the 1 - η line is where the planner's quantile drops to 0."""
@@ -117,6 +121,7 @@ def plot_traversability(report, path: Path | str, title: str = "") -> Path:
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
     return path
