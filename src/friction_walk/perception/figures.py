@@ -23,6 +23,15 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: Path | str) -> Path:
+    """Write ``fig`` to ``path`` (its folder made) and free it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def plot_confusion(confusion: np.ndarray, class_names: list[str] | tuple[str, ...], path: Path | str,
                    title: str = "") -> Path:
     """Row-normalized confusion matrix (rows = true class, so the diagonal is per-class accuracy)."""
@@ -46,11 +55,7 @@ def plot_confusion(confusion: np.ndarray, class_names: list[str] | tuple[str, ..
     ax.set_title(title or "confusion (% of true-class pixels)", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.04)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def quantile_gray(quantile: np.ndarray) -> np.ndarray:
@@ -89,11 +94,7 @@ def plot_examples(images: list[np.ndarray], predictions: list[np.ndarray], quant
     fig.legend(handles, materials.names, loc="lower center", ncol=7, fontsize=7, frameon=False)
     fig.text(0.99, 0.005, "quantile: white μ = 0, black μ = 1", ha="right", va="bottom", fontsize=6)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_traversability(report: TraversabilityReport, path: Path | str, title: str = "") -> Path:
@@ -120,8 +121,4 @@ def plot_traversability(report: TraversabilityReport, path: Path | str, title: s
                           f"zero-friction read as > 0: {report.untraversable_read_positive:.3f}", fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
