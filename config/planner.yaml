@@ -6,10 +6,16 @@ terrain:
   min_support: 0.9         # fraction of the sole that must rest on points near its plane
   height_tolerance: 0.01   # [m]
   support_cell: 0.025      # [m]
-  friction_closing: 0.0    # [m] radius of a closing of the quantiles before the minimum under a sole:
-                           # low-friction specks thinner than twice this (segmentation noise) are
-                           # ignored, wider regions kept to their borders (planning/friction_closing.py).
-                           # 0 = DESIGN.md's plain minimum; 0.02-0.03 helps with SegNet clouds
+  sole_friction: mixture   # the friction under a sole (DESIGN.md section 4): mixture = the (1-eta)-quantile
+                           # of the class probabilities averaged over the sole's points (a strip of
+                           # cloth or water holding >= 1-eta of the sole still gives 0; thin pixel
+                           # noise does not); minimum = the lowest per-point quantile (stricter)
+  zero_veto: 1.0           # mixture rule: a point under the (grown) sole whose zero-friction probability
+                           # is >= this gives the sole friction 0 (ground known for certain to be cloth,
+                           # water, ...: never stood on, not even with a corner); > 1 turns it off
+  friction_closing: 0.0    # [m] minimum rule only: radius of a closing of the quantiles before the
+                           # minimum; low-friction specks thinner than twice this are ignored, wider
+                           # regions kept to their borders (planning/friction_closing.py); 0 = none
 stance:
   yaw_count: 32            # size of the global discrete yaw set (0.196 rad apart)
   # reachable region of the swing sole frame relative to the stance sole frame (left foot
@@ -21,13 +27,15 @@ stance:
   swing_height: 0.06       # [m] height of the swing foot's bounding box above the floor
   trunk_box: [0.30, 0.45, 1.20, 0.25]  # [m] length, width, height, bottom above the floor of the trunk/COM box
   obstacle_height: 0.03    # [m] cloud points this far above the floor count as obstacles
-  friction_margin: 0.015   # [m] the friction under a sole is the minimum quantile over the sole grown
-                           # by this: a slippery strip thinner than the cloud spacing still counts
+  friction_margin: 0.015   # [m] the friction under a sole is read over the sole grown by this: a
+                           # slippery strip thinner than the cloud spacing still counts
 goal:
   position_tolerance: 0.02 # [m] each sole within this of its goal (run-scenario judges 5 cm)
   yaw_tolerance: 0.18      # [rad] (about 10 degrees)
-  start_radius: 0.25       # [m] the robot's own feet hide the ground under the start stance: its
-                           # friction is the lowest quantile seen within this radius of each sole
+  start_radius: 0.25       # [m] the robot's own feet hide the ground under the start stance: where
+                           # a start sole cannot be judged on its own points, its friction is that of
+                           # the ground seen within this radius, by the sole rule (mixture: the quantile
+                           # of the mean class probabilities there; minimum: the lowest quantile)
   start_margin: 0.30       # [m] ground the camera cannot see this close to the start soles is assumed
                            # to be the soles' plane with the nearest seen point's friction
 search:

@@ -54,7 +54,7 @@ def floor(q_of_xy) -> FrictionCloud:
 
 
 def sole_friction(cloud: FrictionCloud, closing: float, x: float = 0.5, y: float = 0.5) -> float:
-    return Terrain(cloud, TerrainParams(friction_closing=closing)).evaluate_foot(x, y, 0.0, SOLE_L, SOLE_W).friction
+    return Terrain(cloud, TerrainParams(friction_closing=closing, sole_friction="minimum")).evaluate_foot(x, y, 0.0, SOLE_L, SOLE_W).friction
 
 
 def test_a_speck_under_the_sole_is_segmentation_noise():

@@ -268,7 +268,7 @@ def test_batched_positions_equal_one_evaluation_each(seed):
 
 def test_friction_within_counts_and_lowest_quantile(floor, rng):
     xy = rng.uniform(-0.1, 2.1, (200, 2))
-    count, lowest = floor.friction_within(xy, 0.06)
+    count, lowest, _ = floor.friction_within(xy, 0.06)
     d = np.hypot(floor.points[None, :, 0] - xy[:, None, 0], floor.points[None, :, 1] - xy[:, None, 1])
     near = d <= 0.06
     np.testing.assert_array_equal(count, near.sum(axis=1))

@@ -28,8 +28,9 @@ def _rays(width: int, height: int, fx: float, fy: float, cx: float, cy: float) -
 
 def organized_cloud(depth: np.ndarray, camera: CameraModel, rgb: np.ndarray, material: np.ndarray,
                     friction_mean: np.ndarray, friction_quantile: np.ndarray, frame_id: str,
-                    stamp: float = 0.0) -> FrictionCloud:
-    """The organized cloud of ``depth`` [m] (NaN, <= 0 or inf = no data)."""
+                    stamp: float = 0.0, probabilities: np.ndarray | None = None) -> FrictionCloud:
+    """The organized cloud of ``depth`` [m] (NaN, <= 0 or inf = no data); ``probabilities``:
+    (H, W, K) class probabilities per pixel, carried by the points."""
     h, w = depth.shape
     if (w, h) != (camera.width, camera.height):
         raise CloudBuildError(f"depth is {w}x{h} but camera_info says {camera.width}x{camera.height}")
@@ -37,6 +38,8 @@ def organized_cloud(depth: np.ndarray, camera: CameraModel, rgb: np.ndarray, mat
                     ("friction_quantile", friction_quantile)):
         if a.shape != (h, w):
             raise CloudBuildError(f"{name} is {a.shape[1]}x{a.shape[0]}, depth is {w}x{h}")
+    if probabilities is not None and probabilities.shape[:2] != (h, w):
+        raise CloudBuildError(f"probabilities are {probabilities.shape[1]}x{probabilities.shape[0]}, depth is {w}x{h}")
     z = depth.astype(np.float32, copy=True)
     z[~np.isfinite(z) | (z <= 0)] = np.nan
     rx, ry = _rays(w, h, float(camera.fx), float(camera.fy), float(camera.cx), float(camera.cy))
@@ -46,4 +49,5 @@ def organized_cloud(depth: np.ndarray, camera: CameraModel, rgb: np.ndarray, mat
     xyz[..., 2] = z
     return FrictionCloud(xyz, np.ascontiguousarray(rgb, dtype=np.uint8), material.astype(np.uint8, copy=False),
                          friction_mean.astype(np.float32, copy=False), friction_quantile.astype(np.float32, copy=False),
-                         frame_id, stamp)
+                         frame_id, stamp,
+                         None if probabilities is None else probabilities.astype(np.float32, copy=False))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -366,41 +367,88 @@ def _finish(r, j, w, a0, lo, hi, t, n_normal, mu, sd, xg, cdf, pdf, err, atom_no
     out_q[r] = x
 
 
+@nb.njit(cache=True, fastmath=_FAST)
+def _quantile_chunk(p, r0, nr, means, t, cols, n_normal, mu, sd, at_zero, xg, cdf, pdf, err, atom_node, tol,
+                    out_q, out_mean, out_polished):
+    """Rows r0 … r0 + nr - 1 of ``p``: their means and quantiles."""
+    kt = cols.size
+    w = np.empty((nr, kt))
+    a0 = np.empty(nr)
+    lo = np.empty(nr, np.int64)
+    hi = np.empty(nr, np.int64)
+    for j in range(nr):
+        _start(r0 + j, j, p, means, cols, at_zero, cdf, t, out_q, out_mean, w, a0, lo, hi)
+    # bisection level by level across the chunk: the pixels' searches are independent, so the
+    # CPU overlaps them instead of waiting on each one's chain of dependent loads
+    for _ in range(64):
+        active = False
+        for j in range(nr):
+            if hi[j] - lo[j] > 1:  # invariant F(x_lo) < t <= F(x_hi)
+                active = True
+                mid = (lo[j] + hi[j]) >> 1
+                fm = a0[j]
+                for i in range(kt):
+                    fm += w[j, i] * cdf[mid, i]
+                up = fm >= t
+                hi[j] = mid if up else hi[j]
+                lo[j] = lo[j] if up else mid
+        if not active:
+            break
+    for j in range(nr):
+        if hi[j] > 0:
+            _finish(r0 + j, j, w, a0[j], lo[j], hi[j], t, n_normal, mu, sd, xg, cdf, pdf, err, atom_node,
+                    tol, out_q, out_polished)
+
+
 @nb.njit(parallel=True, cache=True, fastmath=_FAST)
 def _quantile_kernel(p, means, t, cols, n_normal, mu, sd, at_zero, xg, cdf, pdf, err, atom_node, tol,
                      out_q, out_mean, out_polished):
     n = p.shape[0]
-    kt = cols.size
     n_chunks = (n + _CHUNK - 1) // _CHUNK
     for c in nb.prange(n_chunks):
         r0 = c * _CHUNK
-        nr = min(n, r0 + _CHUNK) - r0
-        w = np.empty((nr, kt))
-        a0 = np.empty(nr)
-        lo = np.empty(nr, np.int64)
-        hi = np.empty(nr, np.int64)
-        for j in range(nr):
-            _start(r0 + j, j, p, means, cols, at_zero, cdf, t, out_q, out_mean, w, a0, lo, hi)
-        # bisection level by level across the chunk: the pixels' searches are independent, so the
-        # CPU overlaps them instead of waiting on each one's chain of dependent loads
-        for _ in range(64):
-            active = False
-            for j in range(nr):
-                if hi[j] - lo[j] > 1:  # invariant F(x_lo) < t <= F(x_hi)
-                    active = True
-                    mid = (lo[j] + hi[j]) >> 1
-                    fm = a0[j]
-                    for i in range(kt):
-                        fm += w[j, i] * cdf[mid, i]
-                    up = fm >= t
-                    hi[j] = mid if up else hi[j]
-                    lo[j] = lo[j] if up else mid
-            if not active:
-                break
-        for j in range(nr):
-            if hi[j] > 0:
-                _finish(r0 + j, j, w, a0[j], lo[j], hi[j], t, n_normal, mu, sd, xg, cdf, pdf, err, atom_node,
-                        tol, out_q, out_polished)
+        _quantile_chunk(p, r0, min(n, r0 + _CHUNK) - r0, means, t, cols, n_normal, mu, sd, at_zero, xg, cdf, pdf,
+                        err, atom_node, tol, out_q, out_mean, out_polished)
+
+
+class QuantileKernel(NamedTuple):
+    """One (mixture, η)'s quantile table as a value compiled code can take: ``rows_quantile`` runs
+    the same exact quantile as ``pixel_friction`` from inside another compiled loop (the planner's
+    sole evaluation, on the class probabilities averaged over a sole)."""
+
+    means: np.ndarray
+    t: float
+    cols: np.ndarray
+    n_normal: int
+    mu: np.ndarray
+    sd: np.ndarray
+    at_zero: np.ndarray
+    x: np.ndarray
+    cdf: np.ndarray
+    pdf: np.ndarray
+    err: np.ndarray
+    atom_node: np.ndarray
+
+
+def quantile_kernel(eta: float = DEFAULT_ETA, mixture: FrictionMixture | None = None) -> QuantileKernel:
+    """The ``QuantileKernel`` of ``mixture`` (config/materials.yaml's by default) at level η."""
+    mixture = FrictionMixture.from_materials() if mixture is None else mixture
+    tab = _quantile_table(mixture._key(), _check_eta(eta))
+    return QuantileKernel(mixture.means, tab.t, tab.cols, tab.n_normal, tab.mu, tab.sd, tab.at_zero, tab.x,
+                          tab.cdf, tab.pdf, tab.err, tab.atom_node)
+
+
+@nb.njit(cache=True)
+def rows_quantile(p, k):
+    """Exact (1-η)-quantile of each row of ``p`` ((N, K) float64 weights, each row summing to > 0;
+    rows are normalized) under the ``QuantileKernel`` ``k``; serial, for callers that are compiled
+    loops themselves. Rows are not validated: the caller builds them from validated probabilities."""
+    n = p.shape[0]
+    q, mean, polished = np.empty(n), np.empty(n), np.zeros(n, np.bool_)
+    for r0 in range(0, n, _CHUNK):
+        _quantile_chunk(p, r0, min(n, r0 + _CHUNK) - r0, k.means, k.t, k.cols, k.n_normal, k.mu, k.sd, k.at_zero,
+                        k.x, k.cdf, k.pdf, k.err, k.atom_node, QUANTILE_TOL, q, mean, polished)
+    return q
 
 
 def _quantile_rows(rows: np.ndarray, eta: float, mixture: FrictionMixture):

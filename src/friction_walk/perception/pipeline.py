@@ -3,13 +3,15 @@ and its (1-η)-quantile, and with depth the organized friction cloud (DESIGN.md 
 
 The network runs at ``input_size`` (the image is resized to it, then results are brought back to
 the image's size with nearest-neighbour sampling, so a quantile is never blended across a material
-boundary into a value no pixel has).
+boundary into a value no pixel has). The class probabilities come back the same way and travel
+with the cloud: the planner's friction under a sole is computed from them (DESIGN.md section 4).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -46,6 +48,7 @@ class FrameFriction:
     friction_mean: np.ndarray  # (H, W) float32
     friction_quantile: np.ndarray  # (H, W) float32, Q_{1-η}
     timings: dict[str, float] = field(default_factory=dict)  # [s] per step
+    probabilities: np.ndarray | None = None  # (H, W, K) float32 class probabilities
 
     def material_image(self, materials: MaterialTable | None = None) -> np.ndarray:
         """(H, W, 3) uint8 class colours."""
@@ -54,6 +57,16 @@ class FrameFriction:
     def quantile_image(self) -> np.ndarray:
         """(H, W) uint8 picture of Q as the paper draws it: white μ = 0, black μ = 1."""
         return (255.0 * (1.0 - np.clip(self.friction_quantile, 0.0, 1.0)) + 0.5).astype(np.uint8)
+
+
+@lru_cache(maxsize=8)
+def _nearest_indices(size: tuple[int, int], source: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the ``source`` (width, height) pixel whose centre is nearest to each pixel
+    of an image of ``size``: nearest-neighbour upsampling by indexing (any number of channels)."""
+    (w, h), (sw, sh) = size, source
+    rows = np.minimum(((np.arange(h) + 0.5) * sh / h).astype(np.int64), sh - 1)
+    cols = np.minimum(((np.arange(w) + 0.5) * sw / w).astype(np.int64), sw - 1)
+    return rows, cols
 
 
 class FrictionPerception:
@@ -94,14 +107,12 @@ class FrictionPerception:
         fr = pixel_friction(probs, self.params.eta)
         labels = probs.argmax(axis=-1).astype(np.uint8)
         t2 = time.perf_counter()
+        mean, q, probs = fr.mean.astype(np.float32), fr.quantile.astype(np.float32), probs.astype(np.float32)
         if (w, h) != self.input_size:
-            def up(a):
-                return cv2.resize(a, (w, h), interpolation=cv2.INTER_NEAREST)
-            labels, mean, q = up(labels), up(fr.mean.astype(np.float32)), up(fr.quantile.astype(np.float32))
-        else:
-            mean, q = fr.mean.astype(np.float32), fr.quantile.astype(np.float32)
+            rows, cols = _nearest_indices((w, h), self.input_size)
+            labels, mean, q, probs = (a[rows[:, None], cols[None, :]] for a in (labels, mean, q, probs))
         return FrameFriction(labels, mean, q, {"segnet": t1 - t0, "quantile": t2 - t1,
-                                               "resize": time.perf_counter() - t2})
+                                               "resize": time.perf_counter() - t2}, probs)
 
     def cloud(self, rgb: np.ndarray, depth: np.ndarray, camera: CameraModel, frame_id: str, stamp: float = 0.0,
               friction: FrameFriction | None = None) -> tuple[FrameFriction, FrictionCloud]:
@@ -111,6 +122,6 @@ class FrictionPerception:
         friction = friction or self.segment(rgb)
         t0 = time.perf_counter()
         cloud = organized_cloud(depth, camera, rgb, friction.labels, friction.friction_mean,
-                                friction.friction_quantile, frame_id, stamp)
+                                friction.friction_quantile, frame_id, stamp, friction.probabilities)
         friction.timings["cloud"] = time.perf_counter() - t0
         return friction, cloud

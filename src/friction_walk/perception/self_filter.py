@@ -13,6 +13,8 @@ the start stance the planner assumes the ground it can no longer see (planning/s
 
 from __future__ import annotations
 
+import dataclasses
+
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -96,6 +98,4 @@ class SelfFilter:
                 drop = cv2.dilate(drop.reshape(h, w).astype(np.uint8), disk).ravel().astype(bool)
         out = xyz.copy()
         out[drop] = np.nan
-        return FrictionCloud(out.reshape(cloud_world.xyz.shape), cloud_world.rgb, cloud_world.material,
-                             cloud_world.friction_mean, cloud_world.friction_quantile, cloud_world.frame_id,
-                             cloud_world.stamp)
+        return dataclasses.replace(cloud_world, xyz=out.reshape(cloud_world.xyz.shape))

@@ -10,7 +10,7 @@ from friction_walk.paths import CONFIG_DIR, PACKAGE_ROOT
 from friction_walk.planning.ara_star import AraStarParams
 from friction_walk.planning.oracle import PhysicalModelParams, ReachRegion
 from friction_walk.planning.oracle_tables import OracleGrid
-from friction_walk.planning.terrain import TerrainParams
+from friction_walk.planning.terrain import TerrainError, TerrainParams
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,9 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             cloud_spacing=float(t["cloud_spacing"]),
             terrain=TerrainParams(voxel_size=float(t["voxel_size"]), min_support=float(t["min_support"]),
                                   height_tolerance=float(t["height_tolerance"]), support_cell=float(t["support_cell"]),
-                                  friction_closing=float(t.get("friction_closing", 0.0))),
+                                  friction_closing=float(t.get("friction_closing", 0.0)),
+                                  sole_friction=str(t.get("sole_friction", "mixture")), eta=float(d["eta"]),
+                                  zero_veto=float(t.get("zero_veto", 1.0))),
             stance=StanceParams(
                 yaw_count=int(s["yaw_count"]),
                 reach=ReachRegion(tuple(map(float, s["step_x"])), tuple(map(float, s["step_y"])),
@@ -87,5 +89,7 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
                                                 tuple(map(float, o["grid"]["timings"])))
                          if "grid" in o else PlannerConfig.oracle_grid),
         )
+    except TerrainError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
     except (KeyError, TypeError, ValueError) as exc:
         raise ConfigError(f"{path}: bad planner configuration ({exc!r})") from exc

@@ -1,8 +1,10 @@
 """The friction cloud a perfect perception would give: the scenario's floor and obstacles sampled
-as points, each floor point labelled with its true material (probability 1) and the friction
-mean and quantile of that material's p.d.f. (``--perception ground-truth``).
+as points, each floor point labelled with its true material (probability 1: one-hot class
+probabilities) and the friction mean and quantile of that material's p.d.f.
+(``--perception ground-truth``).
 
-Obstacle surfaces carry no material (friction 0): they are never stood on, only avoided.
+Obstacle surfaces carry no material (friction 0, all-zero probabilities: unknown): they are never
+stood on, only avoided.
 """
 
 from __future__ import annotations
@@ -51,17 +53,19 @@ def ground_truth_cloud(scenario: Scenario, spacing: float = 0.01, eta: float = D
     probs = np.zeros((len(ids), len(materials)), np.float64)
     probs[np.arange(len(ids)), ids] = 1.0
     fr = pixel_friction(probs, eta)
-    parts = [(floor, ids, fr.mean, fr.quantile)]
+    parts = [(floor, ids, fr.mean, fr.quantile, probs)]
     for ob in scenario.obstacles:
         p = _box_surface_points(ob, spacing)
         p = p[p[:, 2] > 0.0]
-        parts.append((p, np.full(len(p), NO_LABEL), np.zeros(len(p)), np.zeros(len(p))))
+        parts.append((p, np.full(len(p), NO_LABEL), np.zeros(len(p)), np.zeros(len(p)),
+                      np.zeros((len(p), len(materials)))))
     xyz = np.concatenate([p[0] for p in parts]).astype(np.float32)
     material = np.concatenate([p[1] for p in parts]).astype(np.uint8)
     colors = materials.colors
     rgb = np.where(material[:, None] == NO_LABEL, 128, colors[np.minimum(material, len(materials) - 1)]).astype(np.uint8)
     return FrictionCloud(xyz, rgb, material, np.concatenate([p[2] for p in parts]).astype(np.float32),
-                         np.concatenate([p[3] for p in parts]).astype(np.float32), frame_id="map")
+                         np.concatenate([p[3] for p in parts]).astype(np.float32), frame_id="map",
+                         probabilities=np.concatenate([p[4] for p in parts]).astype(np.float32))
 
 
 def label_friction_tables(eta: float = DEFAULT_ETA,

@@ -99,9 +99,11 @@ class FootstepPlanner:
                             cfg.blind_friction if self.blind else None)
         s_l, s_r, g_l, g_r = graph.extra_keys
         start_state: State = (s_l, s_r)
+        assumed = set()
         if self.fill_start:
             for key in (s_l, s_r):  # the robot stands there: its feet hide the ground from the camera
-                graph.assume_stood_on(key, cfg.start_radius)
+                if graph.assume_stood_on(key, cfg.start_radius):
+                    assumed.add(key)
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:
             return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)
@@ -113,6 +115,13 @@ class FootstepPlanner:
             if not graph.contact_ok(key):
                 return fail(f"{where} cannot be stood on: {graph.reason(key) or 'unsupported'}")
             q = graph.friction(key)
+            if q <= floor and "start" in name and self.fill_start:
+                seen = (f"on the ground seen within {cfg.start_radius:.2f} m of it" if key in assumed
+                        else "under it")
+                return fail(f"perception reads no usable friction where the robot stands: the {where} reads "
+                            f"friction quantile {q:.2f} {seen} (mostly {self._material_near(pose.x, pose.y)}), "
+                            f"below the {floor:.2f} needed to push off; the segmentation is unsure of this "
+                            "ground: look again from another head pose, or plan from a better model")
             if q <= floor:
                 return fail(f"{where} is on {self._material_near(pose.x, pose.y)} with friction quantile {q:.2f}, "
                             f"below the {floor:.2f} needed to stand: choose a "
@@ -240,12 +249,19 @@ class FootstepPlanner:
         jumps of at most one step's travel between usable positions ("left"/"right"), else "".
 
         Over-approximates usable positions (a sole needs at least its inscribed circle on points,
-        with friction above ``min_friction`` when given), so it never rejects a feasible request.
+        and, when ``min_friction`` is given, a friction above it: under the minimum rule at most the
+        lowest quantile in that circle, under the sole mixture at most the highest quantile within
+        the grown sole's reach), so it never rejects a feasible request.
         """
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
-        count, lowest = graph.terrain.friction_within(nodes, self.sole[1] / 2.0)
-        usable = (count > 0) & (True if min_friction is None else lowest > min_friction)
+        terrain = graph.terrain
+        count, bound, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # bound: the lowest
+        if min_friction is not None and terrain.sole_friction == "mixture":
+            margin = self.config.stance.friction_margin
+            _, _, bound = terrain.friction_within(nodes, math.hypot(self.sole[0] / 2.0 + margin,
+                                                                    self.sole[1] / 2.0 + margin))
+        usable = (count > 0) & (True if min_friction is None else bound > min_friction)
         usable[-4:] = True  # start and goal soles were checked in full already
         idx = np.flatnonzero(usable)
         label = connected_labels(nodes[idx], self.max_step)

@@ -117,18 +117,21 @@ class StanceGraph:
         n, fit, support, slope, roughness = self._diagnosis[key].tolist()
         return self.terrain.reject(int(n), bool(fit), support, slope, roughness)
 
-    def assume_stood_on(self, key: int, radius: float) -> None:
+    def assume_stood_on(self, key: int, radius: float) -> bool:
         """The robot stands on this placement now: accept it even where the camera cannot see under
-        the sole (its own feet hide it). Its friction is the lowest quantile seen within ``radius``
-        of it, its height the median height there (0 when nothing is seen)."""
+        the sole (its own feet hide it). Its friction is that of the ground seen within ``radius``
+        of it by the terrain's sole rule (Terrain.region_friction), its height the median height
+        there (0 when nothing is seen). Returns whether it was assumed (False: judged on its own points)."""
         self._evaluate(np.array([key]))
         if self._valid[key] == 1:
-            return
-        pts, fr = self.terrain.points, self.terrain.friction
-        near = np.hypot(pts[:, 0] - self.px[key], pts[:, 1] - self.py[key]) <= radius if len(pts) else np.zeros(0, bool)
+            return False
+        n, q = self.terrain.region_friction(self.px[key], self.py[key], radius)
+        pts = self.terrain.points
+        near = np.hypot(pts[:, 0] - self.px[key], pts[:, 1] - self.py[key]) <= radius if n else np.zeros(0, bool)
         self._valid[key] = 1
-        self._friction[key] = float(fr[near].min()) if near.any() else 0.0
-        self._height[key] = float(np.median(pts[near, 2])) if near.any() else 0.0
+        self._friction[key] = q if n else 0.0
+        self._height[key] = float(np.median(pts[near, 2])) if n else 0.0
+        return True
 
     def contact_ok(self, key: int) -> bool:
         self._evaluate(np.array([key]))

@@ -9,10 +9,12 @@ the camera did see. Nothing is added where the cloud already has data.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-from friction_walk.cloud import FrictionCloud
+from friction_walk.cloud import FrictionCloud, concatenate
 from friction_walk.scenario import Stance
 
 
@@ -41,9 +43,5 @@ def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, fl
         return flat, 0
     src = np.flatnonzero(floor)[idx[blind]]
     new_xyz = np.column_stack([cand[blind], np.full(blind.sum(), z)]).astype(np.float32)
-    merged = FrictionCloud(np.concatenate([flat.xyz, new_xyz]), np.concatenate([flat.rgb, flat.rgb[src]]),
-                           np.concatenate([flat.material, flat.material[src]]),
-                           np.concatenate([flat.friction_mean, flat.friction_mean[src]]),
-                           np.concatenate([flat.friction_quantile, flat.friction_quantile[src]]), flat.frame_id,
-                           flat.stamp)
-    return merged, int(blind.sum())
+    assumed = dataclasses.replace(flat.select(src), xyz=new_xyz)
+    return concatenate([flat, assumed], flat.frame_id), int(blind.sum())

@@ -11,11 +11,21 @@ vertical window, for floors under overhangs):
   when it holds a point within ``height_tolerance`` of the plane, so holes and edges under the
   sole show up as empty cells even where the plane fit itself looks fine;
 - its roughness, the largest distance of a point under the sole from the plane;
-- its friction, the MINIMUM friction quantile over the points under the sole (conservative). A
-  point with data but no finite quantile counts as friction 0 (unknown is not safe). The quantiles
-  are first closed over balls of ``friction_closing`` (planning/friction_closing.py): low-friction
-  specks thinner than twice that, below what a segmentation resolves, do not count; regions wider
-  than that count to their borders.
+- its friction (``sole_friction``, DESIGN.md section 4):
+  - ``mixture`` (the default): the (1-η)-quantile of the **sole mixture**, eq. 1 with the class
+    probabilities averaged over the points under the sole (grown by the friction margin): the
+    friction of a contact point drawn uniformly from the sole. On one material it is that
+    material's quantile; zero-friction classes holding ≥ 1-η of the sole's mass give 0, a thinner
+    share lowers Q without zeroing it (pixel noise spread over a sole is not a strip of cloth).
+    Exact: the same tabulated quantile as the pixels' (perception/friction.py), run on the
+    averaged row inside the compiled sole loop. A point whose probabilities are unknown (no valid
+    row) is a point mass at friction 0 (unknown is not safe). A cloud without probabilities
+    falls back to ``minimum``.
+  - ``minimum``: the minimum friction quantile over the points under the sole (the first
+    version's stricter rule). A point with data but no finite quantile counts as friction 0. The
+    quantiles may first be closed over balls of ``friction_closing`` (planning/friction_closing.py):
+    low-friction specks thinner than twice that, below what a segmentation resolves, do not count;
+    regions wider than that count to their borders.
 
 Friction does not make a contact invalid here: zero friction is the oracle's infinite cost.
 One range search serves every yaw tried at a position (the planner tries a discrete set, and keeps
@@ -36,7 +46,13 @@ from scipy.spatial import cKDTree
 
 from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
+from friction_walk.materials import load_materials
+from friction_walk.perception.friction import (DEFAULT_ETA, FrictionMixture, QuantileKernel, pixel_friction,
+                                               quantile_kernel, rows_quantile)
 from friction_walk.planning.friction_closing import close_friction
+
+#: how the friction under a sole is read from its points (DESIGN.md section 4)
+SOLE_FRICTION_RULES = ("mixture", "minimum")
 
 
 class TerrainError(FrictionWalkError):
@@ -57,7 +73,10 @@ class TerrainParams:
     max_roughness: float = 0.03  # [m] largest distance of a point under the sole from its plane
     vertical_window: float = 0.15  # [m] with a height hint, points farther above or below are ignored
     obstacle_clearance: float = 0.03  # [m] points higher than this above a support plane are obstacles
-    friction_closing: float = 0.0  # [m] radius of the closing of the quantiles; 0 = the raw minimum
+    friction_closing: float = 0.0  # [m] radius of the closing of the quantiles (minimum rule); 0 = none
+    sole_friction: str = "mixture"  # SOLE_FRICTION_RULES: the sole mixture's quantile, or the minimum quantile
+    eta: float = DEFAULT_ETA  # chance-constraint level of the sole mixture's quantile
+    zero_veto: float = 1.0  # mixture rule: a point whose zero-friction probability is >= this zeroes the sole (> 1: off)
 
     def __post_init__(self) -> None:
         for name in ("voxel_size", "normal_radius", "height_tolerance", "support_cell", "max_slope",
@@ -70,6 +89,17 @@ class TerrainParams:
             raise TerrainError(f"terrain parameter normal_max_nn must be ≥ 3, got {self.normal_max_nn}")
         if not self.friction_closing >= 0.0:
             raise TerrainError(f"terrain parameter friction_closing must be ≥ 0 m, got {self.friction_closing}")
+        if self.sole_friction not in SOLE_FRICTION_RULES:
+            raise TerrainError(f"terrain parameter sole_friction {self.sole_friction!r} is unknown; choose one of "
+                               f"{', '.join(SOLE_FRICTION_RULES)}")
+        if self.friction_closing > 0.0 and self.sole_friction != "minimum":
+            raise TerrainError("terrain parameter friction_closing closes the per-point quantiles before their "
+                               "minimum: it needs sole_friction: minimum (the sole mixture averages the noise "
+                               "it was made for)")
+        if not self.zero_veto > 0.0:
+            raise TerrainError(f"terrain parameter zero_veto must be > 0 (> 1 turns it off), got {self.zero_veto}")
+        if not 0.0 < self.eta < 1.0:
+            raise TerrainError(f"terrain parameter eta must lie in (0, 1), got {self.eta}")
         if not self.obstacle_clearance >= 0.0:
             raise TerrainError(f"terrain parameter obstacle_clearance must be ≥ 0, got {self.obstacle_clearance}")
 
@@ -85,7 +115,7 @@ class FootContact:
     normal: np.ndarray  # (3,) unit normal of the support plane, z > 0; NaN without a plane
     support: float  # fraction of the sole's cells holding a point near the plane, in [0, 1]
     roughness: float  # [m] largest distance of a point under the sole from the plane
-    friction: float  # minimum friction quantile under the sole; NaN when no point is under it
+    friction: float  # friction quantile under the sole (TerrainParams.sole_friction); NaN when no point is under it
     n_points: int  # cloud points under the sole
     valid: bool
     reason: str  # why it is not valid, in words; "" when valid
@@ -127,14 +157,28 @@ class Terrain:
         if len(self.points) == 0:
             msg = "the friction cloud has no points with data (empty or all NaN): nothing to stand on"
             raise TerrainError(msg)
-        q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
-        raw = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)
-        self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
+        #: the rule in use: ``params.sole_friction``, or ``minimum`` for a cloud without probabilities
+        self.sole_friction = params.sole_friction if cloud.probabilities is not None else "minimum"
+        if self.sole_friction == "mixture":
+            self.weights, quantile = _mixture_weights(cloud.probabilities[valid], params.eta)
+            self.friction = quantile  # (N,) each point's own quantile Q (its row's; unknown: 0)
+            extended = _with_unknown(FrictionMixture.from_materials())
+            mixture = quantile_kernel(params.eta, extended)
+            zero = (extended.stds == 0) & (extended.means <= 0)
+            zero_share = self.weights[:, zero].sum(axis=1, dtype=np.float64).astype(np.float32)
+        else:
+            q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
+            raw = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)
+            self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
+            self.weights = np.zeros((0, 1), np.float32)
+            mixture = quantile_kernel(params.eta)
+            zero_share = np.zeros(0, np.float32)
         self.frame_id = cloud.frame_id
         p = params
         self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]),
                                           p.vertical_window, p.support_cell, p.height_tolerance, p.min_support,
-                                          p.max_slope, p.max_roughness)
+                                          p.max_slope, p.max_roughness, self.sole_friction == "mixture",
+                                          self.weights, mixture, zero_share, float(params.zero_veto))
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
         down = pcd.voxel_down_sample(params.voxel_size)
@@ -209,11 +253,27 @@ class Terrain:
             raise TerrainError(f"friction margin must be >= 0 m, got {friction_margin}")
         return 0.5 * sole_length, 0.5 * sole_width
 
-    def friction_within(self, xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    def friction_within(self, xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per (N, 2) position: the number of points within ``radius`` [m] horizontally and their
-        lowest friction quantile (inf where there are none). Compiled, on the points' grid."""
+        lowest and highest own friction quantile (inf / -inf where there are none). Compiled, on the
+        points' grid. Bounds for any sole within that radius: the minimum rule gives at most the
+        lowest, a mixture of the points' rows at most the highest (a mixture's quantile lies between
+        its components')."""
         xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
         return _friction_within(xy, float(radius), self.points, self.friction, self.kernel_data.grid)
+
+    def region_friction(self, x: float, y: float, radius: float) -> tuple[int, float]:
+        """(points, friction) of the ground within ``radius`` [m] of (x, y) horizontally, by the sole
+        rule in use: the quantile of the points' mean class probabilities (mixture), or their lowest
+        quantile (minimum); friction NaN without points. The robot's start soles, which its own body
+        hides from the camera, are judged on the ground seen around them this way."""
+        idx = _points_within(float(x), float(y), float(radius), self.points, self.kernel_data.grid)
+        if len(idx) == 0:
+            return 0, math.nan
+        if self.sole_friction == "minimum":
+            return len(idx), float(self.friction[idx].min())
+        row = self.weights[idx].astype(np.float64).mean(axis=0, keepdims=True)
+        return len(idx), float(rows_quantile(row, self.kernel_data.mixture)[0])
 
     def valid_mask(self, e: SoleArrays) -> np.ndarray:
         """``reject(...) == ""`` for every yaw of ``e``, vectorized."""
@@ -272,6 +332,34 @@ class SoleKernelData(NamedTuple):
     min_support: float
     max_slope: float
     max_roughness: float
+    use_mixture: bool  # the sole mixture (else the minimum of ``friction``)
+    weights: np.ndarray  # (N, K + 1) float32 class probabilities, last column unknown (μ = 0); (0, 1) unused
+    mixture: QuantileKernel  # the K classes' p.d.f.s plus the unknown point mass at 0, at level η
+    zero_share: np.ndarray  # (N,) float32 probability of a zero-friction class (unknown included); (0,) unused
+    zero_veto: float  # a point with zero_share >= this under a sole gives it friction 0
+
+
+def _with_unknown(mixture: FrictionMixture) -> FrictionMixture:
+    """``mixture`` with one more class: unknown ground, a point mass at friction 0."""
+    return FrictionMixture(np.append(mixture.means, 0.0), np.append(mixture.stds, 0.0))
+
+
+def _mixture_weights(probabilities: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:
+    """(N, K + 1) float32 rows: the (N, K) probabilities normalized to sum 1 (clouds carry them
+    quantized), and a last column holding the whole mass of rows that are no distribution (non-finite,
+    negative, or all 0: unknown ground); and each row's own (1-η)-quantile (float64)."""
+    materials = load_materials()
+    p = np.asarray(probabilities, dtype=np.float64).reshape(-1, probabilities.shape[-1])
+    if p.shape[1] != len(materials):
+        raise TerrainError(f"the cloud's points carry {p.shape[1]} class probabilities; config/materials.yaml "
+                           f"has {len(materials)} materials")
+    total = p.sum(axis=1)
+    known = np.isfinite(p).all(axis=1) & (p >= 0).all(axis=1) & (total > 0)
+    w = np.zeros((len(p), p.shape[1] + 1), np.float64)
+    w[known, :-1] = p[known] / total[known, None]
+    w[~known, -1] = 1.0
+    q = pixel_friction(w, eta, _with_unknown(FrictionMixture.from_materials())).quantile
+    return w.astype(np.float32), np.asarray(q, np.float64)
 
 
 _EMPTY = np.zeros(0, np.int64)
@@ -317,13 +405,14 @@ def _points_within(x, y, r, points, grid):
 
 @nb.njit(cache=True)
 def _friction_within(xy, radius, points, q, grid):
-    count, lowest = np.zeros(len(xy), np.int64), np.full(len(xy), np.inf)
+    count, lowest, highest = np.zeros(len(xy), np.int64), np.full(len(xy), np.inf), np.full(len(xy), -np.inf)
     for i in range(len(xy)):
         near = _points_within(xy[i, 0], xy[i, 1], radius, points, grid)
         count[i] = len(near)
         for p in near:
             lowest[i] = min(lowest[i], q[p])
-    return count, lowest
+            highest[i] = max(highest[i], q[p])
+    return count, lowest, highest
 
 
 @nb.njit(cache=True)
@@ -342,7 +431,9 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
     vertical window of zs[g] unless it is NaN), then per yaw (cos, sin) of its group: the points inside the
     sole rectangle, their least-squares plane dz = a·dx + b·dy + c (dz from the points' mean
     height), the supported fraction of the cells over the sole, the largest distance to the plane,
-    and the minimum quantile inside the rectangle grown by ``margin``. Loops over points (numba):
+    and the friction inside the rectangle grown by ``margin``: the quantile of the mean class
+    probabilities there (mixture; the quantiles of all soles solved in one batch at the end) or
+    the minimum quantile. Loops over points (numba):
     numpy's dozens of small array operations per sole cost ten times more.
 
     ``cache`` = (slot, pool, used, start, length) keeps range searches: group g's points are
@@ -361,6 +452,10 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
     normal = np.full((n_req, 3), np.nan)
     occupied = np.empty(n_l * n_w, np.bool_)
     scale_l, scale_w = n_l / (2.0 * half_l), n_w / (2.0 * half_w)
+    weights = data.weights
+    n_cls = weights.shape[1] if data.use_mixture else 0
+    mix = np.zeros((n_req if data.use_mixture else 0, max(n_cls, 1)))  # mean row under each sole
+    vetoed = np.zeros(n_req, np.bool_)
     for g in range(len(xs)):
         slot, pool, used, start, length = cache
         k = slot[g] if len(slot) else -1
@@ -392,6 +487,10 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
             count[k] = n
             if n > 0:
                 friction[k] = fmin
+                if n_cls:
+                    most_zero = _mean_row(cos[k], sin[k], dx, dy, near, weights, data.zero_share, half_l + margin,
+                                          half_w + margin, mix[k])
+                    vetoed[k] = most_zero >= data.zero_veto
             if ok:
                 fit[k] = True
                 norm = np.sqrt(1.0 + a * a + b * b)
@@ -400,7 +499,34 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
                 roughness[k] = worst
                 support[k] = supported
             slope[k] = np.arccos(1.0 / np.sqrt(1.0 + a * a + b * b))
+    if n_cls:
+        seen = np.flatnonzero(count > 0)
+        q = rows_quantile(mix[seen], data.mixture)
+        for i in range(len(seen)):
+            friction[seen[i]] = 0.0 if vetoed[seen[i]] else q[i]
     return count, fit, support, roughness, slope, height, friction, normal
+
+
+@nb.njit(cache=True)
+def _mean_row(cs, sn, dx, dy, near, weights, zero_share, half_l, half_w, out):
+    """``out`` = the mean of ``weights[near[i]]`` over the points (dx, dy) inside the rectangle of
+    half sizes (half_l, half_w) at yaw (cos, sin), left 0 when none is; returns the largest
+    ``zero_share`` among those points (-1 without any)."""
+    n = 0
+    most = -1.0
+    for i in range(len(dx)):
+        u = cs * dx[i] + sn * dy[i]
+        v = cs * dy[i] - sn * dx[i]
+        if abs(u) <= half_l and abs(v) <= half_w:
+            n += 1
+            row = weights[near[i]]
+            for c in range(len(out)):
+                out[c] += row[c]
+            most = max(most, zero_share[near[i]])
+    if n:
+        for c in range(len(out)):
+            out[c] /= n
+    return most
 
 
 @nb.njit(cache=True)
