@@ -1,4 +1,5 @@
-"""bag-to-clouds reads a recorded bag without ROS and writes friction clouds and quantile images."""
+"""bag-to-clouds reads a recorded bag without ROS and writes friction clouds (with the class
+probabilities) and quantile images."""
 
 from __future__ import annotations
 
@@ -38,6 +39,13 @@ def test_every_frame_becomes_a_cloud_with_friction_attributes(perception, tmp_pa
     assert len(q) == results[0].points > 0 and np.all((q >= 0) & (q <= 1.5))
     z = pc.point.positions.numpy()[:, 2]
     assert np.all(z > 0.1) and np.all(z < 25.0)  # optical frame: in front of the camera
+    names = load_materials().names
+    assert {f"p_{n}" for n in names} <= set(pc.point)
+    p = np.hstack([pc.point[f"p_{n}"].numpy() for n in names])
+    assert p.shape == (len(q), 14) and p.dtype == np.float32
+    np.testing.assert_allclose(p.sum(axis=1), 1.0, atol=1e-4)  # softmax rows (every point has data)
+    material = pc.point.material.numpy()[:, 0]
+    assert np.mean(np.argmax(p, axis=1) == material) > 0.99  # the label is the most probable class
     qimg = np.load(tmp_path / f"quantile_{results[0].stamp:.3f}.npy", allow_pickle=False)
     assert qimg.dtype == np.float32 and qimg.shape == (272, 512)
 

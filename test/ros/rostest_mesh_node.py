@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """rostest: the C++ mesh node turns an organized friction cloud into a mesh and a marker, and an
-unorganized, an empty or an all-NaN cloud does not stop it."""
+unorganized, an empty or an all-NaN cloud does not stop it. A cloud carrying the 14 class
+probabilities (p_* UINT8 fields, 40-byte points instead of 28) gives the very same mesh."""
 
 import sys
 import unittest
@@ -16,13 +17,20 @@ from friction_walk.cloud import FrictionCloud
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 
 
-def floor_cloud(h=48, w=64, nan=False):
-    """An organized cloud of a floor 1.2 m below a camera looking down."""
+def floor_cloud(h=48, w=64, nan=False, probabilities=False):
+    """An organized cloud of a floor 1.2 m below a camera looking down (with class probabilities:
+    wood where Q is high, cloth where it is low)."""
     v, u = np.mgrid[0:h, 0:w].astype(np.float32)
     z = np.full((h, w), np.nan if nan else 1.2, np.float32)
     xyz = np.stack([(u - w / 2) / 50 * z, (v - h / 2) / 50 * z, z], axis=-1)
     q = np.where(u < w / 2, 0.2, 0.9).astype(np.float32)
-    return FrictionCloud(xyz, np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.uint8), q, q, "camera")
+    p = None
+    if probabilities:
+        p = np.zeros((h, w, 14), np.float32)
+        p[..., 9] = np.where(u < w / 2, 0.8, 0.0)
+        p[..., 13] = 1.0 - p[..., 9]
+    return FrictionCloud(xyz, np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.uint8), q, q, "camera",
+                         probabilities=p)
 
 
 class MeshNodeTest(unittest.TestCase):
@@ -56,6 +64,15 @@ class MeshNodeTest(unittest.TestCase):
         self.assertIn("intensity", [f.name for f in mesh.cloud.fields])
         colors = np.array([[c.r, c.g] for c in markers[-1].colors])
         self.assertTrue((colors[:, 1] > 0.8).any() and (colors[:, 0] > 0.7).any())  # high and low friction
+        with_p = cloud_to_msg(floor_cloud(probabilities=True), rospy.Time.now())
+        self.assertEqual((with_p.point_step, good.point_step), (40, 28))
+        pub.publish(with_p)
+        deadline = rospy.Time.now() + rospy.Duration(10)
+        while len(meshes) < 2 and rospy.Time.now() < deadline:
+            rospy.sleep(0.1)
+        self.assertEqual(len(meshes), 2, "no mesh from a cloud with class probabilities")
+        self.assertEqual([tuple(p.vertices) for p in meshes[1].polygons], [tuple(p.vertices) for p in mesh.polygons])
+        self.assertEqual(bytes(meshes[1].cloud.data), bytes(mesh.cloud.data))  # x y z and Q read at their offsets
 
 
 if __name__ == "__main__":

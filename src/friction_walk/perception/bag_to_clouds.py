@@ -3,7 +3,10 @@
 perception as the node, and the results are written as files people can open anywhere:
 
 - ``cloud_<stamp>.ply``: the friction cloud (points with data only) with the attributes
-  ``friction_quantile``, ``friction_mean``, ``material`` and colours (open3d tensor point cloud);
+  ``friction_quantile``, ``friction_mean``, ``material``, colours and, when the cloud carries them
+  (perception's clouds do), the class probabilities as one float32 attribute per material,
+  ``p_<material>`` in config/materials.yaml order (``p_asphalt`` ... ``p_wood``, as the
+  ``/friction/cloud`` fields are named; a row of zeros = unknown) (open3d tensor point cloud);
 - ``quantile_<stamp>.png`` (white μ = 0, black μ = 1) and ``quantile_<stamp>.npy`` (float32);
 - ``material_<stamp>.png`` (class colours).
 """
@@ -18,6 +21,7 @@ import numpy as np
 
 from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
+from friction_walk.materials import load_materials
 from friction_walk.perception.pipeline import FrictionPerception
 from friction_walk.sim.camera import CameraModel
 
@@ -74,6 +78,14 @@ def write_ply(cloud: FrictionCloud, path: Path) -> int:
     pc.point.friction_quantile = o3d.core.Tensor(flat.friction_quantile.reshape(-1, 1).astype(np.float32))
     pc.point.friction_mean = o3d.core.Tensor(flat.friction_mean.reshape(-1, 1).astype(np.float32))
     pc.point.material = o3d.core.Tensor(flat.material.reshape(-1, 1).astype(np.int32))
+    if flat.probabilities is not None:
+        names = load_materials().names
+        if flat.probabilities.shape[-1] != len(names):
+            raise BagError(f"the cloud's probabilities are over {flat.probabilities.shape[-1]} classes, "
+                           f"config/materials.yaml has {len(names)}")
+        p = np.ascontiguousarray(flat.probabilities.astype(np.float32, copy=False).T)
+        for name, column in zip(names, p):
+            pc.point[f"p_{name}"] = o3d.core.Tensor(column.reshape(-1, 1))
     if not o3d.t.io.write_point_cloud(str(path), pc):
         raise BagError(f"could not write {path}")
     return len(flat.xyz)
