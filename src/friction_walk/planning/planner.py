@@ -91,7 +91,8 @@ class FootstepPlanner:
         search = replace(search or cfg.search, consistent_heuristic=False)
         extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
         terrain = self.terrain
-        filled, added = (fill_start_region(self.cloud, start, self.sole, cfg.start_margin, cfg.cloud_spacing)
+        filled, added = (fill_start_region(self.cloud, start, self.sole, cfg.start_margin, cfg.cloud_spacing,
+                                           radius=cfg.start_radius, eta=cfg.eta)
                          if self.fill_start else (self.cloud, 0))
         if added:  # the camera could not see around the feet: plan on the remembered ground there
             terrain = Terrain(filled, cfg.terrain)

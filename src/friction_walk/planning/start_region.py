@@ -3,8 +3,17 @@
 A head camera cannot see under the feet nor the strip just in front of the toes (the chest is in
 the way). A walking robot has seen that ground before it stopped there; this module states that
 memory as an explicit assumption: where the cloud has no point within ``margin`` of the start
-soles, the ground is the soles' plane and carries the material and friction of the nearest point
-the camera did see. Nothing is added where the cloud already has data.
+soles, the ground is the soles' plane. What it is made of:
+
+- with class probabilities in the cloud (the sole-mixture rule, DESIGN.md section 4): the mixture
+  of the ground seen within ``radius`` of that start sole, i.e. the mean class probabilities of
+  those floor points (with their mean friction and the quantile of that mean). One pixel's noise
+  is not copied over the whole hidden region, and a sole on it reads what the sole rule would
+  read over the ground around it;
+- without probabilities (the minimum rule): the material and friction of the nearest point the
+  camera did see.
+
+Nothing is added where the cloud already has data.
 """
 
 from __future__ import annotations
@@ -15,33 +24,67 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from friction_walk.cloud import FrictionCloud, concatenate
+from friction_walk.materials import NO_LABEL
+from friction_walk.perception.friction import DEFAULT_ETA, pixel_friction
 from friction_walk.scenario import Stance
+
+_FLOOR_BAND = 0.03  # [m] seen points this close to the soles' plane are floor
 
 
 def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, float], margin: float,
-                      spacing: float = 0.01, z: float = 0.0) -> tuple[FrictionCloud, int]:
-    """The cloud plus assumed ground points around the start soles; returns (cloud, points added)."""
+                      spacing: float = 0.01, z: float = 0.0, radius: float = 0.25,
+                      eta: float = DEFAULT_ETA) -> tuple[FrictionCloud, int]:
+    """The cloud plus assumed ground points around the start soles; returns (cloud, points added).
+    ``radius`` [m]: the seen ground around each sole whose mixture the hidden ground takes (clouds
+    with probabilities)."""
     flat = cloud.flat_valid() if cloud.organized else cloud
     if margin <= 0 or len(flat.xyz) == 0:
         return flat, 0
     length, width = sole
-    pts = []
-    for foot in (start.left, start.right):
+    pts, owner = [], []
+    feet = (start.left, start.right)
+    for i, foot in enumerate(feet):
         gx = np.arange(-length / 2 - margin, length / 2 + margin + 1e-9, spacing)
         gy = np.arange(-width / 2 - margin, width / 2 + margin + 1e-9, spacing)
         xx, yy = np.meshgrid(gx, gy)
         c, s = np.cos(foot.yaw), np.sin(foot.yaw)
         pts.append(np.stack([foot.x + c * xx.ravel() - s * yy.ravel(), foot.y + s * xx.ravel() + c * yy.ravel()], 1))
     cand = np.unique(np.round(np.concatenate(pts) / spacing).astype(np.int64), axis=0) * spacing
-    floor = np.abs(flat.xyz[:, 2] - z) < 0.03
+    floor = np.abs(flat.xyz[:, 2] - z) < _FLOOR_BAND
     if not floor.any():
         return flat, 0
+    floor_idx = np.flatnonzero(floor)
     tree = cKDTree(flat.xyz[floor, :2])
     dist, idx = tree.query(cand, k=1)
     blind = dist > 1.5 * spacing
     if not blind.any():
         return flat, 0
-    src = np.flatnonzero(floor)[idx[blind]]
+    src = floor_idx[idx[blind]]
     new_xyz = np.column_stack([cand[blind], np.full(blind.sum(), z)]).astype(np.float32)
     assumed = dataclasses.replace(flat.select(src), xyz=new_xyz)
+    if flat.probabilities is not None:
+        assumed = _region_mixture(assumed, flat, floor_idx, tree, feet, radius, eta)
     return concatenate([flat, assumed], flat.frame_id), int(blind.sum())
+
+
+def _region_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.ndarray, tree: cKDTree, feet,
+                    radius: float, eta: float) -> FrictionCloud:
+    """``assumed``'s points given, per nearest start sole, the mean class probabilities of the seen
+    floor within ``radius`` of that sole (unknown, all 0, where nothing is seen there)."""
+    xy = assumed.xyz[:, :2].astype(np.float64)
+    near_foot = np.argmin([np.hypot(xy[:, 0] - f.x, xy[:, 1] - f.y) for f in feet], axis=0)
+    k = seen.probabilities.shape[-1]
+    probs = np.zeros((len(xy), k), np.float32)
+    for i, foot in enumerate(feet):
+        around = floor_idx[np.asarray(tree.query_ball_point((foot.x, foot.y), radius), dtype=np.intp)]
+        if len(around):
+            probs[near_foot == i] = seen.probabilities[around].astype(np.float64).mean(axis=0)
+    known = probs.sum(axis=1) > 0
+    mean, quantile = np.zeros(len(xy), np.float32), np.zeros(len(xy), np.float32)
+    if known.any():
+        rows = probs[known].astype(np.float64)
+        fr = pixel_friction(rows / rows.sum(axis=1, keepdims=True), eta)
+        mean[known], quantile[known] = fr.mean, fr.quantile
+    material = np.where(known, probs.argmax(axis=1), NO_LABEL).astype(np.uint8)
+    return dataclasses.replace(assumed, material=material, friction_mean=mean, friction_quantile=quantile,
+                               probabilities=probs)

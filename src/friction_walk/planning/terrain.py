@@ -170,7 +170,7 @@ class Terrain:
             q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
             raw = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)
             self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
-            self.weights = np.zeros((0, 1), np.float32)
+            self.weights = np.zeros((0, 1), np.float64)
             mixture = quantile_kernel(params.eta)
             zero_share = np.zeros(0, np.float32)
         self.frame_id = cloud.frame_id
@@ -272,7 +272,7 @@ class Terrain:
             return 0, math.nan
         if self.sole_friction == "minimum":
             return len(idx), float(self.friction[idx].min())
-        row = self.weights[idx].astype(np.float64).mean(axis=0, keepdims=True)
+        row = self.weights[idx].mean(axis=0, keepdims=True)
         return len(idx), float(rows_quantile(row, self.kernel_data.mixture)[0])
 
     def valid_mask(self, e: SoleArrays) -> np.ndarray:
@@ -333,7 +333,7 @@ class SoleKernelData(NamedTuple):
     max_slope: float
     max_roughness: float
     use_mixture: bool  # the sole mixture (else the minimum of ``friction``)
-    weights: np.ndarray  # (N, K + 1) float32 class probabilities, last column unknown (μ = 0); (0, 1) unused
+    weights: np.ndarray  # (N, K + 1) float64 class probabilities, last column unknown (μ = 0); (0, 1) unused
     mixture: QuantileKernel  # the K classes' p.d.f.s plus the unknown point mass at 0, at level η
     zero_share: np.ndarray  # (N,) float32 probability of a zero-friction class (unknown included); (0,) unused
     zero_veto: float  # a point with zero_share >= this under a sole gives it friction 0
@@ -345,7 +345,7 @@ def _with_unknown(mixture: FrictionMixture) -> FrictionMixture:
 
 
 def _mixture_weights(probabilities: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:
-    """(N, K + 1) float32 rows: the (N, K) probabilities normalized to sum 1 (clouds carry them
+    """(N, K + 1) float64 rows: the (N, K) probabilities normalized to sum 1 (clouds carry them
     quantized), and a last column holding the whole mass of rows that are no distribution (non-finite,
     negative, or all 0: unknown ground); and each row's own (1-η)-quantile (float64)."""
     materials = load_materials()
@@ -359,7 +359,7 @@ def _mixture_weights(probabilities: np.ndarray, eta: float) -> tuple[np.ndarray,
     w[known, :-1] = p[known] / total[known, None]
     w[~known, -1] = 1.0
     q = pixel_friction(w, eta, _with_unknown(FrictionMixture.from_materials())).quantile
-    return w.astype(np.float32), np.asarray(q, np.float64)
+    return w, np.asarray(q, np.float64)
 
 
 _EMPTY = np.zeros(0, np.int64)

@@ -1,0 +1,221 @@
+"""The friction under a sole by the sole-mixture rule (DESIGN.md section 4): the (1-η)-quantile of
+eq. 1 with the class probabilities averaged over the (grown) sole, against scipy root-finding."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import brentq
+from scipy.stats import norm
+
+from friction_walk.cloud import FrictionCloud
+from friction_walk.materials import load_materials
+from friction_walk.perception.friction import pixel_friction
+from friction_walk.planning.start_region import fill_start_region
+from friction_walk.planning.terrain import Terrain, TerrainError, TerrainParams
+from friction_walk.scenario import FootPose, Stance
+
+SOLE_L, SOLE_W = 0.24, 0.13  # [m]
+MATERIALS = load_materials()
+K = len(MATERIALS)
+WOOD, CERAMIC, PAPER, WATER, CLOTH = (MATERIALS.names.index(n) for n in ("wood", "ceramic", "paper", "water", "cloth"))
+ZERO = np.array([not m.traversable for m in MATERIALS])
+
+
+def floor_cloud(rows_at, side: float = 1.0, spacing: float = 0.01) -> FrictionCloud:
+    """A flat floor grid; ``rows_at(xy)`` gives each point's (N, K) class probabilities."""
+    g = np.arange(0.0, side, spacing) + spacing / 2
+    xy = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    probs = np.asarray(rows_at(xy), np.float32)
+    known = probs.sum(1) > 0
+    n = len(xy)
+    mean, q = np.zeros(n, np.float32), np.zeros(n, np.float32)
+    fr = pixel_friction(probs[known].astype(np.float64) / probs[known].sum(1, keepdims=True), 0.95)
+    mean[known], q[known] = fr.mean, fr.quantile
+    xyz = np.column_stack([xy, np.zeros(n)]).astype(np.float32)
+    return FrictionCloud(xyz, np.zeros((n, 3), np.uint8), probs.argmax(1).astype(np.uint8), mean, q,
+                         probabilities=probs)
+
+
+def uniform(row: np.ndarray):
+    return lambda xy: np.tile(row, (len(xy), 1))
+
+
+def one_hot(i: int) -> np.ndarray:
+    r = np.zeros(K)
+    r[i] = 1.0
+    return r
+
+
+def ref_quantile(w: np.ndarray, eta: float = 0.95) -> float:
+    """inf{x : F(x) ≥ 1-η} of the mixture with weights ``w`` (scipy), clipped at 0."""
+    w = w / w.sum()
+    t = 1.0 - eta
+    zero = w[MATERIALS.stds == 0].sum()
+    if zero >= t:
+        return 0.0
+    normal = MATERIALS.stds > 0
+
+    def cdf(x):
+        return zero + float((w[normal] * norm.cdf(x, MATERIALS.means[normal], MATERIALS.stds[normal])).sum())
+    if cdf(0.0) >= t:
+        return 0.0
+    return brentq(lambda x: cdf(x) - t, 0.0, 5.0, xtol=1e-13)
+
+
+def inside(x, y, yaw, pts, half_l, half_w):
+    u = math.cos(yaw) * (pts[:, 0] - x) + math.sin(yaw) * (pts[:, 1] - y)
+    v = -math.sin(yaw) * (pts[:, 0] - x) + math.cos(yaw) * (pts[:, 1] - y)
+    return (np.abs(u) <= half_l) & (np.abs(v) <= half_w)
+
+
+@pytest.mark.parametrize("material", ["wood", "ceramic", "asphalt", "grass", "carpet"])
+def test_one_material_gives_that_materials_quantile(material):
+    i = MATERIALS.names.index(material)
+    c = Terrain(floor_cloud(uniform(one_hot(i)))).evaluate_foot(0.5, 0.5, 0.4, SOLE_L, SOLE_W)
+    own = pixel_friction(one_hot(i)[None], 0.95).quantile[0]
+    assert c.valid and c.friction == pytest.approx(own, abs=1e-9)
+    assert c.friction == pytest.approx(ref_quantile(one_hot(i)), abs=1e-9)
+
+
+@pytest.mark.parametrize("zero_class", ["paper", "water", "cloth", "snow"])
+@pytest.mark.parametrize("share", [0.05, 0.06, 0.2, 1.0])
+def test_a_zero_friction_share_of_at_least_one_minus_eta_gives_zero(zero_class, share):
+    row = one_hot(WOOD) * (1 - share) + one_hot(MATERIALS.names.index(zero_class)) * share
+    c = Terrain(floor_cloud(uniform(row))).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    assert c.friction == 0.0
+
+
+@pytest.mark.parametrize("share", [0.005, 0.02, 0.04, 0.049])
+def test_a_thinner_zero_friction_share_lowers_q_but_not_to_zero(share):
+    wood = pixel_friction(one_hot(WOOD)[None], 0.95).quantile[0]
+    row = one_hot(WOOD) * (1 - share) + one_hot(PAPER) * share
+    c = Terrain(floor_cloud(uniform(row))).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    assert 0.0 < c.friction < wood
+    assert c.friction == pytest.approx(ref_quantile(row.astype(np.float32).astype(np.float64)), abs=1e-9)
+
+
+def test_speckle_spread_over_the_sole_is_averaged_not_taken_at_its_worst():
+    """Every 40th point reads paper for sure (the pixel minimum would be 0): 2.5 % of the sole."""
+    def rows(xy):
+        r = np.tile(one_hot(CERAMIC), (len(xy), 1))
+        r[::40] = one_hot(PAPER)
+        return r
+    cloud = floor_cloud(rows)
+    mixture = Terrain(cloud, TerrainParams(zero_veto=1.1)).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    minimum = Terrain(cloud, TerrainParams(sole_friction="minimum")).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    assert minimum.friction == 0.0 and mixture.friction > 0.5
+
+
+def test_a_strip_of_water_under_the_sole_still_forbids_it():
+    """Water under 10 % of the sole: Q = 0 whether or not the veto is on."""
+    def rows(xy):
+        return np.where((xy[:, 0] > 0.5 + SOLE_L / 2 - 0.025)[:, None], one_hot(WATER), one_hot(WOOD))
+    for veto in (1.0, 1.1):
+        c = Terrain(floor_cloud(rows), TerrainParams(zero_veto=veto)).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+        assert c.friction == 0.0
+
+
+def test_the_veto_zeroes_a_sole_touching_ground_known_to_be_cloth():
+    """A corner on certain cloth (1 % of the sole): the veto (default 1.0) forbids it, off it does not."""
+    def rows(xy):
+        corner = (xy[:, 0] > 0.5 + SOLE_L / 2 - 0.02) & (xy[:, 1] > 0.5 + SOLE_W / 2 - 0.02)
+        return np.where(corner[:, None], one_hot(CLOTH), one_hot(WOOD))
+    cloud = floor_cloud(rows)
+    on = Terrain(cloud).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    off = Terrain(cloud, TerrainParams(zero_veto=1.1)).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    assert on.friction == 0.0 and 0.3 < off.friction < pixel_friction(one_hot(WOOD)[None], 0.95).quantile[0]
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), yaw=st.floats(-math.pi, math.pi), zero_scale=st.floats(0.0, 0.2),
+       margin=st.sampled_from([0.0, 0.015]))
+def test_sole_mixture_is_exact_against_scipy_on_random_mixtures(seed, yaw, zero_scale, margin):
+    """Random rows per point (a random thin zero-friction share); the terrain's Q equals scipy's
+    quantile of the mean row over the points inside the grown sole."""
+    rng = np.random.default_rng(seed)
+
+    def rows(xy):
+        r = rng.dirichlet(np.full(K, 0.3), len(xy))
+        r[:, ZERO] *= zero_scale
+        return r / r.sum(1, keepdims=True)
+    cloud = floor_cloud(rows)
+    terrain = Terrain(cloud, TerrainParams(zero_veto=1.1))
+    x, y = rng.uniform(0.35, 0.65, 2)
+    got = terrain.sole_arrays(x, y, [yaw], SOLE_L, SOLE_W, friction_margin=margin).friction[0]
+    pts = cloud.xyz.astype(np.float64)
+    m = inside(x, y, yaw, pts, SOLE_L / 2 + margin, SOLE_W / 2 + margin)
+    p = cloud.probabilities.astype(np.float64)
+    mean = (p[m] / p[m].sum(1, keepdims=True)).mean(0)
+    assert got == pytest.approx(ref_quantile(mean), abs=1e-8)
+
+
+def test_unknown_points_count_as_zero_friction():
+    """Rows of zeros (no probabilities) are a point mass at 0: 10 % of them under the sole give 0."""
+    def rows(xy):
+        r = np.tile(one_hot(CERAMIC), (len(xy), 1))
+        r[::10] = 0.0
+        return r
+    c = Terrain(floor_cloud(rows), TerrainParams(zero_veto=1.1)).evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W)
+    assert c.friction == 0.0
+
+
+def test_clouds_without_probabilities_fall_back_to_the_minimum():
+    cloud = floor_cloud(uniform(one_hot(WOOD)))
+    q = cloud.friction_quantile.copy()
+    q[::50] = 0.0
+    bare = FrictionCloud(cloud.xyz, cloud.rgb, cloud.material, cloud.friction_mean, q)
+    t = Terrain(bare)
+    assert t.sole_friction == "minimum" and t.evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W).friction == 0.0
+
+
+def test_bad_rule_parameters_are_clear_errors():
+    with pytest.raises(TerrainError, match="sole_friction"):
+        TerrainParams(sole_friction="mean")
+    with pytest.raises(TerrainError, match="friction_closing"):
+        TerrainParams(friction_closing=0.02)
+    with pytest.raises(TerrainError, match="eta"):
+        TerrainParams(eta=1.0)
+    with pytest.raises(TerrainError, match="materials"):
+        Terrain(FrictionCloud(np.zeros((3, 3), np.float32), np.zeros((3, 3), np.uint8), np.zeros(3, np.uint8),
+                              np.zeros(3, np.float32), np.zeros(3, np.float32),
+                              probabilities=np.full((3, 5), 0.2, np.float32)))
+
+
+def test_region_friction_is_the_mixture_of_the_ground_around():
+    """Wood with 3 % paper everywhere: every point's own Q is > 0 and so is the region's; with 6 %, 0."""
+    for share, positive in ((0.03, True), (0.06, False)):
+        row = one_hot(WOOD) * (1 - share) + one_hot(PAPER) * share
+        n, q = Terrain(floor_cloud(uniform(row))).region_friction(0.5, 0.5, 0.25)
+        assert n > 1000 and (q > 0.3) == positive
+        assert q == pytest.approx(ref_quantile(row.astype(np.float32).astype(np.float64)), abs=1e-9)
+
+
+def test_hidden_start_ground_takes_the_mixture_seen_around_each_sole():
+    """The floor is seen from x = 0.25 on. Noisy wood on the left, ceramic on the right; the
+    hidden ground around each start sole takes the mean probabilities seen within the radius,
+    not one seen pixel's row."""
+    rng = np.random.default_rng(3)
+
+    def rows(xy):
+        base = np.where((xy[:, 1] > 0.5)[:, None], one_hot(WOOD), one_hot(CERAMIC))
+        noisy = rng.random(len(xy)) < 0.02
+        base[noisy] = one_hot(PAPER)  # 2 % speckle: some pixels read paper for sure
+        return base
+    full = floor_cloud(rows)
+    seen = full.select(full.xyz[:, 0] >= 0.25)
+    start = Stance(FootPose(0.1, 0.6, 0.0), FootPose(0.1, 0.4, 0.0))
+    filled, added = fill_start_region(seen, start, (SOLE_L, SOLE_W), margin=0.2, radius=0.25)
+    assert added > 0
+    new = filled.select(np.arange(len(seen.xyz), len(filled.xyz)))
+    left, right = new.xyz[:, 1] > 0.51, new.xyz[:, 1] < 0.49  # (points midway belong to either)
+    assert np.all(new.material[left] == WOOD) and np.all(new.material[right] == CERAMIC)
+    assert np.all(new.friction_quantile > 0.3)  # the speckle is averaged: 2 % paper
+    terrain = Terrain(filled)
+    for foot in (start.left, start.right):
+        c = terrain.evaluate_foot(foot.x, foot.y, foot.yaw, SOLE_L, SOLE_W)
+        assert c.valid and c.friction > 0.3
