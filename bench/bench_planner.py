@@ -3,7 +3,11 @@ scenarios (the paper: 20 s, 10 s with the cloth; target here ≤ 0.5 s to optima
 folded stance graph: one per single support, StanceGraph.step_successors) per
 second, and how time grows with goal distance (1, 2, 4, 8 m on a larger floor). Medians of repeats.
 
-Usage: python bench/bench_planner.py [--repeats 3] [--max-distance 8]
+``--sole-friction minimum`` measures the stricter rule (default: config/planner.yaml's, the sole
+mixture); ``--segnet`` also plans the lab scenes on the robot's own SegNet head scan (the fused map
+run-scenario --perception segnet builds; a plan found or the reason why not).
+
+Usage: python bench/bench_planner.py [--repeats 3] [--max-distance 8] [--sole-friction R] [--segnet]
 """
 
 from __future__ import annotations
@@ -17,21 +21,23 @@ from friction_walk.paths import SCENARIO_DIR
 from friction_walk.planning.config import ORACLE_KINDS, load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+from friction_walk.planning.terrain import SOLE_FRICTION_RULES
 from friction_walk.scenario import load_scenario, parse_scenario
 
 
-def _run(scenario, config, oracle, repeats):
-    cloud = ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
+def _run(scenario, config, oracle, repeats, cloud=None):
+    from_camera = cloud is not None
+    cloud = cloud if from_camera else ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
     rows = []
     for _ in range(repeats):
-        plan = plan_on_cloud(cloud, scenario, config=config, oracle=oracle).plan
+        plan = plan_on_cloud(cloud, scenario, config=config, oracle=oracle, from_camera=from_camera).plan
         its = plan.extra.get("iterations", [])
         rows.append((its[0]["time_s"] if its else float("nan"), plan.planning_time_s, plan.expansions,
                      plan.epsilon, len(plan.stances), plan.plan_found))
     first = statistics.median(r[0] for r in rows)
     total = statistics.median(r[1] for r in rows)
     exp = statistics.median(r[2] for r in rows)
-    return first, total, exp, rows[-1][3], rows[-1][4], rows[-1][5]
+    return first, total, exp, rows[-1][3], rows[-1][4], rows[-1][5], plan.reason
 
 
 def main() -> None:
@@ -39,24 +45,37 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--max-distance", type=float, default=8.0)
     parser.add_argument("--oracle", choices=ORACLE_KINDS, default=None, help="default: config/planner.yaml's")
+    parser.add_argument("--sole-friction", choices=SOLE_FRICTION_RULES, default=None,
+                        help="default: config/planner.yaml's terrain.sole_friction")
+    parser.add_argument("--segnet", action="store_true", help="also plan on the SegNet head scan of the lab scenes")
     args = parser.parse_args()
     config = load_planner_config()
     if args.oracle:
         config = replace(config, oracle_kind=args.oracle)
+    if args.sole_friction:
+        config = replace(config, terrain=replace(config.terrain, sole_friction=args.sole_friction))
     oracle = default_oracle(config=config)
     print(f"machine: {machine_info()}")
-    print(f"oracle: {config.oracle_kind}")
+    print(f"oracle: {config.oracle_kind}, sole friction: {config.terrain.sole_friction}")
     print(f"{'scenario':28s} {'first [s]':>9s} {'final [s]':>9s} {'bound':>6s} {'stances':>7s} {'expansions':>10s} {'exp/s':>8s}")
     for name in ("lab_wood_ceramic", "lab_cloth"):
-        f, t, e, eps, n, ok = _run(load_scenario(SCENARIO_DIR / f"{name}.yaml"), config, oracle, args.repeats)
+        scenario = load_scenario(SCENARIO_DIR / f"{name}.yaml")
+        f, t, e, eps, n, ok, _ = _run(scenario, config, oracle, args.repeats)
         print(f"{name:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}")
+        if args.segnet:
+            from friction_walk.paths import DEFAULT_MODEL
+            from friction_walk.run_scenario import scenario_cloud
+            cloud = scenario_cloud(scenario, "segnet", DEFAULT_MODEL)
+            f, t, e, eps, n, ok, why = _run(scenario, config, oracle, args.repeats, cloud)
+            print(f"{name + ' (SegNet)':28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / max(t, 1e-9):8.0f}"
+                  + ("" if ok else f"  no plan: {why}"))
     long_config = replace(config, search=replace(config.search, time_budget=60.0))
     d = 1.0
     while d <= args.max_distance:
         data = {"name": f"straight_{d:g}m", "floor": [{"material": "wood", "x": [-0.5, d + 0.5], "y": [-0.6, 0.6]}],
                 "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
                 "goal": {"left": [d, 0.1, 0.0], "right": [d, -0.1, 0.0]}}
-        f, t, e, eps, n, ok = _run(parse_scenario(data), long_config, oracle, 1 if d > 2 else args.repeats)
+        f, t, e, eps, n, ok, _ = _run(parse_scenario(data), long_config, oracle, 1 if d > 2 else args.repeats)
         print(f"{data['name']:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}"
               + ("" if ok else "  (no plan within 60 s)"))
         d *= 2
