@@ -14,7 +14,8 @@
   <arg name="image_height" default="272" doc="camera image height [px]"/>
   <arg name="rviz" default="false" doc="start rviz"/>
   <arg name="perception" default="segnet" doc="segnet (the camera image) or ground-truth (the sim's true labels: checks the chain apart from SegNet)"/>
-  <arg name="friction_closing" default="" doc="[m] closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
+  <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
+  <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
 
   <include file="$(find friction_walk)/launch_scripts/sim.launch">
@@ -38,6 +39,7 @@
   <include file="$(find friction_walk)/launch_scripts/planning.launch">
     <arg name="planner" value="$(arg planner)"/>
     <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="sole_friction" value="$(arg sole_friction)"/>
     <arg name="friction_closing" value="$(arg friction_closing)"/>
   </include>
   <node pkg="friction_walk" type="mission_node" name="mission" output="screen">

@@ -9,8 +9,10 @@
   <arg name="use_mesh" default="true" doc="the whole-body collision environment includes the newest /friction/mesh (tf into frame_id)"/>
   <arg name="map_max_clouds" default="20" doc="clouds the friction map keeps (the oldest goes first)"/>
   <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
-  <arg name="map_policy" default="nearest" doc="which observation wins a map voxel: nearest (to the camera), newest or lowest (friction)"/>
-  <arg name="friction_closing" default="" doc="[m] (empty = config/planner.yaml terrain.friction_closing) radius of the closing of the friction quantiles before the minimum under a sole: low-friction specks thinner than twice this are ignored (0 = none, DESIGN.md's plain minimum; 0.02-0.03 for SegNet clouds)"/>
+  <arg name="map_policy" default="" doc="how a map voxel seen by several clouds is fused: fuse (the class probabilities of every view; the default when empty), or one observation wins: nearest (to the camera), newest or lowest (friction)"/>
+  <arg name="sole_friction" default="" doc="the friction under a sole: mixture (the quantile of the sole's mean class probabilities) or minimum (the lowest point quantile); empty = config/planner.yaml terrain.sole_friction"/>
+  <arg name="friction_closing" default="" doc="[m] (empty = config/planner.yaml terrain.friction_closing) sole_friction minimum only: radius of the closing of the friction quantiles before the minimum under a sole: low-friction specks thinner than twice this are ignored (0 = none, DESIGN.md's plain minimum)"/>
+  <arg name="max_head_speed" default="0.2" doc="[rad/s] clouds taken while the neck moved faster than this are not fused (0 = no check)"/>
   <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
   <arg name="oracle" default="" doc="step costs and timings: tables (the whole-body pipeline's, built by friction_walk build-oracle) or physical (the explicit model); empty = config/planner.yaml oracle.kind"/>
   <node pkg="friction_walk" type="footstep_planner_node" name="footstep_planner" output="screen">
@@ -19,8 +21,10 @@
     <param name="frame_id" value="$(arg frame_id)"/>
     <param name="map_max_clouds" value="$(arg map_max_clouds)"/>
     <param name="map_max_age" value="$(arg map_max_age)"/>
-    <param name="map_policy" value="$(arg map_policy)"/>
+    <param if="$(eval map_policy != '')" name="map_policy" value="$(arg map_policy)"/>
     <param name="self_filter" value="$(arg self_filter)"/>
+    <param name="max_head_speed" value="$(arg max_head_speed)"/>
+    <param if="$(eval sole_friction != '')" name="sole_friction" value="$(arg sole_friction)"/>
     <param if="$(eval friction_closing != '')" name="friction_closing" value="$(arg friction_closing)"/>
     <param if="$(eval oracle != '')" name="oracle" value="$(arg oracle)"/>
   </node>

@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""rostest: ~friction_closing reaches the planner node; it plans through segmentation specks, but
-not onto the cloth, where the node without it finds a speck under the start foot."""
+"""rostest: ~friction_closing reaches the planner node (on ~sole_friction minimum, the only rule it
+goes with); it plans through segmentation specks, but not onto the cloth (no part of any sole
+polygon), where the node without it finds a speck under the start foot. A closing asked for with
+the sole mixture stops the node at start-up."""
 
 import sys
 import unittest
@@ -14,8 +16,9 @@ from sensor_msgs.msg import PointCloud2
 from friction_walk.cloud import FrictionCloud
 from friction_walk.paths import SCENARIO_DIR
 from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.sole_polygon import zero_friction_materials, zero_friction_share
 from friction_walk.ros.cloud_conversions import cloud_to_msg
-from friction_walk.scenario import load_scenario
+from friction_walk.scenario import FootPose, load_scenario
 from friction_walk.srv import PlanFootsteps
 
 SPECK_PITCH = 0.06  # [m] a 2 cm square of friction 0 every 6 cm: under every sole, thinner than 2 x 3 cm
@@ -53,14 +56,26 @@ class FrictionClosingTest(unittest.TestCase):
         self.assertTrue(res.plan_found, res.reason)
         for st in res.stances:
             for down, p in ((st.left_in_contact, st.left), (st.right_in_contact, st.right)):
-                if down:
-                    self.assertNotEqual(int(self.scenario.material_at(p.x, p.y)), 9, "a sole on the cloth")
+                if down:  # the whole sole polygon (1 cm grid), not its centre
+                    foot = FootPose(p.x, p.y, p.theta)
+                    self.assertEqual(zero_friction_share(self.scenario, foot), 0.0,
+                                     f"a sole at ({p.x:.3f}, {p.y:.3f}, {p.theta:.2f}) on "
+                                     f"{zero_friction_materials(self.scenario, foot)}")
 
     def test_the_oracle_parameter_reaches_the_node(self):
         tables, physical = self.plan("planner_closed"), self.plan("planner_physical")
         self.assertTrue(tables.plan_found and physical.plan_found, physical.reason)
         # the same chance constraints, other cost models: the tables' f_cost is ~10 % above the model's
         self.assertGreater(tables.cost, 1.02 * physical.cost)
+
+    def test_a_closing_on_the_sole_mixture_is_refused_at_start_up(self):
+        """~friction_closing closes per-point quantiles before a minimum: with ~sole_friction mixture
+        the node ends at start-up with one line (the others have been serving for seconds by now)."""
+        import rosnode
+
+        self.assertNotIn("/planner_closing_on_mixture", rosnode.get_node_names())
+        with self.assertRaises(rospy.ROSException):
+            rospy.wait_for_service("/planner_closing_on_mixture/plan", timeout=1.0)
 
     def test_without_closing_a_speck_under_the_start_foot_stops_the_plan(self):
         res = self.plan("planner_raw")

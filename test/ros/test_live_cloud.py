@@ -17,7 +17,7 @@ from friction_walk.model.posture import standing_configuration
 from friction_walk.perception.self_filter import visual_primitives
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.ros.conversions import pose_at_stamp, robot_transforms
-from friction_walk.ros.live_cloud import LiveCloud
+from friction_walk.ros.live_cloud import HeadMoving, LiveCloud
 from friction_walk.sim.world import LEFT_OPTICAL
 
 ARM = "l_shoulder_pitch"
@@ -143,3 +143,73 @@ def test_pose_at_stamp_refuses_stamp_zero_for_any_data(robot, poses):
         pose_at_stamp(tf, "map", LEFT_OPTICAL, rospy.Time(0), rospy.Duration(0.0), "a mesh")
     pose = pose_at_stamp(tf, "map", LEFT_OPTICAL, rospy.Time.from_sec(10.0), rospy.Duration(0.0), "a mesh")
     np.testing.assert_allclose(pose, robot.link_poses(poses[10.0])[LEFT_OPTICAL], atol=1e-6)
+
+
+def _neck_states(robot, q, live, pitch_at, stamps):
+    """Joint states of the robot at ``q`` with the neck pitch ``pitch_at(t)`` at each stamp."""
+    for t in stamps:
+        qt = q.copy()
+        qt[robot.q_index("neck_pitch")] = pitch_at(t)
+        live.add_joint_state(_joint_state(robot, qt, t))
+
+
+def _map_cloud(stamp: float):
+    q_ = np.full(3, 0.5, np.float32)
+    cloud = FrictionCloud(np.array([[5.0, 0.0, 0.0], [5.1, 0.0, 0.0], [5.2, 0.0, 0.0]], np.float32),
+                          np.zeros((3, 3), np.uint8), np.zeros(3, np.uint8), q_, q_, "map", stamp)
+    return cloud_to_msg(cloud, rospy.Time.from_sec(stamp))
+
+
+def test_a_cloud_taken_while_the_neck_moves_is_dropped(robot, poses):
+    """The mission turns the neck at 0.8 rad/s; the map must not take the views of the turn."""
+    live = LiveCloud(_tf(robot, poses), "map", robot, timeout=0.0, max_head_speed=0.2)
+    q = poses[10.0]
+    # held at 1.0 rad until 10.5 s, turning down at 0.8 rad/s until 11.0 s, held again after
+    pitch = lambda t: 1.0 + 0.8 * float(np.clip(t - 10.5, 0.0, 0.5))  # noqa: E731
+    _neck_states(robot, q, live, pitch, np.arange(10.0, 12.0001, 0.02))  # 50 Hz, as the sim
+    for stamp in (10.7, 10.9, 10.45, 11.05):  # within the turn, or within the window (0.1 s) of its ends
+        with pytest.raises(HeadMoving, match="the head moved at 0.8"):
+            live.convert(_map_cloud(stamp))
+    assert live.moving == 4
+    assert live.head_speed(10.7) == pytest.approx(0.8, rel=1e-6)
+    for stamp in (10.2, 11.5):  # held: kept
+        out, _ = live.convert(_map_cloud(stamp))
+        assert np.isfinite(out.xyz).all() and live.head_speed(stamp) == pytest.approx(0.0, abs=1e-9)
+    assert live.moving == 4
+
+
+def test_a_slow_neck_or_a_moving_arm_keeps_the_cloud(robot, poses):
+    live = LiveCloud(_tf(robot, poses), "map", robot, timeout=0.0, max_head_speed=0.2)
+    q = poses[10.0]
+    _neck_states(robot, q, live, lambda t: 1.0 + 0.1 * (t - 10.0), np.arange(10.0, 11.0001, 0.02))  # 0.1 rad/s
+    live.convert(_map_cloud(10.5))
+    assert live.head_speed(10.5) == pytest.approx(0.1, rel=1e-6)
+    arm = LiveCloud(_tf(robot, poses), "map", robot, timeout=0.0, max_head_speed=0.2)
+    for t in np.arange(10.0, 12.0001, 0.02):  # the arm swings at 0.6 rad/s, the neck is still
+        arm.add_joint_state(_joint_state(robot, poses[10.0] + (t - 10.0) / 2.0 * (poses[12.0] - poses[10.0]), t))
+    arm.convert(_map_cloud(11.0))
+    assert arm.moving == 0 and arm.head_speed(11.0) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_head_speed_check_needs_joint_states_and_can_be_off(robot, poses):
+    tf = _tf(robot, poses)
+    live = LiveCloud(tf, "map", robot, timeout=0.0)
+    assert live.head_speed(10.0) is None
+    live.convert(_map_cloud(10.0))  # no joint state yet: nothing to judge
+    off = LiveCloud(tf, "map", robot, timeout=0.0, max_head_speed=float("inf"))
+    fast = lambda t: 4.0 * (t - 10.0)  # noqa: E731
+    for lc in (live, off):
+        _neck_states(robot, poses[10.0], lc, fast, np.arange(10.0, 11.0001, 0.02))
+    with pytest.raises(HeadMoving):
+        live.convert(_map_cloud(10.5))
+    off.convert(_map_cloud(10.5))
+    with pytest.raises(FrictionWalkError, match="no joint state near 20.000 s"):
+        live.head_speed(20.0)
+    # without the body filter the speed is still checked
+    unfiltered = LiveCloud(tf, "map", robot, timeout=0.0, filter_body=False)
+    assert unfiltered.filter is None
+    _neck_states(robot, poses[10.0], unfiltered, fast, np.arange(10.0, 11.0001, 0.02))
+    with pytest.raises(HeadMoving):
+        unfiltered.convert(_map_cloud(10.5))
+    with pytest.raises(FrictionWalkError, match="must be > 0"):
+        LiveCloud(tf, "map", robot, max_head_speed=0.0)

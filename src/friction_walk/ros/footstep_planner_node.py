@@ -9,8 +9,12 @@ each sole). A plan uses the map as it was when the request arrived (also publish
 
 Each cloud, on arrival:
 
-1. is transformed by tf into ``~frame_id`` at its stamp (the camera's pose when it took the picture);
-2. loses the robot's own body (``~self_filter``, default true): the points inside the URDF's
+1. is dropped if it was taken while the neck moved: when the head joints (neck yaw and pitch, from
+   ``/joint_states``) moved faster than ``~max_head_speed`` (default 0.2 rad/s; 0 = no check)
+   within 0.1 s of its stamp (ros/live_cloud.py says why; one throttled info line). During a
+   head scan the mission turns the neck at 0.8 rad/s and waits for a view taken after it settled;
+2. is transformed by tf into ``~frame_id`` at its stamp (the camera's pose when it took the picture);
+3. loses the robot's own body (``~self_filter``, default true): the points inside the URDF's
    visual primitives (perception/self_filter.py, grown by ``~self_filter_padding``, default
    0.03 m, and the pixels within ``~self_filter_image_margin`` of its silhouette, default 0.03 of
    the image width: SegNet reads them partly from the body) with the robot as it was at the
@@ -18,15 +22,23 @@ Each cloud, on arrival:
    (ros/live_cloud.py, which says why this happens here and not in the perception node). Until
    a first joint state arrives (a cloud from a bag or a test, no robot) clouds are fused
    unfiltered (one warning); a cloud no joint state covers is dropped (one throttled error);
-3. is fused into the map: at most ``~map_max_clouds`` (default 20) clouds no older than
-   ``~map_max_age`` (default 60 s, by stamps) before the newest; per voxel of ``~map_voxel_size``
-   (default the planner's ``cloud_spacing``, 0.01 m) the observation of ``~map_policy`` wins
-   (``nearest`` to the camera, default; ``newest``; ``lowest`` friction). The defaults hold a
-   standing head scan (config/world.yaml ``head_scan``) with room to spare at the camera's 2 Hz.
+4. is fused into the map (planning/friction_map.py): at most ``~map_max_clouds`` (default 20)
+   clouds no older than ``~map_max_age`` (default 60 s, by stamps) before the newest, per voxel of
+   ``~map_voxel_size`` (default the planner's ``cloud_spacing``, 0.01 m) by ``~map_policy``:
+   ``fuse`` (default) fuses the class probabilities of every view that saw the voxel (at the
+   planner's ``eta``, config/planner.yaml), so one view's noise does not decide a voxel alone;
+   ``nearest`` (to the camera), ``newest`` or ``lowest`` (friction) let one observation win. The
+   defaults hold a standing head scan (config/world.yaml ``head_scan``) with room to spare at the
+   camera's 2 Hz.
 
-Plans read the friction under a sole as the minimum quantile over its points (DESIGN.md section 4),
-after a closing of radius ``~friction_closing`` (default config/planner.yaml's, 0 = none:
-planning/friction_closing.py) that drops low-friction specks too small for a segmentation to resolve.
+Plans read the friction under a sole by ``~sole_friction`` (default config/planner.yaml's
+``terrain.sole_friction``; DESIGN.md section 4): ``mixture``, the (1-eta)-quantile of the class
+probabilities averaged over the sole's points (a cloud without probabilities falls back to the
+minimum), or ``minimum``, the lowest per-point quantile, optionally after a closing of radius
+``~friction_closing`` (default config/planner.yaml's, 0 = none: planning/friction_closing.py) that
+drops low-friction specks too small for a segmentation to resolve. The closing only makes sense
+before a minimum (the mixture averages such specks already), so ``~friction_closing`` > 0 with
+``~sole_friction`` ``mixture`` is a start-up error (one line), not silently changed.
 Costs and timings come from ``~oracle`` (default config/planner.yaml's ``oracle.kind``: ``tables``,
 the whole-body pipeline's tables at ``~oracle_tables``, default ``oracle.tables``; or ``physical``).
 
@@ -37,6 +49,7 @@ the stamps of the clouds held), which the mission node waits on during its head 
 from __future__ import annotations
 
 import threading
+from dataclasses import fields, replace
 
 import numpy as np
 import rospy
@@ -58,8 +71,9 @@ from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionM
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle
 from friction_walk.ros.cloud_conversions import cloud_to_msg
-from friction_walk.ros.live_cloud import LiveCloud
-from friction_walk.ros.params import get_param, run_node
+from friction_walk.planning.terrain import SOLE_FRICTION_RULES
+from friction_walk.ros.live_cloud import MAX_HEAD_SPEED, HeadMoving, LiveCloud
+from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import FootPose, Stance
 from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse
 
@@ -101,50 +115,62 @@ class FootstepPlannerNode:
         planner = get_param("~planner", "friction", lambda p: p in PLANNERS, f"one of {', '.join(PLANNERS)}")
         self.config = load_planner_config()
         budget = get_param("~time_budget", float(self.config.search.time_budget), lambda t: t > 0, "> 0 s")
-        from dataclasses import replace
-
         closing = get_param("~friction_closing", float(self.config.terrain.friction_closing), lambda r: r >= 0,
                             ">= 0 m")
+        sole_rule = get_param("~sole_friction", str(self.config.terrain.sole_friction),
+                              lambda r: r in SOLE_FRICTION_RULES, f"one of {', '.join(SOLE_FRICTION_RULES)}")
+        if closing > 0.0 and sole_rule != "minimum":
+            raise ParameterError(f"parameter {rospy.resolve_name('~friction_closing')} = {closing} needs "
+                                 f"{rospy.resolve_name('~sole_friction')} minimum (it closes the per-point quantiles "
+                                 f"before their minimum; the sole {sole_rule} needs no closing): set one or the other")
         oracle_kind = get_param("~oracle", self.config.oracle_kind, lambda k: k in ORACLE_KINDS,
                                 f"one of {', '.join(ORACLE_KINDS)}")
         tables = get_param("~oracle_tables", str(self.config.oracle_tables), lambda p: bool(p), "a file path")
         self.config = replace(self.config, search=replace(self.config.search, time_budget=budget),
-                              terrain=replace(self.config.terrain, friction_closing=closing),
+                              terrain=replace(self.config.terrain, friction_closing=closing, sole_friction=sole_rule),
                               oracle_kind=oracle_kind, oracle_tables=package_path(tables))
         self.blind = planner == "blind"
         # clouds from the robot's camera miss the ground its body hides around the feet (start_region.py)
         self.from_camera = get_param("~assume_ground_under_feet", True)
         self.sole = sole_size()
         self.oracle = default_oracle(config=self.config)
-        defaults = FrictionMapParams(voxel_size=self.config.cloud_spacing)
+        # the fusion's level is the planner's (a map field only where friction_map.py has one)
+        eta = {"eta": self.config.eta} if "eta" in {f.name for f in fields(FrictionMapParams)} else {}
+        defaults = FrictionMapParams(voxel_size=self.config.cloud_spacing, **eta)
         self.map = FrictionMap(FrictionMapParams(
             voxel_size=get_param("~map_voxel_size", defaults.voxel_size, lambda v: v > 0, "> 0 m"),
             max_clouds=get_param("~map_max_clouds", defaults.max_clouds, lambda n: n >= 1, ">= 1"),
             max_age=get_param("~map_max_age", defaults.max_age, lambda t: t > 0, "> 0 s"),
             policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
+            **eta,
         ), self.frame_id)
         self_filter = get_param("~self_filter", True)
+        max_head_speed = get_param("~max_head_speed", MAX_HEAD_SPEED, lambda v: v >= 0, ">= 0 rad/s (0 = no check)")
         padding = get_param("~self_filter_padding", PADDING, lambda p: p >= 0, ">= 0 m")
         margin = get_param("~self_filter_image_margin", IMAGE_MARGIN, lambda m: 0 <= m < 0.5,
                            "a fraction of the image width in [0, 0.5)")
         self.tf = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         # urdf/wabian2.urdf: the URDF sim.launch loads as /robot_description
-        self.live = LiveCloud(self.tf, self.frame_id, RobotModel() if self_filter else None, padding,
-                              image_margin=margin)
+        watch_head = max_head_speed > 0.0
+        self.live = LiveCloud(self.tf, self.frame_id, RobotModel() if self_filter or watch_head else None, padding,
+                              image_margin=margin, max_head_speed=max_head_speed if watch_head else float("inf"),
+                              filter_body=self_filter)
         self._lock = threading.Lock()
         self.pub_plan = rospy.Publisher("/footstep_plan", FootstepPlanMsg, queue_size=1, latch=True)
         self.pub_markers = rospy.Publisher("/footstep_markers", MarkerArray, queue_size=1, latch=True)
         self.pub_info = rospy.Publisher("~map_info", FrictionMapInfo, queue_size=1, latch=True)
         self.pub_map = rospy.Publisher("~map_cloud", PointCloud2, queue_size=1, latch=True)
-        if self_filter:
+        if self_filter or watch_head:
             rospy.Subscriber("/joint_states", JointState, self._on_joints, queue_size=50)
         rospy.Subscriber("/friction/cloud", PointCloud2, self._on_cloud, queue_size=1, buff_size=2 ** 26)
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
         p = self.map.params
-        rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s; map of the last %d clouds "
-                      "(%.0f s), %.3f m voxels, %s wins; self filter %s", planner, self.frame_id, budget,
-                      p.max_clouds, p.max_age, p.voxel_size, p.policy, "on" if self_filter else "off")
+        rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of the last "
+                      "%d clouds (%.0f s), %.3f m voxels, policy %s; self filter %s; clouds dropped above %s",
+                      planner, self.frame_id, budget, sole_rule, f" (closing {closing:.3f} m)" if closing > 0 else "",
+                      p.max_clouds, p.max_age, p.voxel_size, p.policy, "on" if self_filter else "off",
+                      f"{max_head_speed:.2f} rad/s of the neck" if watch_head else "no head speed (check off)")
 
     def _on_joints(self, msg: JointState) -> None:
         try:
@@ -163,6 +189,10 @@ class FootstepPlannerNode:
                 self.map.add(cloud, origin)
                 info = FrictionMapInfo(cloud_stamps=[rospy.Time.from_sec(s) for s in self.map.stamps],
                                        cloud_cells=list(self.map.cells_per_cloud), policy=self.map.params.policy)
+        except HeadMoving as exc:
+            rospy.loginfo_throttle(5.0, f"footstep_planner: dropped a cloud taken while the neck moved ({exc}; "
+                                        f"{self.live.moving} so far)")
+            return
         except tf2_ros.TransformException as exc:
             if self.map.stamps:
                 rospy.logerr_throttle(5.0, f"footstep_planner: dropped a cloud: {exc}")
