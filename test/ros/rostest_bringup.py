@@ -2,7 +2,8 @@
 """rostest: bringup.launch on lab_cloth — camera -> perception (SegNet, or the sim's true labels) -> head scan,
 friction map -> plan -> whole body -> execution.
 
-``~expect`` = ``walk``: the robot walks around the cloth to the goal, without falling or slipping.
+``~expect`` = ``walk``: the robot walks around the cloth to the goal, without falling or slipping, and
+no planned sole has any part of its polygon on zero-friction ground (planning/sole_polygon.py).
 ``~expect`` = ``refuse``: where the perception cannot vouch for the ground the mission must not walk:
 it gives up after its attempts with the planner's reason, nothing is executed, and the robot stands
 where it started (what the shipped SegNet gets here today; bringup_lab_cloth_segnet_refuses.test)."""
@@ -21,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from friction_walk.model.dimensions import sole_size
 from friction_walk.msg import ExecutionReport, FootstepPlan
+from friction_walk.planning.sole_polygon import zero_friction_materials, zero_friction_share
 from friction_walk.scenario import FootPose, load_scenario
 
 
@@ -56,11 +58,13 @@ class BringupTest(unittest.TestCase):
         report = reports[-1]
         self.assertFalse(report.fell, report.fall_reason)
         self.assertLess(report.max_slip, 0.01)
-        for st in plan.stances:
+        for k, st in enumerate(plan.stances):
             for down, p in ((st.left_in_contact, st.left), (st.right_in_contact, st.right)):
-                if down:
-                    c = FootPose(p.x, p.y, p.theta).corners(sole_size())
-                    self.assertFalse(np.any(scenario.material_at(c[:, 0], c[:, 1]) == 9), "a sole on the cloth")
+                if down:  # the whole sole polygon (1 cm grid), not its centre or corners
+                    foot = FootPose(p.x, p.y, p.theta)
+                    self.assertEqual(zero_friction_share(scenario, foot, sole_size()), 0.0,
+                                     f"stance {k}: a sole at ({p.x:.3f}, {p.y:.3f}) on "
+                                     f"{zero_friction_materials(scenario, foot, sole_size())}")
         self._soles_at(buffer, scenario.goal, 0.05, "the goal")
 
     def _refused_to_walk(self, scenario, plans, trajectories, reports, status, buffer):

@@ -12,8 +12,9 @@ from visualization_msgs.msg import MarkerArray
 
 from friction_walk.paths import SCENARIO_DIR
 from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.sole_polygon import zero_friction_materials, zero_friction_share
 from friction_walk.ros.cloud_conversions import cloud_to_msg
-from friction_walk.scenario import load_scenario
+from friction_walk.scenario import FootPose, load_scenario
 from friction_walk.srv import PlanFootsteps
 
 
@@ -44,8 +45,11 @@ class FootstepPlannerTest(unittest.TestCase):
         self.assertEqual(res.header.frame_id, "map")
         for st in res.stances:
             for inside, p in ((st.left_in_contact, st.left), (st.right_in_contact, st.right)):
-                if inside:
-                    self.assertNotEqual(int(self.scenario.material_at(p.x, p.y)), 9, "a sole on the cloth")
+                if inside:  # the whole sole polygon (1 cm grid), not its centre
+                    foot = FootPose(p.x, p.y, p.theta)
+                    self.assertEqual(zero_friction_share(self.scenario, foot), 0.0,
+                                     f"a sole at ({p.x:.3f}, {p.y:.3f}, {p.theta:.2f}) on "
+                                     f"{zero_friction_materials(self.scenario, foot)}")
         deadline = rospy.Time.now() + rospy.Duration(10.0)
         while not self.markers and rospy.Time.now() < deadline:
             rospy.sleep(0.1)
