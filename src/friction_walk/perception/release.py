@@ -24,6 +24,9 @@ from friction_walk.paths import DEFAULT_MODEL, SCENARIO_DIR
 
 #: The issue's bar on the held-out synthetic test split.
 BAR = {"pixel_accuracy": 0.90, "mean_class_accuracy": 0.80}
+#: The bar on robot views (the standing robot's own head camera, body in view and unlabelled):
+#: the live chain's kind of image; the shipped model's record holds 0.900 / 0.880 on 300 of them.
+ROBOT_VIEW_BAR = {"pixel_accuracy": 0.88, "mean_class_accuracy": 0.80}
 #: The chance-constraint level the calibration must meet.
 ETA = 0.95
 #: How lab calibration scenes are drawn (test-split textures; a seed no test dataset uses).
@@ -42,6 +45,10 @@ class CiSubset:
 
 
 CI_SUBSET = CiSubset()
+#: The held-out slice ``make test`` recomputes the bar on: large enough to mean something (100 images
+#: of 50 scenes, about 1.5 M pixels; 1-3 minutes to render and evaluate on 2 cores), with the full
+#: test split left to the release command.
+CI_BAR_SUBSET = CiSubset(seed=600, count=100)
 
 
 def make_ci_subset(out: Path | str, width: int, height: int, subset: CiSubset = CI_SUBSET) -> Path:
