@@ -3,4 +3,4 @@
 std_msgs/Header header   # frame_id: the map's frame; stamp: the newest cloud's
 time[] cloud_stamps      # stamps of the clouds held, oldest first
 uint32[] cloud_cells     # voxels each of them observed (same order)
-string policy            # which observation wins a voxel: nearest | newest | lowest
+string policy            # how a voxel is made of its observations: fuse (default: every view pooled) | nearest | newest | lowest
