@@ -14,13 +14,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from friction_walk.cloud import FrictionCloud, concatenate
+from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import load_materials
 from friction_walk.model.dimensions import sole_size
 from friction_walk.paths import DEFAULT_MODEL
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
+from friction_walk.planning.friction_map import FrictionMap, FrictionMapParams
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.plan_plot import plot_plan
 from friction_walk.planning.scenario_planning import plan_on_cloud
@@ -46,20 +47,40 @@ class RunResult:
     execution: ExecutionReport | None
 
 
-def perceived_cloud(world: SimWorld, model: Path, eta: float) -> FrictionCloud:
-    """SegNet on the head camera's views at the start stance (a head scan: at the feet, then
-    ahead), the robot's own body filtered out, merged into one cloud in the map frame."""
-    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+def head_scan_clouds(world: SimWorld, perception, camera=None) -> list[tuple[FrictionCloud, np.ndarray]]:
+    """The robot's head scan at its start stance (at the feet, then ahead; config/world.yaml
+    ``head_scan``) through ``perception`` (a FrictionPerception), at the world's camera or
+    ``camera``: per view the cloud in the map frame with the robot's own body filtered out, and the
+    camera's position (the sensor origin the friction map weighs views by)."""
     from friction_walk.perception.self_filter import SelfFilter
 
-    perception = FrictionPerception(model, PerceptionParams(eta=eta))
     self_filter = SelfFilter(world.robot)
-    clouds = []
-    for _, q, frame in world.head_scan():
+    out = []
+    for _, q, frame in world.head_scan(camera):
         _, cloud = perception.cloud(frame.rgb, frame.depth, frame.camera, "camera")
-        clouds.append(self_filter.apply(cloud.transformed(frame.pose, "map"), q))
+        out.append((self_filter.apply(cloud.transformed(frame.pose, "map"), q), frame.pose[:3, 3].copy()))
+    return out
+
+
+def head_scan_map_params(eta: float, policy: str = "fuse") -> FrictionMapParams:
+    """The friction map the footstep planner node builds by default: 1 voxel per planner
+    ``cloud_spacing`` (0.01 m), views fused (planning/friction_map.py)."""
+    return FrictionMapParams(voxel_size=load_planner_config().cloud_spacing, eta=eta, policy=policy)
+
+
+def perceived_cloud(world: SimWorld, model: Path, eta: float, camera=None, perception=None) -> FrictionCloud:
+    """SegNet on the head camera's views at the start stance (``head_scan_clouds``), fused in the
+    map frame as the footstep planner node fuses its clouds (``head_scan_map_params``), each view
+    weighed from its camera's position. ``camera`` (default the world's) and ``perception``
+    (default the model at ``eta``) are for callers that evaluate the same map at another size."""
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+
+    perception = perception or FrictionPerception(model, PerceptionParams(eta=eta))
+    fused = FrictionMap(head_scan_map_params(eta), "map")
+    for cloud, origin in head_scan_clouds(world, perception, camera):
+        fused.add(cloud, origin)
     world.body.command_positions(world.q_start[7:], world.gains)
-    return concatenate(clouds, "map")
+    return fused.cloud()
 
 
 def scenario_cloud(scenario: Scenario, perception: str, model: Path, world: SimWorld | None = None) -> FrictionCloud:
