@@ -11,6 +11,15 @@ probability, P(μ ≥ Q) under the true material's p.d.f., is reported beside it
 Scenes are the paper's lab mock-up (scenarios/lab_wood_ceramic.yaml: wood beside ceramic tiles)
 drawn with the *test* split's texture seeds, seen from head-camera poses of a standing robot
 through the Multisense SL's wide image, squeezed to the model's input as the pipeline does.
+
+**The fused map** (``fused_map_calibration``; DESIGN.md section 4, "Fusing views"): the same promise
+for the friction map the planner plans on. Held-out scenes (``FUSED_SCENES``: the lab with a cloth
+on the tiles, and outdoors asphalt, grass and a puddle, drawn with test-split textures) are seen by
+the robot's own head scan, the views fused exactly as the planner node and ``run-scenario
+--perception segnet`` fuse them, and every ground voxel's Q is compared with the true friction of
+the material under it, per material and overall; beside it the same before fusion (every view's
+points; every view's voxels) and with the nearest view winning each voxel, and the share of
+traversable ground read as Q = 0. ``evaluate --fused-calibration`` writes it to metrics.json.
 """
 
 from __future__ import annotations
@@ -110,3 +119,170 @@ def render_head_scan(perception, scenario_path, size: tuple[int, int] = (512, 27
         return out
     finally:
         world.close()
+
+
+# -- the fused friction map (DESIGN.md section 4, "Fusing views") --------------------------------------
+
+#: Texture seed of the fused-map scenes: test-split blocks (disjoint from training) of a seed no
+#: test dataset, CI subset or lab calibration uses.
+FUSED_SEED = 2000
+
+
+@dataclass(frozen=True)
+class FusedScene:
+    """A held-out scene: a shipped scenario's floor and start stance, drawn with the textures of
+    test-split block ``texture_block("test", FUSED_SEED, index)`` (the shipped scenarios use seeds
+    below every split's blocks)."""
+
+    name: str
+    scenario: str  # file in scenarios/
+    index: int
+
+
+FUSED_SCENES = (FusedScene("lab wood + ceramic + cloth", "lab_cloth.yaml", 0),
+                FusedScene("outdoor asphalt + grass + water", "outdoor_puddle.yaml", 1))
+GROUND_TOLERANCE = 0.02  # [m] a point or voxel this close to z = 0 is ground
+#: what fused_map_calibration counts: every view's points (before fusion), every view's voxels
+#: (each view alone), the map where the nearest view wins a voxel, the fused map
+KINDS = ("points", "views", "nearest", "fused")
+OVERLAP_KINDS = ("views", "nearest", "fused")  # the same restricted to voxels several views saw
+
+
+def ground_calibration(cloud, scenario, materials: MaterialTable | None = None,
+                       tolerance: float = GROUND_TOLERANCE, keep: np.ndarray | None = None) -> dict:
+    """Counts of a map-frame cloud's ground points (|z| <= ``tolerance``, on a floor patch; and
+    ``keep``, if given) against the true friction of the material under them
+    (``Scenario.physics_friction``: the friction the simulated floor has; for zero-friction
+    materials their small physical value): per material the points, those with Q <= true μ,
+    and those with Q = 0."""
+    materials = materials or load_materials()
+    xyz = cloud.xyz.reshape(-1, 3)
+    q = cloud.friction_quantile.reshape(-1).astype(np.float64)
+    ok = np.isfinite(xyz).all(axis=1) & (np.abs(xyz[:, 2]) <= tolerance)
+    if keep is not None:
+        ok &= keep
+    truth = np.full(len(xyz), -1)
+    truth[ok] = scenario.material_at(xyz[ok, 0], xyz[ok, 1], materials)
+    counts = {}
+    for m in np.unique(truth[truth >= 0]):
+        name = materials[int(m)].name
+        sel = truth == m
+        mu = scenario.physics_friction(name, materials)
+        counts[name] = {"n": int(sel.sum()), "below": int((q[sel] <= mu).sum()), "zero": int((q[sel] <= 0).sum()),
+                        "true_friction": float(mu), "traversable": bool(materials[int(m)].traversable)}
+    return counts
+
+
+def _summary(counts: dict) -> dict:
+    """Shares from ``ground_calibration`` counts: Q <= true μ overall and per material, and the
+    share of traversable ground read as Q = 0 (the planner may not step there)."""
+    n = sum(c["n"] for c in counts.values())
+    trav = [c for c in counts.values() if c["traversable"]]
+    n_trav = sum(c["n"] for c in trav)
+    return {"n": n, "fraction_below_true": sum(c["below"] for c in counts.values()) / max(n, 1),
+            "q_zero_traversable": sum(c["zero"] for c in trav) / max(n_trav, 1),
+            "per_material": {k: {"n": c["n"], "true_friction": c["true_friction"],
+                                 "fraction_below_true": c["below"] / c["n"], "q_zero": c["zero"] / c["n"]}
+                             for k, c in sorted(counts.items())}}
+
+
+def _add_counts(total: dict, counts: dict) -> None:
+    for k, c in counts.items():
+        t = total.setdefault(k, {**c, "n": 0, "below": 0, "zero": 0})
+        for f in ("n", "below", "zero"):
+            t[f] += c[f]
+
+
+def fused_map_calibration(scenes: tuple[FusedScene, ...] = FUSED_SCENES, model=None, eta: float = 0.95,
+                          camera_size: tuple[int, int] = (512, 272), perception=None) -> dict:
+    """Calibration of the fused friction map on held-out scenes: the robot's head scan of each
+    scene through the model (run_scenario.head_scan_clouds, at ``camera_size``: bringup.launch's
+    camera by default), fused as the planner node and ``run-scenario --perception segnet`` fuse
+    it (run_scenario.head_scan_map_params), and each observed ground voxel's Q compared with the
+    true friction under it. Beside it, the same counts per cloud point before fusion (every
+    view's points, as a concatenation of the clouds would give) and per voxel when the nearest
+    view wins (the previous map). The promise (DESIGN.md section 4): Q <= true μ on >= η of the
+    ground, per material and overall."""
+    from dataclasses import replace
+
+    from friction_walk.cloud import concatenate
+    from friction_walk.paths import DEFAULT_MODEL, SCENARIO_DIR
+    from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+    from friction_walk.planning.friction_map import FrictionMap, voxel_keys
+    from friction_walk.run_scenario import head_scan_clouds, head_scan_map_params
+    from friction_walk.scenario import load_scenario
+    from friction_walk.sim.world import SimWorld
+    from friction_walk.sim.world_config import load_world_config
+
+    materials = load_materials()
+    perception = perception or FrictionPerception(model or DEFAULT_MODEL, PerceptionParams(eta=eta))
+    eta = perception.params.eta
+    config = load_world_config()
+    totals: dict[str, dict] = {k: {} for k in (*KINDS, *(f"overlap_{k}" for k in OVERLAP_KINDS))}
+    out_scenes = []
+    for scene in scenes:
+        scenario = load_scenario(SCENARIO_DIR / scene.scenario)
+        world = SimWorld.build(scenario, replace(config, texture_seed=texture_block("test", FUSED_SEED, scene.index)))
+        try:
+            clouds = head_scan_clouds(world, perception, config.camera.scaled(*camera_size))
+        finally:
+            world.close()
+        params = head_scan_map_params(eta)
+        views = []
+        for cloud, origin in clouds:  # each view alone: its points averaged per voxel, no fusion
+            m = FrictionMap(params, "map")
+            m.add(cloud, origin)
+            views.append(m.cloud())
+        maps = {}
+        for policy in ("nearest", "fuse"):
+            m = FrictionMap(replace(params, policy=policy), "map")
+            for cloud, origin in clouds:
+                m.add(cloud, origin)
+            maps[policy] = m.cloud()
+        # voxels more than one view saw: where fusion decides
+        view_keys = [voxel_keys(v.xyz.astype(np.float64), params.voxel_size) for v in views]
+        keys, seen = np.unique(np.concatenate(view_keys), return_counts=True)
+        shared = keys[seen > 1]
+        record = {"name": scene.name, "scenario": scene.scenario,
+                  "texture_seed": texture_block("test", FUSED_SEED, scene.index), "n_views": len(clouds)}
+        evaluated = {"points": [(concatenate([c for c, _ in clouds], "map"), None)],
+                     "views": [(v, None) for v in views], "nearest": [(maps["nearest"], None)],
+                     "fused": [(maps["fuse"], None)],
+                     "overlap_views": [(v, np.isin(k, shared)) for v, k in zip(views, view_keys)]}
+        for kind in ("nearest", "fused"):
+            c = maps["nearest" if kind == "nearest" else "fuse"]
+            evaluated[f"overlap_{kind}"] = [(c, np.isin(voxel_keys(c.xyz.astype(np.float64), params.voxel_size),
+                                                        shared))]
+        for kind, parts in evaluated.items():
+            counts: dict = {}
+            for cloud, keep in parts:
+                _add_counts(counts, ground_calibration(cloud, scenario, materials, keep=keep))
+            _add_counts(totals[kind], counts)
+            record[kind] = _summary(counts)
+        out_scenes.append(record)
+    return {"eta": eta, "camera_size": list(camera_size), "input_size": list(perception.input_size),
+            "texture_seed_base": FUSED_SEED, "ground_tolerance_m": GROUND_TOLERANCE, "scenes": out_scenes,
+            **{kind: _summary(t) for kind, t in totals.items()}}
+
+
+def fused_calibration_table(result: dict) -> str:
+    """The figures of ``fused_map_calibration`` as text: per scene and material, the share of
+    ground with Q <= true μ and (in brackets) with Q = 0, per cloud point, per view voxel, nearest
+    view, fused; then the same on the voxels several views saw."""
+    kinds = (*KINDS, *(f"overlap_{k}" for k in OVERLAP_KINDS))
+    head = ["points", "views", "nearest", "fused", "ovl views", "ovl nearest", "ovl fused"]
+    lines = [f"fused map calibration at eta {result['eta']} (camera {result['camera_size'][0]}x"
+             f"{result['camera_size'][1]}, SegNet at {result['input_size'][0]}x{result['input_size'][1]}): "
+             "share of ground with Q <= true friction (share with Q = 0); ovl = voxels several views saw",
+             f"{'':28s} {'n fused':>8s} " + " ".join(f"{h:>13s}" for h in head)]
+    for scene in [*result["scenes"], {"name": "all scenes", **{k: result[k] for k in kinds}}]:
+        cells = [f"{scene[k]['fraction_below_true']:.3f} ({scene[k]['q_zero_traversable']:.3f})" for k in kinds]
+        lines.append(f"{scene['name']:28s} {scene['fused']['n']:8d} " + " ".join(f"{c:>13s}" for c in cells)
+                     + "  (Q = 0 on traversable ground)")
+        for mat, f in scene["fused"]["per_material"].items():
+            cells = [(f"{scene[k]['per_material'][mat]['fraction_below_true']:.3f} "
+                      f"({scene[k]['per_material'][mat]['q_zero']:.3f})") if mat in scene[k]["per_material"]
+                     else "-" for k in kinds]
+            lines.append(f"  {mat:8s} true mu {f['true_friction']:.2f}  {f['n']:8d} "
+                         + " ".join(f"{c:>13s}" for c in cells))
+    return "\n".join(lines)

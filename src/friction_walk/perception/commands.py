@@ -233,7 +233,10 @@ def evaluate_model(model_path: Path | str, data: Path | str, size: tuple[int, in
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Global and class-average accuracy, mIoU, per-class table, confusion matrix, a Fig.-3 picture,
     and what the planner reads at --eta: traversable ground read as friction 0, zero-friction
-    materials read as friction > 0, the reliability of P(zero-friction material)."""
+    materials read as friction > 0, the reliability of P(zero-friction material); with
+    --fused-calibration also the calibration of the fused friction map on held-out head scans
+    (perception/calibration.py fused_map_calibration: Q <= true friction per material, before and
+    after fusion)."""
     from friction_walk.perception.figures import plot_confusion, plot_examples, plot_traversability
     from friction_walk.perception.friction import pixel_friction
     from friction_walk.perception.segnet import predict_probabilities
@@ -250,6 +253,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     extra = {"model": str(args.model), "model_sha256": file_sha256(args.model), "data": str(args.data),
              "n_images": len(ds), "input_size": list(ds.size), "seconds": round(seconds, 1),
              "flip_average": not args.no_flip_average}
+    fused = None
+    if args.fused_calibration:
+        from friction_walk.perception.calibration import fused_map_calibration
+        from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
+
+        t1 = time.perf_counter()
+        perception = FrictionPerception(args.model, PerceptionParams(eta=args.eta, device=device,
+                                                                     flip_average=not args.no_flip_average))
+        fused = fused_map_calibration(eta=args.eta, camera_size=args.fused_calibration_size, perception=perception)
+        extra["fused_map_calibration"] = {**fused, "seconds": round(time.perf_counter() - t1, 1)}
     metrics.write_json(out / "metrics.json", extra)
     plot_confusion(metrics.confusion, metrics.class_names, out / "confusion.png",
                    f"{Path(args.model).name} on {Path(args.data).name}: global {metrics.pixel_accuracy:.3f}, "
@@ -265,6 +278,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                   [ds.labels[i] for i in picks], args.eta)
     print(metrics_table(metrics))
     print(metrics.traversability.table())
+    if fused is not None:
+        from friction_walk.perception.calibration import fused_calibration_table
+
+        print(fused_calibration_table(fused))
     print(f"{len(ds)} images at {ds.size[0]}x{ds.size[1]} in {seconds:.1f} s -> {out}/metrics.json, confusion.png, "
           f"examples.png, traversability.png")
     return 0
@@ -391,6 +408,11 @@ def register(subparsers) -> None:
     p.add_argument("--ignore-unknown", action="store_true", help="raw labels that are no material become 255")
     p.add_argument("--no-flip-average", action="store_true",
                    help="one forward pass (default: average over the image and its mirror)")
+    p.add_argument("--fused-calibration", action="store_true",
+                   help="also measure the fused friction map's calibration on held-out head scans (lab with a "
+                        "cloth, outdoor puddle): metrics.json 'fused_map_calibration'")
+    p.add_argument("--fused-calibration-size", type=parse_size, default=(512, 272), metavar="WxH",
+                   help="head camera size of those scans (default 512x272, bringup.launch's camera)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_evaluate)
 

@@ -29,7 +29,10 @@ it (DESIGN.md section 4, "Fusing views"):
   * *Nearer views weigh more.* A pixel's footprint on the ground grows with the range squared, so
     a nearer view resolves the texture SegNet reads (a cloth's weave, a tile's grout) that a far
     one blurs. The 0.3 m floor keeps a degenerate near point from owning a voxel (the head camera
-    never sees the floor nearer than about 1 m).
+    never sees the floor nearer than about 1 m). On the held-out head scans the exponent barely
+    matters (0, 1, 2, 4, 8 measured: the fused Q <= true μ on 0.9825-0.9826 of the ground, Q = 0 on
+    0.127-0.128 of the traversable ground, the shipped model): the two views of a standing scan
+    overlap where their ranges are alike. 2 is kept for the reason above (``RANGE_POWER``).
   * *Unknown is no evidence.* A row of zeros (no class probabilities: an obstacle surface of a
     ground-truth cloud) is left out of the pool; a voxel no observation knows stays unknown.
 
@@ -72,6 +75,7 @@ from friction_walk.perception.friction import DEFAULT_ETA, pixel_friction
 POLICIES = ("fuse", "nearest", "newest", "lowest")
 #: [m] ranges below this weigh as this one (the weight of an observation is w / max(range, MIN_RANGE)²)
 MIN_RANGE = 0.3
+RANGE_POWER = 2  # ... ** RANGE_POWER: a pixel's footprint on the ground grows with the range squared
 _BITS = 21  # bits per voxel coordinate in a packed key: ±2^20 voxels (±10 km at 1 cm)
 _HALF = 1 << (_BITS - 1)
 
@@ -244,7 +248,7 @@ class FrictionMap:
         order = np.argsort(keys)  # unique: any sort is stable
         keys, mean_xyz, rep = keys[order], mean_xyz[order], rep[order]
         distance = np.linalg.norm(mean_xyz - origin, axis=1)
-        w = weight / np.maximum(distance, MIN_RANGE) ** 2
+        w = weight / np.maximum(distance, MIN_RANGE) ** RANGE_POWER
         obs = _Observation(self._seq, float(cloud.stamp), keys, mean_xyz.astype(np.float32),
                            cloud.rgb.reshape(-1, 3)[rep], distance.astype(np.float32), w, None)
         if probs is None:
