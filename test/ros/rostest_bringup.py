@@ -6,7 +6,10 @@ friction map -> plan -> whole body -> execution.
 no planned sole has any part of its polygon on zero-friction ground (planning/sole_polygon.py).
 ``~expect`` = ``refuse``: where the perception cannot vouch for the ground the mission must not walk:
 it gives up after its attempts with the planner's reason, nothing is executed, and the robot stands
-where it started (what the shipped SegNet gets here today; bringup_lab_cloth_segnet_refuses.test)."""
+where it started (what the shipped SegNet gets here today; bringup_lab_cloth_segnet_refuses.test).
+``~reason_contains`` (optional, a list or comma-separated words, e.g. "goal,water"): with ``refuse``, each
+word must be in the mission's final "failed: ..." status or the last published plan's reason
+(bringup_goal_on_water_segnet_refuses.test: the right refusal, not one at the start)."""
 
 import sys
 import time
@@ -32,6 +35,8 @@ class BringupTest(unittest.TestCase):
         scenario = load_scenario(rospy.get_param("~scenario"))
         expect = rospy.get_param("~expect", "walk")
         self.assertIn(expect, ("walk", "refuse"))
+        words = rospy.get_param("~reason_contains", [])
+        self.reason_words = [w.strip() for w in (words.split(",") if isinstance(words, str) else words) if w.strip()]
         plans, reports, clouds, trajectories = [], [], [], []
         rospy.Subscriber("/whole_body_trajectory", JointTrajectory, trajectories.append)
         rospy.Subscriber("/footstep_plan", FootstepPlan, plans.append)
@@ -70,6 +75,9 @@ class BringupTest(unittest.TestCase):
     def _refused_to_walk(self, scenario, plans, trajectories, reports, status, buffer):
         self.assertTrue(status and status[-1].startswith("failed: no plan after "), status[-1:] or "no status")
         self.assertIn("friction quantile", status[-1])  # the planner's one-line reason, passed on
+        for word in self.reason_words:
+            self.assertTrue(word in status[-1] or word in (plans[-1].reason or ""),
+                            f"{word!r} is not in the refusal: {status[-1]!r} / {plans[-1].reason!r}")
         self.assertFalse([p for p in plans if p.plan_found], "a plan was made on ground the map cannot vouch for")
         self.assertFalse(trajectories, "a whole-body trajectory was sent to the robot")
         self.assertFalse(reports, "a trajectory was executed")
