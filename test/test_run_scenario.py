@@ -27,6 +27,7 @@ def test_run_scenario_walks_to_the_goal(name, tmp_path):
     assert result["max_slip_m"] < 0.01
     assert result["n_stances"] >= 13 and result["trajectory_duration_s"] > 5.0
     assert result["min_friction_margin"] > 0.0
+    assert result["max_rcof_over_true_friction"] < 1.0, result["worst_contact"]  # no contact asked too much
     for key in ("perception", "footstep_planning", "wholebody_optimization", "wholebody_stabilization", "execution"):
         assert key in result["timings_s"]
     for picture in ("plan.png", "zmp.png", "walk_0.png", "walk_3.png"):
@@ -42,3 +43,19 @@ def test_run_scenario_walks_to_the_goal(name, tmp_path):
     assert on_cloth == 0
     if name == "lab_cloth":
         assert result["stances_per_material"].get("cloth", 0) == 0
+
+
+@pytest.mark.slow
+def test_run_scenario_from_segnet_refuses_a_goal_on_water(tmp_path):
+    """The whole chain on SegNet (the robot's head scan through the shipped model, fused as the planner
+    node fuses it): the start on asphalt is read as ground to push off from, the goal in the
+    puddle as water, so the run refuses for that reason and executes nothing. A broken perception
+    could not name the water at the goal and pass the start."""
+    res = subprocess.run([str(ROOT / "launch_scripts" / "friction_walk"), "run-scenario",
+                          str(ROOT / "test" / "scenarios" / "goal_on_water.yaml"), "--perception", "segnet",
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 1 and "no plan: goal" in res.stdout, res.stdout + res.stderr  # one line, no traceback
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert result["perception"] == "segnet" and not result["plan_found"] and not result["reached_goal"]
+    assert result["reason"].startswith("goal") and "on water" in result["reason"], result["reason"]
+    assert "perception" in result["timings_s"] and (tmp_path / "plan.png").stat().st_size > 5000

@@ -113,6 +113,26 @@ def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tu
     return bool(ok and not report.fell), out
 
 
+def _friction_demand(report: ExecutionReport, scenario: Scenario) -> dict:
+    """The executed contacts against the true friction of the ground under each sole (the material
+    under its centre, ``Scenario.physics_friction``): the largest measured RCOF / true μ while the
+    contact carries at least the execution's contact force (config/world.yaml, ~10 % of the weight:
+    touch-down and lift-off under near-zero normal force are no friction demand). Below 1: no
+    contact asked more of the ground than it holds."""
+    names = load_materials().names
+    worst, where = 0.0, None
+    for side, trace in report.feet.items():
+        for i in np.flatnonzero(trace.in_contact):
+            m = int(trace.material[i])
+            if m < 0:
+                continue
+            ratio = float(trace.rcof[i]) / scenario.physics_friction(names[m])
+            if ratio > worst:
+                worst, where = ratio, {"foot": side, "time_s": float(report.times[i]), "material": names[m],
+                                       "rcof": float(trace.rcof[i])}
+    return {"max_rcof_over_true_friction": worst, "worst_contact": where}
+
+
 def _stances_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, int]:
     names = load_materials().names
     counts: dict[str, int] = {}
@@ -172,7 +192,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                    if math.isfinite(f.friction)]
         summary.update(
             reached_goal=reached, goal_errors=errors, fell=report.fell, fall_reason=report.fall_reason,
-            max_slip_m=report.max_slip, max_measured_rcof=report.max_rcof,
+            max_slip_m=report.max_slip, max_measured_rcof=report.max_rcof, **_friction_demand(report, scenario),
             stances_per_material=_stances_per_material(plan, scenario),
             trajectory_duration_s=wb.duration, wholebody_cost=wb.cost, planned_rcof=wb.rcof,
             min_friction_margin=min(margins) if margins else None, timings_s=timings,
