@@ -12,7 +12,9 @@ terrain:
                            # noise does not); minimum = the lowest per-point quantile (stricter)
   zero_veto: 1.0           # mixture rule: a point under the (grown) sole whose zero-friction probability
                            # is >= this gives the sole friction 0 (ground known for certain to be cloth,
-                           # water, ...: never stood on, not even with a corner); > 1 turns it off
+                           # water, ...: never stood on, not even with a corner); > 1 turns it off.
+                           # /friction/cloud carries probabilities in steps of 1/255, so over ROS a
+                           # point reads 1.0 from about 0.998 on
   friction_closing: 0.0    # [m] minimum rule only: radius of a closing of the quantiles before the
                            # minimum; low-friction specks thinner than twice this are ignored, wider
                            # regions kept to their borders (planning/friction_closing.py); 0 = none
