@@ -113,24 +113,29 @@ def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tu
     return bool(ok and not report.fell), out
 
 
-def _friction_demand(report: ExecutionReport, scenario: Scenario) -> dict:
+def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: float = 0.95) -> dict:
     """The executed contacts against the true friction of the ground under each sole (the material
-    under its centre, ``Scenario.physics_friction``): the largest measured RCOF / true μ while the
-    contact carries at least the execution's contact force (config/world.yaml, ~10 % of the weight:
-    touch-down and lift-off under near-zero normal force are no friction demand). Below 1: no
-    contact asked more of the ground than it holds."""
+    under its centre, ``Scenario.physics_friction``), while the contact carries at least the
+    execution's contact force (config/world.yaml, ~10 % of the weight: touch-down and lift-off
+    under near-zero normal force are no friction demand): the largest measured RCOF / true μ, where
+    it happened, and how many such samples were within ``near_limit`` of the limit (the contact at
+    the edge of its friction cone). PyBullet's Coulomb contact never exceeds μ, so a ratio of 1 means
+    the contact was at the limit, sliding or about to."""
     names = load_materials().names
-    worst, where = 0.0, None
+    worst, where, at_limit, samples = 0.0, None, 0, 0
     for side, trace in report.feet.items():
         for i in np.flatnonzero(trace.in_contact):
             m = int(trace.material[i])
             if m < 0:
                 continue
             ratio = float(trace.rcof[i]) / scenario.physics_friction(names[m])
+            samples += 1
+            at_limit += ratio >= near_limit
             if ratio > worst:
                 worst, where = ratio, {"foot": side, "time_s": float(report.times[i]), "material": names[m],
-                                       "rcof": float(trace.rcof[i])}
-    return {"max_rcof_over_true_friction": worst, "worst_contact": where}
+                                       "rcof": float(trace.rcof[i]), "normal_force_n": float(trace.normal_force[i])}
+    return {"max_rcof_over_true_friction": worst, "worst_contact": where, "contact_samples": samples,
+            "contact_samples_near_friction_limit": at_limit}
 
 
 def _stances_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, int]:
