@@ -36,7 +36,7 @@ def test_record_meets_the_robot_view_bar(record):
 
 def test_bar_recomputed_on_100_held_out_images(record, tmp_path):
     assert CI_BAR_SUBSET.count >= 100 and CI_BAR_SUBSET.split == "test"
-    data = make_ci_subset(tmp_path / "bar", *record["ci_subset"]["size"], subset=CI_BAR_SUBSET)
+    data = make_ci_subset(tmp_path / "bar", *record["ci_subset"]["size"], subset=CI_BAR_SUBSET, workers=2)
     metrics, *_ = evaluate_model(DEFAULT_MODEL, data, traversability_eta=record["calibration"]["eta"])
     print(f"CI bar subset: global {metrics.pixel_accuracy:.4f}, class average {metrics.mean_class_accuracy:.4f}, "
           f"traversable read as 0 {metrics.traversability.traversable_read_zero:.3f}")

@@ -46,17 +46,18 @@ class CiSubset:
 
 CI_SUBSET = CiSubset()
 #: The held-out slice ``make test`` recomputes the bar on: large enough to mean something (100 images
-#: of 50 scenes, about 1.5 M pixels; 1-3 minutes to render and evaluate on 2 cores), with the full
+#: of 25 scenes, about 1.9 M pixels; rendered with 2 workers, about a minute on 2 cores), with the full
 #: test split left to the release command.
-CI_BAR_SUBSET = CiSubset(seed=600, count=100)
+CI_BAR_SUBSET = CiSubset(seed=600, count=100, views_per_scene=4)
 
 
-def make_ci_subset(out: Path | str, width: int, height: int, subset: CiSubset = CI_SUBSET) -> Path:
-    """Render the CI subset at (width, height) into the new folder ``out``."""
+def make_ci_subset(out: Path | str, width: int, height: int, subset: CiSubset = CI_SUBSET, workers: int = 1) -> Path:
+    """Render the CI subset at (width, height) into the new folder ``out`` (``workers`` processes:
+    the same images)."""
     from friction_walk.perception.synthetic import GeneratorConfig, make_dataset
 
     config = GeneratorConfig(width=width, height=height, views_per_scene=subset.views_per_scene)
-    make_dataset(out, subset.count, subset.split, subset.seed, config, progress=False)
+    make_dataset(out, subset.count, subset.split, subset.seed, config, progress=False, workers=workers)
     return Path(out)
 
 
