@@ -110,6 +110,10 @@ def bench_map(free: np.ndarray, args) -> int:
     if abs(rows[1][1].cost - optimal_cost) > 1e-9 * optimal_cost:
         print("  ARA* and A* disagree on the optimal cost")
         return 1
+    budget = 0.02  # [s] how close to its time budget a search stops (it checks the clock every expansion)
+    stops = [ara_star(*problem, params=AraStarParams(initial_epsilon=1.0, time_budget=budget)).time
+             for _ in range(args.repeats)]
+    print(f"  time budget {budget * 1e3:.0f} ms: stopped after {statistics.median(stops) * 1e3:.1f} ms (median)")
     return 0
 
 

@@ -188,8 +188,10 @@ def test_time_budget_too_small_reports_no_plan_within_the_budget():
     res = ara_star(*_grid(200), params=AraStarParams(time_budget=0.0))
     assert not res.found and res.stop == STOP_TIME
     assert "time budget" in res.reason and "before any path" in res.reason
-    res = ara_star(*_grid(200), params=AraStarParams(time_budget=0.02))
-    assert res.time < 0.2  # it stops close to its budget (checked every expansion)
+    res = ara_star(*_grid(200), params=AraStarParams(initial_epsilon=1.0, time_budget=0.02))
+    # a 40 000-cell optimal search takes far longer than 20 ms in Python: the clock stops it
+    # (how close to its budget: bench/bench_ara_star.py, a benchmark, not a timed test)
+    assert res.stop == STOP_TIME and not res.found and res.expansions > 0
 
 
 @pytest.mark.parametrize("limit", [0, 10, 300, 2000, 6000])

@@ -76,7 +76,7 @@ def test_goal_on_untraversable_material_fails_with_a_reason_within_budget(oracle
     plan = result.plan
     assert not plan.plan_found
     assert f"is on {material}" in plan.reason and "choose a goal on traversable ground" in plan.reason
-    assert plan.planning_time_s < CONFIG.search.time_budget
+    assert plan.expansions == 0  # said before any search (how fast: bench/bench_planner.py)
 
 
 def test_a_friction_barrier_is_reported_as_such(oracle):
@@ -92,11 +92,10 @@ def test_a_friction_barrier_is_reported_as_such(oracle):
 
 
 def test_a_tiny_time_budget_is_reported(oracle):
-    cfg = replace(CONFIG, search=replace(CONFIG.search, time_budget=0.01))
+    """A budget of 0 s stops the search at its first clock check, on any machine."""
+    cfg = replace(CONFIG, search=replace(CONFIG.search, time_budget=0.0))
     plan = plan_scenario(load_scenario(SCENARIOS / "lab_cloth.yaml"), config=cfg, oracle=oracle).plan
-    assert not plan.plan_found or plan.epsilon > 1.0
-    if not plan.plan_found:
-        assert "time budget" in plan.reason
+    assert not plan.plan_found and "time budget" in plan.reason and "raise search.time_budget" in plan.reason
 
 
 def test_unfold_puts_back_the_double_supports_between_steps():

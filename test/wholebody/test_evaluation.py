@@ -62,7 +62,10 @@ def test_standing_still_costs_its_duration_times_the_torques(robot, leg_ik, kin)
 def test_walking_result_costs(five_stance_result):
     res = five_stance_result
     assert res.cost > 0
-    assert 0.0 < res.rcof < 0.6 and set(res.rcof_per_side) == {"l", "r"}
+    # two 0.12 m steps at the default timing: measured 0.163 (right) / 0.133 (left); a regression
+    # bound tight enough that a wrong force distribution or a lost contact would leave it
+    assert res.rcof == pytest.approx(0.163, abs=0.02) and set(res.rcof_per_side) == {"l", "r"}
+    assert res.rcof == max(res.rcof_per_side.values()) and min(res.rcof_per_side.values()) > 0.08
 
 
 def test_slower_steps_cost_more(planner):

@@ -132,8 +132,8 @@ def test_clears_a_meshed_obstacle_as_it_clears_the_box(obstacle_result, mesh_obs
     coll = planner.collision_model(res.waypoints[0], environment, planner.region(schedule))
     assert coll.mesh_obstacles[0].pieces
     _assert_clears(coll, schedule, res, planner.params.collision.d_safe, "mesh")
-    _, _, box = obstacle_result  # the same motion as against the box, to a few mm
-    np.testing.assert_allclose(res.waypoints, box.waypoints, atol=0.03)
+    _, _, box = obstacle_result  # the same motion as against the box, to a few mm (measured 7 mm at most)
+    np.testing.assert_allclose(res.waypoints, box.waypoints, atol=0.01)
     for side in "lr":
         np.testing.assert_allclose(res.soles[side][:, :3, 3], box.soles[side][:, :3, 3], atol=0.005)
     assert res.cost == pytest.approx(box.cost, rel=0.02)
