@@ -188,8 +188,8 @@ def test_time_budget_too_small_reports_no_plan_within_the_budget():
     res = ara_star(*_grid(200), params=AraStarParams(time_budget=0.0))
     assert not res.found and res.stop == STOP_TIME
     assert "time budget" in res.reason and "before any path" in res.reason
-    res = ara_star(*_grid(200), params=AraStarParams(initial_epsilon=1.0, time_budget=0.02))
-    # a 40 000-cell optimal search takes far longer than 20 ms in Python: the clock stops it
+    res = ara_star(*_grid(200), params=AraStarParams(initial_epsilon=1.0, time_budget=0.005))
+    # a 40 000-cell optimal search takes ~0.17 s here (0.04 s on a 4x faster machine): the clock stops it
     # (how close to its budget: bench/bench_ara_star.py, a benchmark, not a timed test)
     assert res.stop == STOP_TIME and not res.found and res.expansions > 0
 
