@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """rostest: the perception node under faults — malformed messages, a burst faster than it can
-process (it keeps up with the newest frame, latency stays bounded), and a restart mid-run."""
+process (the newest frame wins, the backlog stays bounded), and a restart mid-run."""
 
 import subprocess
 import sys
@@ -64,12 +64,19 @@ class PerceptionFaultsTest(unittest.TestCase):
         burst = [2.0 + 0.01 * k for k in range(30)]  # as fast as they can be sent: faster than any processing
         for t in burst:
             self.send(t)
+        last_sent = time.time()
         self.assertTrue(self.wait_output(burst[-1], 20),
                         f"the newest frame of the burst was not processed; got {[s for _, s in self.out]}")
-        done = [s for _, s in self.out if s >= burst[0]]
-        self.assertLess(len(done), len(burst), "the node did not drop frames under load")
-        latency = [w - self.sent[round(s, 6)] for w, s in self.out if round(s, 6) in self.sent and s >= burst[0]]
-        self.assertLess(max(latency), 3.0, f"latency grew to {max(latency):.1f} s")
+        time.sleep(1.0)  # anything still queued would come out now
+        done = [(w, s) for w, s in self.out if s >= burst[0]]
+        stamps = [s for _, s in done]
+        # the newest frame wins: frames come out in stamp order and the newest one is the last
+        self.assertEqual(stamps, sorted(stamps), f"an older frame came out after a newer one: {stamps}")
+        self.assertAlmostEqual(stamps[-1], burst[-1], places=6)
+        # the backlog stays bounded (queue size 1): once the burst has been sent, at most the frame in
+        # work and the newest one come out, whatever the machine's speed (how fast: bench/bench_latency.py)
+        after = [s for w, s in done if w > last_sent]
+        self.assertLessEqual(len(after), 3, f"a backlog drained after the burst: {after}")
 
     def test_2_restarted_node_resumes(self):
         subprocess.run(["rosnode", "kill", "/perception"], check=True, capture_output=True, timeout=30)
