@@ -10,7 +10,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <functional>
+#include <sstream>
 #include <map>
 #include <string>
 #include <thread>
@@ -80,7 +82,32 @@ sensor_msgs::PointCloud2 floorCloud(int W, int H) {
 
 }  // namespace
 
+// The CPU model and its vector extensions, from /proc/cpuinfo (machines of this kind differ 3-4x).
+static std::string machineInfo() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, model = "unknown CPU", vector;
+  bool have_flags = false;
+  while (std::getline(in, line)) {
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const std::string key = line.substr(0, line.find_first_of(" \t:"));
+    const std::string value = colon + 2 <= line.size() ? line.substr(colon + 2) : "";
+    if (key == "model" && line.rfind("model name", 0) == 0 && model == "unknown CPU") model = value;
+    if ((key == "flags" || key == "Features") && !have_flags) {
+      have_flags = true;
+      std::istringstream words(value);
+      std::string w;
+      std::vector<std::string> all;
+      while (words >> w) all.push_back(w);
+      for (const char* f : {"sse4_2", "avx", "avx2", "fma", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile"})
+        if (std::find(all.begin(), all.end(), f) != all.end()) vector += (vector.empty() ? "" : " ") + std::string(f);
+    }
+  }
+  return model + " [" + (vector.empty() ? "unknown" : vector) + "]";
+}
+
 int main(int argc, char** argv) {
+  std::printf("machine: %s\n", machineInfo().c_str());
   const int repeats = argc > 1 ? std::atoi(argv[1]) : 21;
   fw::keepLargeBuffersOnHeap();  // as the node does (the former path gains from it too)
   const int W = 640, H = 480;

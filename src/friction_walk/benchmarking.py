@@ -9,15 +9,27 @@ import time
 from typing import Callable
 
 
+#: the vector extensions that decide how fast numpy, numba and torch run here (x86 flag names)
+VECTOR_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile")
+
+
 def machine_info() -> str:
-    """One line naming the machine the figures were measured on."""
+    """One line naming the machine the figures were measured on: CPU model, its vector extensions
+    (machines of this kind differ 3-4x in speed, AVX2-only ones the slowest), cores, Python, OS."""
     cpu = platform.processor() or platform.machine()
+    flags: set[str] = set()
     try:
         with open("/proc/cpuinfo") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+            for line in f:
+                if line.startswith("model name") and cpu == (platform.processor() or platform.machine()):
+                    cpu = line.split(":", 1)[1].strip()
+                elif line.startswith(("flags", "Features")) and not flags:
+                    flags = set(line.split(":", 1)[1].split())
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    vector = " ".join(f for f in VECTOR_FLAGS if f in flags) or "unknown"
+    return (f"{cpu} [{vector}], {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+            f"{platform.system()} {platform.release()}")
 
 
 def timed_runs(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> list[float]:
