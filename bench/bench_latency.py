@@ -1,13 +1,13 @@
 """End-to-end benchmark of the perception chain on bag replay: perception.launch (the shipped model,
 default settings, and the C++ mesh node) on a ROS master of its own; the frames of a bag fixture
-sent at 10 Hz, stamped with the wall clock when sent, at the bag's size and resized. Per frame:
+sent at ``--rate`` (default 10 Hz; 30 Hz is a camera's rate), stamped with the wall clock when sent, at the bag's size and resized. Per frame:
 camera stamp -> /friction/cloud arrival and -> /friction/mesh arrival (wall clock, this process
 receiving), mesh after cloud; and the cloud rate sustained (frames the node cannot keep up with are
 dropped, newest first, by design).
 
 Targets (DESIGN.md section 7): clouds >= 10 Hz at 320x240, >= 2 Hz at 640x480; the mesh <= 20 ms.
 
-Usage: python bench/bench_latency.py [--bag BAG] [--sizes native 320x240 640x480] [--frames 50]
+Usage: python bench/bench_latency.py [--bag BAG] [--sizes native 320x240 640x480] [--frames 50] [--rate 10]
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from friction_walk.benchmarking import machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / "rosbag_fixtures" / "lab_cloth.bag"
-RATE_HZ = 10.0
+RATE_HZ = 10.0  # default of --rate: frames sent per second
 WARMUP_FRAMES = 10  # sent at each size before measuring (first calls at a new size are slower)
 
 
@@ -172,10 +172,11 @@ class NodeReports:
         return f"{ms:.1f} ms per cloud, median of {n} ({tris} triangles)"
 
 
-def measure(pubs, receiver: Receiver, reports: NodeReports, frames, label: str, n: int) -> None:
-    send_frames(pubs, frames, WARMUP_FRAMES, RATE_HZ)
+def measure(pubs, receiver: Receiver, reports: NodeReports, frames, label: str, n: int,
+            rate_hz: float = RATE_HZ) -> None:
+    send_frames(pubs, frames, WARMUP_FRAMES, rate_hz)
     time.sleep(1.5)
-    sent = send_frames(pubs, frames, n, RATE_HZ)
+    sent = send_frames(pubs, frames, n, rate_hz)
     deadline = time.time() + 15.0  # the last frames' outputs
     last = max(sent)
     while time.time() < deadline and last not in receiver.got("mesh"):  # the newest frame is never dropped
@@ -186,11 +187,11 @@ def measure(pubs, receiver: Receiver, reports: NodeReports, frames, label: str, 
     mesh_lat = [meshes[s] - t for s, t in sent.items() if s in meshes]
     mesh_after = [meshes[s] - clouds[s] for s in sent if s in meshes and s in clouds]
     arrivals = sorted(clouds[s] for s in sent if s in clouds)
-    window = max(sent.values()) - min(sent.values()) + 1.0 / RATE_HZ
+    window = max(sent.values()) - min(sent.values()) + 1.0 / rate_hz
     rate = len(arrivals) / window
     steady = (len(arrivals) - 1) / (arrivals[-1] - arrivals[0]) if len(arrivals) > 2 else float("nan")
     h, w = frames[0][0].shape[:2]
-    print(f"{label} {w}x{h}: {len(sent)} frames sent at {RATE_HZ:.0f} Hz, {len(arrivals)} clouds, "
+    print(f"{label} {w}x{h}: {len(sent)} frames sent at {rate_hz:g} Hz, {len(arrivals)} clouds, "
           f"{sum(s in meshes for s in sent)} meshes back")
     print(f"  clouds {rate:5.1f} Hz sustained ({steady:.1f} Hz between the first and the last)")
     print(f"  camera stamp -> /friction/cloud: {stats_ms(cloud_lat)}")
@@ -204,8 +205,12 @@ def main() -> None:
     parser.add_argument("--sizes", nargs="+", default=["native", "320x240", "640x480"],
                         help="'native' (the bag's size) or WxH")
     parser.add_argument("--frames", type=int, default=50, help="frames measured per size (after a warm-up)")
+    parser.add_argument("--rate", type=float, default=RATE_HZ,
+                        help=f"[Hz] frames sent per second (default {RATE_HZ:g}; the cloud rate shown cannot exceed it)")
     parser.add_argument("--startup-timeout", type=float, default=240.0, help="[s] for the launch to subscribe")
     args = parser.parse_args()
+    if not args.rate > 0:
+        parser.error(f"--rate must be > 0 Hz, got {args.rate}")
     print(f"machine: {machine_info()}, load average {os.getloadavg()[0]:.2f}")
 
     port = free_port()
@@ -281,11 +286,11 @@ def run(args, launch: subprocess.Popen, log_dir: Path, pids: dict[int, str]) -> 
     native = frames[0][0].shape[1], frames[0][0].shape[0]
     for size in args.sizes:
         if size == "native":
-            measure(pubs, receiver, reports, frames, "bag size", args.frames)
+            measure(pubs, receiver, reports, frames, "bag size", args.frames, args.rate)
         else:
             w, h = (int(v) for v in size.lower().split("x"))
             label = "bag size" if (w, h) == native else "resized"
-            measure(pubs, receiver, reports, resized(frames, w, h), label, args.frames)
+            measure(pubs, receiver, reports, resized(frames, w, h), label, args.frames, args.rate)
     rospy.signal_shutdown("done")
     return True
 
