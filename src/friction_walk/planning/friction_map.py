@@ -348,6 +348,16 @@ def _pool(obs: list[_Observation]) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
 
 
 @nb.njit(cache=True)
+def _normalize_into(row, out):
+    """``out`` = ``row`` / its sum (a row of positive sums of probabilities, renormalized)."""
+    total = 0.0
+    for c in range(len(row)):
+        total += row[c]
+    for c in range(len(row)):
+        out[c] = row[c] / total
+
+
+@nb.njit(cache=True)
 def _voxelize_kernel(xyz, probs, q, voxel, bits, has_probs):
     """One cloud's points grouped by voxel (voxel_keys; points not finite or too far are left out),
     in order of first appearance: (keys, mean xyz, mean of the probability rows each normalized
@@ -432,11 +442,7 @@ def _voxelize_kernel(xyz, probs, q, voxel, bits, has_probs):
         for c in range(3):
             mean[gi, c] = xyz_sum[gi, c] / count[gi]
         if n_known[gi] > 0:
-            total = 0.0
-            for c in range(k):
-                total += acc[gi, c]
-            for c in range(k):
-                avg[gi, c] = acc[gi, c] / total
+            _normalize_into(acc[gi], avg[gi])
             known[gi] = True
     return keys[:g].copy(), mean, avg, known, rep
 
@@ -472,11 +478,7 @@ def _pool_finish(w_all, w_known, xyz_sum, p_sum):
         for c in range(3):
             xyz[v, c] = xyz_sum[v, c] / w_all[v]
         if w_known[v] > 0.0:
-            total = 0.0
-            for c in range(k):
-                total += p_sum[v, c]
-            for c in range(k):
-                probs[v, c] = p_sum[v, c] / total
+            _normalize_into(p_sum[v], probs[v])
     return xyz, probs
 
 
