@@ -21,6 +21,8 @@ from friction_walk.materials import NO_LABEL, load_materials
 from friction_walk.planning.ara_star import STOP_EXHAUSTED, AraStarParams, ara_star
 from friction_walk.planning.config import PlannerConfig
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
+from friction_walk.planning.goal_bound import GoalBound
+from friction_walk.planning.movement_bound import movement_bound
 from friction_walk.planning.oracle import Oracle
 from friction_walk.planning.reachability import connected_labels
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
@@ -72,6 +74,7 @@ class FootstepPlanner:
         self.reach_radius = max(math.hypot(x, y) for x in reach.x for y in reach.y)
         self.lift_cost, self.place_cost = oracle.min_step_costs(reach)
         self.k = (self.lift_cost + self.place_cost) / self.max_step  # eq. (5): cost per meter of foot travel
+        self.movement_bound = movement_bound(oracle, reach, self.max_step)
 
     def _material_near(self, x: float, y: float) -> str:
         pts = self.terrain.points
@@ -132,7 +135,8 @@ class FootstepPlanner:
                 return fail(f"the {name} stance is not a feasible double support (feet too far apart, "
                             "overlapping, or the trunk would hit an obstacle)")
 
-        blocked = self._disconnected(start, goal, graph, None if self.blind else floor)
+        nodes = self._nodes(start, goal, graph)
+        blocked = self._disconnected(start, goal, graph, None if self.blind else floor, nodes)
         if blocked:
             if not self.blind and not self._disconnected(start, goal, graph, None):
                 return fail("every route needs more friction than the surfaces offer: the "
@@ -144,8 +148,7 @@ class FootstepPlanner:
         tol, ytol = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance
 
         distances = self._sole_goal_distances(graph, goal)
-        dist, landing_dist = self._goal_distances(graph, goal, distances)
-        heuristic = self._heuristic(dist, landing_dist, tol, len(graph.px))
+        heuristic = self.goal_bound(graph, start, goal, nodes)  # never below eq. (5)'s step count
         # per side, a mask over all keys: that sole is at its goal (the goal test is per sole), on
         # the heuristic's own distances, so h is 0 wherever the test passes
         at_goal = tuple((distances[side] <= tol) & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= ytol)
@@ -245,33 +248,64 @@ class FootstepPlanner:
             return place + cycle * (n_own(right, 1) + n_other(right, 0))
         return heuristic
 
-    def _disconnected(self, start: Stance, goal: Stance, graph: StanceGraph, min_friction: float | None) -> str:
-        """A quick proof that no plan exists: a foot whose goal cannot be reached from its start by
-        jumps of at most one step's travel between usable positions ("left"/"right"), else "".
-
-        Over-approximates usable positions (a sole needs at least its inscribed circle on points,
-        and, when ``min_friction`` is given, a friction above it: under the minimum rule at most the
-        lowest quantile in that circle, under the sole mixture at most the highest quantile within
-        the grown sole's reach), so it never rejects a feasible request.
-        """
+    def _nodes(self, start: Stance, goal: Stance, graph: StanceGraph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The positions a sole may take (the terrain's candidates, then the start and goal soles:
+        (N, 2)), the number of points a sole there could rest on, and an upper bound of the friction
+        it could read: under the minimum rule at most the lowest quantile within the sole's inscribed
+        circle, under the sole mixture at most the highest quantile within the grown sole's reach;
+        the start and goal soles read their own, checked in full already."""
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
         terrain = graph.terrain
-        count, bound, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # bound: the lowest
-        if min_friction is not None and terrain.sole_friction == "mixture":
+        count, upper, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # upper: the lowest
+        if terrain.sole_friction == "mixture":
             margin = self.config.stance.friction_margin
-            _, _, bound = terrain.friction_within(nodes, math.hypot(self.sole[0] / 2.0 + margin,
+            _, _, upper = terrain.friction_within(nodes, math.hypot(self.sole[0] / 2.0 + margin,
                                                                     self.sole[1] / 2.0 + margin))
-        usable = (count > 0) & (True if min_friction is None else bound > min_friction)
+        count[-4:] = np.maximum(count[-4:], 1)
+        upper[-4:] = [graph.true_friction(k) for k in graph.extra_keys]
+        return nodes, count, upper
+
+    def _disconnected(self, start: Stance, goal: Stance, graph: StanceGraph, min_friction: float | None,
+                      nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> str:
+        """A quick proof that no plan exists: a foot whose goal cannot be reached from its start by
+        jumps of at most one step's travel between usable positions ("left"/"right"), else "".
+
+        Over-approximates usable positions (``_nodes``: points under the sole and, when
+        ``min_friction`` is given, a friction bound above it), so it never rejects a feasible request.
+        """
+        xy, count, upper = nodes if nodes is not None else self._nodes(start, goal, graph)
+        usable = (count > 0) & (True if min_friction is None else upper > min_friction)
         usable[-4:] = True  # start and goal soles were checked in full already
         idx = np.flatnonzero(usable)
-        label = connected_labels(nodes[idx], self.max_step)
+        label = connected_labels(xy[idx], self.max_step)
         where = {int(v): i for i, v in enumerate(idx)}
-        m = len(nodes)
+        m = len(xy)
         for side, a, b in (("left", m - 4, m - 2), ("right", m - 3, m - 1)):
             if label[where[a]] != label[where[b]]:
                 return side
         return ""
+
+    def goal_bound(self, graph: StanceGraph, start: Stance, goal: Stance,
+                   nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> GoalBound:
+        """The terrain-aware bound of the cost to go (planning/goal_bound.py) on ``graph``'s nodes."""
+        xy, count, upper = nodes if nodes is not None else self._nodes(start, goal, graph)
+        if self.blind:
+            upper = np.full(len(xy), self.config.blind_friction)
+        n_cand, n_yaw, n_grid = len(graph.terrain.candidates), graph.params.yaw_count, graph.n_grid
+
+        def node_of_key(key: int) -> int:
+            return key // n_yaw if key < n_grid else n_cand + key - n_grid
+
+        def position_keys(key: int) -> np.ndarray:
+            if key >= n_grid:
+                return np.array([key])
+            first = key - key % n_yaw
+            return np.arange(first, first + n_yaw)
+        reach = self.config.stance.reach
+        return GoalBound(xy, upper, count > 0, ((goal.left.x, goal.left.y), (goal.right.x, goal.right.y)),
+                         self.config.goal_position_tolerance, self.movement_bound, self.max_step,
+                         (*reach.x, *reach.y), (graph.px, graph.py, graph.pyaw), node_of_key, position_keys)
 
     def _why_exhausted(self, start: Stance, goal: Stance, search: AraStarParams) -> str:
         if self.blind:

@@ -23,11 +23,10 @@ def _find(parent, i):
 
 
 @nb.njit(cache=True)
-def _components(x, y, r):
+def buckets(x, y, r):
+    """Positions (n ≥ 1) sorted into square cells of side ``r``: (cell column and row of each,
+    their order by cell, each cell's start in that order, columns, rows, x and y of the grid origin)."""
     n = len(x)
-    parent = np.arange(n)
-    if n == 0:
-        return parent
     x0, y0 = x.min(), y.min()
     nx, ny = int((x.max() - x0) / r) + 1, int((y.max() - y0) / r) + 1
     cx, cy = np.empty(n, np.int64), np.empty(n, np.int64)
@@ -36,6 +35,16 @@ def _components(x, y, r):
     key = cx * ny + cy
     order = np.argsort(key)
     start = np.searchsorted(key[order], np.arange(nx * ny + 1))
+    return cx, cy, order, start, nx, ny, x0, y0
+
+
+@nb.njit(cache=True)
+def _components(x, y, r):
+    n = len(x)
+    parent = np.arange(n)
+    if n == 0:
+        return parent
+    cx, cy, order, start, nx, ny, _, _ = buckets(x, y, r)
     r2 = r * r
     for i in range(n):
         for ix in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):

@@ -1,0 +1,206 @@
+"""The footstep planner's terrain-aware bound of the cost to go: a Dijkstra from each goal sole
+over the positions a sole could stand on (issue 18's "obstacles and friction" table).
+
+Why: eq. (5) counts steps along the straight line to the goal, so a detour around a box or a
+puddle, or a walk over ground that only slow steps can cross, looks as cheap to it as the open
+floor, and the search expands every state the straight line makes look promising before it
+believes the detour. Here each sole walks its own shortest route on the relaxed problem:
+
+- nodes: the terrain's candidate positions and the start and goal soles; a node is usable when a
+  sole there could stand (points under it and a friction upper bound above the oracle's floor, the
+  no-plan proof's test), else it is a wall;
+- a hop from i to j is one movement of that sole (travel |i - j| ≤ the longest a sole can travel in
+  one step cycle) and costs at least ``MovementBound.movement`` at that travel, with the friction
+  levels of i (the lift) and j (the placement); nodes within the goal tolerance cost 0 to go.
+
+Every plan moves each sole along usable nodes by such hops, so D(side)(node) never exceeds what
+that sole's moves still cost, and the sum over the two soles never exceeds the cost to go (each
+movement is one sole's). In single support the lifted sole's lift is paid; what is left of its
+movement is a placement within reach of the stance sole, then its own route from there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from friction_walk.planning.movement_bound import MovementBound
+from friction_walk.planning.reachability import buckets as _buckets
+
+
+@nb.njit(cache=True)
+def _heap_push(hk, hv, n, key, val):
+    i = n
+    hk[i], hv[i] = key, val
+    while i > 0:
+        p = (i - 1) // 2
+        if hk[p] <= hk[i]:
+            break
+        hk[p], hk[i] = hk[i], hk[p]
+        hv[p], hv[i] = hv[i], hv[p]
+        i = p
+    return n + 1
+
+
+@nb.njit(cache=True)
+def _heap_pop(hk, hv, n):
+    key, val = hk[0], hv[0]
+    n -= 1
+    hk[0], hv[0] = hk[n], hv[n]
+    i = 0
+    while True:
+        a, b, m = 2 * i + 1, 2 * i + 2, i
+        if a < n and hk[a] < hk[m]:
+            m = a
+        if b < n and hk[b] < hk[m]:
+            m = b
+        if m == i:
+            break
+        hk[m], hk[i] = hk[i], hk[m]
+        hv[m], hv[i] = hv[i], hv[m]
+        i = m
+    return key, val, n
+
+
+@nb.njit(cache=True)
+def cost_to_go(x, y, level, source, max_travel, step, movement):
+    """D[i]: least Σ movement[hop travel bin, level of the hop's start, level of its end] over
+    chains of usable nodes (level ≥ 0) from i to a ``source`` node (D = 0 there); inf if none."""
+    n = len(x)
+    dist = np.full(n, np.inf)
+    if n == 0:
+        return dist
+    cx, cy, order, start, nx, ny, _, _ = _buckets(x, y, max_travel)
+    cap = 16 * n + 16
+    hk, hv = np.empty(cap), np.empty(cap, np.int64)
+    size = 0
+    for i in range(n):
+        if source[i] and level[i] >= 0:
+            dist[i] = 0.0
+            size = _heap_push(hk, hv, size, 0.0, i)
+    n_bins = movement.shape[0]
+    r2 = max_travel * max_travel
+    while size > 0:
+        d, j, size = _heap_pop(hk, hv, size)
+        if d > dist[j]:
+            continue
+        lj = level[j]
+        for ix in range(max(cx[j] - 1, 0), min(cx[j] + 2, nx)):
+            for iy in range(max(cy[j] - 1, 0), min(cy[j] + 2, ny)):
+                c = ix * ny + iy
+                for t in range(start[c], start[c + 1]):
+                    i = order[t]
+                    li = level[i]
+                    if li < 0 or i == j:
+                        continue
+                    dd = (x[i] - x[j]) ** 2 + (y[i] - y[j]) ** 2
+                    if dd > r2:
+                        continue
+                    b = int(math.sqrt(dd) / step)
+                    if b >= n_bins:
+                        continue
+                    nd = d + movement[b, li, lj]  # the sole moves i -> j: lifted at i, placed at j
+                    if nd < dist[i]:
+                        dist[i] = nd
+                        if size == cap:  # lazy deletion can outgrow the heap: double it
+                            hk = np.concatenate((hk, np.empty(cap)))
+                            hv = np.concatenate((hv, np.empty(cap, np.int64)))
+                            cap *= 2
+                        size = _heap_push(hk, hv, size, nd, i)
+    return dist
+
+
+@nb.njit(cache=True)
+def landing_bound(kx, ky, kyaw, mirror, reach, x, y, level, dist, place, order, start, nx, ny, x0, y0, cell):
+    """M per stance sole pose (kx, ky, kyaw): least place[level j] + dist[j] over usable nodes j in
+    the reach region of that sole (``reach`` = x0, x1, y0, y1 of the lifted sole in the stance
+    sole's frame, its lateral offset mirrored when ``mirror`` < 0): where the lifted sole can be
+    put down, and its route on from there. Nodes bucketed by ``_buckets`` with side ``cell``."""
+    out = np.full(len(kx), np.inf)
+    corner_r = math.hypot(max(abs(reach[0]), abs(reach[1])), max(abs(reach[2]), abs(reach[3])))
+    for k in range(len(kx)):
+        c, s = math.cos(kyaw[k]), math.sin(kyaw[k])
+        ix0, ix1 = int((kx[k] - corner_r - x0) / cell), int((kx[k] + corner_r - x0) / cell)
+        iy0, iy1 = int((ky[k] - corner_r - y0) / cell), int((ky[k] + corner_r - y0) / cell)
+        best = np.inf
+        for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
+            for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
+                b = ix * ny + iy
+                for t in range(start[b], start[b + 1]):
+                    j = order[t]
+                    if level[j] < 0 or dist[j] == np.inf:
+                        continue
+                    dx, dy = x[j] - kx[k], y[j] - ky[k]
+                    lx, ly = c * dx + s * dy, -s * dx + c * dy
+                    if mirror < 0:
+                        ly = -ly
+                    if lx < reach[0] or lx > reach[1] or ly < reach[2] or ly > reach[3]:
+                        continue
+                    v = place[level[j]] + dist[j]
+                    if v < best:
+                        best = v
+        out[k] = best
+    return out
+
+
+class GoalBound:
+    """Per goal sole, the cost-to-go over the nodes, and per stance sole placement the bound of the
+    lifted sole's landing (computed for a position's yaws when the search first asks);
+    ``__call__`` gives the bound of a search state (left key, right key), -1 = not in contact."""
+
+    #: [m] side of the node buckets the landing search scans
+    CELL = 0.08
+
+    def __init__(self, xy: np.ndarray, friction_upper: np.ndarray, usable: np.ndarray,
+                 goals: tuple[tuple[float, float], tuple[float, float]], tolerance: float,
+                 bound: MovementBound, max_travel: float, reach: tuple[float, float, float, float],
+                 keys: tuple[np.ndarray, np.ndarray, np.ndarray], node_of_key, position_keys) -> None:
+        """``xy`` (N, 2) node positions, ``friction_upper`` (N,) an upper bound of the friction a
+        sole there can read, ``usable`` (N,) where a sole could stand at all; ``goals`` the left and
+        right goal positions; ``reach`` (x0, x1, y0, y1) of the left sole in the right sole's frame;
+        ``keys`` the (x, y, yaw) arrays of the search's placement keys, ``node_of_key(key)`` a key's
+        node and ``position_keys(key)`` the keys at its position (filled together)."""
+        x, y = (np.ascontiguousarray(xy[:, i], dtype=np.float64) for i in (0, 1))
+        level = bound.levels(friction_upper)
+        level[~np.asarray(usable, bool)] = -1
+        self.level, self.x, self.y = level, x, y
+        self.dist = []
+        for gx, gy in goals:
+            source = np.hypot(x - gx, y - gy) <= tolerance
+            self.dist.append(cost_to_go(x, y, level, source, float(max_travel), bound.travel_step, bound.movement))
+        self._dist = [d.tolist() for d in self.dist]
+        self._buckets = _buckets(x, y, self.CELL)[2:] if len(x) else None
+        self._place = bound.place
+        self._reach = np.array(reach, dtype=np.float64)
+        self._keys = keys
+        n_keys = len(keys[0])
+        self._landing: tuple[list, list] = ([None] * n_keys, [None] * n_keys)  # by the lifted sole's side
+        self._node = [node_of_key(k) for k in range(n_keys)]  # list indexing: the search calls this per state
+        self._position_keys = position_keys
+
+    def landing(self, key: int, lifted: int) -> float:
+        """The landing bound of the ``lifted`` sole (0 left, 1 right) next to the stance sole at ``key``."""
+        cache = self._landing[lifted]
+        v = cache[key]
+        if v is None:
+            ks = self._position_keys(key)
+            kx, ky, kyaw = (np.ascontiguousarray(a[ks]) for a in self._keys)
+            m = landing_bound(kx, ky, kyaw, 1.0 if lifted == 0 else -1.0, self._reach, self.x, self.y, self.level,
+                              self.dist[lifted], self._place, *self._buckets, self.CELL)
+            for k, val in zip(ks.tolist(), m.tolist()):
+                cache[k] = val
+            v = cache[key]
+        return v
+
+    def __call__(self, state: tuple[int, int]) -> float:
+        left, right = state
+        node, d = self._node, self._dist
+        if left >= 0 and right >= 0:
+            return d[0][node[left]] + d[1][node[right]]
+        if left >= 0:
+            m = self._landing[1][left]
+            return d[0][node[left]] + (m if m is not None else self.landing(left, 1))
+        m = self._landing[0][right]
+        return d[1][node[right]] + (m if m is not None else self.landing(right, 0))

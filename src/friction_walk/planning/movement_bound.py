@@ -1,0 +1,255 @@
+"""Lower bounds of what one movement of a sole costs, from the oracle: the per-step costs of the
+footstep planner's terrain heuristic (planning/goal_bound.py).
+
+A *movement* of sole B is its lift from a double support (A, B_prev) and its placement next to the
+stance sole A: cost LIFT(B_prev in A's frame) + PLACE(B in A's frame), travel |B - B_prev|. Every
+plan's cost is the sum of its soles' movements (the last placement of each sole ends one).
+
+Why couple cost and travel: the cheapest lift and the cheapest placement are short steps, while a
+long walk is made of long ones; the step-count bound of eq. (5) multiplies the cheapest costs by
+the longest travel and so stays ~30 % under a long walk's cost. ``movement[b, l, p]`` is instead
+the least cost of a movement that travels at least ``b · travel_step``, so a Dijkstra that charges
+each hop by its length stays a lower bound and is tight for long steps.
+
+How it stays a bound: the reach region (where A may lie relative to B_prev, and B relative to A) is
+cut into small boxes; per box the cost is bounded below by the least table entry among the grid
+points of the cells it overlaps (an interpolated cost is a convex combination of its corners, a
+clamped pose reads the border; at friction level ``l`` only the timing pairs whose f_RCOF ≤ that
+level's threshold count, and a feasible interpolated entry needs every corner to fit), and per
+pair of boxes the travel is bounded above (interval arithmetic on the rotation). Friction enters
+as a level: a quantile Q reads the first threshold ≥ Q (more timings allowed: a lower cost).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from friction_walk.planning.oracle import ReachRegion
+
+#: [m] resolution of the travel axis of ``MovementBound.movement``
+TRAVEL_STEP = 0.005
+
+
+@dataclass(frozen=True)
+class MovementBound:
+    """Least costs of a movement and of a placement, by travel and friction level."""
+
+    travel_step: float  # [m]
+    thresholds: np.ndarray  # (L,) ascending friction thresholds; the last is inf (any timing)
+    movement: np.ndarray  # (T, L, L): least lift + place cost of a movement travelling ≥ b·travel_step, by
+    #                       the friction levels of its lift and of its placement; inf beyond the longest
+    place: np.ndarray  # (L,) least cost of a placement by friction level
+    floor: float  # no transition at a friction ≤ this
+
+    def levels(self, friction: np.ndarray) -> np.ndarray:
+        """(N,) level of each friction upper bound: the first threshold ≥ it; -1 where ≤ ``floor``."""
+        friction = np.asarray(friction, dtype=np.float64)
+        lvl = np.searchsorted(self.thresholds, friction, side="left").astype(np.int64)
+        lvl = np.minimum(lvl, len(self.thresholds) - 1)
+        lvl[~(friction > self.floor)] = -1
+        return lvl
+
+
+def constant_bound(lift: float, place: float, max_travel: float, floor: float) -> MovementBound:
+    """The bound for an oracle that only gives its cheapest lift and placement (the physical model):
+    every movement up to ``max_travel`` costs at least their sum, whatever the friction."""
+    n = int(max_travel / TRAVEL_STEP) + 2
+    movement = np.full((n, 1, 1), lift + place)
+    movement[n - 1] = math.inf
+    return MovementBound(TRAVEL_STEP, np.array([math.inf]), movement, np.array([place]), floor)
+
+
+@nb.njit(cache=True)
+def _cell_range(axis, lo, hi):
+    """Cells (index of their lower grid point) that [lo, hi] overlaps, the interval clamped to the
+    axis as the oracle clamps poses."""
+    n = len(axis)
+    if n == 1:
+        return 0, 0
+    lo, hi = min(max(lo, axis[0]), axis[n - 1]), min(max(hi, axis[0]), axis[n - 1])
+    i0 = 0
+    while i0 < n - 2 and axis[i0 + 1] <= lo:
+        i0 += 1
+    i1 = i0
+    while i1 < n - 2 and axis[i1 + 1] < hi:
+        i1 += 1
+    return i0, i1
+
+
+@nb.njit(cache=True)
+def _box_lower_bounds(ax, ay, aa, cost, rcof, thresholds, boxes):
+    """(N, L): per box (x0, x1, y0, y1, a0, a1) and friction level, a lower bound of the oracle's
+    cost anywhere in the box (``cost``, ``rcof``: one kind's tables, (x, y, yaw, timing)).
+
+    Per oracle cell the box overlaps and timing pair: where all 8 corners fit the level (finite,
+    f_RCOF ≤ threshold) the cost is multilinear in the cell, so its least value over the box's part
+    in the cell is at one of that part's vertices; where only some fit, a pose is feasible only on a
+    face whose weights fall on fitting corners, and its cost is at least the least of those."""
+    n_l, n_t = len(thresholds), cost.shape[3]
+    out = np.full((len(boxes), n_l), np.inf)
+    lo3, hi3, w = np.empty(3), np.empty(3), np.empty(3)
+    for b in range(len(boxes)):
+        bx0, bx1 = min(max(boxes[b, 0], ax[0]), ax[-1]), min(max(boxes[b, 1], ax[0]), ax[-1])
+        by0, by1 = min(max(boxes[b, 2], ay[0]), ay[-1]), min(max(boxes[b, 3], ay[0]), ay[-1])
+        ba0, ba1 = min(max(boxes[b, 4], aa[0]), aa[-1]), min(max(boxes[b, 5], aa[0]), aa[-1])
+        i0, i1 = _cell_range(ax, bx0, bx1)
+        j0, j1 = _cell_range(ay, by0, by1)
+        k0, k1 = _cell_range(aa, ba0, ba1)
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                for k in range(k0, k1 + 1):
+                    ni, nj, nk = min(i + 1, len(ax) - 1), min(j + 1, len(ay) - 1), min(k + 1, len(aa) - 1)
+                    # the box's part in this cell, as weights of the upper corners
+                    for d, (axis, c0, c1, v0, v1) in enumerate(((ax, i, ni, bx0, bx1), (ay, j, nj, by0, by1),
+                                                                (aa, k, nk, ba0, ba1))):
+                        span = axis[c1] - axis[c0]
+                        if span <= 0.0:
+                            lo3[d], hi3[d] = 0.0, 0.0
+                        else:
+                            lo3[d] = min(max((v0 - axis[c0]) / span, 0.0), 1.0)
+                            hi3[d] = min(max((v1 - axis[c0]) / span, 0.0), 1.0)
+                    for t in range(n_t):
+                        r_max, fit_min = 0.0, np.inf  # the cell's largest f_RCOF; least cost per level below
+                        all_finite = True
+                        for ci in (i, ni):
+                            for cj in (j, nj):
+                                for ck in (k, nk):
+                                    cv, rv = cost[ci, cj, ck, t], rcof[ci, cj, ck, t]
+                                    if not (math.isfinite(cv) and math.isfinite(rv)):
+                                        all_finite = False
+                                    elif rv > r_max:
+                                        r_max = rv
+                        vertex_min = np.inf
+                        if all_finite:
+                            for vx in range(2):
+                                for vy in range(2):
+                                    for va in range(2):
+                                        w[0] = hi3[0] if vx else lo3[0]
+                                        w[1] = hi3[1] if vy else lo3[1]
+                                        w[2] = hi3[2] if va else lo3[2]
+                                        c = 0.0
+                                        for ci in range(2):
+                                            fx = w[0] if ci else 1.0 - w[0]
+                                            for cj in range(2):
+                                                fy = w[1] if cj else 1.0 - w[1]
+                                                for ck in range(2):
+                                                    fa = w[2] if ck else 1.0 - w[2]
+                                                    c += fx * fy * fa * cost[ni if ci else i, nj if cj else j,
+                                                                             nk if ck else k, t]
+                                        vertex_min = min(vertex_min, c)
+                        for lv in range(n_l):
+                            if all_finite and r_max <= thresholds[lv]:
+                                bound = vertex_min
+                            else:  # only faces on fitting corners can be feasible
+                                bound = np.inf
+                                for ci in (i, ni):
+                                    for cj in (j, nj):
+                                        for ck in (k, nk):
+                                            cv, rv = cost[ci, cj, ck, t], rcof[ci, cj, ck, t]
+                                            if math.isfinite(cv) and rv <= thresholds[lv] and cv < bound:
+                                                bound = cv
+                            if bound < out[b, lv]:
+                                out[b, lv] = bound
+    return out
+
+
+def _split(lo: float, hi: float, size: float) -> np.ndarray:
+    """(n, 2) consecutive intervals of at most ``size`` covering [lo, hi]."""
+    n = max(1, int(math.ceil((hi - lo) / size - 1e-9)))
+    e = np.linspace(lo, hi, n + 1)
+    return np.column_stack([e[:-1], e[1:]])
+
+
+@nb.njit(cache=True)
+def _movement_table(cu, ru, lift_lb, cv, rv, place_lb, step, n_bins):
+    """movement[b, l, p] = min over box pairs (u, v) whose travel can reach b·step of
+    lift_lb[u, l] + place_lb[v, p]; per u, the placements' bound by reachable travel bin first."""
+    n_l = lift_lb.shape[1]
+    out = np.full((n_bins, n_l, n_l), np.inf)
+    best_v = np.empty((n_bins, n_l))
+    for u in range(len(cu)):
+        best_v[:] = np.inf
+        for v in range(len(cv)):
+            d = math.hypot(cv[v, 0] - cu[u, 0], cv[v, 1] - cu[u, 1]) + ru[u] + rv[v]  # ≥ any travel of the pair
+            b = min(int(d / step), n_bins - 1)
+            for p in range(n_l):
+                if place_lb[v, p] < best_v[b, p]:
+                    best_v[b, p] = place_lb[v, p]
+        for b in range(n_bins - 2, -1, -1):  # travel ≥ b·step: every pair whose bin is ≥ b
+            for p in range(n_l):
+                if best_v[b + 1, p] < best_v[b, p]:
+                    best_v[b, p] = best_v[b + 1, p]
+        for b in range(n_bins):
+            for l in range(n_l):
+                for p in range(n_l):
+                    c = lift_lb[u, l] + best_v[b, p]
+                    if c < out[b, l, p]:
+                        out[b, l, p] = c
+    return out
+
+
+def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, yaw_box: float = 0.05) -> MovementBound:
+    """``MovementBound`` of oracle tables (planning/oracle_tables.OracleTables) on ``reach`` (the
+    left sole relative to the right one), with ``levels`` friction levels (quantiles of the tables'
+    f_RCOF) and boxes of ``box`` [m] × ``box`` × ``yaw_box`` [rad]."""
+    from friction_walk.planning.oracle_tables import LIFT, PLACE
+    g = tables.grid
+    axes = tuple(np.asarray(a, dtype=np.float64) for a in (g.x, g.y, g.yaw))
+    cost, rcof = np.asarray(tables.cost, dtype=np.float64), np.asarray(tables.rcof, dtype=np.float64)
+    ok = np.isfinite(cost) & np.isfinite(rcof)
+    finite = rcof[ok]
+    if finite.size == 0:
+        raise ValueError("the oracle tables hold no feasible entry")
+    qs = np.unique(np.quantile(finite, np.linspace(0.0, 1.0, max(levels - 1, 1) + 1)[1:]))
+    thresholds = np.concatenate([qs[:-1], [math.inf]]) if len(qs) > 1 else np.array([math.inf])
+    kind_args = {kind: (*axes, np.ascontiguousarray(cost[kind]), np.ascontiguousarray(rcof[kind]), thresholds)
+                 for kind in (LIFT, PLACE)}
+
+    # placements: B (a right sole) in the frame of a left stance sole A = the reach region mirrored
+    xs, ys, ans = _split(*reach.x, box), _split(-reach.y[1], -reach.y[0], box), _split(-reach.yaw[1], -reach.yaw[0], yaw_box)
+    v = np.array([(x0, x1, y0, y1, a0, a1) for x0, x1 in xs for y0, y1 in ys for a0, a1 in ans])
+    cv = np.column_stack([(v[:, 0] + v[:, 1]) / 2, (v[:, 2] + v[:, 3]) / 2])
+    rv = np.hypot((v[:, 1] - v[:, 0]) / 2, (v[:, 3] - v[:, 2]) / 2)
+    place_lb = _box_lower_bounds(*kind_args[PLACE], v)
+    # lifts: B_prev in A's frame, where A (left) was placed at r in the reach region of B_prev:
+    # u = (-R(-ψ) r_xy, -ψ); a box of r maps into a disc (centre -R(-ψc) c, radius |r - c| + |c|·hψ)
+    rx, ry, ra = _split(*reach.x, box), _split(*reach.y, box), _split(*reach.yaw, yaw_box)
+    r = np.array([(x0, x1, y0, y1, a0, a1) for x0, x1 in rx for y0, y1 in ry for a0, a1 in ra])
+    c = np.column_stack([(r[:, 0] + r[:, 1]) / 2, (r[:, 2] + r[:, 3]) / 2])
+    psi, h_psi = (r[:, 4] + r[:, 5]) / 2, (r[:, 5] - r[:, 4]) / 2
+    cu = -np.column_stack([np.cos(psi) * c[:, 0] + np.sin(psi) * c[:, 1], -np.sin(psi) * c[:, 0] + np.cos(psi) * c[:, 1]])
+    ru = np.hypot((r[:, 1] - r[:, 0]) / 2, (r[:, 3] - r[:, 2]) / 2) + np.hypot(c[:, 0], c[:, 1]) * h_psi
+    u = np.column_stack([cu[:, 0] - ru, cu[:, 0] + ru, cu[:, 1] - ru, cu[:, 1] + ru, -r[:, 5], -r[:, 4]])
+    lift_lb = _box_lower_bounds(*kind_args[LIFT], u)
+    longest = float(np.max(np.hypot(cv[:, None, 0] - cu[None, :, 0], cv[:, None, 1] - cu[None, :, 1])
+                           + rv[:, None] + ru[None, :]))
+    n_bins = int(longest / TRAVEL_STEP) + 2  # the last bin lies beyond every pair's travel: inf
+    movement = _movement_table(cu, ru, lift_lb, cv, rv, place_lb, TRAVEL_STEP, n_bins)
+    finite_rcof = float(np.nextafter(finite.min(), 0.0))
+    return MovementBound(TRAVEL_STEP, thresholds, movement, place_lb.min(axis=0), finite_rcof)
+
+
+def movement_bound(oracle, reach: ReachRegion, max_travel: float) -> MovementBound:
+    """The bound of ``oracle`` on ``reach``: from its tables when it has them (TableOracle), else
+    its cheapest lift and placement (``constant_bound``). Kept on the oracle, one per reach region:
+    a planner is built per cloud, the oracle once per process."""
+    cache = getattr(oracle, "_movement_bounds", None)
+    if cache is None:
+        cache = {}
+        try:
+            oracle._movement_bounds = cache
+        except AttributeError:  # an oracle that takes no attributes: compute each time
+            pass
+    key = (tuple(reach.x), tuple(reach.y), tuple(reach.yaw), float(max_travel))
+    if key not in cache:
+        tables = getattr(oracle, "tables", None)
+        if tables is not None:
+            b = table_bound(tables, reach)
+            cache[key] = MovementBound(b.travel_step, b.thresholds, b.movement, b.place, oracle.friction_floor())
+        else:
+            cache[key] = constant_bound(*oracle.min_step_costs(reach), max_travel, oracle.friction_floor())
+    return cache[key]

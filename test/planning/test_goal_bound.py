@@ -1,0 +1,188 @@
+"""The footstep planner's terrain-aware heuristic (planning/goal_bound.py, movement_bound.py): its
+per-movement costs never exceed the oracle's, its Dijkstra is a plain Dijkstra, and the heuristic
+the planner searches with never exceeds the true cost to go, computed by an exhaustive backward
+Dijkstra over the whole stance graph of small random terrains."""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.goal_bound import cost_to_go
+from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.movement_bound import constant_bound, movement_bound
+from friction_walk.planning.oracle_tables import LIFT, PLACE
+from friction_walk.planning.planner import max_swing_travel
+from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph
+from friction_walk.scenario import parse_scenario
+
+CONFIG = load_planner_config()
+REACH = CONFIG.stance.reach
+
+
+@pytest.fixture(scope="module")
+def oracle():
+    return default_oracle(config=CONFIG)
+
+
+def _rotate(a, x, y):
+    return math.cos(a) * x - math.sin(a) * y, math.sin(a) * x + math.cos(a) * y
+
+
+def test_a_movement_never_costs_less_than_its_bound(oracle):
+    """Random movements of a right sole B next to a left stance sole A (A placed in the reach region
+    of B's previous pose, B put down in A's): lift + place from the oracle ≥ the bound at that travel
+    and at the friction levels of lift and placement; a placement ≥ its own bound."""
+    bound = movement_bound(oracle, REACH, max_swing_travel(REACH))
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(4000):
+        rx, ry, ra = (rng.uniform(*r) for r in (REACH.x, REACH.y, REACH.yaw))  # A in B_prev's frame
+        ux, uy = _rotate(-ra, -rx, -ry)  # B_prev in A's frame
+        ua = -ra
+        vx, vy, va = rng.uniform(*REACH.x), -rng.uniform(*REACH.y), -rng.uniform(*REACH.yaw)  # B in A's frame
+        q_lift, q_place = rng.uniform(0.0, 0.12, size=2)
+        lift = oracle._query(LIFT, True, (0.0, 0.0, 0.0), np.array([[ux, uy, ua]]), np.array([q_lift]))[0][0]
+        place = oracle._query(PLACE, True, (0.0, 0.0, 0.0), np.array([[vx, vy, va]]), np.array([q_place]))[0][0]
+        if not (math.isfinite(lift) and math.isfinite(place)):
+            continue
+        lvl_l, lvl_p = bound.levels(np.array([q_lift, q_place]))
+        assert lvl_l >= 0 and lvl_p >= 0  # a feasible entry is above the floor
+        travel = math.hypot(vx - ux, vy - uy)
+        b = int(travel / bound.travel_step)
+        assert lift + place >= bound.movement[b, lvl_l, lvl_p] - 1e-6, (travel, q_lift, q_place)
+        assert place >= bound.place[lvl_p] - 1e-6
+        checked += 1
+    assert checked > 1000
+    top = len(bound.thresholds) - 1
+    assert bound.movement[0, top, top] == pytest.approx(sum(oracle.min_step_costs(REACH)), rel=0.05)
+    assert bound.movement[int(0.25 / bound.travel_step), top, top] > 1.05 * bound.movement[0, top, top]  # coupled
+    assert np.isinf(bound.movement[-1]).all()  # no movement travels beyond the table
+
+
+def test_the_physical_model_gets_its_cheapest_step_everywhere():
+    b = constant_bound(3.0, 5.0, 0.3, 0.05)
+    assert b.levels(np.array([0.01, 0.05, 0.06, 5.0])).tolist() == [-1, -1, 0, 0]
+    assert b.movement[0, 0, 0] == 8.0 and b.movement[int(0.3 / b.travel_step), 0, 0] == 8.0
+    assert math.isinf(b.movement[-1, 0, 0]) and b.place.tolist() == [5.0]
+
+
+def test_cost_to_go_is_a_plain_dijkstra():
+    rng = np.random.default_rng(3)
+    n = 300
+    x, y = rng.uniform(0, 2.0, n), rng.uniform(0, 1.0, n)
+    level = rng.integers(-1, 3, n)
+    source = np.zeros(n, bool)
+    source[:3] = True
+    level[:3] = 0
+    step, max_travel = 0.01, 0.3
+    movement = np.cumsum(rng.uniform(0, 5, (40, 3, 3)), axis=0) + 10.0
+    got = cost_to_go(x, y, level, source, max_travel, step, movement)
+    want = np.full(n, math.inf)
+    want[:3] = 0.0
+    heap = [(0.0, i) for i in range(3)]
+    while heap:
+        d, j = heapq.heappop(heap)
+        if d > want[j]:
+            continue
+        for i in range(n):
+            t = math.hypot(x[i] - x[j], y[i] - y[j])
+            if i == j or level[i] < 0 or t > max_travel or int(t / step) >= len(movement):
+                continue
+            nd = d + movement[int(t / step), level[i], level[j]]
+            if nd < want[i]:
+                want[i] = nd
+                heapq.heappush(heap, (nd, i))
+    assert np.array_equal(np.isinf(got), np.isinf(want))
+    assert np.allclose(got[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-12)
+    assert np.isfinite(got).sum() > 100 and np.isinf(got[level < 0]).all()
+
+
+def _random_scenario(seed: int) -> dict:
+    """A 0.85 m × 0.9 m wood floor with a random patch of another material between start and goal,
+    and for odd seeds a low box beside the walk."""
+    rng = np.random.default_rng(seed)
+    material = ["grass", "water", "cloth", "ceramic", "carpet"][seed % 5]
+    x0, y0 = rng.uniform(0.14, 0.17), rng.uniform(-0.3, 0.05)
+    data = {"name": f"random_{seed}",
+            "floor": [{"material": "wood", "x": [-0.2, 0.65], "y": [-0.45, 0.45]},
+                      {"material": material, "x": [x0, x0 + rng.uniform(0.04, 0.1)],
+                       "y": [y0, y0 + rng.uniform(0.05, 0.15)]}],
+            "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+            "goal": {"left": [0.45, 0.1, 0.0], "right": [0.45, -0.1, 0.0]}}
+    if seed % 2:
+        data["obstacles"] = [{"center": [rng.uniform(0.1, 0.3), -0.29, 0.05], "size": [0.08, 0.05, 0.1]}]
+    return data
+
+
+def _true_cost_to_go(graph, start, goals):
+    """Cost to go of every state reachable from ``start`` that reaches a goal: the folded graph the
+    planner searches, enumerated, then a Dijkstra backward from the goal states."""
+    edges, frontier, seen = {}, [start], {start}
+    while frontier:
+        s = frontier.pop()
+        edges[s] = list(graph.step_successors(s, goals.masks))
+        for t, _ in edges[s]:
+            if t not in seen:
+                seen.add(t)
+                frontier.append(t)
+    reverse: dict = {}
+    for s, out in edges.items():
+        for t, c in out:
+            reverse.setdefault(t, []).append((s, c))
+    targets = [s for s in seen if goals(s)]
+    ctg = {g: 0.0 for g in targets}
+    heap = [(0.0, i, g) for i, g in enumerate(targets)]
+    counter = len(heap)
+    while heap:
+        c, _, t = heapq.heappop(heap)
+        if c > ctg.get(t, math.inf):
+            continue
+        for s, w in reverse.get(t, []):
+            if c + w < ctg.get(s, math.inf):
+                ctg[s] = c + w
+                counter += 1
+                heapq.heappush(heap, (c + w, counter, s))
+    return ctg
+
+
+class _Goals:
+    """The planner's goal test (each sole within the tolerances of its goal) and its per-side masks."""
+
+    def __init__(self, graph, goal, cfg):
+        self.masks = tuple((np.hypot(graph.px - f.x, graph.py - f.y) <= cfg.goal_position_tolerance)
+                           & (np.abs((graph.pyaw - f.yaw + math.pi) % (2 * math.pi) - math.pi) <= cfg.goal_yaw_tolerance)
+                           for f in (goal.left, goal.right))
+
+    def __call__(self, s):
+        return s[0] != NONE and s[1] != NONE and bool(self.masks[0][s[0]] and self.masks[1][s[1]])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
+    scenario = parse_scenario(_random_scenario(seed))
+    cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
+    result = plan_on_cloud(ground_truth_cloud(scenario, cfg.cloud_spacing, cfg.eta), scenario, config=cfg, oracle=oracle)
+    planner = result.planner
+    extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
+                                                scenario.goal.right)]
+    graph = StanceGraph(planner.terrain, oracle, cfg.stance, planner.sole, extra)
+    start = (graph.extra_keys[0], graph.extra_keys[1])
+    goals = _Goals(graph, scenario.goal, cfg)
+    ctg = _true_cost_to_go(graph, start, goals)
+    h = planner.goal_bound(graph, scenario.start, scenario.goal)
+    steps = planner._heuristic(*planner._goal_distances(graph, scenario.goal), cfg.goal_position_tolerance,
+                               len(graph.px))
+    checked = list(ctg)
+    assert start in ctg and len(checked) > 100  # the scene can be walked, the check covers many states
+    over = [s for s in checked if h(s) > ctg[s] + 1e-6]
+    assert not over, f"{len(over)} states where h exceeds the cost to go, e.g. {over[0]}: {h(over[0])} > {ctg[over[0]]}"
+    assert all(h(s) >= steps(s) - 1e-6 for s in checked)  # never below eq. (5)'s step count
+    assert sum(h(s) > steps(s) + 1e-6 for s in checked) > len(checked) / 2  # and mostly above it
+    assert result.plan.plan_found and result.plan.cost == pytest.approx(ctg[start], rel=1e-9)  # ARA*'s optimum
