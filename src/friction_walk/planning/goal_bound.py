@@ -119,11 +119,16 @@ def landing_bound(kx, ky, kyaw, mirror, reach, x, y, level, dist, place, order, 
     sole's frame, its lateral offset mirrored when ``mirror`` < 0): where the lifted sole can be
     put down, and its route on from there. Nodes bucketed by ``_buckets`` with side ``cell``."""
     out = np.full(len(kx), np.inf)
-    corner_r = math.hypot(max(abs(reach[0]), abs(reach[1])), max(abs(reach[2]), abs(reach[3])))
     for k in range(len(kx)):
         c, s = math.cos(kyaw[k]), math.sin(kyaw[k])
-        ix0, ix1 = int((kx[k] - corner_r - x0) / cell), int((kx[k] + corner_r - x0) / cell)
-        iy0, iy1 = int((ky[k] - corner_r - y0) / cell), int((ky[k] + corner_r - y0) / cell)
+        wx0, wx1, wy0, wy1 = np.inf, -np.inf, np.inf, -np.inf  # the region's bounding box in the world
+        for lx in (reach[0], reach[1]):
+            for ly in (reach[2], reach[3]):
+                ly = ly if mirror > 0 else -ly
+                wx, wy = kx[k] + c * lx - s * ly, ky[k] + s * lx + c * ly
+                wx0, wx1, wy0, wy1 = min(wx0, wx), max(wx1, wx), min(wy0, wy), max(wy1, wy)
+        ix0, ix1 = int(math.floor((wx0 - x0) / cell)), int(math.floor((wx1 - x0) / cell))
+        iy0, iy1 = int(math.floor((wy0 - y0) / cell)), int(math.floor((wy1 - y0) / cell))
         best = np.inf
         for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
             for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
@@ -160,8 +165,8 @@ class GoalBound:
         """``xy`` (N, 2) node positions, ``friction_upper`` (N,) an upper bound of the friction a
         sole there can read, ``usable`` (N,) where a sole could stand at all; ``goals`` the left and
         right goal positions; ``reach`` (x0, x1, y0, y1) of the left sole in the right sole's frame;
-        ``keys`` the (x, y, yaw) arrays of the search's placement keys, ``node_of_key(key)`` a key's
-        node and ``position_keys(key)`` the keys at its position (filled together)."""
+        ``keys`` the (x, y, yaw) arrays of the search's placement keys, ``node_of_key(keys)`` their
+        nodes (an array) and ``position_keys(key)`` the keys at a key's position (filled together)."""
         x, y = (np.ascontiguousarray(xy[:, i], dtype=np.float64) for i in (0, 1))
         level = bound.levels(friction_upper)
         level[~np.asarray(usable, bool)] = -1
@@ -177,7 +182,7 @@ class GoalBound:
         self._keys = keys
         n_keys = len(keys[0])
         self._landing: tuple[list, list] = ([None] * n_keys, [None] * n_keys)  # by the lifted sole's side
-        self._node = [node_of_key(k) for k in range(n_keys)]  # list indexing: the search calls this per state
+        self._node = node_of_key(np.arange(n_keys)).tolist()  # a list: the search indexes it per state
         self._position_keys = position_keys
 
     def landing(self, key: int, lifted: int) -> float:

@@ -294,8 +294,8 @@ class FootstepPlanner:
             upper = np.full(len(xy), self.config.blind_friction)
         n_cand, n_yaw, n_grid = len(graph.terrain.candidates), graph.params.yaw_count, graph.n_grid
 
-        def node_of_key(key: int) -> int:
-            return key // n_yaw if key < n_grid else n_cand + key - n_grid
+        def node_of_key(keys: np.ndarray) -> np.ndarray:
+            return np.where(keys < n_grid, keys // n_yaw, n_cand + keys - n_grid)
 
         def position_keys(key: int) -> np.ndarray:
             if key >= n_grid:

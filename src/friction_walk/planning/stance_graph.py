@@ -21,9 +21,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from friction_walk.planning.config import StanceParams
+from friction_walk.planning.obstacle_boxes import ObstacleBoxes
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
 from friction_walk.planning.terrain import Terrain
@@ -66,8 +66,8 @@ class StanceGraph:
         reach = params.reach
         self._reach_radius = math.hypot(max(abs(reach.x[0]), abs(reach.x[1])), reach.y[1])
         obstacle = terrain.points[terrain.points[:, 2] > params.obstacle_height] if len(terrain.points) else np.zeros((0, 3))
-        self._obstacles = obstacle
-        self._obstacle_tree = cKDTree(obstacle[:, :2]) if len(obstacle) else None
+        self._boxes = ObstacleBoxes(obstacle)
+        self._has_obstacles = len(obstacle) > 0
         self._foot_free = np.full(n, -1, np.int8)
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
         self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
@@ -152,17 +152,7 @@ class StanceGraph:
 
     # -- obstacle boxes -----------------------------------------------------------------------
     def _box_free(self, cx: float, cy: float, yaw: float, length: float, width: float, z0: float, z1: float) -> bool:
-        if self._obstacle_tree is None:
-            return True
-        idx = self._obstacle_tree.query_ball_point([cx, cy], math.hypot(length, width) / 2.0)
-        if not idx:
-            return True
-        p = self._obstacles[idx]
-        c, s = math.cos(yaw), math.sin(yaw)
-        dx, dy = p[:, 0] - cx, p[:, 1] - cy
-        lx, ly = c * dx + s * dy, -s * dx + c * dy
-        inside = (np.abs(lx) <= length / 2) & (np.abs(ly) <= width / 2) & (p[:, 2] >= z0) & (p[:, 2] <= z1)
-        return not bool(inside.any())
+        return self._boxes.free(cx, cy, yaw, length, width, z0, z1)
 
     def _foot_box_free(self, key: int) -> bool:
         if self._foot_free[key] < 0:
@@ -174,15 +164,11 @@ class StanceGraph:
         return bool(self._foot_free[key])
 
     def _trunk_free(self, left: int, right: int) -> bool:
-        if self._obstacle_tree is None:
-            return True
-        length, width, height, bottom = self.params.trunk_box
-        cx = (self.px[left] + self.px[right]) / 2.0
-        cy = (self.py[left] + self.py[right]) / 2.0
-        yaw = math.atan2(math.sin(self.pyaw[left]) + math.sin(self.pyaw[right]),
-                         math.cos(self.pyaw[left]) + math.cos(self.pyaw[right]))
-        z = (self._height[left] + self._height[right]) / 2.0
-        return self._box_free(cx, cy, yaw, length, width, z + bottom, z + bottom + height)
+        return bool(self._trunks_free(np.array([left]), np.array([right]))[0])
+
+    def _trunks_free(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+        """Mask over the double supports (left[i], right[i]): the trunk box above them is free."""
+        return self._boxes.trunks_free(left, right, self.px, self.py, self.pyaw, self._height, self.params.trunk_box)
 
     # -- feasibility of a double support --------------------------------------------------------
     def _step_ok(self, stance: int, keys: np.ndarray, new_side: str) -> np.ndarray:
@@ -212,7 +198,7 @@ class StanceGraph:
                             self._reach, self._probe, self.sole[0] / 2.0 + g, self.sole[1] / 2.0 + g, self._valid,
                             self._friction, self._height, self._diagnosis, *self._sole_half,
                             self.params.friction_margin, self.terrain.kernel_data, self._searches())
-        if self._obstacle_tree is None:
+        if not self._has_obstacles:
             return keys
         return np.array([k for k in keys if self._foot_box_free(int(k))], int)
 
@@ -260,9 +246,10 @@ class StanceGraph:
         keys, costs = keys[finite].tolist(), costs[finite].tolist()
         out = [((stance, k), c) for k, c in zip(keys, costs)] if side == "r" else \
             [((k, stance), c) for k, c in zip(keys, costs)]
-        if self._obstacle_tree is None:
+        if not self._has_obstacles or not out:
             return out
-        return [(t, c) for t, c in out if self._trunk_free(t[0], t[1])]
+        free = self._trunks_free(np.array([t[0] for t, _ in out]), np.array([t[1] for t, _ in out])).tolist()
+        return [e for e, ok in zip(out, free) if ok]
 
     def step_successors(self, s: State, at_goal: tuple[np.ndarray, np.ndarray]) -> list[tuple[State, float]]:
         """``successors`` with the double supports between steps folded in (the search the planner runs).
@@ -285,20 +272,21 @@ class StanceGraph:
             return []
         place, lift = self.oracle.step_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
         new_side = 1 if side == "r" else 0
-        if not at_goal[1 - new_side][stance] and self._obstacle_tree is None:  # most expansions: one step on
+        if not at_goal[1 - new_side][stance] and not self._has_obstacles:  # most expansions: one step on
             keep = np.isfinite(place) & np.isfinite(lift)
             keys, cost = keys[keep].tolist(), (place[keep] + lift[keep]).tolist()
             return [((NONE, k), c) for k, c in zip(keys, cost)] if side == "r" else \
                 [((k, NONE), c) for k, c in zip(keys, cost)]
         goal = at_goal[new_side][keys] if at_goal[1 - new_side][stance] else np.zeros(keys.size, bool)
         keep = np.isfinite(place) & (goal | np.isfinite(lift))
-        keys, place, lift, goal = keys[keep].tolist(), place[keep].tolist(), lift[keep].tolist(), goal[keep].tolist()
+        keys, place, lift, goal = keys[keep], place[keep], lift[keep], goal[keep]
+        if self._has_obstacles and keys.size:
+            stance_keys = np.full(keys.size, stance)
+            free = self._trunks_free(stance_keys, keys) if side == "r" else self._trunks_free(keys, stance_keys)
+            keys, place, lift, goal = keys[free], place[free], lift[free], goal[free]
         out = []
-        check_trunk = self._obstacle_tree is not None
-        for k, p, c, g in zip(keys, place, lift, goal):
+        for k, p, c, g in zip(keys.tolist(), place.tolist(), lift.tolist(), goal.tolist()):
             ds = (stance, k) if side == "r" else (k, stance)
-            if check_trunk and not self._trunk_free(ds[0], ds[1]):
-                continue
             if g:
                 out.append((ds, p))
             else:

@@ -1,0 +1,90 @@
+"""Is an oriented box free of obstacle points? The stance graph's swing-foot and trunk checks,
+compiled (numba) over the obstacle points bucketed on a horizontal grid.
+
+Why: near a box the search asks this for every double support it generates (hundreds per
+expansion); through a k-d tree and numpy per call it took 60 µs each and most of the planning time
+around obstacles. The test is the same: a point is inside when |lx| ≤ length/2, |ly| ≤ width/2 in
+the box frame (lx = c·dx + s·dy, ly = -s·dx + c·dy) and z0 ≤ z ≤ z1; only the points of the grid
+cells that the box's bounding circle touches are tested.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from friction_walk.planning.reachability import buckets
+
+#: [m] side of the grid cells the obstacle points are bucketed in
+CELL = 0.05
+
+
+@nb.njit(cache=True)
+def _box_free(cx, cy, yaw, length, width, z0, z1, pts, order, start, nx, ny, x0, y0, cell):
+    r = math.hypot(length, width) / 2.0
+    ix0, ix1 = max(int(math.floor((cx - r - x0) / cell)), 0), min(int(math.floor((cx + r - x0) / cell)), nx - 1)
+    iy0, iy1 = max(int(math.floor((cy - r - y0) / cell)), 0), min(int(math.floor((cy + r - y0) / cell)), ny - 1)
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = length / 2.0, width / 2.0
+    for ix in range(ix0, ix1 + 1):
+        for iy in range(iy0, iy1 + 1):
+            b = ix * ny + iy
+            for t in range(start[b], start[b + 1]):
+                p = order[t]
+                z = pts[p, 2]
+                if z < z0 or z > z1:
+                    continue
+                dx, dy = pts[p, 0] - cx, pts[p, 1] - cy
+                if abs(c * dx + s * dy) <= hl and abs(-s * dx + c * dy) <= hw:
+                    return False
+    return True
+
+
+@nb.njit(cache=True)
+def _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, bottom, pts, order, start, nx, ny,
+                 x0, y0, cell):
+    """Per double support (left[i], right[i]): its trunk box (centred between the soles, their mean
+    heading, from ``bottom`` above their mean height, ``height_box`` tall) is free."""
+    out = np.empty(len(left), np.bool_)
+    for i in range(len(left)):
+        a, b = left[i], right[i]
+        cx, cy = (px[a] + px[b]) / 2.0, (py[a] + py[b]) / 2.0
+        yaw = math.atan2(math.sin(pyaw[a]) + math.sin(pyaw[b]), math.cos(pyaw[a]) + math.cos(pyaw[b]))
+        z = (height[a] + height[b]) / 2.0
+        out[i] = _box_free(cx, cy, yaw, length, width, z + bottom, z + bottom + height_box, pts, order, start, nx, ny,
+                           x0, y0, cell)
+    return out
+
+
+class ObstacleBoxes:
+    """The obstacle points of a terrain, ready for box tests."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        self.points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(self.points):
+            _, _, order, start, nx, ny, x0, y0 = buckets(self.points[:, 0].copy(), self.points[:, 1].copy(), CELL)
+            self._grid = (order, start, nx, ny, x0, y0, CELL)
+        else:
+            self._grid = None
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def free(self, cx: float, cy: float, yaw: float, length: float, width: float, z0: float, z1: float) -> bool:
+        if self._grid is None:
+            return True
+        return bool(_box_free(float(cx), float(cy), float(yaw), float(length), float(width), float(z0), float(z1),
+                              self.points, *self._grid))
+
+    def trunks_free(self, left: np.ndarray, right: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
+                    height: np.ndarray, trunk_box: tuple[float, float, float, float]) -> np.ndarray:
+        """Mask over the double supports (left[i], right[i]) (placement keys into px, py, pyaw and
+        height): the trunk box (length, width, height, bottom) is free."""
+        left, right = (np.ascontiguousarray(k, dtype=np.int64) for k in (left, right))
+        if self._grid is None:
+            return np.ones(len(left), bool)
+        length, width, height_box, bottom = (float(v) for v in trunk_box)
+        return _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, bottom, self.points,
+                            *self._grid)

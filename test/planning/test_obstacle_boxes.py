@@ -1,0 +1,64 @@
+"""The compiled box tests of the stance graph (planning/obstacle_boxes.py) against the plain
+definition over all points: an oriented box is free when no obstacle point lies inside it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from friction_walk.planning.obstacle_boxes import ObstacleBoxes
+
+
+def _free(points, cx, cy, yaw, length, width, z0, z1):
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    inside = (np.abs(lx) <= length / 2) & (np.abs(ly) <= width / 2) & (points[:, 2] >= z0) & (points[:, 2] <= z1)
+    return not inside.any()
+
+
+def test_box_tests_match_the_definition():
+    rng = np.random.default_rng(11)
+    # the surface of two boxes, 1 cm apart, and a few stray points
+    pts = [np.column_stack([rng.uniform(0.3, 0.7, 4000), rng.uniform(-0.2, 0.2, 4000), rng.uniform(0.0, 0.4, 4000)]),
+           np.column_stack([rng.uniform(1.0, 1.2, 500), rng.uniform(0.4, 0.6, 500), rng.uniform(0.03, 0.1, 500)]),
+           rng.uniform(-1, 2, (50, 3))]
+    points = np.vstack(pts)
+    boxes = ObstacleBoxes(points)
+    answers = []
+    for _ in range(3000):
+        cx, cy, yaw = rng.uniform(-0.5, 1.8), rng.uniform(-1.0, 1.0), rng.uniform(-math.pi, math.pi)
+        length, width = rng.uniform(0.05, 0.6), rng.uniform(0.05, 0.6)
+        z0 = rng.uniform(-0.1, 0.5)
+        z1 = z0 + rng.uniform(0.0, 1.2)
+        want = _free(points, cx, cy, yaw, length, width, z0, z1)
+        assert boxes.free(cx, cy, yaw, length, width, z0, z1) == want
+        answers.append(want)
+    assert 0.2 < np.mean(answers) < 0.9  # both answers are exercised
+
+
+def test_trunk_boxes_match_one_by_one():
+    rng = np.random.default_rng(5)
+    points = np.column_stack([rng.uniform(0.0, 1.0, 3000), rng.uniform(-0.5, 0.5, 3000), rng.uniform(0.0, 1.0, 3000)])
+    boxes = ObstacleBoxes(points)
+    n = 200
+    px, py = rng.uniform(-0.5, 1.5, n), rng.uniform(-1.0, 1.0, n)
+    pyaw, height = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 0.1, n)
+    left, right = rng.integers(0, n, 500), rng.integers(0, n, 500)
+    trunk = (0.30, 0.45, 1.20, 0.25)
+    got = boxes.trunks_free(left, right, px, py, pyaw, height, trunk)
+    for i, (a, b) in enumerate(zip(left, right)):
+        yaw = math.atan2(math.sin(pyaw[a]) + math.sin(pyaw[b]), math.cos(pyaw[a]) + math.cos(pyaw[b]))
+        z = (height[a] + height[b]) / 2
+        want = _free(points, (px[a] + px[b]) / 2, (py[a] + py[b]) / 2, yaw, trunk[0], trunk[1], z + trunk[3],
+                     z + trunk[3] + trunk[2])
+        assert got[i] == want
+    assert 0.1 < got.mean() < 0.95
+
+
+def test_no_obstacles_is_free_everywhere():
+    boxes = ObstacleBoxes(np.zeros((0, 3)))
+    assert len(boxes) == 0 and boxes.free(0, 0, 0, 1, 1, -1, 1)
+    assert boxes.trunks_free(np.array([0]), np.array([0]), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1),
+                             (0.3, 0.45, 1.2, 0.25)).all()
