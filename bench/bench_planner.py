@@ -1,7 +1,9 @@
 """Benchmark of the footstep planner: time to the first and to the optimal plan on both lab
-scenarios (the paper: 20 s, 10 s with the cloth; target here ≤ 0.5 s to optimal), expansions (of the
-folded stance graph: one per single support, StanceGraph.step_successors) per
-second, and how time grows with goal distance (1, 2, 4, 8 m on a larger floor). Medians of repeats.
+scenarios (the paper: 20 s, 10 s with the cloth; DESIGN.md section 7's target ≤ 0.1 s to optimal),
+expansions (of the folded stance graph: one per single support, StanceGraph.step_successors) per
+second, two detours (1 m around a 0.4 m box, 2 m around a 1 m water patch), and how time grows with
+goal distance (1, 2, 4, 8 m on a larger floor), with the peer's figures (humanoid_navigation's SBPL
+footstep planner) beside them. Medians of repeats (one run for the long cases).
 
 ``--sole-friction minimum`` measures the stricter rule (default: config/planner.yaml's, the sole
 mixture); ``--segnet`` also plans the lab scenes on the robot's own SegNet head scan (the fused map
@@ -70,16 +72,30 @@ def main() -> None:
             print(f"{name + ' (SegNet)':28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / max(t, 1e-9):8.0f}"
                   + ("" if ok else f"  no plan: {why}"))
     long_config = replace(config, search=replace(config.search, time_budget=60.0))
+    start = {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]}
+    detours = [  # (scenario, the peer's figure on the same kind of machine: DESIGN.md section 7)
+        ({"name": "around_box_1m", "floor": [{"material": "wood", "x": [-0.5, 1.5], "y": [-0.8, 0.8]}],
+          "obstacles": [{"center": [0.5, 0.0, 0.2], "size": [0.4, 0.4, 0.4]}], "start": start,
+          "goal": {"left": [1.0, 0.1, 0.0], "right": [1.0, -0.1, 0.0]}}, "peer 3.1 s (Xeon) / 10.7 s (EPYC)"),
+        ({"name": "around_water_2m", "floor": [{"material": "wood", "x": [-0.5, 2.5], "y": [-1.0, 1.0]},
+                                               {"material": "water", "x": [0.5, 1.5], "y": [-0.5, 0.5]}],
+          "start": start, "goal": {"left": [2.0, 0.1, 0.0], "right": [2.0, -0.1, 0.0]}}, ""),
+    ]
+    for data, peer in detours:
+        f, t, e, eps, n, ok, _ = _run(parse_scenario(data), long_config, oracle, 1)
+        print(f"{data['name']:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}"
+              + ("" if ok else "  (no plan within 60 s)") + (f"  [{peer}]" if peer else ""))
+    peers = {1: "peer 0.25 s (Xeon)", 2: "peer 0.70 s (EPYC)", 4: "peer 10 s (Xeon) / 39.6 s (EPYC)",
+             8: "peer: not optimal in 60 s"}
     d = 1.0
     while d <= args.max_distance:
         data = {"name": f"straight_{d:g}m", "floor": [{"material": "wood", "x": [-0.5, d + 0.5], "y": [-0.6, 0.6]}],
-                "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
-                "goal": {"left": [d, 0.1, 0.0], "right": [d, -0.1, 0.0]}}
+                "start": start, "goal": {"left": [d, 0.1, 0.0], "right": [d, -0.1, 0.0]}}
         f, t, e, eps, n, ok, _ = _run(parse_scenario(data), long_config, oracle, 1 if d > 2 else args.repeats)
+        peer = peers.get(int(d), "")
         print(f"{data['name']:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}"
-              + ("" if ok else "  (no plan within 60 s)"))
+              + ("" if ok else "  (no plan within 60 s)") + (f"  [{peer}]" if peer else ""))
         d *= 2
-
 
 if __name__ == "__main__":
     main()
