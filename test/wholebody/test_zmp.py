@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from friction_walk.model.leg_ik import solve_leg_ik
 from friction_walk.model.posture import planar_pose
+from friction_walk.model.robot import LEG_JOINTS
 from friction_walk.sim.physics import GRAVITY
 from friction_walk.wholebody.kinematics import BatchKinematics, batch_leg_ik, pinocchio_joint_poses
 from friction_walk.wholebody.plot import plot_zmp, support_polygons
@@ -23,6 +25,26 @@ def test_batch_kinematics_match_pinocchio(robot, rng):
         np.testing.assert_allclose(poses[i], pinocchio_joint_poses(robot, Q[i]), atol=1e-12)
         np.testing.assert_allclose(kin.com(poses)[i], robot.com(Q[i]), atol=1e-12)
         np.testing.assert_allclose(kin.frame_poses(poses, "r_sole")[i], robot.frame_pose(Q[i], "r_sole"), atol=1e-12)
+
+
+def test_recomputing_some_joints_matches_recomputing_all(robot, rng):
+    """Stabilization moves the base and recomputes only the legs: the same poses as from scratch."""
+    kin = BatchKinematics(robot)
+    Q = np.stack([robot.random_configuration(rng, pin.SE3.Random().homogeneous) for _ in range(6)])
+    poses = kin.joint_poses(Q)
+    moved = Q.copy()
+    moved[:, :2] += 0.05
+    rng.shuffle(moved[:, 7:].T)  # other joint angles too: only the recomputed joints may follow them
+    m = robot.model
+    legs = sorted(m.getJointId(f"{s}_{j}") for s in ("l", "r") for j in LEG_JOINTS)
+    given = poses.copy()
+    given[:, 1, :3, 3] += [0.05, 0.05, 0.0]
+    partial = kin.joint_poses(moved, legs, given.copy())
+    np.testing.assert_allclose(partial[:, legs], kin.joint_poses(moved)[:, legs], atol=1e-12)
+    others = [j for j in range(m.njoints) if j not in legs]
+    assert np.array_equal(partial[:, others], given[:, others])  # taken as they are
+    with pytest.raises(ValueError, match="joint ids"):
+        kin.joint_poses(moved, [m.njoints], partial)
 
 
 def test_batch_leg_ik_matches_leg_ik(leg_ik, rng):

@@ -9,6 +9,9 @@ functions against Pinocchio and ``LegIK`` sample by sample.
 
 from __future__ import annotations
 
+import math
+
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -48,6 +51,40 @@ def rotation_quaternions(rot: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(rot).as_quat()
 
 
+@nb.njit(cache=True)
+def _chain_poses(out, Q, joints, parents, placements, axes, idx_q, identity):
+    """Into ``out`` (N, njoints, 4, 4): the world pose of each of ``joints`` (ascending) from its
+    parent's: position parent_p + parent_R·place_p, rotation parent_R·place_R·R_axis(q). Why a loop:
+    thousands of samples × 3×3 products were numpy calls on tiny matrices, most of stabilization."""
+    rot = np.empty((3, 3))
+    for n in range(out.shape[0]):
+        for jj in range(len(joints)):
+            j = joints[jj]
+            par = parents[j]
+            for r in range(3):
+                acc = out[n, par, r, 3]
+                for c in range(3):
+                    acc += out[n, par, r, c] * placements[j, c, 3]
+                out[n, j, r, 3] = acc
+            for r in range(3):
+                for c in range(3):
+                    if identity[j]:
+                        rot[r, c] = out[n, par, r, c]
+                    else:
+                        acc = 0.0
+                        for k in range(3):
+                            acc += out[n, par, r, k] * placements[j, k, c]
+                        rot[r, c] = acc
+            a = axes[j]
+            i, k = (1, 2) if a == 0 else ((2, 0) if a == 1 else (0, 1))
+            theta = Q[n, idx_q[j]]
+            cth, sth = np.cos(theta), np.sin(theta)
+            for r in range(3):  # rot @ R_axis(θ): the axis column stays, the other two turn by θ
+                out[n, j, r, a] = rot[r, a]
+                out[n, j, r, i] = cth * rot[r, i] + sth * rot[r, k]
+                out[n, j, r, k] = cth * rot[r, k] - sth * rot[r, i]
+
+
 class BatchKinematics:
     """Joint poses, link centres of mass and inertias for arrays of configurations."""
 
@@ -66,6 +103,12 @@ class BatchKinematics:
         for j in range(1, m.njoints):
             self.subtree[j, list(m.subtrees[j])] = 1.0
         self._identity = [np.allclose(p[:3, :3], np.eye(3)) for p in self.placements]
+        # the same as arrays for the compiled chain (``_chain_poses``)
+        self._parents = np.array(self.parents, dtype=np.int64)
+        self._placements = np.ascontiguousarray(np.array(self.placements, dtype=np.float64))
+        self._axes = np.array([-1 if a is None else a for a in self.axes], dtype=np.int64)
+        self._idx_q = np.array(self.idx_q, dtype=np.int64)
+        self._identity_mask = np.array(self._identity, dtype=np.bool_)
         self.frame_joint = {f.name: int(f.parentJoint) for f in m.frames}
         self.frame_placement = {f.name: f.placement.homogeneous for f in m.frames}
 
@@ -82,22 +125,13 @@ class BatchKinematics:
             out[:, 1, :3, :3] = quaternion_matrices(Q[:, 3:7])
             out[:, 1, :3, 3] = Q[:, :3]
             joints = list(range(2, self.njoints))
-        for j in joints:
-            parent = out[:, self.parents[j]]
-            place = self.placements[j]
-            rot = parent[:, :3, :3]
-            if not self._identity[j]:
-                rot = rot @ place[:3, :3]
-            out[:, j, :3, 3] = parent[:, :3, 3] + parent[:, :3, :3] @ place[:3, 3]
-            # rot @ R_axis(θ): the axis column stays, the other two turn by θ
-            a = self.axes[j]
-            i, k = [(1, 2), (2, 0), (0, 1)][a]
-            theta = Q[:, self.idx_q[j]]
-            c, s_ = np.cos(theta)[:, None], np.sin(theta)[:, None]
-            ci, ck = rot[:, :, i], rot[:, :, k]
-            out[:, j, :3, a] = rot[:, :, a]
-            out[:, j, :3, i] = c * ci + s_ * ck
-            out[:, j, :3, k] = c * ck - s_ * ci
+        joints = np.asarray(joints, dtype=np.int64)
+        if len(joints) and (joints.min() < 2 or joints.max() >= self.njoints or np.any(np.diff(joints) <= 0)):
+            raise ValueError(f"joint ids must ascend within [2, {self.njoints}), got {joints.tolist()}")
+        if out.shape != (n, self.njoints, 4, 4) or Q.shape[0] != n:
+            raise ValueError(f"out must be ({n}, {self.njoints}, 4, 4) for {n} configurations, got {out.shape}")
+        _chain_poses(out, Q, joints, self._parents, self._placements, self._axes,
+                     self._idx_q, self._identity_mask)
         return out
 
     def frame_poses(self, poses: np.ndarray, frame: str) -> np.ndarray:
@@ -113,33 +147,66 @@ class BatchKinematics:
         return np.tensordot(self.link_coms(poses), self.mass, axes=([1], [0])) / self.mass.sum()
 
 
+@nb.njit(cache=True)
+def _leg_angles(pelvis, sole, ankle_height, hip_offset, l1, l2):
+    """Per sample: the six leg angles (hip yaw, roll, pitch, knee, ankle pitch, roll), the squared
+    hip-ankle distance and the knee's cosine (out of [-1, 1]: out of reach; the angles then take
+    the clipped value). The sole's pose in the pelvis frame by transposition (rigid transforms)."""
+    n = pelvis.shape[0]
+    q = np.empty((n, 6))
+    c2_out, cos_out = np.empty(n), np.empty(n)
+    rs, m = np.empty((3, 3)), np.empty((3, 3))
+    ps, r = np.empty(3), np.empty(3)
+    for t in range(n):
+        for a in range(3):
+            for b in range(3):
+                v = 0.0
+                for k in range(3):
+                    v += pelvis[t, k, a] * sole[t, k, b]
+                rs[a, b] = v
+            v = 0.0
+            for k in range(3):
+                v += pelvis[t, k, a] * (sole[t, k, 3] - pelvis[t, k, 3])
+            ps[a] = v
+        for a in range(3):  # r = rsᵀ (hip - ankle), ankle = ps + rs[:, 2]·ankle_height
+            v = 0.0
+            for b in range(3):
+                v += rs[b, a] * (hip_offset[b] - (ps[b] + rs[b, 2] * ankle_height))
+            r[a] = v
+        c2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+        cos_knee = (c2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        c2_out[t], cos_out[t] = c2, cos_knee
+        knee = math.acos(min(max(cos_knee, -1.0), 1.0))
+        roll = math.atan2(r[1], r[2])
+        c = r[1] * math.sin(roll) + r[2] * math.cos(roll)
+        pitch = -math.atan2(r[0], c) - math.atan2(l1 * math.sin(knee), l1 * math.cos(knee) + l2)
+        # m = rs · Rx(-roll) · Ry(-(knee + pitch))
+        cr, sr = math.cos(-roll), math.sin(-roll)
+        cp, sp = math.cos(-(knee + pitch)), math.sin(-(knee + pitch))
+        for a in range(3):
+            x0, x1, x2 = rs[a, 0], rs[a, 1] * cr + rs[a, 2] * sr, -rs[a, 1] * sr + rs[a, 2] * cr
+            m[a, 0], m[a, 1], m[a, 2] = x0 * cp - x2 * sp, x1, x0 * sp + x2 * cp
+        q[t, 0] = math.atan2(-m[0, 1], m[1, 1])
+        q[t, 1] = math.atan2(m[2, 1], math.hypot(m[0, 1], m[1, 1]))
+        q[t, 2] = math.atan2(-m[2, 0], m[2, 2])
+        q[t, 3], q[t, 4], q[t, 5] = knee, pitch, roll
+    return q, c2_out, cos_out
+
+
 def batch_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray, strict: bool = True):
     """(N, 6) leg angles for (N, 4, 4) pelvis and sole world poses — ``solve_leg_ik`` vectorized
     (the branch with the hip above the foot); ``LegIKError`` names the first bad sample. With
     ``strict=False`` nothing is raised: (angles, reachable), the (N,) mask of the samples in reach
     and within the joint limits (the others' angles mean nothing)."""
-    rel = np.linalg.solve(pelvis, sole)
-    r_s, p_s = rel[:, :3, :3], rel[:, :3, 3]
-    ankle = p_s + r_s[:, :, 2] * leg.ankle_height
-    r = np.einsum("nba,nb->na", r_s, leg.hip_offset - ankle)
-    c2 = np.einsum("na,na->n", r, r)
-    l1, l2 = leg.thigh, leg.shank
-    cos_knee = (c2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    pelvis, sole = (np.ascontiguousarray(a, dtype=np.float64) for a in (pelvis, sole))
+    q, c2, cos_knee = _leg_angles(pelvis, sole, float(leg.ankle_height), np.asarray(leg.hip_offset, dtype=np.float64),
+                                  float(leg.thigh), float(leg.shank))
     out_of_reach = (cos_knee > 1.0 + 1e-12) | (cos_knee < -1.0 - 1e-12)
     bad = np.flatnonzero(out_of_reach)
     if strict and len(bad):
         i = int(bad[0])
         raise LegIKError(f"{leg.side} sole out of reach at sample {i}: hip-ankle distance "
-                         f"{np.sqrt(c2[i]):.3f} m, leg {l1 + l2:.3f} m")
-    knee = np.arccos(np.clip(cos_knee, -1.0, 1.0))
-    roll = np.arctan2(r[:, 1], r[:, 2])
-    c = r[:, 1] * np.sin(roll) + r[:, 2] * np.cos(roll)
-    pitch = -np.arctan2(r[:, 0], c) - np.arctan2(l1 * np.sin(knee), l1 * np.cos(knee) + l2)
-    m = r_s @ axis_rotations(0, -roll) @ axis_rotations(1, -(knee + pitch))
-    hip_yaw = np.arctan2(-m[:, 0, 1], m[:, 1, 1])
-    hip_roll = np.arctan2(m[:, 2, 1], np.hypot(m[:, 0, 1], m[:, 1, 1]))
-    hip_pitch = np.arctan2(-m[:, 2, 0], m[:, 2, 2])
-    q = np.stack([hip_yaw, hip_roll, hip_pitch, knee, pitch, roll], axis=1)
+                         f"{np.sqrt(c2[i]):.3f} m, leg {leg.thigh + leg.shank:.3f} m")
     out = (q < leg.lower - LIMIT_TOLERANCE) | (q > leg.upper + LIMIT_TOLERANCE)
     if not strict:
         return q, ~out_of_reach & ~out.any(axis=1)

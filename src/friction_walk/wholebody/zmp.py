@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -72,22 +73,64 @@ class _Part:
 
 
 def _part(kin: BatchKinematics, poses: np.ndarray, dt: float, bodies: np.ndarray) -> _Part:
-    m = kin.mass[bodies]
-    sel = poses[:, bodies]
-    rot = sel[:, :, :3, :3]
-    c = (rot @ kin.lever[bodies][:, :, None])[..., 0] + sel[:, :, :3, 3]  # (N, B, 3) body COMs
-    acc = _second_derivative(c, dt)
-    acc[..., 2] += GRAVITY
-    force = np.tensordot(acc, m, axes=([1], [0]))
-    moment = np.tensordot(np.cross(c, acc), m, axes=([1], [0]))
-    w = np.zeros(c.shape)  # body-frame angular velocity: the skew part of R(t-dt)ᵀ R(t+dt) / (2 dt)
-    rel = rot[:-2].transpose(0, 1, 3, 2) @ rot[2:]
-    w[1:-1] = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
-                        rel[..., 1, 0] - rel[..., 0, 1]], axis=-1) / (4.0 * dt)
-    w[0], w[-1] = w[1], w[-2]
-    ang = (rot @ (kin.inertia[bodies] @ w[..., None]))[..., 0]  # angular momentum about each body's COM
-    moment += _first_derivative(ang.sum(axis=1), dt)
-    return _Part(force, moment, np.tensordot(c, m, axes=([1], [0])), float(m.sum()))
+    force, moment, mc = _part_sums(poses, np.asarray(bodies, dtype=np.int64), kin.mass, kin.lever, kin.inertia,
+                                   float(dt), GRAVITY)
+    return _Part(force, moment, mc, float(kin.mass[bodies].sum()))
+
+
+@nb.njit(cache=True)
+def _part_sums(poses, bodies, mass, lever, inertia, dt, gravity):
+    """``_Part``'s sums over ``bodies`` of a motion's (N, njoints, 4, 4) joint poses: Σ m (c̈ + g e_z),
+    Σ m c × (c̈ + g e_z) + d/dt Σ L, Σ m c, with c̈ by central second differences (the end samples
+    copy their neighbours), body angular velocities from the skew part of R(t-dt)ᵀ R(t+dt) / (2 dt)
+    (ends copied) and d/dt by central differences (one-sided at the ends, as numpy.gradient)."""
+    n, nb_ = poses.shape[0], len(bodies)
+    c = np.empty((n, nb_, 3))
+    for t in range(n):
+        for b in range(nb_):
+            j = bodies[b]
+            for r in range(3):
+                c[t, b, r] = poses[t, j, r, 3] + poses[t, j, r, 0] * lever[j, 0] + poses[t, j, r, 1] * lever[j, 1] \
+                    + poses[t, j, r, 2] * lever[j, 2]
+    force, moment, mc = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    ang = np.zeros((n, 3))
+    acc, w, iw, rel = np.empty(3), np.empty(3), np.empty(3), np.empty((3, 3))
+    for t in range(n):
+        ta = min(max(t, 1), n - 2) if n >= 3 else t  # the ends take their neighbour's derivatives
+        for b in range(nb_):
+            j, m = bodies[b], mass[bodies[b]]
+            for r in range(3):
+                acc[r] = (c[ta + 1, b, r] - 2.0 * c[ta, b, r] + c[ta - 1, b, r]) / (dt * dt) if n >= 3 else 0.0
+            acc[2] += gravity
+            for r in range(3):
+                force[t, r] += m * acc[r]
+                mc[t, r] += m * c[t, b, r]
+            moment[t, 0] += m * (c[t, b, 1] * acc[2] - c[t, b, 2] * acc[1])
+            moment[t, 1] += m * (c[t, b, 2] * acc[0] - c[t, b, 0] * acc[2])
+            moment[t, 2] += m * (c[t, b, 0] * acc[1] - c[t, b, 1] * acc[0])
+            if n >= 3:  # rel = R(ta-1)ᵀ R(ta+1); w = vee(rel - relᵀ) / (4 dt)
+                for r in range(3):
+                    for q in range(3):
+                        v = 0.0
+                        for k in range(3):
+                            v += poses[ta - 1, j, k, r] * poses[ta + 1, j, k, q]
+                        rel[r, q] = v
+                w[0] = (rel[2, 1] - rel[1, 2]) / (4.0 * dt)
+                w[1] = (rel[0, 2] - rel[2, 0]) / (4.0 * dt)
+                w[2] = (rel[1, 0] - rel[0, 1]) / (4.0 * dt)
+            else:
+                w[:] = 0.0
+            for r in range(3):
+                iw[r] = inertia[j, r, 0] * w[0] + inertia[j, r, 1] * w[1] + inertia[j, r, 2] * w[2]
+            for r in range(3):
+                ang[t, r] += poses[t, j, r, 0] * iw[0] + poses[t, j, r, 1] * iw[1] + poses[t, j, r, 2] * iw[2]
+    if n >= 2:
+        for r in range(3):
+            moment[0, r] += (ang[1, r] - ang[0, r]) / dt
+            moment[n - 1, r] += (ang[n - 1, r] - ang[n - 2, r]) / dt
+            for t in range(1, n - 1):
+                moment[t, r] += (ang[t + 1, r] - ang[t - 1, r]) / (2.0 * dt)
+    return force, moment, mc
 
 
 def _dynamics(parts: list[_Part]) -> Dynamics:
