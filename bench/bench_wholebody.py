@@ -2,8 +2,9 @@
 and 51 stances with its iterations, and the FFT ZMP stabilization of the 25-stance trajectory, as
 medians of repeated runs; plus the whole pipeline against the duration of the motion it plans.
 
-Targets on the 2-core CPU machine (DESIGN.md section 7): optimization of 25 stances <= 4 s (the
-paper: 40 s), stabilization <= 0.2 s (the paper: 2 s).
+Targets on the 2-core CPU machine (DESIGN.md section 7): optimization of 25 stances <= 1 s and linear
+in stances (51 stances <= 2.2x the 25-stance time; the paper: 40 s), stabilization <= 50 ms (the
+paper: 2 s).
 
 Usage: python bench/bench_wholebody.py [--repeats 3]
 """
@@ -35,7 +36,7 @@ def main() -> None:
 
         t = median_seconds(optimize, args.repeats)
         rep = last["sqp"]
-        target = "  (target <= 4 s)" if len(plan.stances) == 25 else ""
+        target = {25: "  (target <= 1 s)", 51: "  (target <= 2.2x the 25-stance time)"}.get(len(plan.stances), "")
         print(f"optimization, {len(plan.stances):2d} stances ({len(schedule)} waypoints, {len(schedule) * 30} variables): "
               f"{t:6.2f} s median, {rep.iterations} QPs / {rep.accepted} steps, {rep.osqp_iterations} ADMM iterations, "
               f"max violation {rep.max_violation:.1e}{target}")
@@ -52,7 +53,7 @@ def main() -> None:
     errs = ", ".join(f"{1000 * e:.1f}" for e in out["r"].errors)
     rate = planner.params.stabilization.sample_rate
     print(f"stabilization, 25 stances ({len(motion.samples)} samples at {rate:.0f} Hz): {t * 1000:6.0f} ms median, "
-          f"max ZMP error per iteration [mm] {errs}  (target <= 200 ms)")
+          f"max ZMP error per iteration [mm] {errs}  (target <= 50 ms)")
     res = {}
 
     def pipeline() -> None:
