@@ -164,6 +164,13 @@ def _split(lo: float, hi: float, size: float) -> np.ndarray:
     return np.column_stack([e[:-1], e[1:]])
 
 
+def _boxes(xs: np.ndarray, ys: np.ndarray, ans: np.ndarray) -> np.ndarray:
+    """(nx·ny·na, 6) boxes (x0, x1, y0, y1, a0, a1): every combination of the intervals."""
+    ix, iy, ia = (g.ravel() for g in np.meshgrid(np.arange(len(xs)), np.arange(len(ys)), np.arange(len(ans)),
+                                                 indexing="ij"))
+    return np.column_stack([xs[ix], ys[iy], ans[ia]])
+
+
 @nb.njit(cache=True)
 def _movement_table(cu, ru, lift_lb, cv, rv, place_lb, step, n_bins):
     """movement[b, l, p] = min over box pairs (u, v) whose travel can reach b·step of
@@ -211,23 +218,23 @@ def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, 
 
     # placements: B (a right sole) in the frame of a left stance sole A = the reach region mirrored
     xs, ys, ans = _split(*reach.x, box), _split(-reach.y[1], -reach.y[0], box), _split(-reach.yaw[1], -reach.yaw[0], yaw_box)
-    v = np.array([(x0, x1, y0, y1, a0, a1) for x0, x1 in xs for y0, y1 in ys for a0, a1 in ans])
+    v = _boxes(xs, ys, ans)
     cv = np.column_stack([(v[:, 0] + v[:, 1]) / 2, (v[:, 2] + v[:, 3]) / 2])
     rv = np.hypot((v[:, 1] - v[:, 0]) / 2, (v[:, 3] - v[:, 2]) / 2)
     place_lb = _box_lower_bounds(*kind_args[PLACE], v)
     # lifts: B_prev in A's frame, where A (left) was placed at r in the reach region of B_prev:
     # u = (-R(-ψ) r_xy, -ψ); a box of r maps into a disc (centre -R(-ψc) c, radius |r - c| + |c|·hψ)
     rx, ry, ra = _split(*reach.x, box), _split(*reach.y, box), _split(*reach.yaw, yaw_box)
-    r = np.array([(x0, x1, y0, y1, a0, a1) for x0, x1 in rx for y0, y1 in ry for a0, a1 in ra])
+    r = _boxes(rx, ry, ra)
     c = np.column_stack([(r[:, 0] + r[:, 1]) / 2, (r[:, 2] + r[:, 3]) / 2])
     psi, h_psi = (r[:, 4] + r[:, 5]) / 2, (r[:, 5] - r[:, 4]) / 2
     cu = -np.column_stack([np.cos(psi) * c[:, 0] + np.sin(psi) * c[:, 1], -np.sin(psi) * c[:, 0] + np.cos(psi) * c[:, 1]])
     ru = np.hypot((r[:, 1] - r[:, 0]) / 2, (r[:, 3] - r[:, 2]) / 2) + np.hypot(c[:, 0], c[:, 1]) * h_psi
     u = np.column_stack([cu[:, 0] - ru, cu[:, 0] + ru, cu[:, 1] - ru, cu[:, 1] + ru, -r[:, 5], -r[:, 4]])
     lift_lb = _box_lower_bounds(*kind_args[LIFT], u)
-    longest = float(np.max(np.hypot(cv[:, None, 0] - cu[None, :, 0], cv[:, None, 1] - cu[None, :, 1])
-                           + rv[:, None] + ru[None, :]))
-    n_bins = int(longest / TRAVEL_STEP) + 2  # the last bin lies beyond every pair's travel: inf
+    # beyond every pair's travel (triangle inequality), so the last bin stays inf
+    longest = float(np.hypot(cv[:, 0], cv[:, 1]).max() + np.hypot(cu[:, 0], cu[:, 1]).max() + rv.max() + ru.max())
+    n_bins = int(longest / TRAVEL_STEP) + 2
     movement = _movement_table(cu, ru, lift_lb, cv, rv, place_lb, TRAVEL_STEP, n_bins)
     finite_rcof = float(np.nextafter(finite.min(), 0.0))
     return MovementBound(TRAVEL_STEP, thresholds, movement, place_lb.min(axis=0), finite_rcof)
