@@ -1,7 +1,7 @@
-"""The footstep planner's terrain-aware heuristic (planning/goal_bound.py, movement_bound.py): its
-per-movement costs never exceed the oracle's, its Dijkstra is a plain Dijkstra, and the heuristic
-the planner searches with never exceeds the true cost to go, computed by an exhaustive backward
-Dijkstra over the whole stance graph of small random terrains."""
+"""The footstep planner's heuristics (planning/goal_bound.py, stance_bound.py, movement_bound.py):
+the per-movement costs never exceed the oracle's, the per-sole Dijkstra is a plain Dijkstra, and the
+heuristic the planner searches with never exceeds the true cost to go, computed by an exhaustive
+backward Dijkstra over the whole stance graph of small random terrains."""
 
 from __future__ import annotations
 
@@ -176,13 +176,16 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     start = (graph.extra_keys[0], graph.extra_keys[1])
     goals = _Goals(graph, scenario.goal, cfg)
     ctg = _true_cost_to_go(graph, start, goals)
-    h = planner.goal_bound(graph, scenario.start, scenario.goal)
+    h = planner.heuristic(graph, scenario.start, scenario.goal, planner.goal_masks(graph, scenario.goal))
+    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
     steps = planner._heuristic(*planner._goal_distances(graph, scenario.goal), cfg.goal_position_tolerance,
                                len(graph.px))
     checked = list(ctg)
     assert start in ctg and len(checked) > 100  # the scene can be walked, the check covers many states
     over = [s for s in checked if h(s) > ctg[s] + 1e-6]
     assert not over, f"{len(over)} states where h exceeds the cost to go, e.g. {over[0]}: {h(over[0])} > {ctg[over[0]]}"
-    assert all(h(s) >= steps(s) - 1e-6 for s in checked)  # never below eq. (5)'s step count
-    assert sum(h(s) > steps(s) + 1e-6 for s in checked) > len(checked) / 2  # and mostly above it
+    assert all(h(s) >= per_sole(s) - 1e-6 for s in checked)
+    assert all(per_sole(s) >= steps(s) - 1e-6 for s in checked)  # never below eq. (5)'s step count
+    assert sum(per_sole(s) > steps(s) + 1e-6 for s in checked) > len(checked) / 2  # and mostly above it
+    assert sum(h(s) > per_sole(s) + 1e-6 for s in checked) > len(checked) / 2  # the stance graph's, tighter still
     assert result.plan.plan_found and result.plan.cost == pytest.approx(ctg[start], rel=1e-9)  # ARA*'s optimum

@@ -26,42 +26,9 @@ import math
 import numba as nb
 import numpy as np
 
+from friction_walk.planning.array_heap import new_heap, pop, push
 from friction_walk.planning.movement_bound import MovementBound
 from friction_walk.planning.reachability import buckets as _buckets
-
-
-@nb.njit(cache=True)
-def _heap_push(hk, hv, n, key, val):
-    i = n
-    hk[i], hv[i] = key, val
-    while i > 0:
-        p = (i - 1) // 2
-        if hk[p] <= hk[i]:
-            break
-        hk[p], hk[i] = hk[i], hk[p]
-        hv[p], hv[i] = hv[i], hv[p]
-        i = p
-    return n + 1
-
-
-@nb.njit(cache=True)
-def _heap_pop(hk, hv, n):
-    key, val = hk[0], hv[0]
-    n -= 1
-    hk[0], hv[0] = hk[n], hv[n]
-    i = 0
-    while True:
-        a, b, m = 2 * i + 1, 2 * i + 2, i
-        if a < n and hk[a] < hk[m]:
-            m = a
-        if b < n and hk[b] < hk[m]:
-            m = b
-        if m == i:
-            break
-        hk[m], hk[i] = hk[i], hk[m]
-        hv[m], hv[i] = hv[i], hv[m]
-        i = m
-    return key, val, n
 
 
 @nb.njit(cache=True)
@@ -73,17 +40,16 @@ def cost_to_go(x, y, level, source, max_travel, step, movement):
     if n == 0:
         return dist
     cx, cy, order, start, nx, ny, _, _ = _buckets(x, y, max_travel)
-    cap = 16 * n + 16
-    hk, hv = np.empty(cap), np.empty(cap, np.int64)
+    hk, hv = new_heap(16 * n + 16)
     size = 0
     for i in range(n):
         if source[i] and level[i] >= 0:
             dist[i] = 0.0
-            size = _heap_push(hk, hv, size, 0.0, i)
+            hk, hv, size = push(hk, hv, size, 0.0, i)
     n_bins = movement.shape[0]
     r2 = max_travel * max_travel
     while size > 0:
-        d, j, size = _heap_pop(hk, hv, size)
+        d, j, size = pop(hk, hv, size)
         if d > dist[j]:
             continue
         lj = level[j]
@@ -104,11 +70,7 @@ def cost_to_go(x, y, level, source, max_travel, step, movement):
                     nd = d + movement[b, li, lj]  # the sole moves i -> j: lifted at i, placed at j
                     if nd < dist[i]:
                         dist[i] = nd
-                        if size == cap:  # lazy deletion can outgrow the heap: double it
-                            hk = np.concatenate((hk, np.empty(cap)))
-                            hv = np.concatenate((hv, np.empty(cap, np.int64)))
-                            cap *= 2
-                        size = _heap_push(hk, hv, size, nd, i)
+                        hk, hv, size = push(hk, hv, size, nd, i)
     return dist
 
 

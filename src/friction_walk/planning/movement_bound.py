@@ -44,6 +44,13 @@ class MovementBound:
     #                       the friction levels of its lift and of its placement; inf beyond the longest
     place: np.ndarray  # (L,) least cost of a placement by friction level
     floor: float  # no transition at a friction ≤ this
+    # per box of the new sole B in the frame of a left stance sole A (grid ``step_grid`` = x0, y0,
+    # yaw0, box sizes dx, dy, dyaw; B's offsets mirrored for a right stance sole) and friction level
+    # (of the lower of the two soles): the least cost of putting B down (``step_place``) and of the
+    # whole folded step, B put down then A lifted (``step``): planning/stance_bound.py
+    step: np.ndarray | None = None  # (nx, ny, nyaw, L)
+    step_place: np.ndarray | None = None  # (nx, ny, nyaw, L)
+    step_grid: tuple[float, float, float, float, float, float] | None = None
 
     def levels(self, friction: np.ndarray) -> np.ndarray:
         """(N,) level of each friction upper bound: the first threshold ≥ it; -1 where ≤ ``floor``."""
@@ -54,13 +61,20 @@ class MovementBound:
         return lvl
 
 
-def constant_bound(lift: float, place: float, max_travel: float, floor: float) -> MovementBound:
+def constant_bound(lift: float, place: float, max_travel: float, floor: float,
+                   reach: ReachRegion | None = None) -> MovementBound:
     """The bound for an oracle that only gives its cheapest lift and placement (the physical model):
-    every movement up to ``max_travel`` costs at least their sum, whatever the friction."""
+    every movement up to ``max_travel`` costs at least their sum, whatever the friction; every step
+    in ``reach`` (when given) at least that too."""
     n = int(max_travel / TRAVEL_STEP) + 2
     movement = np.full((n, 1, 1), lift + place)
     movement[n - 1] = math.inf
-    return MovementBound(TRAVEL_STEP, np.array([math.inf]), movement, np.array([place]), floor)
+    steps = {}
+    if reach is not None:
+        size = (reach.x[1] - reach.x[0], reach.y[1] - reach.y[0], reach.yaw[1] - reach.yaw[0])
+        steps = dict(step=np.full((1, 1, 1, 1), lift + place), step_place=np.full((1, 1, 1, 1), place),
+                     step_grid=(reach.x[0], -reach.y[1], -reach.yaw[1], *(max(v, 1e-9) for v in size)))
+    return MovementBound(TRAVEL_STEP, np.array([math.inf]), movement, np.array([place]), floor, **steps)
 
 
 @nb.njit(cache=True)
@@ -236,8 +250,21 @@ def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, 
     longest = float(np.hypot(cv[:, 0], cv[:, 1]).max() + np.hypot(cu[:, 0], cu[:, 1]).max() + rv.max() + ru.max())
     n_bins = int(longest / TRAVEL_STEP) + 2
     movement = _movement_table(cu, ru, lift_lb, cv, rv, place_lb, TRAVEL_STEP, n_bins)
+    # a folded step: B put down at v (place_lb above), then A lifted from the double support: A in
+    # B's frame is the inverse of v, mirrored to a left stance (the tables'): a disc as for u
+    psi_v, h_psi_v = (v[:, 4] + v[:, 5]) / 2, (v[:, 5] - v[:, 4]) / 2
+    inv = -np.column_stack([np.cos(psi_v) * cv[:, 0] + np.sin(psi_v) * cv[:, 1],
+                            -np.sin(psi_v) * cv[:, 0] + np.cos(psi_v) * cv[:, 1]])
+    inv[:, 1] = -inv[:, 1]
+    r_inv = rv + np.hypot(cv[:, 0], cv[:, 1]) * h_psi_v
+    w = np.column_stack([inv[:, 0] - r_inv, inv[:, 0] + r_inv, inv[:, 1] - r_inv, inv[:, 1] + r_inv, v[:, 4], v[:, 5]])
+    shape = (len(xs), len(ys), len(ans), len(thresholds))
+    step = (place_lb + _box_lower_bounds(*kind_args[LIFT], w)).reshape(shape)
+    grid = (float(xs[0, 0]), float(ys[0, 0]), float(ans[0, 0]), float(xs[0, 1] - xs[0, 0]), float(ys[0, 1] - ys[0, 0]),
+            float(ans[0, 1] - ans[0, 0]))
     finite_rcof = float(np.nextafter(finite.min(), 0.0))
-    return MovementBound(TRAVEL_STEP, thresholds, movement, place_lb.min(axis=0), finite_rcof)
+    return MovementBound(TRAVEL_STEP, thresholds, movement, place_lb.min(axis=0), finite_rcof, step,
+                         place_lb.reshape(shape), grid)
 
 
 def movement_bound(oracle, reach: ReachRegion, max_travel: float) -> MovementBound:
@@ -256,7 +283,8 @@ def movement_bound(oracle, reach: ReachRegion, max_travel: float) -> MovementBou
         tables = getattr(oracle, "tables", None)
         if tables is not None:
             b = table_bound(tables, reach)
-            cache[key] = MovementBound(b.travel_step, b.thresholds, b.movement, b.place, oracle.friction_floor())
+            cache[key] = MovementBound(b.travel_step, b.thresholds, b.movement, b.place, oracle.friction_floor(),
+                                       b.step, b.step_place, b.step_grid)
         else:
-            cache[key] = constant_bound(*oracle.min_step_costs(reach), max_travel, oracle.friction_floor())
+            cache[key] = constant_bound(*oracle.min_step_costs(reach), max_travel, oracle.friction_floor(), reach)
     return cache[key]

@@ -26,6 +26,7 @@ from friction_walk.planning.movement_bound import movement_bound
 from friction_walk.planning.oracle import Oracle
 from friction_walk.planning.reachability import connected_labels
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
+from friction_walk.planning.stance_bound import StanceBound
 from friction_walk.planning.start_region import fill_start_region
 from friction_walk.planning.terrain import Terrain
 from friction_walk.scenario import Stance
@@ -145,14 +146,8 @@ class FootstepPlanner:
             return fail(f"no sequence of steps connects start and goal: the {blocked} foot's goal lies beyond "
                         "gaps, obstacles or the edge of the map")
 
-        tol, ytol = cfg.goal_position_tolerance, cfg.goal_yaw_tolerance
-
-        distances = self._sole_goal_distances(graph, goal)
-        heuristic = self.goal_bound(graph, start, goal, nodes)  # never below eq. (5)'s step count
-        # per side, a mask over all keys: that sole is at its goal (the goal test is per sole), on
-        # the heuristic's own distances, so h is 0 wherever the test passes
-        at_goal = tuple((distances[side] <= tol) & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= ytol)
-                        for side, foot in enumerate((goal.left, goal.right)))
+        at_goal = self.goal_masks(graph, goal)
+        heuristic = self.heuristic(graph, start, goal, at_goal, nodes)
         goal_l, goal_r = at_goal[0].tolist(), at_goal[1].tolist()
 
         def is_goal(s: State) -> bool:
@@ -177,6 +172,29 @@ class FootstepPlanner:
         stances = self._stances(graph, graph.unfold(list(result.path)))
         return FootstepPlan(True, tuple(stances), result.cost, result.epsilon, result.expansions,
                             time.perf_counter() - t0, extra=figures)
+
+    def goal_masks(self, graph: StanceGraph, goal: Stance) -> tuple[np.ndarray, np.ndarray]:
+        """Per side, a mask over all keys: that sole is at its goal (the goal test is per sole)."""
+        cfg = self.config
+        distances = self._sole_goal_distances(graph, goal)
+        return tuple((distances[side] <= cfg.goal_position_tolerance)
+                     & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= cfg.goal_yaw_tolerance)
+                     for side, foot in enumerate((goal.left, goal.right)))
+
+    def heuristic(self, graph: StanceGraph, start: Stance, goal: Stance, at_goal: tuple[np.ndarray, np.ndarray],
+                  nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        """The search's heuristic: the larger of the per-sole terrain bound (planning/goal_bound.py,
+        never below eq. (5)'s step count) and the relaxed stance graph's cost to go
+        (planning/stance_bound.py); both are admissible, 0 on goal states."""
+        per_sole = self.goal_bound(graph, start, goal, nodes)
+        stance = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
+                             np.asarray(per_sole._node, dtype=np.int64), at_goal, self.movement_bound,
+                             self.config.stance.reach, self.lift_cost)
+
+        def h(s: State) -> float:
+            a, b = per_sole(s), stance(s)
+            return a if a > b else b
+        return h
 
     @staticmethod
     def _sole_goal_distances(graph: StanceGraph, goal: Stance) -> tuple[np.ndarray, np.ndarray]:

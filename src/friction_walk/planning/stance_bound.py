@@ -1,0 +1,238 @@
+"""The footstep planner's tightest bound of the cost to go: the stance graph itself, relaxed, solved
+backwards from the goal once per plan (numba).
+
+Why: per-sole bounds (planning/goal_bound.py) let each sole hop the longest a sole can travel in
+one step cycle, 0.32 m, while a robot that keeps both soles in reach of each other sustains about
+0.27 m; on a 2 m walk they stay ~20 % under the cost, and the search expands every near-equal
+lateral and yaw variant within that slack. Here the states are the search's own: a single support
+on a placement key (candidate position × global yaw, or a start/goal sole), with the same reach
+region between consecutive stance soles. What is relaxed, so the result is a lower bound:
+
+- a placement is usable where its node is (goal_bound: points under a sole there and a friction
+  upper bound above the floor); the per-yaw terrain checks, the sole clearance and the obstacle
+  boxes are not applied;
+- a step costs at least ``MovementBound.step`` of the box its relative pose falls in (exact lower
+  bounds of the tables' multilinear interpolation over 1 cm × 1 cm × 0.05 rad), at the friction
+  level of the lower of the two soles' upper bounds; the final placement ``step_place``.
+
+The goal states are single supports on a key that passes the goal test for its side with a goal
+placement of the other side in reach: they cost that placement. Every path of the search maps to a
+path of this graph costing no more, so its cost to go is admissible; ARA*'s test checks it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from friction_walk.planning.array_heap import new_heap, pop, push
+from friction_walk.planning.movement_bound import MovementBound
+from friction_walk.planning.reachability import buckets
+
+TWO_PI = 2.0 * math.pi
+
+
+@nb.njit(cache=True)
+def _wrap(a):
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@nb.njit(cache=True)
+def _box_index(x, y, a, grid, shape):
+    """The step table's box of a relative pose (mirrored to a left stance), clamped to the table."""
+    ix = min(max(int(math.floor((x - grid[0]) / grid[3])), 0), shape[0] - 1)
+    iy = min(max(int(math.floor((y - grid[1]) / grid[4])), 0), shape[1] - 1)
+    ia = min(max(int(math.floor((a - grid[2]) / grid[5])), 0), shape[2] - 1)
+    return ix, iy, ia
+
+
+@nb.njit(cache=True)
+def _relative_in_reach(ax, ay, ayaw, bx, by, byaw, stance_left, reach):
+    """B's pose in the frame of stance sole A mirrored to a left stance (x, y, yaw) and whether it is
+    in the reach region (``reach`` = x0, x1, y0, y1, yaw0, yaw1 of a left sole next to a right one)."""
+    c, s = math.cos(ayaw), math.sin(ayaw)
+    dx, dy = bx - ax, by - ay
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    da = _wrap(byaw - ayaw)
+    if stance_left:  # B is a right sole: its mirror image is a left sole next to a right one
+        mx, my, ma = lx, -ly, -da
+    else:
+        mx, my, ma = lx, ly, da
+    ok = reach[0] <= mx <= reach[1] and reach[2] <= my <= reach[3] and reach[4] <= ma <= reach[5]
+    return lx, -my, -ma, ok  # in the left-stance frame of the tables: y < 0
+
+
+@nb.njit(cache=True)
+def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d):
+    """d + the step's bound when the sole at ``a`` (side ``side_a``) can put the other down at ``b``, else inf."""
+    x, y, ang, ok = _relative_in_reach(kx[a], ky[a], kyaw[a], kx[b], ky[b], kyaw[b], side_a == 0, reach)
+    if not ok:
+        return np.inf
+    ix, iy, ia = _box_index(x, y, ang, grid, shape)
+    return d + step[ix, iy, ia, levels_min[la, lb]]
+
+
+@nb.njit(cache=True)
+def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, order, start, nx, ny, x0, y0,
+                      cell, goal_left, goal_right, reach, step, step_place, grid, levels_min, stop_states,
+                      stop_factor):
+    """H[2·key + side]: least relaxed cost from a single support on ``key`` (side 0: the left sole
+    stands there, 1: the right) to a goal double support; inf if none. Grid keys are node·n_yaw +
+    yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes bucketed by ``buckets``
+    (cell ``cell``); keys ≥ n_grid (start and goal soles) are checked at every step.
+    ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
+    ``stop_states`` is settled and the frontier passes ``stop_factor`` × the largest of their costs:
+    the states not settled then get the frontier's cost (none of them costs less), a lower bound
+    still; the planner's search rarely strays that far from the start's cost."""
+    n_keys = len(kx)
+    H = np.full(2 * n_keys, np.inf)
+    shape = step.shape
+    hk, hv = new_heap(1 << 16)
+    size = 0
+    stop_at = 0.0
+    # seeds: the stance sole at its goal, the other put down at its goal within reach
+    gl, gr = np.flatnonzero(goal_left), np.flatnonzero(goal_right)
+    for side in range(2):
+        mine, other = (gl, gr) if side == 0 else (gr, gl)
+        for a in mine:
+            if key_level[a] < 0:
+                continue
+            best = np.inf
+            for b in other:
+                if key_level[b] < 0 or b == a:
+                    continue
+                x, y, ang, ok = _relative_in_reach(kx[a], ky[a], kyaw[a], kx[b], ky[b], kyaw[b], side == 0, reach)
+                if not ok:
+                    continue
+                ix, iy, ia = _box_index(x, y, ang, grid, shape)
+                c = step_place[ix, iy, ia, levels_min[key_level[a], key_level[b]]]
+                best = min(best, c)
+            if best < H[2 * a + side]:
+                H[2 * a + side] = best
+                hk, hv, size = push(hk, hv, size, best, 2 * a + side)
+    yaw_step = TWO_PI / n_yaw
+    yaw_reach = max(abs(reach[4]), abs(reach[5]))
+    n_extra = n_keys - n_grid
+    frontier = np.inf
+    settled = 0
+    while size > 0:
+        d, st, size = pop(hk, hv, size)
+        if d > H[st]:
+            continue
+        if settled == len(stop_states) and d > stop_factor * stop_at:  # the rest keep the frontier's bound
+            frontier = d
+            break
+        for i in range(len(stop_states)):
+            if st == stop_states[i]:
+                settled += 1
+                stop_at = d if settled == 1 else max(stop_at, d)
+        b, side_b = st // 2, st % 2
+        side_a = 1 - side_b  # the predecessor stands on the other sole and puts b down
+        bx, by, byaw, lb = kx[b], ky[b], kyaw[b], key_level[b]
+        # the other side's offsets in the predecessor's frame: b lies in its reach region
+        ry0, ry1 = (-reach[3], -reach[2]) if side_a == 0 else (reach[2], reach[3])
+        j_lo = int(math.ceil((byaw - yaw_reach - 1e-9) / yaw_step))
+        j_hi = int(math.floor((byaw + yaw_reach + 1e-9) / yaw_step))
+        for jj in range(j_lo, j_hi + 1):
+            j = jj % n_yaw
+            c, sn = cos_yaw[j], sin_yaw[j]
+            # where the predecessor stands at this yaw: b - R(yaw)·offset, the offset in the region
+            wx0, wx1, wy0, wy1 = np.inf, -np.inf, np.inf, -np.inf
+            for lx in (reach[0], reach[1]):
+                for ly in (ry0, ry1):
+                    wx, wy = bx - (c * lx - sn * ly), by - (sn * lx + c * ly)
+                    wx0, wx1, wy0, wy1 = min(wx0, wx), max(wx1, wx), min(wy0, wy), max(wy1, wy)
+            ix0, ix1 = int(math.floor((wx0 - x0) / cell)), int(math.floor((wx1 - x0) / cell))
+            iy0, iy1 = int(math.floor((wy0 - y0) / cell)), int(math.floor((wy1 - y0) / cell))
+            for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
+                for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
+                    cb = ix * ny + iy
+                    for t in range(start[cb], start[cb + 1]):
+                        node = order[t]  # grid nodes only
+                        a = node * n_yaw + j
+                        la = key_level[a]
+                        if la < 0 or a == b:
+                            continue
+                        # b in a's frame (a's yaw is the grid's j-th: its cosine and sine are known)
+                        dx, dy = bx - kx[a], by - ky[a]
+                        lx, ly = c * dx + sn * dy, -sn * dx + c * dy
+                        if lx < reach[0] or lx > reach[1] or ly < ry0 or ly > ry1:
+                            continue
+                        da = _wrap(byaw - kyaw[a])
+                        if side_a == 0:  # in the tables' left-stance frame; the reach yaws mirrored
+                            if -da < reach[4] or -da > reach[5]:
+                                continue
+                        elif da < reach[4] or da > reach[5]:
+                            continue
+                        bi, bj, bk = _box_index(lx, ly if side_a == 0 else -ly, da if side_a == 0 else -da, grid, shape)
+                        nd = d + step[bi, bj, bk, levels_min[la, lb]]
+                        if nd < H[2 * a + side_a]:
+                            H[2 * a + side_a] = nd
+                            hk, hv, size = push(hk, hv, size, nd, 2 * a + side_a)
+        for e in range(n_extra):  # the start and goal soles, at their own yaws
+            a = n_grid + e
+            la = key_level[a]
+            if la < 0 or a == b:
+                continue
+            nd = _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d)
+            if nd < H[2 * a + side_a]:
+                H[2 * a + side_a] = nd
+                hk, hv, size = push(hk, hv, size, nd, 2 * a + side_a)
+    if frontier < np.inf:  # stopped early: whatever was not settled costs at least the frontier
+        for i in range(len(H)):
+            if H[i] > frontier:
+                H[i] = frontier
+    return H
+
+
+class StanceBound:
+    """``stance_cost_to_go`` over a stance graph's keys; ``__call__`` gives a search state's bound."""
+
+    #: [m] side of the node buckets the predecessor search scans
+    CELL = 0.05
+
+    def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
+                 at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
+                 stop_factor: float = 1.25) -> None:
+        """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
+        (-1: unusable), ``node_of_key`` (n_keys,); ``at_goal`` the planner's per-side goal masks over
+        keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
+        ``stop_factor``: the backward search stops once the frontier passes this × the start's
+        single supports' costs (``stance_cost_to_go``): the states beyond take the frontier's cost.
+        A search with the bound about 2 % under the true cost to go hardly looks beyond; most of a
+        map behind the start or off to the side is never settled."""
+        n_cand = graph.n_grid // graph.params.yaw_count
+        x, y = (np.ascontiguousarray(node_xy[:n_cand, i], dtype=np.float64) for i in (0, 1))  # grid nodes
+        cell = self.CELL
+        if n_cand:
+            _, _, order, start, nx, ny, x0, y0 = buckets(x, y, cell)
+        else:
+            order, start, nx, ny, x0, y0 = np.zeros(0, np.int64), np.zeros(1, np.int64), 0, 0, 0.0, 0.0
+        key_level = np.ascontiguousarray(node_level[node_of_key], dtype=np.int64)
+        n_l = len(bound.thresholds)
+        levels_min = np.minimum.outer(np.arange(n_l), np.arange(n_l)).astype(np.int64)
+        reach_arr = np.array([*reach.x, *reach.y, *reach.yaw], dtype=np.float64)
+        n_yaw = graph.params.yaw_count
+        angles = np.arange(n_yaw) * (2.0 * math.pi / n_yaw)
+        s_l, s_r = graph.extra_keys[0], graph.extra_keys[1]
+        self.H = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
+                                   np.sin(angles), order, start, nx, ny, x0, y0, cell,
+                                   np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
+                                   bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
+                                   np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor))
+        self._H = self.H.tolist()
+        self._at_goal = (at_goal[0].tolist(), at_goal[1].tolist())
+        self._lift_min = lift_min
+
+    def __call__(self, state: tuple[int, int]) -> float:
+        left, right = state
+        H = self._H
+        if left >= 0 and right >= 0:  # a double support: the start, or a goal (h = 0 there)
+            if self._at_goal[0][left] and self._at_goal[1][right]:
+                return 0.0
+            return self._lift_min + min(H[2 * right + 1], H[2 * left])
+        if left >= 0:
+            return H[2 * left]
+        return H[2 * right + 1]
