@@ -19,6 +19,7 @@ from friction_walk.planning.movement_bound import constant_bound, movement_bound
 from friction_walk.planning.oracle_tables import LIFT, PLACE
 from friction_walk.planning.planner import max_swing_travel
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+from friction_walk.planning.stance_bound import StanceBound
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph
 from friction_walk.scenario import parse_scenario
 
@@ -189,3 +190,25 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     assert sum(per_sole(s) > steps(s) + 1e-6 for s in checked) > len(checked) / 2  # and mostly above it
     assert sum(h(s) > per_sole(s) + 1e-6 for s in checked) > len(checked) / 2  # the stance graph's, tighter still
     assert result.plan.plan_found and result.plan.cost == pytest.approx(ctg[start], rel=1e-9)  # ARA*'s optimum
+
+
+@pytest.mark.parametrize("stop_factor, max_settled", [(1.0, 10**9), (1.25, 40), (10.0, 10**9)])
+def test_a_stance_bound_stopped_early_stays_a_lower_bound(oracle, stop_factor, max_settled):
+    """Stopped at the start's cost, or after a few states, the states not settled take the frontier's
+    cost: weaker, never above the true cost to go; run to the end it is the tightest."""
+    scenario = parse_scenario(_random_scenario(3))
+    cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
+    planner = plan_on_cloud(ground_truth_cloud(scenario, cfg.cloud_spacing, cfg.eta), scenario, config=cfg,
+                            oracle=oracle).planner
+    extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
+                                                scenario.goal.right)]
+    graph = StanceGraph(planner.terrain, oracle, cfg.stance, planner.sole, extra)
+    goals = _Goals(graph, scenario.goal, cfg)
+    ctg = _true_cost_to_go(graph, (graph.extra_keys[0], graph.extra_keys[1]), goals)
+    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
+    bound = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
+                        np.asarray(per_sole._node, dtype=np.int64), goals.masks, planner.movement_bound, REACH,
+                        planner.lift_cost, stop_factor=stop_factor, max_settled=max_settled)
+    assert all(bound(s) <= ctg[s] + 1e-6 for s in ctg)
+    tight = sum(bound(s) >= 0.9 * ctg[s] for s in ctg) / len(ctg)
+    assert (tight > 0.9) if stop_factor == 10.0 else (tight < 1.0)

@@ -77,7 +77,7 @@ def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min,
 @nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, order, start, nx, ny, x0, y0,
                       cell, goal_left, goal_right, reach, step, step_place, grid, levels_min, stop_states,
-                      stop_factor):
+                      stop_factor, max_settled):
     """H[2·key + side]: least relaxed cost from a single support on ``key`` (side 0: the left sole
     stands there, 1: the right) to a goal double support; inf if none. Grid keys are node·n_yaw +
     yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes bucketed by ``buckets``
@@ -85,7 +85,8 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
     ``stop_states`` is settled and the frontier passes ``stop_factor`` × the largest of their costs:
     the states not settled then get the frontier's cost (none of them costs less), a lower bound
-    still; the planner's search rarely strays that far from the start's cost."""
+    still; the planner's search rarely strays that far from the start's cost. It also stops after
+    ``max_settled`` states (a large open map: the bound gets weaker there, never wrong)."""
     n_keys = len(kx)
     H = np.full(2 * n_keys, np.inf)
     shape = step.shape
@@ -116,14 +117,15 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     yaw_reach = max(abs(reach[4]), abs(reach[5]))
     n_extra = n_keys - n_grid
     frontier = np.inf
-    settled = 0
+    settled = done = 0
     while size > 0:
         d, st, size = pop(hk, hv, size)
         if d > H[st]:
             continue
-        if settled == len(stop_states) and d > stop_factor * stop_at:  # the rest keep the frontier's bound
-            frontier = d
+        if (settled == len(stop_states) and d > stop_factor * stop_at) or done >= max_settled:
+            frontier = d  # the rest keep the frontier's bound
             break
+        done += 1
         for i in range(len(stop_states)):
             if st == stop_states[i]:
                 settled += 1
@@ -195,14 +197,15 @@ class StanceBound:
 
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
-                 stop_factor: float = 1.25) -> None:
+                 stop_factor: float = 1.25, max_settled: int = 600_000) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), ``node_of_key`` (n_keys,); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take the frontier's cost.
         A search with the bound about 2 % under the true cost to go hardly looks beyond; most of a
-        map behind the start or off to the side is never settled."""
+        map behind the start or off to the side is never settled. ``max_settled`` caps the search
+        (about 3 s on a slow 2-core machine)."""
         n_cand = graph.n_grid // graph.params.yaw_count
         x, y = (np.ascontiguousarray(node_xy[:n_cand, i], dtype=np.float64) for i in (0, 1))  # grid nodes
         cell = self.CELL
@@ -221,7 +224,8 @@ class StanceBound:
                                    np.sin(angles), order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
-                                   np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor))
+                                   np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
+                                   int(max_settled))
         self._H = self.H.tolist()
         self._at_goal = (at_goal[0].tolist(), at_goal[1].tolist())
         self._lift_min = lift_min
