@@ -9,13 +9,16 @@ footstep planner) beside them. Medians of repeats (one run for the long cases).
 mixture); ``--segnet`` also plans the lab scenes on the robot's own SegNet head scan (the fused map
 run-scenario --perception segnet builds; a plan found or the reason why not).
 
-Usage: python bench/bench_planner.py [--repeats 3] [--max-distance 8] [--sole-friction R] [--segnet]
+``--cold`` also plans the lab scenes in fresh `friction_walk plan` processes, as a user sees it.
+
+Usage: python bench/bench_planner.py [--repeats 3] [--max-distance 8] [--sole-friction R] [--segnet] [--cold]
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+from pathlib import Path
 from dataclasses import replace
 
 from friction_walk.benchmarking import machine_info
@@ -42,6 +45,26 @@ def _run(scenario, config, oracle, repeats, cloud=None):
     return first, total, exp, rows[-1][3], rows[-1][4], rows[-1][5], plan.reason
 
 
+def _cold(repeats: int) -> None:
+    """The lab scenes planned in fresh processes: the plan's own clock (plan.json) and the process's
+    wall time (imports, numba's cache, the oracle tables and the movement bound, the cloud, the plot)."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    import time
+    for name in ("lab_wood_ceramic", "lab_cloth"):
+        clock, wall = [], []
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory() as out:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "friction_walk", "plan", str(SCENARIO_DIR / f"{name}.yaml"),
+                                "--out", out], check=True, capture_output=True)
+                wall.append(time.perf_counter() - t0)
+                clock.append(json.loads((Path(out) / "plan.json").read_text())["planning_time_s"])
+        print(f"{name + ' (cold process)':28s} plan {statistics.median(clock):6.3f} s, process {statistics.median(wall):6.2f} s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
@@ -50,6 +73,8 @@ def main() -> None:
     parser.add_argument("--sole-friction", choices=SOLE_FRICTION_RULES, default=None,
                         help="default: config/planner.yaml's terrain.sole_friction")
     parser.add_argument("--segnet", action="store_true", help="also plan on the SegNet head scan of the lab scenes")
+    parser.add_argument("--cold", action="store_true",
+                        help="also plan each lab scene as a user does, in a fresh `friction_walk plan` process")
     args = parser.parse_args()
     config = load_planner_config()
     if args.oracle:
@@ -71,6 +96,8 @@ def main() -> None:
             f, t, e, eps, n, ok, why = _run(scenario, config, oracle, args.repeats, cloud)
             print(f"{name + ' (SegNet)':28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / max(t, 1e-9):8.0f}"
                   + ("" if ok else f"  no plan: {why}"))
+    if args.cold:
+        _cold(args.repeats)
     long_config = replace(config, search=replace(config.search, time_budget=60.0))
     start = {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]}
     detours = [  # (scenario, the peer's figure on the same kind of machine: DESIGN.md section 7)
