@@ -100,3 +100,9 @@ def test_a_tiny_time_budget_is_reported(oracle):
 def test_unfold_puts_back_the_double_supports_between_steps():
     folded = [(0, 1), (0, NONE), (NONE, 5), (7, NONE), (7, 9)]  # start, steps, a goal double support
     assert StanceGraph.unfold(folded) == [(0, 1), (0, NONE), (0, 5), (NONE, 5), (7, 5), (7, NONE), (7, 9)]
+
+
+def test_warm_up_plans_a_tiny_scene(oracle):
+    """The planner node's start-up plan (scenario_planning.warm_up) runs on the configured oracle."""
+    from friction_walk.planning.scenario_planning import warm_up
+    assert warm_up(oracle, CONFIG) >= 0.0

@@ -51,6 +51,23 @@ def plan_on_cloud(cloud: FrictionCloud, scenario: Scenario, planner: str = "fric
     return ScenarioPlan(cloud, fp.plan(scenario.start, scenario.goal), fp)
 
 
+def warm_up(oracle: Oracle, config: PlannerConfig | None = None) -> float:
+    """Plan a tiny scene (0.3 m on wood, a low box beside it) and throw the plan away: the compiled
+    kernels of the terrain, the step geometry, the oracle and the heuristics load from numba's cache
+    on first use (about a second), and the oracle computes its movement bound. A node calls this at
+    start-up so that its first real plan is as fast as the later ones. Returns the seconds spent."""
+    import time
+
+    from friction_walk.scenario import parse_scenario
+    t0 = time.perf_counter()
+    scene = parse_scenario({"name": "warm_up", "floor": [{"material": "wood", "x": [-0.3, 0.6], "y": [-0.35, 0.35]}],
+                            "obstacles": [{"center": [0.15, -0.32, 0.05], "size": [0.05, 0.05, 0.1]}],
+                            "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+                            "goal": {"left": [0.3, 0.1, 0.0], "right": [0.3, -0.1, 0.0]}})
+    plan_scenario(scene, config=config, oracle=oracle)
+    return time.perf_counter() - t0
+
+
 def plan_scenario(scenario: Scenario, planner: str = "friction", config: PlannerConfig | None = None,
                   oracle: Oracle | None = None) -> ScenarioPlan:
     """Plan on the scenario's ground-truth friction cloud (perfect perception)."""

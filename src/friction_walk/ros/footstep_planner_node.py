@@ -69,7 +69,7 @@ from friction_walk.planning.config import ORACLE_KINDS, load_planner_config, pac
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionMapParams
 from friction_walk.planning.planner import FootstepPlanner
-from friction_walk.planning.scenario_planning import PLANNERS, default_oracle
+from friction_walk.planning.scenario_planning import PLANNERS, default_oracle, warm_up
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.planning.terrain import SOLE_FRICTION_RULES
 from friction_walk.ros.live_cloud import MAX_HEAD_SPEED, HeadMoving, LiveCloud
@@ -134,6 +134,10 @@ class FootstepPlannerNode:
         self.from_camera = get_param("~assume_ground_under_feet", True)
         self.sole = sole_size()
         self.oracle = default_oracle(config=self.config)
+        try:  # a tiny plan at start-up: the compiled kernels load now, not in the first real plan
+            rospy.loginfo("footstep_planner: planner kernels loaded in %.2f s", warm_up(self.oracle, self.config))
+        except FrictionWalkError as exc:
+            rospy.logwarn("footstep_planner: warm-up plan failed (%s); the first plan loads the kernels", exc)
         # the fusion's level is the planner's (a map field only where friction_map.py has one)
         eta = {"eta": self.config.eta} if "eta" in {f.name for f in fields(FrictionMapParams)} else {}
         defaults = FrictionMapParams(voxel_size=self.config.cloud_spacing, **eta)
