@@ -212,3 +212,32 @@ def test_a_stance_bound_stopped_early_stays_a_lower_bound(oracle, stop_factor, m
     assert all(bound(s) <= ctg[s] + 1e-6 for s in ctg)
     tight = sum(bound(s) >= 0.9 * ctg[s] for s in ctg) / len(ctg)
     assert (tight > 0.9) if stop_factor == 10.0 else (tight < 1.0)
+
+
+def test_nodes_taken_as_zero_read_zero_at_every_yaw(oracle):
+    """The node test behind both bounds (Terrain.zero_at_every_yaw): a node it rules out gives every
+    sole centred there friction 0 (the planner's own sole evaluation, all 32 yaws); next to water
+    and a box (whose points are of no known material) it rules out a band around them."""
+    data = {"name": "edges", "floor": [{"material": "wood", "x": [-0.5, 1.5], "y": [-0.6, 0.6]},
+                                       {"material": "water", "x": [0.4, 0.7], "y": [-0.6, 0.0]}],
+            "obstacles": [{"center": [1.0, 0.3, 0.1], "size": [0.2, 0.2, 0.2]}],
+            "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+            "goal": {"left": [1.2, 0.1, 0.0], "right": [1.2, -0.1, 0.0]}}
+    scenario = parse_scenario(data)
+    planner = plan_on_cloud(ground_truth_cloud(scenario, CONFIG.cloud_spacing, CONFIG.eta), scenario, config=CONFIG,
+                            oracle=oracle).planner
+    extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
+                                                scenario.goal.right)]
+    graph = StanceGraph(planner.terrain, oracle, CONFIG.stance, planner.sole, extra)
+    nodes, count, upper = planner._nodes(scenario.start, scenario.goal, graph)
+    n_cand = len(graph.terrain.candidates)
+    ruled_out = np.flatnonzero((upper[:n_cand] == 0.0) & (count[:n_cand] > 0))
+    assert 0.05 * n_cand < len(ruled_out) < 0.5 * n_cand
+    yaw_count = CONFIG.stance.yaw_count
+    for node in ruled_out[:: max(1, len(ruled_out) // 60)]:
+        assert all(graph.friction(int(node) * yaw_count + j) == 0.0 for j in range(yaw_count)), nodes[node]
+    material = scenario.material_at(nodes[:n_cand, 0], nodes[:n_cand, 1])
+    wood, water = (scenario.material_at(np.array([x]), np.array([y]))[0] for x, y in ((0.0, 0.3), (0.55, -0.3)))
+    on_water = np.flatnonzero(material == water)
+    assert len(on_water) and np.isin(on_water, ruled_out).all()  # all of the water
+    assert (material[ruled_out] == wood).any()  # and a band of wood along it, where a sole would touch it

@@ -270,8 +270,9 @@ class FootstepPlanner:
         """The positions a sole may take (the terrain's candidates, then the start and goal soles:
         (N, 2)), the number of points a sole there could rest on, and an upper bound of the friction
         it could read: under the minimum rule at most the lowest quantile within the sole's inscribed
-        circle, under the sole mixture at most the highest quantile within the grown sole's reach;
-        the start and goal soles read their own, checked in full already."""
+        circle, under the sole mixture at most the highest quantile within the grown sole's reach,
+        and 0 where the ground is zero-friction enough to zero the sole at every yaw
+        (``Terrain.zero_at_every_yaw``); the start and goal soles read their own, checked in full."""
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
         terrain = graph.terrain
@@ -280,6 +281,11 @@ class FootstepPlanner:
             margin = self.config.stance.friction_margin
             _, _, upper = terrain.friction_within(nodes, math.hypot(self.sole[0] / 2.0 + margin,
                                                                     self.sole[1] / 2.0 + margin))
+        if terrain.sole_friction == "mixture":  # certain zero at every yaw: cloth and water, and their edges
+            margin = self.config.stance.friction_margin
+            inner = min(self.sole) / 2.0 + margin
+            outer = math.hypot(self.sole[0] / 2.0 + margin, self.sole[1] / 2.0 + margin)
+            upper[terrain.zero_at_every_yaw(nodes, inner, outer)] = 0.0
         count[-4:] = np.maximum(count[-4:], 1)
         upper[-4:] = [graph.true_friction(k) for k in graph.extra_keys]
         return nodes, count, upper

@@ -262,6 +262,20 @@ class Terrain:
         xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
         return _friction_within(xy, float(radius), self.points, self.friction, self.kernel_data.grid)
 
+    def zero_at_every_yaw(self, xy: np.ndarray, inner: float, outer: float) -> np.ndarray:
+        """Per (N, 2) position: a sole centred there reads friction 0 whatever its yaw, under the
+        sole mixture. ``inner``: the radius of the disc inside the grown sole at every yaw, ``outer``:
+        the radius of the circle around it. Either a point in the disc vetoes (zero-friction
+        probability ≥ ``zero_veto``), or the disc's zero-friction mass alone is ≥ 1 - η of the most
+        points the sole can hold: the mixture's CDF at 0 is then ≥ 1 - η at every yaw, its quantile
+        0. False everywhere under the minimum rule (its bound is the lowest quantile already)."""
+        xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+        if self.sole_friction != "mixture" or not len(self.points):
+            return np.zeros(len(xy), bool)
+        data = self.kernel_data
+        return _zero_at_every_yaw(xy, float(inner), float(outer), self.points, data.zero_share, data.grid,
+                                  float(data.zero_veto), 1.0 - float(self.params.eta))
+
     def region_friction(self, x: float, y: float, radius: float) -> tuple[int, float]:
         """(points, friction) of the ground within ``radius`` [m] of (x, y) horizontally, by the sole
         rule in use: the quantile of the points' mean class probabilities (mixture), or their lowest
@@ -413,6 +427,27 @@ def _friction_within(xy, radius, points, q, grid):
             lowest[i] = min(lowest[i], q[p])
             highest[i] = max(highest[i], q[p])
     return count, lowest, highest
+
+
+@nb.njit(cache=True)
+def _zero_at_every_yaw(xy, inner, outer, points, zero_share, grid, veto, share):
+    out = np.zeros(len(xy), np.bool_)
+    r2 = inner * inner
+    for i in range(len(xy)):
+        near = _points_within(xy[i, 0], xy[i, 1], outer, points, grid)
+        if len(near) == 0:
+            continue
+        mass = 0.0
+        for p in near:
+            dx, dy = points[p, 0] - xy[i, 0], points[p, 1] - xy[i, 1]
+            if dx * dx + dy * dy <= r2:
+                if zero_share[p] >= veto:
+                    out[i] = True
+                    break
+                mass += zero_share[p]
+        if not out[i] and mass >= share * len(near):
+            out[i] = True
+    return out
 
 
 @nb.njit(cache=True)
