@@ -75,13 +75,14 @@ def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min,
 
 
 @nb.njit(cache=True)
-def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, order, start, nx, ny, x0, y0,
-                      cell, goal_left, goal_right, reach, step, step_place, grid, levels_min, stop_states,
-                      stop_factor, max_settled):
+def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
+                      start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
+                      stop_states, stop_factor, max_settled):
     """H[2·key + side]: least relaxed cost from a single support on ``key`` (side 0: the left sole
     stands there, 1: the right) to a goal double support; inf if none. Grid keys are node·n_yaw +
-    yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes bucketed by ``buckets``
-    (cell ``cell``); keys ≥ n_grid (start and goal soles) are checked at every step.
+    yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes (positions ``node_x``,
+    ``node_y``, levels ``node_level``: the keys' own at node·n_yaw + j) bucketed by ``buckets`` (cell
+    ``cell``); keys ≥ n_grid (start and goal soles) are checked at every step.
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
     ``stop_states`` is settled and the frontier passes ``stop_factor`` × the largest of their costs:
     the states not settled then get the frontier's cost (none of them costs less), a lower bound
@@ -152,15 +153,17 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
                     cb = ix * ny + iy
                     for t in range(start[cb], start[cb + 1]):
-                        node = order[t]  # grid nodes only
-                        a = node * n_yaw + j
-                        la = key_level[a]
-                        if la < 0 or a == b:
+                        node = order[t]  # grid nodes only: their arrays are small, the keys' are not
+                        la = node_level[node]
+                        if la < 0:
                             continue
-                        # b in a's frame (a's yaw is the grid's j-th: its cosine and sine are known)
-                        dx, dy = bx - kx[a], by - ky[a]
+                        # b in the frame of the node at the grid's j-th yaw (its cosine and sine known)
+                        dx, dy = bx - node_x[node], by - node_y[node]
                         lx, ly = c * dx + sn * dy, -sn * dx + c * dy
                         if lx < reach[0] or lx > reach[1] or ly < ry0 or ly > ry1:
+                            continue
+                        a = node * n_yaw + j
+                        if a == b:
                             continue
                         da = _wrap(byaw - kyaw[a])
                         if side_a == 0:  # in the tables' left-stance frame; the reach yaws mirrored
@@ -220,8 +223,9 @@ class StanceBound:
         n_yaw = graph.params.yaw_count
         angles = np.arange(n_yaw) * (2.0 * math.pi / n_yaw)
         s_l, s_r = graph.extra_keys[0], graph.extra_keys[1]
+        grid_level = np.ascontiguousarray(node_level[:n_cand], dtype=np.int64)
         self.H = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
-                                   np.sin(angles), order, start, nx, ny, x0, y0, cell,
+                                   np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
