@@ -207,7 +207,7 @@ def test_a_stance_bound_stopped_early_stays_a_lower_bound(oracle, stop_factor, m
     ctg = _true_cost_to_go(graph, (graph.extra_keys[0], graph.extra_keys[1]), goals)
     per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
     bound = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
-                        np.asarray(per_sole._node, dtype=np.int64), goals.masks, planner.movement_bound, REACH,
+                        np.asarray(per_sole.node_of_key, dtype=np.int64), goals.masks, planner.movement_bound, REACH,
                         planner.lift_cost, stop_factor=stop_factor, max_settled=max_settled)
     assert all(bound(s) <= ctg[s] + 1e-6 for s in ctg)
     tight = sum(bound(s) >= 0.9 * ctg[s] for s in ctg) / len(ctg)

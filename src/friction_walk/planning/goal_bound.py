@@ -144,7 +144,8 @@ class GoalBound:
         self._keys = keys
         n_keys = len(keys[0])
         self._landing: tuple[list, list] = ([None] * n_keys, [None] * n_keys)  # by the lifted sole's side
-        self._node = node_of_key(np.arange(n_keys)).tolist()  # a list: the search indexes it per state
+        #: the node of each placement key (a list: the search indexes it per state)
+        self.node_of_key = node_of_key(np.arange(n_keys)).tolist()
         self._position_keys = position_keys
 
     def landing(self, key: int, lifted: int) -> float:
@@ -163,7 +164,7 @@ class GoalBound:
 
     def __call__(self, state: tuple[int, int]) -> float:
         left, right = state
-        node, d = self._node, self._dist
+        node, d = self.node_of_key, self._dist
         if left >= 0 and right >= 0:
             return d[0][node[left]] + d[1][node[right]]
         if left >= 0:

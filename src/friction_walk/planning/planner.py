@@ -89,9 +89,9 @@ class FootstepPlanner:
     def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None) -> FootstepPlan:
         t0 = time.perf_counter()
         cfg = self.config
-        # the step-count heuristic is admissible but not consistent (a lift can lower it by more
-        # than the lift costs: the single-support bound lets the lifted sole land anywhere in the
-        # reach region of the stance sole), so ARA* proves its bound by g(goal) / min(g + h) alone
+        # the heuristic is admissible but not consistent (a lift can lower it by more than the lift
+        # costs: the single-support bounds let the lifted sole land anywhere in the reach region of
+        # the stance sole), so ARA* proves its bound by g(goal) / min(g + h) alone
         search = replace(search or cfg.search, consistent_heuristic=False)
         extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
         terrain = self.terrain
@@ -188,7 +188,7 @@ class FootstepPlanner:
         (planning/stance_bound.py); both are admissible, 0 on goal states."""
         per_sole = self.goal_bound(graph, start, goal, nodes)
         stance = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
-                             np.asarray(per_sole._node, dtype=np.int64), at_goal, self.movement_bound,
+                             np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal, self.movement_bound,
                              self.config.stance.reach, self.lift_cost)
 
         def h(s: State) -> float:
@@ -225,7 +225,8 @@ class FootstepPlanner:
 
     def _heuristic(self, dist, landing_dist, tol: float, n_keys: int):
         """h of eq. (5), strengthened by counting whole steps; admissible either way, but not
-        consistent (``plan`` tells ARA* so).
+        consistent. The search no longer uses it: it is the paper's bound, kept as the reference the
+        search's heuristic is tested never to fall below (test/planning/test_goal_bound.py).
 
         A step cycle (lift, then place) moves one sole by at most ``max_step`` and costs at least
         lift + place, so a sole d away from its goal (beyond the tolerance) needs at least
@@ -279,13 +280,10 @@ class FootstepPlanner:
         count, upper, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # upper: the lowest
         if terrain.sole_friction == "mixture":
             margin = self.config.stance.friction_margin
-            _, _, upper = terrain.friction_within(nodes, math.hypot(self.sole[0] / 2.0 + margin,
-                                                                    self.sole[1] / 2.0 + margin))
-        if terrain.sole_friction == "mixture":  # certain zero at every yaw: cloth and water, and their edges
-            margin = self.config.stance.friction_margin
-            inner = min(self.sole) / 2.0 + margin
             outer = math.hypot(self.sole[0] / 2.0 + margin, self.sole[1] / 2.0 + margin)
-            upper[terrain.zero_at_every_yaw(nodes, inner, outer)] = 0.0
+            _, _, upper = terrain.friction_within(nodes, outer)
+            # certain zero at every yaw: cloth, water, points of no known material, and their edges
+            upper[terrain.zero_at_every_yaw(nodes, min(self.sole) / 2.0 + margin, outer)] = 0.0
         count[-4:] = np.maximum(count[-4:], 1)
         upper[-4:] = [graph.true_friction(k) for k in graph.extra_keys]
         return nodes, count, upper
