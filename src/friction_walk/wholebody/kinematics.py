@@ -21,19 +21,6 @@ from friction_walk.model.robot import LEG_JOINTS, RobotModel
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 
 
-def axis_rotations(axis: int, angle: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations by ``angle`` (N,) about the x, y or z axis (0, 1, 2)."""
-    c, s = np.cos(angle), np.sin(angle)
-    r = np.zeros(angle.shape + (3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    r[..., axis, axis] = 1.0
-    r[..., i, i] = c
-    r[..., j, j] = c
-    r[..., i, j] = -s
-    r[..., j, i] = s
-    return r
-
-
 def quaternion_matrices(quat: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotations of unit quaternions (N, 4) in (x, y, z, w) order."""
     x, y, z, w = quat.T
@@ -102,13 +89,12 @@ class BatchKinematics:
         self.subtree = np.zeros((m.njoints, m.njoints))  # subtree[j, i] = 1 if body i is beyond joint j
         for j in range(1, m.njoints):
             self.subtree[j, list(m.subtrees[j])] = 1.0
-        self._identity = [np.allclose(p[:3, :3], np.eye(3)) for p in self.placements]
-        # the same as arrays for the compiled chain (``_chain_poses``)
+        # the tree as arrays for the compiled chain (``_chain_poses``)
         self._parents = np.array(self.parents, dtype=np.int64)
         self._placements = np.ascontiguousarray(np.array(self.placements, dtype=np.float64))
         self._axes = np.array([-1 if a is None else a for a in self.axes], dtype=np.int64)
         self._idx_q = np.array(self.idx_q, dtype=np.int64)
-        self._identity_mask = np.array(self._identity, dtype=np.bool_)
+        self._identity_mask = np.array([np.allclose(p[:3, :3], np.eye(3)) for p in self.placements], dtype=np.bool_)
         self.frame_joint = {f.name: int(f.parentJoint) for f in m.frames}
         self.frame_placement = {f.name: f.placement.homogeneous for f in m.frames}
 

@@ -50,10 +50,6 @@ def _second_derivative(x: np.ndarray, dt: float) -> np.ndarray:
     return out
 
 
-def _first_derivative(x: np.ndarray, dt: float) -> np.ndarray:
-    return np.gradient(x, dt, axis=0)
-
-
 def zmp_from_wrench(force: np.ndarray, moment: np.ndarray, height: float = 0.0) -> np.ndarray:
     """(N, 2) point on the plane z = ``height`` where the wrench's horizontal moment vanishes."""
     fz = np.where(np.abs(force[:, 2]) > 1e-9, force[:, 2], 1e-9)
