@@ -215,7 +215,7 @@ def test_a_stance_bound_stopped_early_stays_a_lower_bound(oracle, stop_factor, m
 
 
 def test_nodes_taken_as_zero_read_zero_at_every_yaw(oracle):
-    """The node test behind both bounds (Terrain.zero_at_every_yaw): a node it rules out gives every
+    """The node test behind both bounds (Terrain.mixture_friction_upper): a node it rules out gives every
     sole centred there friction 0 (the planner's own sole evaluation, all 32 yaws); next to water
     and a box (whose points are of no known material) it rules out a band around them."""
     data = {"name": "edges", "floor": [{"material": "wood", "x": [-0.5, 1.5], "y": [-0.6, 0.6]},

@@ -139,7 +139,7 @@ class FootstepPlanner:
         nodes = self._nodes(start, goal, graph)
         blocked = self._disconnected(start, goal, graph, None if self.blind else floor, nodes)
         if blocked:
-            if not self.blind and not self._disconnected(start, goal, graph, None):
+            if not self.blind and not self._disconnected(start, goal, graph, None, nodes):
                 return fail("every route needs more friction than the surfaces offer: the "
                             f"{blocked} foot cannot get from start to goal over ground with friction quantile "
                             f"above {floor:.2f}")
@@ -273,17 +273,15 @@ class FootstepPlanner:
         it could read: under the minimum rule at most the lowest quantile within the sole's inscribed
         circle, under the sole mixture at most the highest quantile within the grown sole's reach,
         and 0 where the ground is zero-friction enough to zero the sole at every yaw
-        (``Terrain.zero_at_every_yaw``); the start and goal soles read their own, checked in full."""
+        (``Terrain.mixture_friction_upper``); the start and goal soles read their own, checked in full."""
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
         terrain = graph.terrain
         count, upper, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # upper: the lowest
-        if terrain.sole_friction == "mixture":
+        if terrain.sole_friction == "mixture":  # 0 where certain at every yaw: cloth, water, no known material
             margin = self.config.stance.friction_margin
-            outer = math.hypot(self.sole[0] / 2.0 + margin, self.sole[1] / 2.0 + margin)
-            _, _, upper = terrain.friction_within(nodes, outer)
-            # certain zero at every yaw: cloth, water, points of no known material, and their edges
-            upper[terrain.zero_at_every_yaw(nodes, min(self.sole) / 2.0 + margin, outer)] = 0.0
+            upper = terrain.mixture_friction_upper(nodes, min(self.sole) / 2.0 + margin,
+                                                   math.hypot(self.sole[0] / 2.0 + margin, self.sole[1] / 2.0 + margin))
         count[-4:] = np.maximum(count[-4:], 1)
         upper[-4:] = [graph.true_friction(k) for k in graph.extra_keys]
         return nodes, count, upper

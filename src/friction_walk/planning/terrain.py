@@ -262,19 +262,23 @@ class Terrain:
         xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
         return _friction_within(xy, float(radius), self.points, self.friction, self.kernel_data.grid)
 
-    def zero_at_every_yaw(self, xy: np.ndarray, inner: float, outer: float) -> np.ndarray:
-        """Per (N, 2) position: a sole centred there reads friction 0 whatever its yaw, under the
-        sole mixture. ``inner``: the radius of the disc inside the grown sole at every yaw, ``outer``:
-        the radius of the circle around it. Either a point in the disc vetoes (zero-friction
-        probability ≥ ``zero_veto``), or the disc's zero-friction mass alone is ≥ 1 - η of the most
-        points the sole can hold: the mixture's CDF at 0 is then ≥ 1 - η at every yaw, its quantile
-        0. False everywhere under the minimum rule (its bound is the lowest quantile already)."""
+    def mixture_friction_upper(self, xy: np.ndarray, inner: float, outer: float) -> np.ndarray:
+        """Per (N, 2) position, under the sole mixture: an upper bound of the friction any sole
+        centred there reads, whatever its yaw (-inf without points). ``outer``: the radius of the
+        circle around the grown sole, ``inner``: the radius of the disc inside it at every yaw.
+        The highest point quantile within ``outer`` (a mixture's quantile lies between its
+        components'), and 0 where the sole reads 0 at every yaw: either a point in the disc vetoes
+        (zero-friction probability ≥ ``zero_veto``), or the disc's zero-friction mass alone is
+        ≥ 1 - η of the most points the sole can hold (the mixture's CDF at 0 is then ≥ 1 - η at every
+        yaw, its quantile 0). One range search per position."""
         xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
-        if self.sole_friction != "mixture" or not len(self.points):
-            return np.zeros(len(xy), bool)
+        if self.sole_friction != "mixture":
+            raise TerrainError("mixture_friction_upper needs the sole mixture rule")
+        if not len(self.points):
+            return np.full(len(xy), -np.inf)
         data = self.kernel_data
-        return _zero_at_every_yaw(xy, float(inner), float(outer), self.points, data.zero_share, data.grid,
-                                  float(data.zero_veto), 1.0 - float(self.params.eta))
+        return _mixture_friction_upper(xy, float(inner), float(outer), self.points, self.friction, data.zero_share,
+                                       data.grid, float(data.zero_veto), 1.0 - float(self.params.eta))
 
     def region_friction(self, x: float, y: float, radius: float) -> tuple[int, float]:
         """(points, friction) of the ground within ``radius`` [m] of (x, y) horizontally, by the sole
@@ -430,23 +434,21 @@ def _friction_within(xy, radius, points, q, grid):
 
 
 @nb.njit(cache=True)
-def _zero_at_every_yaw(xy, inner, outer, points, zero_share, grid, veto, share):
-    out = np.zeros(len(xy), np.bool_)
+def _mixture_friction_upper(xy, inner, outer, points, q, zero_share, grid, veto, share):
+    out = np.full(len(xy), -np.inf)
     r2 = inner * inner
     for i in range(len(xy)):
         near = _points_within(xy[i, 0], xy[i, 1], outer, points, grid)
         if len(near) == 0:
             continue
-        mass = 0.0
+        mass, highest, vetoed = 0.0, -np.inf, False
         for p in near:
+            highest = max(highest, q[p])
             dx, dy = points[p, 0] - xy[i, 0], points[p, 1] - xy[i, 1]
             if dx * dx + dy * dy <= r2:
-                if zero_share[p] >= veto:
-                    out[i] = True
-                    break
+                vetoed = vetoed or zero_share[p] >= veto
                 mass += zero_share[p]
-        if not out[i] and mass >= share * len(near):
-            out[i] = True
+        out[i] = 0.0 if vetoed or mass >= share * len(near) else highest
     return out
 
 
