@@ -28,7 +28,7 @@ import numpy as np
 
 from friction_walk.planning.array_heap import new_heap, pop, push
 from friction_walk.planning.movement_bound import MovementBound
-from friction_walk.planning.reachability import buckets as _buckets
+from friction_walk.planning.reachability import buckets as _buckets, rectangle_cells
 
 
 @nb.njit(cache=True)
@@ -83,14 +83,8 @@ def landing_bound(kx, ky, kyaw, mirror, reach, x, y, level, dist, place, order, 
     out = np.full(len(kx), np.inf)
     for k in range(len(kx)):
         c, s = math.cos(kyaw[k]), math.sin(kyaw[k])
-        wx0, wx1, wy0, wy1 = np.inf, -np.inf, np.inf, -np.inf  # the region's bounding box in the world
-        for lx in (reach[0], reach[1]):
-            for ly in (reach[2], reach[3]):
-                ly = ly if mirror > 0 else -ly
-                wx, wy = kx[k] + c * lx - s * ly, ky[k] + s * lx + c * ly
-                wx0, wx1, wy0, wy1 = min(wx0, wx), max(wx1, wx), min(wy0, wy), max(wy1, wy)
-        ix0, ix1 = int(math.floor((wx0 - x0) / cell)), int(math.floor((wx1 - x0) / cell))
-        iy0, iy1 = int(math.floor((wy0 - y0) / cell)), int(math.floor((wy1 - y0) / cell))
+        ly0, ly1 = (reach[2], reach[3]) if mirror > 0 else (-reach[3], -reach[2])
+        ix0, ix1, iy0, iy1 = rectangle_cells(kx[k], ky[k], c, s, reach[0], reach[1], ly0, ly1, 1.0, x0, y0, cell)
         best = np.inf
         for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
             for iy in range(max(iy0, 0), min(iy1 + 1, ny)):

@@ -39,6 +39,19 @@ def buckets(x, y, r):
 
 
 @nb.njit(cache=True)
+def rectangle_cells(px, py, c, s, lx0, lx1, ly0, ly1, sign, x0, y0, cell):
+    """The ``buckets`` cells (column and row ranges, inclusive, unclipped) of the bounding box of
+    the rectangle p + sign·R·[lx0, lx1] × [ly0, ly1], R the rotation with cosine ``c`` and sine ``s``."""
+    wx0, wx1, wy0, wy1 = np.inf, -np.inf, np.inf, -np.inf
+    for lx in (lx0, lx1):
+        for ly in (ly0, ly1):
+            wx, wy = px + sign * (c * lx - s * ly), py + sign * (s * lx + c * ly)
+            wx0, wx1, wy0, wy1 = min(wx0, wx), max(wx1, wx), min(wy0, wy), max(wy1, wy)
+    return (int(math.floor((wx0 - x0) / cell)), int(math.floor((wx1 - x0) / cell)),
+            int(math.floor((wy0 - y0) / cell)), int(math.floor((wy1 - y0) / cell)))
+
+
+@nb.njit(cache=True)
 def _components(x, y, r):
     n = len(x)
     parent = np.arange(n)

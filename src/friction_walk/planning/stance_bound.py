@@ -29,7 +29,7 @@ import numpy as np
 
 from friction_walk.planning.array_heap import new_heap, pop, push
 from friction_walk.planning.movement_bound import MovementBound
-from friction_walk.planning.reachability import buckets
+from friction_walk.planning.reachability import buckets, rectangle_cells
 
 TWO_PI = 2.0 * math.pi
 
@@ -142,13 +142,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             j = jj % n_yaw
             c, sn = cos_yaw[j], sin_yaw[j]
             # where the predecessor stands at this yaw: b - R(yaw)·offset, the offset in the region
-            wx0, wx1, wy0, wy1 = np.inf, -np.inf, np.inf, -np.inf
-            for lx in (reach[0], reach[1]):
-                for ly in (ry0, ry1):
-                    wx, wy = bx - (c * lx - sn * ly), by - (sn * lx + c * ly)
-                    wx0, wx1, wy0, wy1 = min(wx0, wx), max(wx1, wx), min(wy0, wy), max(wy1, wy)
-            ix0, ix1 = int(math.floor((wx0 - x0) / cell)), int(math.floor((wx1 - x0) / cell))
-            iy0, iy1 = int(math.floor((wy0 - y0) / cell)), int(math.floor((wy1 - y0) / cell))
+            ix0, ix1, iy0, iy1 = rectangle_cells(bx, by, c, sn, reach[0], reach[1], ry0, ry1, -1.0, x0, y0, cell)
             for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
                 for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
                     cb = ix * ny + iy
