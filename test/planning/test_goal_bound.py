@@ -19,7 +19,7 @@ from friction_walk.planning.movement_bound import constant_bound, movement_bound
 from friction_walk.planning.oracle_tables import LIFT, PLACE
 from friction_walk.planning.planner import max_swing_travel
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
-from friction_walk.planning.stance_bound import StanceBound
+from friction_walk.planning.stance_bound import StanceBound, centre_rate
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph
 from friction_walk.scenario import parse_scenario
 
@@ -165,6 +165,26 @@ class _Goals:
         return s[0] != NONE and s[1] != NONE and bool(self.masks[0][s[0]] and self.masks[1][s[1]])
 
 
+def _small_scene(oracle, seed: int):
+    """A random scene (``_random_scenario``) on a coarse stance graph: the graph, its goal test, and
+    a function making its StanceBound with the given keyword arguments."""
+    scenario = parse_scenario(_random_scenario(seed))
+    cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
+    planner = plan_on_cloud(ground_truth_cloud(scenario, cfg.cloud_spacing, cfg.eta), scenario, config=cfg,
+                            oracle=oracle).planner
+    extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
+                                                scenario.goal.right)]
+    graph = StanceGraph(planner.terrain, oracle, cfg.stance, planner.sole, extra)
+    goals = _Goals(graph, scenario.goal, cfg)
+    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
+
+    def stance_bound(**kw) -> StanceBound:
+        return StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
+                           np.asarray(per_sole.node_of_key, dtype=np.int64), goals.masks, planner.movement_bound,
+                           REACH, planner.lift_cost, **kw)
+    return graph, goals, stance_bound
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     scenario = parse_scenario(_random_scenario(seed))
@@ -196,22 +216,53 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
 def test_a_stance_bound_stopped_early_stays_a_lower_bound(oracle, stop_factor, max_settled):
     """Stopped at the start's cost, or after a few states, the states not settled take the frontier's
     cost: weaker, never above the true cost to go; run to the end it is the tightest."""
-    scenario = parse_scenario(_random_scenario(3))
-    cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
-    planner = plan_on_cloud(ground_truth_cloud(scenario, cfg.cloud_spacing, cfg.eta), scenario, config=cfg,
-                            oracle=oracle).planner
-    extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
-                                                scenario.goal.right)]
-    graph = StanceGraph(planner.terrain, oracle, cfg.stance, planner.sole, extra)
-    goals = _Goals(graph, scenario.goal, cfg)
+    graph, goals, stance_bound = _small_scene(oracle, 3)
     ctg = _true_cost_to_go(graph, (graph.extra_keys[0], graph.extra_keys[1]), goals)
-    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
-    bound = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
-                        np.asarray(per_sole.node_of_key, dtype=np.int64), goals.masks, planner.movement_bound, REACH,
-                        planner.lift_cost, stop_factor=stop_factor, max_settled=max_settled)
+    bound = stance_bound(stop_factor=stop_factor, max_settled=max_settled)
     assert all(bound(s) <= ctg[s] + 1e-6 for s in ctg)
     tight = sum(bound(s) >= 0.9 * ctg[s] for s in ctg) / len(ctg)
     assert (tight > 0.9) if stop_factor == 10.0 else (tight < 1.0)
+
+
+def test_no_step_moves_the_centre_for_less_than_the_rate(oracle):
+    """The backward search's heuristic toward the start is consistent: over random steps in the
+    reach region (a right sole placed next to a left stance sole at the origin), the step table's
+    bound is never below the rate times how far the centre (each sole moved the offset toward the
+    other) moves."""
+    bound = movement_bound(oracle, REACH, max_swing_travel(REACH))
+    rate, o = centre_rate(bound)
+    assert 0.0 < rate and 0.0 < o < 0.2
+    x0, y0, a0, dx, dy, da = bound.step_grid
+    rng = np.random.default_rng(7)
+    n = 20000
+    x = rng.uniform(*REACH.x, n)
+    y, a = -rng.uniform(*REACH.y, n), -rng.uniform(*REACH.yaw, n)  # the mirror of a left sole's region
+    shape = bound.step.shape
+    ix = np.clip(np.floor((x - x0) / dx).astype(int), 0, shape[0] - 1)
+    iy = np.clip(np.floor((y - y0) / dy).astype(int), 0, shape[1] - 1)
+    ia = np.clip(np.floor((a - a0) / da).astype(int), 0, shape[2] - 1)
+    cost = bound.step[ix, iy, ia].min(axis=1)
+    moved = np.hypot(x - o * np.sin(a), y + o * np.cos(a) + o)
+    finite = np.isfinite(cost)
+    assert finite.mean() > 0.9
+    assert (cost[finite] >= rate * moved[finite]).all()
+    assert (cost[finite] / moved[finite]).min() < 1.2 * rate  # and the rate is nearly the least
+
+
+def test_the_search_toward_the_start_settles_the_same_costs(oracle):
+    """Run to the end, the A* toward the start and the plain Dijkstra give every state the same
+    cost; stopped at the start's cost, the A* settles the start the same and stays a lower bound."""
+    graph, goals, bound = _small_scene(oracle, 2)
+    plain, toward = bound(stop_factor=1e9, to_start=False), bound(stop_factor=1e9, to_start=True)
+    finite = np.isfinite(plain.H)
+    assert finite.sum() > 300
+    assert np.array_equal(finite, np.isfinite(toward.H))
+    assert np.allclose(plain.H[finite], toward.H[finite], rtol=1e-12)
+    early = bound(stop_factor=1.0, to_start=True)
+    start = (graph.extra_keys[0], graph.extra_keys[1])
+    assert early(start) == pytest.approx(plain(start), rel=1e-12)
+    assert (early.H[finite] <= plain.H[finite] + 1e-6).all()
+    assert (early.H[finite] < plain.H[finite] - 1e-6).any()  # it did stop early
 
 
 def test_nodes_taken_as_zero_read_zero_at_every_yaw(oracle):

@@ -18,6 +18,15 @@ region between consecutive stance soles. What is relaxed, so the result is a low
 The goal states are single supports on a key that passes the goal test for its side with a goal
 placement of the other side in reach: they cost that placement. Every path of the search maps to a
 path of this graph costing no more, so its cost to go is admissible; ARA*'s test checks it.
+
+The backward search is an A* toward the start (the reverse search of RRA*, Silver 2005): a plain
+Dijkstra settles a disc around the goal as wide as the start is far, while the planner only asks
+about states near the walk. Its heuristic bounds the cost of reaching a state from the start by
+the distance its *centre* (the stance sole moved half a stance width toward the other sole) lies
+from the start's, times the least cost per metre any relaxed step moves a centre (``centre_rate``:
+about 0.77 of a straight walk's). That is 1-Lipschitz in the centre, so consistent, and every
+settled state's cost is exact; a state not settled costs at least the frontier's f less its own
+heuristic.
 """
 
 from __future__ import annotations
@@ -37,6 +46,15 @@ TWO_PI = 2.0 * math.pi
 @nb.njit(cache=True)
 def _wrap(a):
     return (a + math.pi) % TWO_PI - math.pi
+
+
+@nb.njit(cache=True)
+def _to_start(x, y, c, sn, side, toward):
+    """The heuristic toward the start of a single support: sole ``side`` (0 left) at (x, y) with its
+    yaw's cosine and sine; ``toward`` = (rate, centre offset, start centre x, y, radius)."""
+    o = toward[1] if side == 1 else -toward[1]  # the centre lies toward the lifted sole
+    d = math.hypot(x - sn * o - toward[2], y + c * o - toward[3]) - toward[4]
+    return toward[0] * d if d > 0.0 else 0.0
 
 
 @nb.njit(cache=True)
@@ -77,7 +95,7 @@ def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min,
 @nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
-                      stop_states, stop_factor, max_settled):
+                      stop_states, stop_factor, max_settled, toward):
     """H[2·key + side]: least relaxed cost from a single support on ``key`` (side 0: the left sole
     stands there, 1: the right) to a goal double support; inf if none. Grid keys are node·n_yaw +
     yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes (positions ``node_x``,
@@ -87,7 +105,10 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     ``stop_states`` is settled and the frontier passes ``stop_factor`` × the largest of their costs:
     the states not settled then get the frontier's cost (none of them costs less), a lower bound
     still; the planner's search rarely strays that far from the start's cost. It also stops after
-    ``max_settled`` states (a large open map: the bound gets weaker there, never wrong)."""
+    ``max_settled`` states (a large open map: the bound gets weaker there, never wrong).
+    ``toward`` (rate, centre offset, start centre x, y, radius; module docstring) orders the search
+    as an A* toward the start; rate 0 makes it a plain Dijkstra. Not settled, a state takes the
+    frontier's f less its heuristic toward the start."""
     n_keys = len(kx)
     H = np.full(2 * n_keys, np.inf)
     shape = step.shape
@@ -113,19 +134,23 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 best = min(best, c)
             if best < H[2 * a + side]:
                 H[2 * a + side] = best
-                hk, hv, size = push(hk, hv, size, best, 2 * a + side)
+                f = best + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side, toward)
+                hk, hv, size = push(hk, hv, size, f, 2 * a + side)
     yaw_step = TWO_PI / n_yaw
     yaw_reach = max(abs(reach[4]), abs(reach[5]))
     n_extra = n_keys - n_grid
     frontier = np.inf
+    closed = np.zeros(2 * n_keys, np.bool_)
     settled = done = 0
     while size > 0:
-        d, st, size = pop(hk, hv, size)
-        if d > H[st]:
+        f, st, size = pop(hk, hv, size)
+        if closed[st]:
             continue
-        if (settled == len(stop_states) and d > stop_factor * stop_at) or done >= max_settled:
-            frontier = d  # the rest keep the frontier's bound
+        if (settled == len(stop_states) and f > stop_factor * stop_at) or done >= max_settled:
+            frontier = f  # the rest keep the frontier's bound
             break
+        closed[st] = True
+        d = H[st]
         done += 1
         for i in range(len(stop_states)):
             if st == stop_states[i]:
@@ -169,7 +194,8 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                         nd = d + step[bi, bj, bk, levels_min[la, lb]]
                         if nd < H[2 * a + side_a]:
                             H[2 * a + side_a] = nd
-                            hk, hv, size = push(hk, hv, size, nd, 2 * a + side_a)
+                            nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
+                            hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
             la = key_level[a]
@@ -178,12 +204,48 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             nd = _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d)
             if nd < H[2 * a + side_a]:
                 H[2 * a + side_a] = nd
-                hk, hv, size = push(hk, hv, size, nd, 2 * a + side_a)
-    if frontier < np.inf:  # stopped early: whatever was not settled costs at least the frontier
-        for i in range(len(H)):
-            if H[i] > frontier:
-                H[i] = frontier
+                nf = nd + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side_a, toward)
+                hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
+    for i in range(2 * n_keys):  # not settled: at least the frontier's f less the way from the start
+        if closed[i]:
+            continue
+        if frontier == np.inf:  # the search ran out: the relaxed graph does not reach the goal from here
+            H[i] = np.inf
+            continue
+        k, side = i // 2, i % 2
+        if k < n_grid:
+            j = k % n_yaw
+            c, sn = cos_yaw[j], sin_yaw[j]
+        else:
+            c, sn = math.cos(kyaw[k]), math.sin(kyaw[k])
+        H[i] = max(frontier - _to_start(kx[k], ky[k], c, sn, side, toward), 0.0)
     return H
+
+
+def centre_rate(bound: MovementBound, offsets=np.arange(0.0, 0.2001, 0.01)) -> tuple[float, float]:
+    """(rate, offset): the centre offset (along the sole's lateral axis, toward the other sole) that
+    gives the largest least cost per metre of centre motion over the relaxed steps, and that rate.
+    Per box of the step table its least cost (over friction levels) is divided by an upper bound of
+    how far the centre moves: from (0, -o) of a left stance sole to B + R(yaw_B)·(0, o), at the box's
+    centre plus its half-diagonal plus o × half its yaw width (1 mm more for the border's clamp)."""
+    if bound.step is None:
+        return 0.0, 0.0
+    x0, y0, a0, dx, dy, da = bound.step_grid
+    nx, ny, na, _ = bound.step.shape
+    x, y, a = np.meshgrid(x0 + (np.arange(nx) + 0.5) * dx, y0 + (np.arange(ny) + 0.5) * dy,
+                          a0 + (np.arange(na) + 0.5) * da, indexing="ij")
+    cost = bound.step.min(axis=3)
+    ok = np.isfinite(cost)
+    if not ok.any():
+        return 0.0, 0.0
+    best = (0.0, 0.0)
+    for o in offsets:
+        moved = (np.hypot(x - o * np.sin(a), y + o * np.cos(a) + o) + math.hypot(dx, dy) / 2.0 + o * da / 2.0
+                 + 1e-3)
+        rate = float((cost[ok] / moved[ok]).min())
+        if rate > best[0]:
+            best = (rate, float(o))
+    return best
 
 
 class StanceBound:
@@ -194,7 +256,7 @@ class StanceBound:
 
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
-                 stop_factor: float = 1.1, max_settled: int = 600_000) -> None:
+                 stop_factor: float = 1.1, max_settled: int = 600_000, to_start: bool = True) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), ``node_of_key`` (n_keys,); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
@@ -202,7 +264,8 @@ class StanceBound:
         single supports' costs (``stance_cost_to_go``): the states beyond take the frontier's cost.
         A search with the bound about 2 % under the true cost to go hardly looks beyond; most of a
         map behind the start or off to the side is never settled. ``max_settled`` caps the search
-        (about 3 s on a slow 2-core machine)."""
+        (about 3 s on a slow 2-core machine). ``to_start``: the backward search is an A* toward the
+        start (module docstring); False: a plain Dijkstra, the same costs where either settles."""
         n_cand = graph.n_grid // graph.params.yaw_count
         x, y = (np.ascontiguousarray(node_xy[:n_cand, i], dtype=np.float64) for i in (0, 1))  # grid nodes
         cell = self.CELL
@@ -218,15 +281,29 @@ class StanceBound:
         angles = np.arange(n_yaw) * (2.0 * math.pi / n_yaw)
         s_l, s_r = graph.extra_keys[0], graph.extra_keys[1]
         grid_level = np.ascontiguousarray(node_level[:n_cand], dtype=np.int64)
+        toward = self._toward(graph, s_l, s_r, bound) if to_start else np.zeros(5)
         self.H = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
-                                   int(max_settled))
+                                   int(max_settled), toward)
         self._H = self.H.tolist()
         self._at_goal = (at_goal[0].tolist(), at_goal[1].tolist())
         self._lift_min = lift_min
+
+    @staticmethod
+    def _toward(graph, s_l: int, s_r: int, bound: MovementBound) -> np.ndarray:
+        """(rate, offset, start centre x, y, radius): the start's two single supports (left on s_l,
+        right on s_r) have their centres within the radius of the centre, so their heuristic is 0."""
+        rate, o = centre_rate(bound)
+        centres = []
+        for key, side in ((s_l, 0), (s_r, 1)):
+            sign = o if side == 1 else -o
+            yaw = graph.pyaw[key]
+            centres.append((graph.px[key] - math.sin(yaw) * sign, graph.py[key] + math.cos(yaw) * sign))
+        (ax, ay), (bx, by) = centres
+        return np.array([rate, o, (ax + bx) / 2.0, (ay + by) / 2.0, math.hypot(ax - bx, ay - by) / 2.0])
 
     def __call__(self, state: tuple[int, int]) -> float:
         left, right = state
