@@ -5,9 +5,11 @@ camera stamp -> /friction/cloud arrival and -> /friction/mesh arrival (wall cloc
 receiving), mesh after cloud; and the cloud rate sustained (frames the node cannot keep up with are
 dropped, newest first, by design).
 
-Targets (DESIGN.md section 7): clouds >= 10 Hz at 320x240, >= 2 Hz at 640x480; the mesh <= 20 ms.
+Targets (DESIGN.md section 7): clouds >= 20 Hz sustained at 320x240 (sent at 30 Hz), >= 2 Hz at 640x480;
+the mesh <= 20 ms. Also printed: the CPU each process spent per cloud out (where a 2-core machine's time goes).
 
 Usage: python bench/bench_latency.py [--bag BAG] [--sizes native 320x240 640x480] [--frames 50] [--rate 10]
+       [perception.launch NAME:=VALUE ...]  (e.g. workers:=1 flip_average:=false)
 """
 
 from __future__ import annotations
@@ -172,11 +174,24 @@ class NodeReports:
         return f"{ms:.1f} ms per cloud, median of {n} ({tris} triangles)"
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] a process has used so far (0 once it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().split(")")[-1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def measure(pubs, receiver: Receiver, reports: NodeReports, frames, label: str, n: int,
-            rate_hz: float = RATE_HZ) -> None:
+            rate_hz: float = RATE_HZ, pids: dict[int, str] | None = None) -> None:
     send_frames(pubs, frames, WARMUP_FRAMES, rate_hz)
     time.sleep(1.5)
+    watched = {**(pids or {}), os.getpid(): "this sender"}
+    cpu0 = {p: cpu_seconds(p) for p in watched}
     sent = send_frames(pubs, frames, n, rate_hz)
+    cpu = {p: cpu_seconds(p) - cpu0[p] for p in watched}  # over the frames sent
     deadline = time.time() + 15.0  # the last frames' outputs
     last = max(sent)
     while time.time() < deadline and last not in receiver.got("mesh"):  # the newest frame is never dropped
@@ -197,6 +212,11 @@ def measure(pubs, receiver: Receiver, reports: NodeReports, frames, label: str, 
     print(f"  camera stamp -> /friction/cloud: {stats_ms(cloud_lat)}")
     print(f"  camera stamp -> /friction/mesh:  {stats_ms(mesh_lat)}")
     print(f"  /friction/cloud -> /friction/mesh: {stats_ms(mesh_after)}; in the mesh node: {reports.last(w, h)}")
+    # where a 2-core machine's time goes: CPU per cloud out, by process (the cloud rate is what the
+    # cores can do once this sum reaches cores / rate)
+    busy = sorted(((v, watched[p]) for p, v in cpu.items() if v > 0.01), reverse=True)
+    per = ", ".join(f"{name.split('/')[-1]} {1e3 * v / max(len(arrivals), 1):.0f} ms" for v, name in busy)
+    print(f"  CPU per cloud out ({os.cpu_count()} cores): {per}")
 
 
 def main() -> None:
@@ -208,7 +228,12 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=RATE_HZ,
                         help=f"[Hz] frames sent per second (default {RATE_HZ:g}; the cloud rate shown cannot exceed it)")
     parser.add_argument("--startup-timeout", type=float, default=240.0, help="[s] for the launch to subscribe")
+    parser.add_argument("launch_args", nargs="*", metavar="NAME:=VALUE",
+                        help="perception.launch arguments, e.g. workers:=1 flip_average:=false (default: none)")
     args = parser.parse_args()
+    bad = [a for a in args.launch_args if ":=" not in a]
+    if bad:
+        parser.error(f"launch arguments are NAME:=VALUE, got {bad}")
     if not args.rate > 0:
         parser.error(f"--rate must be > 0 Hz, got {args.rate}")
     print(f"machine: {machine_info()}, load average {os.getloadavg()[0]:.2f}")
@@ -219,7 +244,7 @@ def main() -> None:
     env["ROS_LOG_DIR"] = str(log_dir)
     os.environ.update(ROS_MASTER_URI=env["ROS_MASTER_URI"], ROS_HOSTNAME="localhost", ROS_LOG_DIR=str(log_dir))
     log = open(log_dir / "roslaunch.log", "w")
-    launch = subprocess.Popen(["roslaunch", "-p", str(port), "friction_walk", "perception.launch"], env=env,
+    launch = subprocess.Popen(["roslaunch", "-p", str(port), "friction_walk", "perception.launch", *args.launch_args], env=env,
                               stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
     ok, pids = False, {}
     try:
@@ -281,16 +306,17 @@ def run(args, launch: subprocess.Popen, log_dir: Path, pids: dict[int, str]) -> 
             return False
         time.sleep(0.2)
     pids.update(started_pids())
-    print(f"perception.launch up in {time.time() - t0:.1f} s (shipped model, default settings); "
+    settings = " ".join(args.launch_args) or "default settings"
+    print(f"perception.launch up in {time.time() - t0:.1f} s (shipped model, {settings}); "
           f"bag {args.bag.name}, {len(frames)} frames")
     native = frames[0][0].shape[1], frames[0][0].shape[0]
     for size in args.sizes:
         if size == "native":
-            measure(pubs, receiver, reports, frames, "bag size", args.frames, args.rate)
+            measure(pubs, receiver, reports, frames, "bag size", args.frames, args.rate, pids)
         else:
             w, h = (int(v) for v in size.lower().split("x"))
             label = "bag size" if (w, h) == native else "resized"
-            measure(pubs, receiver, reports, resized(frames, w, h), label, args.frames, args.rate)
+            measure(pubs, receiver, reports, resized(frames, w, h), label, args.frames, args.rate, pids)
     rospy.signal_shutdown("done")
     return True
 

@@ -8,6 +8,7 @@
   <arg name="device" default="cpu" doc="torch device: cpu or cuda[:N]"/>
   <arg name="bf16" default="false" doc="bfloat16 inference (faster on CPUs with AMX)"/>
   <arg name="flip_average" default="true" doc="average SegNet over the image and its mirror (about 1 point more accurate, 2x the forward time)"/>
+  <arg name="workers" default="2" doc="frames processed at once (each takes the newest frame; results go out in stamp order)"/>
   <arg name="rviz" default="false" doc="also start rviz with config/friction.rviz"/>
 
   <node pkg="friction_walk" type="perception_node" name="perception" output="screen">
@@ -18,6 +19,7 @@
     <param name="device" value="$(arg device)"/>
     <param name="bf16" value="$(arg bf16)"/>
     <param name="flip_average" value="$(arg flip_average)"/>
+    <param name="workers" value="$(arg workers)"/>
   </node>
   <include file="$(find friction_walk)/launch_scripts/mesh.launch"/>
   <!-- respawn: rviz on software OpenGL (a headless or remote display) now and then crashes while it

@@ -12,7 +12,7 @@ from torch import nn
 
 from friction_walk.materials import load_materials
 from friction_walk.perception.segnet import (CheckpointError, SegNetError, build_segnet, count_parameters,
-                                             images_to_tensor, load_checkpoint, padded_size, predict_logits,
+                                             images_to_tensor, inference_net, load_checkpoint, padded_size, predict_logits,
                                              predict_probabilities, save_checkpoint)
 
 #: SegNet at width 1.0 with the 14 materials: VGG16's conv weights twice over (conv + BN, no conv
@@ -105,6 +105,27 @@ def test_flip_average_is_the_mean_over_the_mirror_image(small_net, rng):
     assert not torch.allclose(one, mirrored)  # a random net is not mirror symmetric: the average matters
     # averaged over the mirror, the prediction of a mirrored image is the mirrored prediction
     torch.testing.assert_close(predict_logits(small_net, x.flip(-1)), both.flip(-1), atol=1e-5, rtol=1e-5)
+
+
+def test_the_inference_net_folds_each_batch_norm_into_its_conv(rng):
+    """Same logits as the model in eval mode (random batch-norm statistics, so folding matters), no
+    batch norm left, and the model itself untouched."""
+    net = build_segnet(14, 0.25, seed=2)
+    with torch.no_grad():
+        for m in net.modules():
+            if isinstance(m, nn.BatchNorm2d):
+                m.running_mean.uniform_(-0.5, 0.5)
+                m.running_var.uniform_(0.5, 2.0)
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.uniform_(-0.2, 0.2)
+    net.eval()
+    folded = inference_net(net)
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in folded.modules())
+    assert sum(isinstance(m, nn.BatchNorm2d) for m in net.modules()) == 25
+    x = images_to_tensor(rng.integers(0, 256, (2, 48, 64, 3), dtype=np.uint8))
+    want = predict_logits(net, x)
+    torch.testing.assert_close(predict_logits(folded, x), want, atol=1e-4, rtol=1e-4)
+    assert folded.classifier.weight.is_contiguous(memory_format=torch.channels_last)
 
 
 # ------------------------------------------------------------------------------------------------

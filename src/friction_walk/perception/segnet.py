@@ -10,6 +10,7 @@ only (DESIGN.md section 3): a model file is data, never code.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -196,21 +197,54 @@ def predict_logits(model: SegNet, x: torch.Tensor, bf16: bool = False, flip_aver
     autocast with channels_last (AMX on recent Xeons), then returns to float32. ``flip_average``
     (default) averages the logits of the batch and of its mirror image, mirrored back: a floor
     is the same material mirrored, and on the held-out test split this is worth about a point
-    of accuracy (models/README.md) for twice the forward time."""
+    of accuracy (models/README.md). The mirror images go through in the same batch as the images
+    (one forward of twice the batch: ~10 % less time than two on a 2-core CPU). A model from
+    ``inference_net`` runs channels_last too."""
     was_training = model.training
     model.eval()
     try:
         with torch.inference_mode():
-            if bf16:
-                model.to(memory_format=torch.channels_last)
+            if bf16 or getattr(model, "channels_last", False):
+                if not getattr(model, "channels_last", False):  # an inference_net already is (and may be shared)
+                    model.to(memory_format=torch.channels_last)
                 x = x.contiguous(memory_format=torch.channels_last)
             with torch.autocast(device_type=x.device.type, dtype=torch.bfloat16, enabled=bf16):
-                logits = model(x).float()
                 if flip_average:
-                    logits = 0.5 * (logits + model(x.flip(-1)).float().flip(-1))
-            return logits
+                    n = x.shape[0]
+                    both = model(torch.cat([x, x.flip(-1)])).float()
+                    return 0.5 * (both[:n] + both[n:].flip(-1))
+                return model(x).float()
     finally:
         model.train(was_training)
+
+
+def inference_net(model: SegNet) -> SegNet:
+    """A copy of ``model`` for inference only: each batch norm folded into the conv before it (its
+    eval-mode affine map applied to the conv's weights, computed in float64) and the weights
+    channels_last. Why: on a 2-core CPU the folded net runs the 160x120 model with the mirror
+    average in ~44 ms instead of ~67 ms (bench/bench_segnet.py), which is what lets the camera's
+    frames through at 20 Hz. The logits differ from the model's by float rounding, which can flip
+    a max-pooling choice between near-equal values: probabilities within ~0.01, labels the same on
+    all but ~0.05 % of the pixels (test_segnet.py)."""
+    net = copy.deepcopy(model).eval()
+    with torch.no_grad():
+        for seq in net.modules():
+            if not isinstance(seq, nn.Sequential):
+                continue
+            for i in range(len(seq) - 1):
+                conv, bn = seq[i], seq[i + 1]
+                if not (isinstance(conv, nn.Conv2d) and isinstance(bn, nn.BatchNorm2d)):
+                    continue
+                scale = bn.weight.double() / torch.sqrt(bn.running_var.double() + bn.eps)
+                bias = conv.bias.double() if conv.bias is not None else torch.zeros_like(scale)
+                folded = nn.Conv2d(conv.in_channels, conv.out_channels, conv.kernel_size, conv.stride,
+                                   conv.padding, conv.dilation, conv.groups, bias=True)
+                folded.weight.copy_((conv.weight.double() * scale.view(-1, 1, 1, 1)).float())
+                folded.bias.copy_((bn.bias.double() + (bias - bn.running_mean.double()) * scale).float())
+                seq[i], seq[i + 1] = folded, nn.Identity()
+    net.to(memory_format=torch.channels_last)
+    net.channels_last = True
+    return net
 
 
 def predict_probabilities(model: SegNet, rgb: np.ndarray, device: str | torch.device = "cpu",

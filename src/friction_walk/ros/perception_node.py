@@ -7,12 +7,17 @@ separate connections in any order; a camera_info with another stamp, e.g. a latc
 used once no matching one can come); publishes
 ``/friction/material_labels`` (mono8 ids), ``/friction/material_image`` (rgb8 class colours),
 ``/friction/quantile_image`` (32FC1 Q) and the organized ``/friction/cloud`` in the camera's optical
-frame. A worker thread always takes the newest complete frame and drops older ones, so latency
-stays bounded under load; anything unusable gets one throttled error line and is dropped.
+frame. ``~workers`` threads (default 2) each take the newest complete frame and drop older ones,
+so latency stays bounded under load; a result older than one already published is dropped, so
+clouds go out in stamp order. Why several: SegNet on one frame uses a 2-core CPU's second core
+only ~40 % of the time (1.4x faster on 2 threads than on 1), and the quantiles, the cloud and
+the messages run on one core; two frames at once, one torch thread each, keep both cores busy
+(bench/bench_latency.py). Anything unusable gets one throttled error line and is dropped.
 """
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections import deque
@@ -53,6 +58,9 @@ class PerceptionNode:
         flip_average = get_param("~flip_average", True)
         self.max_dt = get_param("~max_stamp_difference", 0.02, lambda t: t >= 0.0, ">= 0 s")
         self.info_wait = get_param("~camera_info_wait", 0.5, lambda t: t >= 0.0, ">= 0 s")
+        workers = get_param("~workers", 2, lambda n: isinstance(n, int) and 1 <= n <= 16, "an integer in 1..16")
+        threads = get_param("~torch_threads", 0, lambda n: isinstance(n, int) and n >= 0,
+                            "0 (the CPU's cores shared among the workers) or >= 1")
         if device.startswith("cuda"):
             import torch
 
@@ -61,6 +69,9 @@ class PerceptionNode:
                 device = "cpu"
         self.perception = FrictionPerception(model, PerceptionParams(eta, (width, height), device, bf16,
                                                                                flip_average))
+        import torch
+
+        torch.set_num_threads(threads or max(1, (os.cpu_count() or 1) // workers))  # per calling thread
         warm = self.perception.warm_up()  # before subscribing: the first live frame must not stall
         self._lock = threading.Condition()
         self._image: Image | None = None
@@ -68,7 +79,9 @@ class PerceptionNode:
         self._depths: deque = deque(maxlen=8)  # (stamp, msg) of depth or disparity
         self._infos: deque = deque(maxlen=8)  # (stamp, msg) of camera_info
         self._info_misses = 0  # images in a row without a camera_info of their stamp
-        self.frames = self.dropped = 0
+        self.frames = self.dropped = self.stale = 0
+        self._publish_lock = threading.Lock()
+        self._last_published = -1.0  # stamp [s] of the newest frame published
         self.pub_labels = rospy.Publisher("/friction/material_labels", Image, queue_size=1)
         self.pub_material = rospy.Publisher("/friction/material_image", Image, queue_size=1)
         self.pub_quantile = rospy.Publisher("/friction/quantile_image", Image, queue_size=1)
@@ -77,11 +90,13 @@ class PerceptionNode:
         rospy.Subscriber("/multisense/depth", Image, self._on_depth, queue_size=2, buff_size=BUFF)
         rospy.Subscriber("/multisense/left/disparity", DisparityImage, self._on_depth, queue_size=2, buff_size=BUFF)
         rospy.Subscriber("/multisense/left/camera_info", CameraInfo, self._on_info, queue_size=4)
-        self._worker = threading.Thread(target=self._run, name="perception", daemon=True)
-        self._worker.start()
-        rospy.loginfo("perception: model %s (width %.2f), input %dx%d, eta %.2f, %s%s; warm-up %.1f s", model,
-                      self.perception.meta.width, *self.perception.input_size, eta, device, " bf16" if bf16 else "",
-                      warm)
+        self._workers = [threading.Thread(target=self._run, name=f"perception-{i}", daemon=True)
+                         for i in range(workers)]
+        for w in self._workers:
+            w.start()
+        rospy.loginfo("perception: model %s (width %.2f), input %dx%d, eta %.2f, %s%s, %d workers x %d torch "
+                      "threads; warm-up %.1f s", model, self.perception.meta.width, *self.perception.input_size, eta,
+                      device, " bf16" if bf16 else "", workers, torch.get_num_threads(), warm)
 
     # -- inputs: keep the newest -----------------------------------------------------------------
     def _on_image(self, msg: Image) -> None:
@@ -165,11 +180,17 @@ class PerceptionNode:
             rospy.logerr_throttle(5.0, f"perception: dropped a frame: {exc}")
             return
         stamp = image.header.stamp
-        self.pub_labels.publish(image_to_msg(friction.labels, "mono8", stamp, frame_id))
-        self.pub_material.publish(image_to_msg(friction.material_image(self.perception.materials), "rgb8", stamp, frame_id))
-        self.pub_quantile.publish(image_to_msg(friction.friction_quantile, "32FC1", stamp, frame_id))
-        self.pub_cloud.publish(cloud_to_msg(cloud, stamp))
-        self.frames += 1
+        messages = (image_to_msg(friction.labels, "mono8", stamp, frame_id),
+                    image_to_msg(friction.material_image(self.perception.materials), "rgb8", stamp, frame_id),
+                    image_to_msg(friction.friction_quantile, "32FC1", stamp, frame_id), cloud_to_msg(cloud, stamp))
+        with self._publish_lock:
+            if stamp.to_sec() <= self._last_published:  # another worker published a newer frame first
+                self.stale += 1
+                return
+            self._last_published = stamp.to_sec()
+            for pub, msg in zip((self.pub_labels, self.pub_material, self.pub_quantile, self.pub_cloud), messages):
+                pub.publish(msg)
+            self.frames += 1
         rospy.logdebug("perception: frame %.3f in %s", stamp.to_sec(),
                        ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in friction.timings.items()))
 
