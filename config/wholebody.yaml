@@ -56,6 +56,10 @@ sqp:                        # trajopt's method (Schulman et al. 2014, Alg. 1)
   min_model_improve_frac: 1.0e-3 # ... or than this fraction of the merit (0.1 %)
   proximal_weight: 1.0e-2   # ½ ρ ‖δ‖² added to each QP model (damps directions with no curvature)
   second_order_correction: true  # after each step, put the feet back on their targets by analytic leg IK
+  qp_solver: piqp           # piqp: PIQP's sparse interior point (about 15 iterations a QP, whatever the
+                            # length, so the optimization grows linearly with the stances); osqp: ADMM
+                            # (800-1300 iterations a QP, more on longer plans)
+  piqp_eps: 1.0e-6          # PIQP absolute tolerance (relative: a tenth of it)
   osqp_eps: 1.0e-3          # OSQP absolute and relative tolerances (the correction step and the
                             # next QP take up what an inexact step leaves)
   osqp_max_iter: 20000

@@ -114,13 +114,15 @@ def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tu
 
 
 def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: float = 0.95) -> dict:
-    """The executed contacts against the true friction of the ground under each sole (the material
-    under its centre, ``Scenario.physics_friction``), while the contact carries at least the
-    execution's contact force (config/world.yaml, ~10 % of the weight: touch-down and lift-off
-    under near-zero normal force are no friction demand): the largest measured RCOF / true μ, where
-    it happened, and how many such samples were within ``near_limit`` of the limit (the contact at
-    the edge of its friction cone). PyBullet's Coulomb contact never exceeds μ, so a ratio of 1 means
-    the contact was at the limit, sliding or about to."""
+    """The executed contacts against the true friction of the ground under each sole, while the
+    contact carries at least the execution's contact force (config/world.yaml, ~10 % of the weight:
+    touch-down and lift-off under near-zero normal force are no friction demand): the largest
+    measured RCOF / true μ, where it happened, and how many such samples were within ``near_limit``
+    of the limit (the contact at the edge of its friction cone). The true μ is the highest of the
+    materials under the sole rectangle (``FootTrace.friction_limit``; the one under its centre
+    where the trace has none): PyBullet's Coulomb contact never exceeds a contact point's μ, and a
+    sole across wood and ceramic can push on the ceramic, so a ratio of 1 means the contact was at
+    the limit, sliding or about to."""
     names = load_materials().names
     worst, where, at_limit, samples = 0.0, None, 0, 0
     for side, trace in report.feet.items():
@@ -128,12 +130,16 @@ def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: fl
             m = int(trace.material[i])
             if m < 0:
                 continue
-            ratio = float(trace.rcof[i]) / scenario.physics_friction(names[m])
+            limit = scenario.physics_friction(names[m])
+            if trace.friction_limit is not None and np.isfinite(trace.friction_limit[i]):
+                limit = max(limit, float(trace.friction_limit[i]))
+            ratio = float(trace.rcof[i]) / limit
             samples += 1
             at_limit += ratio >= near_limit
             if ratio > worst:
                 worst, where = ratio, {"foot": side, "time_s": float(report.times[i]), "material": names[m],
-                                       "rcof": float(trace.rcof[i]), "normal_force_n": float(trace.normal_force[i])}
+                                       "rcof": float(trace.rcof[i]), "normal_force_n": float(trace.normal_force[i]),
+                                       "friction_limit": limit}
     return {"max_rcof_over_true_friction": worst, "worst_contact": where, "contact_samples": samples,
             "contact_samples_near_friction_limit": at_limit}
 

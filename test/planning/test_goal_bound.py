@@ -67,6 +67,30 @@ def test_a_movement_never_costs_less_than_its_bound(oracle):
     assert np.isinf(bound.movement[-1]).all()  # no movement travels beyond the table
 
 
+def test_a_folded_step_never_costs_less_than_its_box_bound(oracle):
+    """Random folded steps (a right sole B put down next to a left stance sole A at the origin, then
+    A lifted from that double support): the oracle's place + lift ≥ the step table's bound of B's
+    box at the friction's level, and the placement ≥ ``step_place``'s."""
+    bound = movement_bound(oracle, REACH, max_swing_travel(REACH))
+    x0, y0, a0, dx, dy, da = bound.step_grid
+    shape = bound.step.shape
+    rng = np.random.default_rng(11)
+    n = 3000
+    new = np.column_stack([rng.uniform(*REACH.x, n), -rng.uniform(*REACH.y, n), -rng.uniform(*REACH.yaw, n)])
+    q = rng.uniform(0.0, 0.12, n)
+    place, lift = oracle.step_costs((0.0, 0.0, 0.0), "l", new, q)
+    ok = np.isfinite(place) & np.isfinite(lift)
+    assert ok.sum() > 1000
+    level = bound.levels(q)
+    ix = np.clip(np.floor((new[:, 0] - x0) / dx).astype(int), 0, shape[0] - 1)
+    iy = np.clip(np.floor((new[:, 1] - y0) / dy).astype(int), 0, shape[1] - 1)
+    ia = np.clip(np.floor((new[:, 2] - a0) / da).astype(int), 0, shape[2] - 1)
+    want = bound.step[ix, iy, ia, level]
+    assert (place + lift >= want - 1e-6)[ok].all()
+    assert (place >= bound.step_place[ix, iy, ia, level] - 1e-6)[np.isfinite(place)].all()
+    assert np.median((place + lift)[ok] / want[ok]) < 1.03  # and tight (5 mm × 0.025 rad boxes, 7 levels)
+
+
 def test_the_physical_model_gets_its_cheapest_step_everywhere():
     b = constant_bound(3.0, 5.0, 0.3, 0.05)
     assert b.levels(np.array([0.01, 0.05, 0.06, 5.0])).tolist() == [-1, -1, 0, 0]

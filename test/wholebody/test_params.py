@@ -31,6 +31,15 @@ def test_bad_value_is_named(tmp_path):
         load_wholebody_params(path)
 
 
+def test_the_qp_solver_is_one_of_the_known(tmp_path):
+    path = tmp_path / "wb.yaml"
+    path.write_text("sqp: {qp_solver: osqp}\n")
+    assert load_wholebody_params(path).sqp.qp_solver == "osqp"
+    path.write_text("sqp: {qp_solver: gurobi}\n")
+    with pytest.raises(ConfigError, match="qp_solver.*piqp, osqp"):
+        load_wholebody_params(path)
+
+
 def test_missing_sections_keep_defaults(tmp_path):
     path = tmp_path / "wb.yaml"
     path.write_text("stabilization: {sample_rate: 100}\n")

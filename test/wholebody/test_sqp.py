@@ -151,3 +151,24 @@ def test_iteration_limit_is_reported(planner, five_stance_plan):
                           planner.params.initial_guess)
     res = solve_sqp(problem, guess, replace(planner.params.sqp, max_iterations=1))
     assert res.report.iterations == 1 and res.report.status.startswith("max_iterations")
+
+
+def test_both_qp_solvers_reach_the_same_optimum(planner, five_stance_plan):
+    """PIQP (the default) and OSQP solve the same convexifications: both converge with the
+    constraints satisfied, to costs within 1 % (OSQP stops each QP at 1e-3, PIQP at 1e-6), and
+    PIQP needs a few interior-point iterations per QP where ADMM needs hundreds."""
+    from dataclasses import replace
+
+    schedule = build_schedule(five_stance_plan)
+    q0 = planner.standing_start(five_stance_plan)
+    problem, _ = planner.optimize(schedule, q0)
+    from friction_walk.wholebody.initial_guess import initial_guess
+
+    guess = initial_guess(planner.robot, planner.ik, schedule, q0, planner.params.cost.pelvis_height,
+                          planner.params.initial_guess)
+    reports = {name: solve_sqp(problem, guess, replace(planner.params.sqp, qp_solver=name)).report
+               for name in ("piqp", "osqp")}
+    for rep in reports.values():
+        assert rep.converged and rep.max_violation < TOL, rep.summary()
+    assert reports["piqp"].cost == pytest.approx(reports["osqp"].cost, rel=0.01)
+    assert reports["piqp"].osqp_iterations < 40 * reports["piqp"].iterations < reports["osqp"].osqp_iterations

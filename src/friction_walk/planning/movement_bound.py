@@ -213,10 +213,18 @@ def _movement_table(cu, ru, lift_lb, cv, rv, place_lb, step, n_bins):
     return out
 
 
-def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, yaw_box: float = 0.05) -> MovementBound:
+def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, yaw_box: float = 0.05,
+                step_box: float = 0.005, step_yaw_box: float = 0.025) -> MovementBound:
     """``MovementBound`` of oracle tables (planning/oracle_tables.OracleTables) on ``reach`` (the
     left sole relative to the right one), with ``levels`` friction levels (quantiles of the tables'
-    f_RCOF) and boxes of ``box`` [m] × ``box`` × ``yaw_box`` [rad]."""
+    f_RCOF) and boxes of ``box`` [m] × ``box`` × ``yaw_box`` [rad] for the movements, of
+    ``step_box`` × ``step_box`` × ``step_yaw_box`` for the folded steps.
+
+    Why finer boxes for the steps: the stance bound (planning/stance_bound.py) adds one box bound
+    per step, so each box's slack accumulates along a walk; at 1 cm × 0.05 rad a 4 m walk's bound
+    stayed 1.3 % under its cost and the search expanded 2.6 k states, at 5 mm × 0.025 rad 0.8 %
+    and ~1.4 k. The movement table pairs every lift box with every placement box (quadratic), so it
+    keeps the coarser ones."""
     from friction_walk.planning.oracle_tables import LIFT, PLACE
     g = tables.grid
     axes = tuple(np.asarray(a, dtype=np.float64) for a in (g.x, g.y, g.yaw))
@@ -250,8 +258,15 @@ def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, 
     longest = float(np.hypot(cv[:, 0], cv[:, 1]).max() + np.hypot(cu[:, 0], cu[:, 1]).max() + rv.max() + ru.max())
     n_bins = int(longest / TRAVEL_STEP) + 2
     movement = _movement_table(cu, ru, lift_lb, cv, rv, place_lb, TRAVEL_STEP, n_bins)
-    # a folded step: B put down at v (place_lb above), then A lifted from the double support: A in
-    # B's frame is the inverse of v, mirrored to a left stance (the tables'): a disc as for u
+    # a folded step: B put down at v (its placement bound at the steps' boxes), then A lifted from
+    # the double support: A in B's frame is the inverse of v, mirrored to a left stance (the
+    # tables'): a disc as for u
+    xs, ys, ans = (_split(*reach.x, step_box), _split(-reach.y[1], -reach.y[0], step_box),
+                   _split(-reach.yaw[1], -reach.yaw[0], step_yaw_box))
+    v = _boxes(xs, ys, ans)
+    cv = np.column_stack([(v[:, 0] + v[:, 1]) / 2, (v[:, 2] + v[:, 3]) / 2])
+    rv = np.hypot((v[:, 1] - v[:, 0]) / 2, (v[:, 3] - v[:, 2]) / 2)
+    step_place_lb = _box_lower_bounds(*kind_args[PLACE], v)
     psi_v, h_psi_v = (v[:, 4] + v[:, 5]) / 2, (v[:, 5] - v[:, 4]) / 2
     inv = -np.column_stack([np.cos(psi_v) * cv[:, 0] + np.sin(psi_v) * cv[:, 1],
                             -np.sin(psi_v) * cv[:, 0] + np.cos(psi_v) * cv[:, 1]])
@@ -259,12 +274,12 @@ def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, 
     r_inv = rv + np.hypot(cv[:, 0], cv[:, 1]) * h_psi_v
     w = np.column_stack([inv[:, 0] - r_inv, inv[:, 0] + r_inv, inv[:, 1] - r_inv, inv[:, 1] + r_inv, v[:, 4], v[:, 5]])
     shape = (len(xs), len(ys), len(ans), len(thresholds))
-    step = (place_lb + _box_lower_bounds(*kind_args[LIFT], w)).reshape(shape)
+    step = (step_place_lb + _box_lower_bounds(*kind_args[LIFT], w)).reshape(shape)
     grid = (float(xs[0, 0]), float(ys[0, 0]), float(ans[0, 0]), float(xs[0, 1] - xs[0, 0]), float(ys[0, 1] - ys[0, 0]),
             float(ans[0, 1] - ans[0, 0]))
     finite_rcof = float(np.nextafter(finite.min(), 0.0))
     return MovementBound(TRAVEL_STEP, thresholds, movement, place_lb.min(axis=0), finite_rcof, step,
-                         place_lb.reshape(shape), grid)
+                         step_place_lb.reshape(shape), grid)
 
 
 def movement_bound(oracle, reach: ReachRegion, max_travel: float) -> MovementBound:

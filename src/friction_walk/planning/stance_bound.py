@@ -93,6 +93,39 @@ def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min,
 
 
 @nb.njit(cache=True)
+def _predecessors(bx, by, c, sn, side_a, reach, node_x, node_y, node_level, order, start, nx, ny, x0, y0, cell,
+                  grid, shape, out_node, out_i, out_j, at):
+    """The usable grid nodes where sole ``side_a``, at the yaw of cosine ``c`` and sine ``sn``, may
+    stand to put the other sole down at (bx, by) (in the reach rectangle of the node's frame), with
+    the step table's x and y box of that offset: written to ``out_*`` from ``at``; returns the new
+    end, or -1 when the arrays are full (the caller grows them and asks again)."""
+    ry0, ry1 = (-reach[3], -reach[2]) if side_a == 0 else (reach[2], reach[3])
+    ix0, ix1, iy0, iy1 = rectangle_cells(bx, by, c, sn, reach[0], reach[1], ry0, ry1, -1.0, x0, y0, cell)
+    for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
+        for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
+            cb = ix * ny + iy
+            for t in range(start[cb], start[cb + 1]):
+                node = order[t]  # grid nodes only: their arrays are small, the keys' are not
+                if node_level[node] < 0:
+                    continue
+                dx, dy = bx - node_x[node], by - node_y[node]  # b in the frame of the node at this yaw
+                lx, ly = c * dx + sn * dy, -sn * dx + c * dy
+                if lx < reach[0] or lx > reach[1] or ly < ry0 or ly > ry1:
+                    continue
+                if at == len(out_node):
+                    return -1
+                bi, bj, _ = _box_index(lx, ly if side_a == 0 else -ly, 0.0, grid, shape)
+                out_node[at], out_i[at], out_j[at] = node, bi, bj
+                at += 1
+    return at
+
+
+@nb.njit(cache=True)
+def _grow(a):
+    return np.concatenate((a, np.empty(len(a), a.dtype)))
+
+
+@nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
                       stop_states, stop_factor, max_settled, toward):
@@ -141,6 +174,11 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     n_extra = n_keys - n_grid
     frontier = np.inf
     closed = np.zeros(2 * n_keys, np.bool_)
+    # one predecessor list at a time (node, x box, y box)
+    pool_node = np.empty(256, np.int32)
+    pool_i = np.empty(256, np.int16)
+    pool_j = np.empty(256, np.int16)
+    grid_yaw = kyaw[:n_yaw] if n_grid else np.zeros(n_yaw)  # the grid's yaws (every grid node has them all)
     settled = done = 0
     while size > 0:
         f, st, size = pop(hk, hv, size)
@@ -159,43 +197,38 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         b, side_b = st // 2, st % 2
         side_a = 1 - side_b  # the predecessor stands on the other sole and puts b down
         bx, by, byaw, lb = kx[b], ky[b], kyaw[b], key_level[b]
-        # the other side's offsets in the predecessor's frame: b lies in its reach region
-        ry0, ry1 = (-reach[3], -reach[2]) if side_a == 0 else (reach[2], reach[3])
         j_lo = int(math.ceil((byaw - yaw_reach - 1e-9) / yaw_step))
         j_hi = int(math.floor((byaw + yaw_reach + 1e-9) / yaw_step))
         for jj in range(j_lo, j_hi + 1):
             j = jj % n_yaw
             c, sn = cos_yaw[j], sin_yaw[j]
-            # where the predecessor stands at this yaw: b - R(yaw)·offset, the offset in the region
-            ix0, ix1, iy0, iy1 = rectangle_cells(bx, by, c, sn, reach[0], reach[1], ry0, ry1, -1.0, x0, y0, cell)
-            for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
-                for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
-                    cb = ix * ny + iy
-                    for t in range(start[cb], start[cb + 1]):
-                        node = order[t]  # grid nodes only: their arrays are small, the keys' are not
-                        la = node_level[node]
-                        if la < 0:
-                            continue
-                        # b in the frame of the node at the grid's j-th yaw (its cosine and sine known)
-                        dx, dy = bx - node_x[node], by - node_y[node]
-                        lx, ly = c * dx + sn * dy, -sn * dx + c * dy
-                        if lx < reach[0] or lx > reach[1] or ly < ry0 or ly > ry1:
-                            continue
-                        a = node * n_yaw + j
-                        if a == b:
-                            continue
-                        da = _wrap(byaw - kyaw[a])
-                        if side_a == 0:  # in the tables' left-stance frame; the reach yaws mirrored
-                            if -da < reach[4] or -da > reach[5]:
-                                continue
-                        elif da < reach[4] or da > reach[5]:
-                            continue
-                        bi, bj, bk = _box_index(lx, ly if side_a == 0 else -ly, da if side_a == 0 else -da, grid, shape)
-                        nd = d + step[bi, bj, bk, levels_min[la, lb]]
-                        if nd < H[2 * a + side_a]:
-                            H[2 * a + side_a] = nd
-                            nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
-                            hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
+            # the yaw of b relative to a predecessor at the grid's j-th yaw: in the reach, and its box
+            da = _wrap(byaw - grid_yaw[j])
+            if side_a == 0:  # in the tables' left-stance frame; the reach yaws mirrored
+                if -da < reach[4] or -da > reach[5]:
+                    continue
+            elif da < reach[4] or da > reach[5]:
+                continue
+            _, _, bk = _box_index(0.0, 0.0, da if side_a == 0 else -da, grid, shape)
+            # the predecessors at this yaw: where the sole a can stand to put b down (not kept: a list
+            # per grid node, yaw and side was read by ~1.1 of b's states, A* settles few yaws a node)
+            while True:
+                end = _predecessors(bx, by, c, sn, side_a, reach, node_x, node_y, node_level, order, start, nx, ny,
+                                    x0, y0, cell, grid, shape, pool_node, pool_i, pool_j, 0)
+                if end >= 0:
+                    break
+                pool_node, pool_i, pool_j = _grow(pool_node), _grow(pool_i), _grow(pool_j)
+            lo, hi = 0, end
+            for t in range(lo, hi):
+                node = pool_node[t]
+                a = node * n_yaw + j
+                if a == b:
+                    continue
+                nd = d + step[pool_i[t], pool_j[t], bk, levels_min[node_level[node], lb]]
+                if nd < H[2 * a + side_a]:
+                    H[2 * a + side_a] = nd
+                    nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
+                    hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
             la = key_level[a]
@@ -256,14 +289,16 @@ class StanceBound:
 
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
-                 stop_factor: float = 1.1, max_settled: int = 600_000, to_start: bool = True) -> None:
+                 stop_factor: float = 1.03, max_settled: int = 600_000, to_start: bool = True) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), ``node_of_key`` (n_keys,); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take the frontier's cost.
-        A search with the bound about 2 % under the true cost to go hardly looks beyond; most of a
-        map behind the start or off to the side is never settled. ``max_settled`` caps the search
+        The bound is ~1 % under the true cost to go on open floors (5 mm × 0.025 rad step boxes), so
+        the search hardly looks beyond 1.03; most of a map behind the start or off to the side is
+        never settled (1.03 against 1.1: the same expansions on 2 m and 4 m walks, the bound 30 %
+        faster). ``max_settled`` caps the search
         (about 3 s on a slow 2-core machine). ``to_start``: the backward search is an A* toward the
         start (module docstring); False: a plain Dijkstra, the same costs where either settles."""
         n_cand = graph.n_grid // graph.params.yaw_count

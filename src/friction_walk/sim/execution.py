@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from friction_walk.errors import FrictionWalkError
+from friction_walk.scenario import FootPose
 from friction_walk.sim.bullet import pb
 from friction_walk.sim.world import SimWorld
 
@@ -71,6 +72,9 @@ class FootTrace:
     slip: np.ndarray  # [m] horizontal sole displacement since touchdown, 0 when not in contact
     sole_xy: np.ndarray  # (n, 2) [m]
     material: np.ndarray  # material id under the foot (-1 = none / background)
+    friction_limit: np.ndarray | None = None  # the highest physical μ of the floor under the sole polygon
+    #                                           (corners and centre; NaN off every patch): a sole across
+    #                                           two materials can hold up to the grippier one's
 
     @property
     def max_rcof(self) -> float:
@@ -123,6 +127,7 @@ class Executor:
         self._every = max(1, int(round(1.0 / (self._cfg.sample_rate * self._dt))))
         self._traj: JointTrajectory | None = None
         self._target = world.body.joint_positions()
+        self._mu_of: np.ndarray | None = None  # physical μ by material id (the scenario's)
 
     def _joint_indices(self, traj: JointTrajectory) -> np.ndarray:
         """Indices of the trajectory's joints in the robot's joint order."""
@@ -166,7 +171,7 @@ class Executor:
         if not keep_targets:
             self._target = self.world.body.joint_positions()
         self._rec = {k: [] for k in ("t", "h", "tilt")}
-        self._feet = {s: {k: [] for k in ("n", "f", "xy", "mat")} for s in FEET}
+        self._feet = {s: {k: [] for k in ("n", "f", "xy", "mat", "mu")} for s in FEET}
         self._fall: tuple[str, float] | None = None
 
     @property
@@ -208,6 +213,7 @@ class Executor:
             d["f"].append(f)
             d["xy"].append(xy)
             d["mat"].append(int(self.world.scenario.material_at(xy[0], xy[1])))
+            d["mu"].append(self._friction_limit(poses[SOLES[s]]))
         if self._fall is None:
             why = ""
             if base[2, 3] < self._cfg.fall_pelvis_height:
@@ -241,6 +247,18 @@ class Executor:
             self.advance(min(1000, self._steps + 1 - self._k))
         return self.report()
 
+    def _friction_limit(self, sole: np.ndarray) -> float:
+        """The highest physical μ of the floor patches under the sole rectangle at this pose."""
+        if self._mu_of is None:
+            from friction_walk.materials import load_materials
+            names = load_materials().names
+            self._mu_of = np.array([self.world.scenario.physics_friction(n) for n in names])
+        yaw = float(np.arctan2(sole[1, 0], sole[0, 0]))
+        pts = np.vstack([FootPose(float(sole[0, 3]), float(sole[1, 3]), yaw).corners(), sole[:2, 3]])
+        m = np.asarray(self.world.scenario.material_at(pts[:, 0], pts[:, 1]), dtype=int)
+        m = m[m >= 0]
+        return float(self._mu_of[m].max()) if m.size else float("nan")
+
     def _trace(self, d: dict) -> FootTrace:
         n, f, xy = np.array(d["n"]), np.array(d["f"]), np.array(d["xy"]).reshape(-1, 2)
         contact = n > self._cfg.contact_normal_force
@@ -253,4 +271,4 @@ class Executor:
                 slip[i] = float(np.linalg.norm(xy[i] - anchor))
             else:
                 anchor = None
-        return FootTrace(n, f, contact, rcof, slip, xy, np.array(d["mat"], dtype=int))
+        return FootTrace(n, f, contact, rcof, slip, xy, np.array(d["mat"], dtype=int), np.array(d["mu"], dtype=float))

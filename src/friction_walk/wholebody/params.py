@@ -49,6 +49,10 @@ class ConstraintParams:
     vertical_swing: bool = True  # a foot in the air is level, over its old / new placement
 
 
+#: the QP solvers the SQP can use (wholebody/sqp.py)
+QP_SOLVERS = ("piqp", "osqp")
+
+
 @dataclass(frozen=True)
 class SQPParams:
     initial_trust: float = 0.1  # [m or rad]
@@ -67,8 +71,14 @@ class SQPParams:
     min_model_improve_frac: float = 1e-3
     proximal_weight: float = 1e-2
     second_order_correction: bool = True  # project each step onto the stance constraints by leg IK
+    qp_solver: str = "piqp"  # piqp (interior point: ~15 iterations a QP at any length) or osqp (ADMM)
+    piqp_eps: float = 1e-6  # PIQP's absolute tolerance (relative: a tenth of it)
     osqp_eps: float = 1e-3
     osqp_max_iter: int = 20000
+
+    def __post_init__(self) -> None:
+        if self.qp_solver not in QP_SOLVERS:
+            raise ConfigError(f"sqp.qp_solver = {self.qp_solver!r}: one of {', '.join(QP_SOLVERS)}")
 
 
 @dataclass(frozen=True)
@@ -120,6 +130,8 @@ def _build(cls, raw: object, name: str, path: Path):
                 if not isinstance(value, bool):
                     raise ValueError("expected true or false")
                 values[key] = value
+            elif isinstance(default, str):
+                values[key] = str(value)
             elif isinstance(default, tuple):
                 kind = type(default[0]) if default else str
                 values[key] = tuple(kind(v) for v in value)

@@ -2,16 +2,23 @@
 
 The merit is cost + μ (Σ|h| + Σ max(0, g)), an ℓ1 exact penalty. Each outer loop convexifies at
 the current point (Gauss-Newton for the squared terms, linearized hinges and constraints) and solves
-a sparse QP with OSQP inside a box trust region; a step is taken when the true merit improves by
+a sparse QP inside a box trust region (PIQP's interior point by default, OSQP's ADMM on request:
+``sqp.qp_solver``); a step is taken when the true merit improves by
 at least ``improve_ratio`` of what the model predicted, and the box grows or shrinks accordingly.
 When the model can no longer improve, constraints that are still violated get a larger μ, until
 they hold (or μ reaches its bound).
 
-One change from trajopt, for OSQP's sake: each QP is first solved with the linearized constraints
-hard (only the collision hinges have slacks), and in trajopt's ℓ1 slack form ("elastic mode") only
-when that QP is infeasible in the trust region. Both give the same step whenever μ exceeds the
-constraint multipliers (exactness of the ℓ1 penalty), but ADMM needs 5–20× more iterations on the
-degenerate ℓ1 form; μ is kept above the hard QP's multipliers so the ℓ1 merit still judges steps.
+Why PIQP: ADMM's iterations grow with the plan (OSQP: ~860 a QP for 25 stances, ~1300 for 51, each
+on twice the variables), so the optimization grew ~3x for twice the stances; an interior point
+method takes ~15 factorizations of the banded KKT system whatever the length, and solves each QP
+to 1e-6 instead of 1e-3 (bench/bench_wholebody.py: 51 stances in ~1.9x the 25-stance time).
+
+One change from trajopt, first made for OSQP's sake: each QP is first solved with the linearized
+constraints hard (only the collision hinges have slacks), and in trajopt's ℓ1 slack form ("elastic
+mode") only when that QP is infeasible in the trust region. Both give the same step whenever μ
+exceeds the constraint multipliers (exactness of the ℓ1 penalty), but ADMM needs 5–20× more
+iterations on the degenerate ℓ1 form; μ is kept above the hard QP's multipliers so the ℓ1 merit
+still judges steps.
 And one addition: a second-order correction after each step (``WholeBodyProblem.project``: zero
 waist roll, legs by analytic IK onto their contact targets), without which the curvature of the
 stance constraints makes μ Σ|h| reject every step longer than ~1e-2 and the trust region crawls.
@@ -24,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import osqp
+import piqp
 import scipy.sparse as sp
 
 from friction_walk.errors import FrictionWalkError
@@ -50,9 +58,9 @@ class SQPReport:
     collision_cost: float  # Σ max(0, d_safe - d) [m]
     max_violation: float  # [m or rad]
     time_s: float
-    osqp_iterations: int = 0  # ADMM iterations over all QPs
+    osqp_iterations: int = 0  # QP solver iterations over all QPs (ADMM for osqp, interior point for piqp)
     elastic_qps: int = 0  # QPs solved in trajopt's ℓ1 form (the hard form was infeasible)
-    history: tuple[tuple[float, ...], ...] = ()  # per QP: merit, model improvement, ratio, trust, ADMM iterations
+    history: tuple[tuple[float, ...], ...] = ()  # per QP: merit, model improvement, ratio, trust, solver iterations
 
     def summary(self) -> str:
         return (f"{self.status}: {self.iterations} QPs, {self.accepted} steps, cost {self.cost:.4g}, "
@@ -115,32 +123,87 @@ class _QP:
             lo = [np.full(ma + mu, -inf), -h, np.full(mg, -inf)]
             hi = [-a_hinge, -lin.u, -h, -g]
         self.constraint_rows = slice(ma + mu, ma + mu + mh + mg)
-        A = sp.vstack(blocks + [sp.hstack([z(ns, n), sp.eye(ns)]), sp.hstack([sp.eye(n), z(n, ns)])], format="csc")
-        self.l_fixed = np.concatenate(lo + [np.zeros(ns)])
-        self.u_fixed = np.concatenate(hi + [np.full(ns, inf)])
-        self.solver = osqp.OSQP()
-        l, u = self._bounds(trust)
-        self.solver.setup(P, q, A, l, u, verbose=False, eps_abs=params.osqp_eps, eps_rel=params.osqp_eps,
-                          max_iter=params.osqp_max_iter, polishing=True, warm_starting=True, **settings)
+        C = sp.vstack(blocks, format="csr")
+        lo, hi = np.concatenate(lo), np.concatenate(hi)
+        self.slack_lower, self.slack_upper = np.zeros(ns), np.full(ns, inf)
+        backend = _PiqpQP if params.qp_solver == "piqp" else _OsqpQP
+        self.solver = backend(P, q, C, lo, hi, n, params, **settings)
+        self.solver.setup(*self._bounds(trust))
         self.iterations = 0
 
     def _bounds(self, trust: float) -> tuple[np.ndarray, np.ndarray]:
+        """The variables' bounds: the trust box within the joint limits, slacks ≥ 0."""
         lo = np.maximum(self.lower, -trust)
         hi = np.minimum(self.upper, trust)
-        return np.concatenate([self.l_fixed, lo]), np.concatenate([self.u_fixed, hi])
+        return np.concatenate([lo, self.slack_lower]), np.concatenate([hi, self.slack_upper])
 
     def solve(self, trust: float) -> tuple[np.ndarray | None, float]:
-        """The step (None when OSQP finds no solution) and the largest constraint multiplier."""
-        l, u = self._bounds(trust)
-        self.solver.update(l=l, u=u)
-        res = self.solver.solve(raise_error=False)
-        self.iterations += int(res.info.iter)
-        self.last_iterations = int(res.info.iter)
-        if res.info.status_val not in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE) \
-                or res.x is None or not np.all(np.isfinite(res.x[:self.n])):
+        """The step (None when the solver finds no solution) and the largest constraint multiplier."""
+        lower, upper = self._bounds(trust)
+        x, y, iterations = self.solver.solve(lower, upper)
+        self.iterations += iterations
+        self.last_iterations = iterations
+        if x is None or not np.all(np.isfinite(x[:self.n])):
             return None, 0.0
-        mult = 0.0 if self.elastic else float(np.abs(res.y[self.constraint_rows]).max(initial=0.0))
-        return np.clip(res.x[:self.n], l[-self.n:], u[-self.n:]), mult
+        mult = 0.0 if self.elastic else float(np.abs(y[self.constraint_rows]).max(initial=0.0))
+        return np.clip(x[:self.n], lower[:self.n], upper[:self.n]), mult
+
+
+class _PiqpQP:
+    """min ½ zᵀPz + qᵀz s.t. lo ≤ C z ≤ hi (rows with lo = hi as equalities), bounds on z: PIQP."""
+
+    def __init__(self, P, q, C, lo, hi, n, params: SQPParams, **settings: object) -> None:
+        self.eq, self.ineq = np.flatnonzero(lo == hi), np.flatnonzero(lo != hi)
+        self.m = len(lo)
+        self.solver = piqp.SparseSolver()
+        s = self.solver.settings
+        s.verbose, s.eps_abs, s.eps_rel = False, params.piqp_eps, 0.1 * params.piqp_eps
+        for k, v in settings.items():
+            setattr(s, k, v)
+        self._data = (sp.triu(P, format="csc"), np.asarray(q, dtype=float), sp.csc_matrix(C[self.eq]),
+                      lo[self.eq].copy(), sp.csc_matrix(C[self.ineq]), lo[self.ineq].copy(), hi[self.ineq].copy())
+        self._set_up = False
+
+    def setup(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.solver.setup(*self._data, lower, upper)
+        self._set_up = True
+
+    def solve(self, lower: np.ndarray, upper: np.ndarray):
+        """(z or None, multipliers of C's rows, iterations)."""
+        if not self._set_up:
+            self.setup(lower, upper)
+        else:
+            self.solver.update(x_l=lower, x_u=upper)
+        status = self.solver.solve()
+        r = self.solver.result
+        y = np.zeros(self.m)
+        y[self.eq] = r.y
+        y[self.ineq] = np.asarray(r.z_u) - np.asarray(r.z_l)
+        return (np.array(r.x) if status == piqp.PIQP_SOLVED else None), y, int(r.info.iter)
+
+
+class _OsqpQP:
+    """The same QP for OSQP: the bounds as identity rows under C."""
+
+    def __init__(self, P, q, C, lo, hi, n, params: SQPParams, **settings: object) -> None:
+        N = P.shape[0]
+        self.m = len(lo)
+        self.A = sp.vstack([C, sp.eye(N)], format="csc")
+        self.P, self.q, self.lo, self.hi, self.params, self.settings = P, q, lo, hi, params, settings
+        self.solver = None
+
+    def setup(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.solver = osqp.OSQP()
+        p = self.params
+        self.solver.setup(self.P, self.q, self.A, np.concatenate([self.lo, lower]), np.concatenate([self.hi, upper]),
+                          verbose=False, eps_abs=p.osqp_eps, eps_rel=p.osqp_eps, max_iter=p.osqp_max_iter,
+                          polishing=True, warm_starting=True, **self.settings)
+
+    def solve(self, lower: np.ndarray, upper: np.ndarray):
+        self.solver.update(l=np.concatenate([self.lo, lower]), u=np.concatenate([self.hi, upper]))
+        res = self.solver.solve(raise_error=False)
+        ok = res.info.status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+        return (res.x if ok and res.x is not None else None), (res.y[:self.m] if ok else None), int(res.info.iter)
 
 
 def solve_sqp(problem: WholeBodyProblem, Q0: np.ndarray, params: SQPParams) -> SQPResult:
