@@ -57,6 +57,24 @@ def test_trunk_boxes_match_one_by_one():
     assert 0.1 < got.mean() < 0.95
 
 
+def test_swing_foot_boxes_match_the_definition_and_are_kept():
+    rng = np.random.default_rng(8)
+    points = np.column_stack([rng.uniform(0.0, 1.0, 3000), rng.uniform(-0.5, 0.5, 3000), rng.uniform(0.0, 0.2, 3000)])
+    boxes = ObstacleBoxes(points)
+    n = 400
+    px, py = rng.uniform(-0.3, 1.3, n), rng.uniform(-0.8, 0.8, n)
+    pyaw, height = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 0.1, n)
+    cache = np.full(n, -1, np.int8)
+    keys = rng.integers(0, n, 600)
+    got = boxes.feet_free(keys, cache, px, py, pyaw, height, 0.3, 0.16, 0.03, 0.06)
+    for k, free in zip(keys, got):
+        assert free == _free(points, px[k], py[k], pyaw[k], 0.3, 0.16, height[k] + 0.03, height[k] + 0.06)
+        assert cache[k] == int(free)
+    assert 0.1 < got.mean() < 0.95
+    assert (cache[np.setdiff1d(np.arange(n), keys)] == -1).all()  # only the keys asked about were tested
+    assert np.array_equal(boxes.feet_free(keys, cache, px, py, pyaw, height, 0.3, 0.16, 0.03, 0.06), got)
+
+
 def test_no_obstacles_is_free_everywhere():
     boxes = ObstacleBoxes(np.zeros((0, 3)))
     assert len(boxes) == 0 and boxes.free(0, 0, 0, 1, 1, -1, 1)

@@ -38,6 +38,15 @@ def _bumpy_terrain(seed: int) -> Terrain:
                    CONFIG.terrain)
 
 
+def _swing_box_free(graph: StanceGraph, k: int) -> bool:
+    """The swing foot's box over placement k (the sole grown by the clearance, from obstacle_height to
+    swing_height over the sole), one box test."""
+    p, clear = graph.params, graph.params.foot_clearance
+    h = graph.height(k)
+    return graph._boxes.free(graph.px[k], graph.py[k], graph.pyaw[k], graph.sole[0] + 2 * clear,
+                             graph.sole[1] + 2 * clear, h + p.obstacle_height, h + p.swing_height)
+
+
 def _expected_landing(graph: StanceGraph, terrain: Terrain, stance: int, side: str) -> list[int]:
     """Every key tested one at a time: in the reach region and clear of the stance sole
     (``_step_ok``), supported by the terrain (``sole_arrays`` at the key's pose), and its swing box
@@ -48,7 +57,7 @@ def _expected_landing(graph: StanceGraph, terrain: Terrain, stance: int, side: s
     for k in keys.tolist():
         e = terrain.sole_arrays(graph.px[k], graph.py[k], [graph.pyaw[k]], *SOLE,
                                 friction_margin=CONFIG.stance.friction_margin)
-        if terrain.valid_mask(e)[0] and graph.contact_ok(k) and graph._foot_box_free(k):
+        if terrain.valid_mask(e)[0] and graph.contact_ok(k) and _swing_box_free(graph, k):
             out.append(k)
     return out
 

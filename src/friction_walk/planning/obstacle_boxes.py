@@ -58,6 +58,23 @@ def _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, b
     return out
 
 
+@nb.njit(cache=True)
+def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts, order, start, nx, ny, x0, y0,
+               cell):
+    """Per placement key: the swing foot's box over it (``length`` × ``width`` at its yaw, from
+    ``above`` to ``top`` over the key's height) is free; ``cache`` (-1 unknown, 0, 1) per key, filled."""
+    out = np.empty(len(keys), np.bool_)
+    for i in range(len(keys)):
+        k = keys[i]
+        if cache[k] < 0:
+            h = height[k]
+            free = _box_free(px[k], py[k], pyaw[k], length, width, h + above, h + top, pts, order, start, nx, ny,
+                             x0, y0, cell)
+            cache[k] = 1 if free else 0
+        out[i] = cache[k] == 1
+    return out
+
+
 class ObstacleBoxes:
     """The obstacle points of a terrain, ready for box tests."""
 
@@ -77,6 +94,17 @@ class ObstacleBoxes:
             return True
         return bool(_box_free(float(cx), float(cy), float(yaw), float(length), float(width), float(z0), float(z1),
                               self.points, *self._grid))
+
+    def feet_free(self, keys: np.ndarray, cache: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
+                  height: np.ndarray, length: float, width: float, above: float, top: float) -> np.ndarray:
+        """Mask over placement ``keys``: the box ``length`` × ``width`` at the key's pose, from
+        ``above`` to ``top`` over its height, is free (the swing foot's); ``cache`` (int8 per key,
+        -1 = not known yet) keeps the answers."""
+        keys = np.ascontiguousarray(keys, dtype=np.int64)
+        if self._grid is None:
+            return np.ones(len(keys), bool)
+        return _feet_free(keys, cache, px, py, pyaw, height, float(length), float(width), float(above), float(top),
+                          self.points, *self._grid)
 
     def trunks_free(self, left: np.ndarray, right: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
                     height: np.ndarray, trunk_box: tuple[float, float, float, float]) -> np.ndarray:

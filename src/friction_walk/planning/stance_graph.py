@@ -151,18 +151,6 @@ class StanceGraph:
         return float(self._height[key])
 
     # -- obstacle boxes -----------------------------------------------------------------------
-    def _box_free(self, cx: float, cy: float, yaw: float, length: float, width: float, z0: float, z1: float) -> bool:
-        return self._boxes.free(cx, cy, yaw, length, width, z0, z1)
-
-    def _foot_box_free(self, key: int) -> bool:
-        if self._foot_free[key] < 0:
-            clear = self.params.foot_clearance
-            h = self._height[key]
-            free = self._box_free(self.px[key], self.py[key], self.pyaw[key], self.sole[0] + 2 * clear,
-                                  self.sole[1] + 2 * clear, h + self.params.obstacle_height, h + self.params.swing_height)
-            self._foot_free[key] = 1 if free else 0
-        return bool(self._foot_free[key])
-
     def _trunk_free(self, left: int, right: int) -> bool:
         return bool(self._trunks_free(np.array([left]), np.array([right]))[0])
 
@@ -200,7 +188,10 @@ class StanceGraph:
                             self.params.friction_margin, self.terrain.kernel_data, self._searches())
         if not self._has_obstacles:
             return keys
-        return np.array([k for k in keys if self._foot_box_free(int(k))], int)
+        clear, p = self.params.foot_clearance, self.params
+        return keys[self._boxes.feet_free(keys, self._foot_free, self.px, self.py, self.pyaw, self._height,
+                                          self.sole[0] + 2 * clear, self.sole[1] + 2 * clear, p.obstacle_height,
+                                          p.swing_height)]
 
     def double_support_ok(self, left: int, right: int) -> bool:
         """Is (left, right) a feasible double support (used to check the start and goal stances)?"""
