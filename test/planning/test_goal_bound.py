@@ -127,6 +127,17 @@ def test_cost_to_go_is_a_plain_dijkstra():
     assert np.array_equal(np.isinf(got), np.isinf(want))
     assert np.allclose(got[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-12)
     assert np.isfinite(got).sum() > 100 and np.isinf(got[level < 0]).all()
+    # an A* toward a target node, stopped just past it: exact there, a lower bound everywhere, and
+    # never below the hop count to the sources' disc at the cheapest movement
+    target = int(np.flatnonzero(np.isfinite(want) & (x > 1.5))[0])
+    goal = (float(x[:3].mean()), float(y[:3].mean()), float(np.hypot(x[:3] - x[:3].mean(), y[:3] - y[:3].mean()).max()))
+    early = cost_to_go(x, y, level, source, max_travel, step, movement, target, 1.03, goal)
+    finite = np.isfinite(want)
+    assert early[target] == pytest.approx(want[target], rel=1e-12)
+    assert (early[finite] <= want[finite] + 1e-9).all() and (early[finite] < want[finite] - 1e-9).any()
+    hops = np.maximum(np.ceil((np.hypot(x - goal[0], y - goal[1]) - goal[2]) / max_travel - 1e-9), 0)
+    usable = (level >= 0) & ~np.isinf(early)
+    assert (early[usable] >= hops[usable] * movement.min() - 1e-9).all()
 
 
 def _random_scenario(seed: int) -> dict:
@@ -222,7 +233,8 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     goals = _Goals(graph, scenario.goal, cfg)
     ctg = _true_cost_to_go(graph, start, goals)
     h = planner.heuristic(graph, scenario.start, scenario.goal, planner.goal_masks(graph, scenario.goal))
-    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
+    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)  # as the search runs it
+    whole = planner.goal_bound(graph, scenario.start, scenario.goal, toward_start=False)
     steps = planner._heuristic(*planner._goal_distances(graph, scenario.goal), cfg.goal_position_tolerance,
                                len(graph.px))
     checked = list(ctg)
@@ -230,8 +242,11 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     over = [s for s in checked if h(s) > ctg[s] + 1e-6]
     assert not over, f"{len(over)} states where h exceeds the cost to go, e.g. {over[0]}: {h(over[0])} > {ctg[over[0]]}"
     assert all(h(s) >= per_sole(s) - 1e-6 for s in checked)
-    assert all(per_sole(s) >= steps(s) - 1e-6 for s in checked)  # never below eq. (5)'s step count
-    assert sum(per_sole(s) > steps(s) + 1e-6 for s in checked) > len(checked) / 2  # and mostly above it
+    assert all(whole(s) >= per_sole(s) - 1e-6 and whole(s) <= ctg[s] + 1e-6 for s in checked)
+    # never below eq. (5)'s step count; over the whole map mostly above it
+    assert all(per_sole(s) >= steps(s) - 1e-6 for s in checked)
+    assert sum(whole(s) > steps(s) + 1e-6 for s in checked) > len(checked) / 2
+    assert per_sole(start) == pytest.approx(whole(start), rel=1e-12)  # stopped past the start: exact there
     assert sum(h(s) > per_sole(s) + 1e-6 for s in checked) > len(checked) / 2  # the stance graph's, tighter still
     assert result.plan.plan_found and result.plan.cost == pytest.approx(ctg[start], rel=1e-9)  # ARA*'s optimum
 

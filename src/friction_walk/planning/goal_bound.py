@@ -32,26 +32,43 @@ from friction_walk.planning.reachability import buckets as _buckets, rectangle_c
 
 
 @nb.njit(cache=True)
-def cost_to_go(x, y, level, source, max_travel, step, movement):
+def cost_to_go(x, y, level, source, max_travel, step, movement, target=-1, stop_factor=1.03, goal=(0.0, 0.0, -1.0)):
     """D[i]: least Σ movement[hop travel bin, level of the hop's start, level of its end] over
-    chains of usable nodes (level ≥ 0) from i to a ``source`` node (D = 0 there); inf if none."""
+    chains of usable nodes (level ≥ 0) from i to a ``source`` node (D = 0 there); inf if none.
+
+    With a ``target`` node (the sole's start), an A* toward it (consistent: the least cost per
+    metre of any hop, ``hop_rate``, times the distance to the target) that stops once the target
+    is settled and the frontier's f passes ``stop_factor`` × its cost: a node not settled then
+    costs at least the frontier's f less its heuristic, and at least eq. (5)'s count of the hops
+    to ``goal`` = (x, y, tolerance) at the least cost of a movement (the larger of the two), a
+    lower bound still (the planner asks about nodes near the walk; the rest of a large map is
+    never searched)."""
     n = len(x)
     dist = np.full(n, np.inf)
     if n == 0:
         return dist
+    rate = hop_rate(movement, step) if target >= 0 else 0.0
+    tx, ty = (x[target], y[target]) if target >= 0 else (0.0, 0.0)
     cx, cy, order, start, nx, ny, _, _ = _buckets(x, y, max_travel)
     hk, hv = new_heap(16 * n + 16)
     size = 0
     for i in range(n):
         if source[i] and level[i] >= 0:
             dist[i] = 0.0
-            hk, hv, size = push(hk, hv, size, 0.0, i)
+            hk, hv, size = push(hk, hv, size, rate * math.hypot(x[i] - tx, y[i] - ty), i)
     n_bins = movement.shape[0]
     r2 = max_travel * max_travel
+    closed = np.zeros(n, np.bool_)
+    frontier = np.inf
     while size > 0:
-        d, j, size = pop(hk, hv, size)
-        if d > dist[j]:
+        f, j, size = pop(hk, hv, size)
+        if closed[j]:
             continue
+        if target >= 0 and closed[target] and f > stop_factor * dist[target]:
+            frontier = f
+            break
+        closed[j] = True
+        d = dist[j]
         lj = level[j]
         for ix in range(max(cx[j] - 1, 0), min(cx[j] + 2, nx)):
             for iy in range(max(cy[j] - 1, 0), min(cy[j] + 2, ny)):
@@ -70,8 +87,31 @@ def cost_to_go(x, y, level, source, max_travel, step, movement):
                     nd = d + movement[b, li, lj]  # the sole moves i -> j: lifted at i, placed at j
                     if nd < dist[i]:
                         dist[i] = nd
-                        hk, hv, size = push(hk, hv, size, nd, i)
+                        hk, hv, size = push(hk, hv, size, nd + rate * math.hypot(x[i] - tx, y[i] - ty), i)
+    if frontier < np.inf:  # stopped early: f* ≥ the frontier's f for every node not settled
+        cheapest = np.inf
+        for v in movement.ravel():
+            cheapest = min(cheapest, v)
+        for i in range(n):
+            if not closed[i] and level[i] >= 0:
+                hops = math.ceil((math.hypot(x[i] - goal[0], y[i] - goal[1]) - goal[2]) / max_travel - 1e-9)
+                dist[i] = max(frontier - rate * math.hypot(x[i] - tx, y[i] - ty), max(hops, 0) * cheapest)
     return dist
+
+
+@nb.njit(cache=True)
+def hop_rate(movement, step):
+    """The least cost per metre of any hop: min over travel bins b (hops of length < (b+1)·step)
+    and levels of movement[b] / ((b+1)·step), so rate × |i − j| ≤ a hop's cost (a consistent
+    A* heuristic: rate × distance)."""
+    best = np.inf
+    for b in range(movement.shape[0]):
+        for l in range(movement.shape[1]):
+            for p in range(movement.shape[2]):
+                v = movement[b, l, p]
+                if v < np.inf:
+                    best = min(best, v / ((b + 1) * step))
+    return best if best < np.inf else 0.0
 
 
 @nb.njit(cache=True)
@@ -117,20 +157,24 @@ class GoalBound:
     def __init__(self, xy: np.ndarray, friction_upper: np.ndarray, usable: np.ndarray,
                  goals: tuple[tuple[float, float], tuple[float, float]], tolerance: float,
                  bound: MovementBound, max_travel: float, reach: tuple[float, float, float, float],
-                 keys: tuple[np.ndarray, np.ndarray, np.ndarray], node_of_key, position_keys) -> None:
+                 keys: tuple[np.ndarray, np.ndarray, np.ndarray], node_of_key, position_keys,
+                 starts: tuple[int, int] = (-1, -1)) -> None:
         """``xy`` (N, 2) node positions, ``friction_upper`` (N,) an upper bound of the friction a
         sole there can read, ``usable`` (N,) where a sole could stand at all; ``goals`` the left and
         right goal positions; ``reach`` (x0, x1, y0, y1) of the left sole in the right sole's frame;
         ``keys`` the (x, y, yaw) arrays of the search's placement keys, ``node_of_key(keys)`` their
-        nodes (an array) and ``position_keys(key)`` the keys at a key's position (filled together)."""
+        nodes (an array) and ``position_keys(key)`` the keys at a key's position (filled together);
+        ``starts`` the left and right start soles' nodes: each sole's Dijkstra is an A* toward its
+        start, stopped just past it (``cost_to_go``; -1: the whole map)."""
         x, y = (np.ascontiguousarray(xy[:, i], dtype=np.float64) for i in (0, 1))
         level = bound.levels(friction_upper)
         level[~np.asarray(usable, bool)] = -1
         self.level, self.x, self.y = level, x, y
         self.dist = []
-        for gx, gy in goals:
+        for (gx, gy), target in zip(goals, starts):
             source = np.hypot(x - gx, y - gy) <= tolerance
-            self.dist.append(cost_to_go(x, y, level, source, float(max_travel), bound.travel_step, bound.movement))
+            self.dist.append(cost_to_go(x, y, level, source, float(max_travel), bound.travel_step, bound.movement,
+                                        int(target), 1.03, (float(gx), float(gy), float(tolerance))))
         self._dist = [d.tolist() for d in self.dist]
         self._buckets = _buckets(x, y, self.CELL)[2:] if len(x) else None
         self._place = bound.place

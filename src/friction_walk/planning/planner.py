@@ -307,8 +307,11 @@ class FootstepPlanner:
         return ""
 
     def goal_bound(self, graph: StanceGraph, start: Stance, goal: Stance,
-                   nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> GoalBound:
-        """The terrain-aware bound of the cost to go (planning/goal_bound.py) on ``graph``'s nodes."""
+                   nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                   toward_start: bool = True) -> GoalBound:
+        """The terrain-aware bound of the cost to go (planning/goal_bound.py) on ``graph``'s nodes;
+        ``toward_start``: each sole's search is an A* toward its start, stopped just past it (False:
+        the whole map, as tight as it gets everywhere)."""
         xy, count, upper = nodes if nodes is not None else self._nodes(start, goal, graph)
         if self.blind:
             upper = np.full(len(xy), self.config.blind_friction)
@@ -325,7 +328,8 @@ class FootstepPlanner:
         reach = self.config.stance.reach
         return GoalBound(xy, upper, count > 0, ((goal.left.x, goal.left.y), (goal.right.x, goal.right.y)),
                          self.config.goal_position_tolerance, self.movement_bound, self.max_step,
-                         (*reach.x, *reach.y), (graph.px, graph.py, graph.pyaw), node_of_key, position_keys)
+                         (*reach.x, *reach.y), (graph.px, graph.py, graph.pyaw), node_of_key, position_keys,
+                         (n_cand, n_cand + 1) if toward_start else (-1, -1))  # the start soles' nodes (``_nodes``)
 
     def _why_exhausted(self, start: Stance, goal: Stance, search: AraStarParams) -> str:
         if self.blind:

@@ -255,7 +255,19 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     return H
 
 
-def centre_rate(bound: MovementBound, offsets=np.arange(0.0, 0.2001, 0.01)) -> tuple[float, float]:
+#: centre_rate's answers by bound (kept with the bound: a process has one per oracle and reach)
+_CENTRE_RATES: dict[int, tuple[MovementBound, tuple[float, float]]] = {}
+
+
+def centre_rate(bound: MovementBound) -> tuple[float, float]:
+    """``_centre_rate`` of a bound, computed once (~20 ms, as much as a lab plan's backward search)."""
+    kept = _CENTRE_RATES.get(id(bound))
+    if kept is None:
+        kept = _CENTRE_RATES[id(bound)] = (bound, _centre_rate(bound))
+    return kept[1]
+
+
+def _centre_rate(bound: MovementBound, offsets=np.arange(0.0, 0.2001, 0.01)) -> tuple[float, float]:
     """(rate, offset): the centre offset (along the sole's lateral axis, toward the other sole) that
     gives the largest least cost per metre of centre motion over the relaxed steps, and that rate.
     Per box of the step table its least cost (over friction levels) is divided by an upper bound of
