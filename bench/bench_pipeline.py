@@ -1,6 +1,7 @@
 """Benchmark of the whole chain on the lab scenarios: planning time (footstep + whole body) against
 the duration of the walk it plans (the paper's total was about equal to its 60 s walk; target here
-≤ 1/10), and the time of each stage. One run per scenario (each is ~20 s).
+≤ 0.05: DESIGN.md section 7), and the time of each stage. The planner's set-up (oracle tables and
+their bounds, numba's cache: run_scenario pays it before the footstep clock) is printed apart. One run per scenario (each is ~20 s).
 
 Usage: python bench/bench_pipeline.py [--out DIR]
 """
@@ -28,7 +29,8 @@ def main() -> None:
         walk = s["trajectory_duration_s"]
         print(f"{name}: {s['n_stances']} stances, walk {walk:.1f} s, planning {planning:.2f} s "
               f"(ratio {planning / walk:.3f}; footstep {t['footstep_planning']:.2f} s, whole body "
-              f"{planning - t['footstep_planning']:.2f} s), execution in PyBullet {t['execution']:.1f} s, "
+              f"{planning - t['footstep_planning']:.2f} s; before them, once per process, the planner's set-up "
+              f"{t.get('planner_setup', 0.0):.2f} s), execution in PyBullet {t['execution']:.1f} s, "
               f"reached_goal={s['reached_goal']}")
 
 

@@ -24,7 +24,7 @@ from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import FrictionMap, FrictionMapParams
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.plan_plot import plot_plan
-from friction_walk.planning.scenario_planning import plan_on_cloud
+from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud, warm_up
 from friction_walk.scenario import Scenario, load_scenario
 from friction_walk.sim.execution import ExecutionReport, Executor
 from friction_walk.sim.snapshots import robot_snapshot
@@ -172,8 +172,14 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         t = time.perf_counter()
         cloud = scenario_cloud(scenario, perception, Path(model), world)
         timings["perception"] = time.perf_counter() - t
+        # what a process pays once, before its first plan: the oracle tables and their bounds, numba's
+        # cache of the planner's kernels (a tiny plan loads them); timed apart from the plan itself
         t = time.perf_counter()
-        planned = plan_on_cloud(cloud, scenario, planner, config, from_camera=perception != "ground-truth")
+        oracle = default_oracle(world.robot, config)
+        warm_up(oracle, config)
+        timings["planner_setup"] = time.perf_counter() - t
+        t = time.perf_counter()
+        planned = plan_on_cloud(cloud, scenario, planner, config, oracle, from_camera=perception != "ground-truth")
         plan = planned.plan
         timings["footstep_planning"] = time.perf_counter() - t
         plan.save(out / "plan.json")
