@@ -135,13 +135,12 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     ``node_y``, levels ``node_level``: the keys' own at node·n_yaw + j) bucketed by ``buckets`` (cell
     ``cell``); keys ≥ n_grid (start and goal soles) are checked at every step.
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
-    ``stop_states`` is settled and the frontier passes ``stop_factor`` × the largest of their costs:
-    the states not settled then get the frontier's cost (none of them costs less), a lower bound
-    still; the planner's search rarely strays that far from the start's cost. It also stops after
-    ``max_settled`` states (a large open map: the bound gets weaker there, never wrong).
-    ``toward`` (rate, centre offset, start centre x, y, radius; module docstring) orders the search
-    as an A* toward the start; rate 0 makes it a plain Dijkstra. Not settled, a state takes the
-    frontier's f less its heuristic toward the start."""
+    ``stop_states`` is settled and the frontier's f passes ``stop_factor`` × the largest of their
+    costs, or after ``max_settled`` states (a large open map). ``toward`` (rate, centre offset,
+    start centre x, y, radius; module docstring) orders the search as an A* toward the start
+    (rate 0: a plain Dijkstra). A state not settled then gets the frontier's f less its heuristic
+    toward the start (no path through it costs less: the heuristic is consistent), a lower bound
+    still, weaker the farther it lies from the walk; the planner's search rarely strays there."""
     n_keys = len(kx)
     H = np.full(2 * n_keys, np.inf)
     shape = step.shape
@@ -306,7 +305,8 @@ class StanceBound:
         (-1: unusable), ``node_of_key`` (n_keys,); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
-        single supports' costs (``stance_cost_to_go``): the states beyond take the frontier's cost.
+        single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
+        frontier.
         The bound is ~1 % under the true cost to go on open floors (5 mm × 0.025 rad step boxes), so
         the search hardly looks beyond 1.03; most of a map behind the start or off to the side is
         never settled (1.03 against 1.1: the same expansions on 2 m and 4 m walks, the bound 30 %
