@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """rostest: the perception node under faults — malformed messages, a burst faster than it can
-process (the newest frame wins, the backlog stays bounded), and a restart mid-run."""
+process (the newest frame wins, the backlog stays bounded), a restart mid-run, and stamps that
+jump back (a bag replayed in a loop)."""
 
 import subprocess
 import sys
@@ -90,6 +91,15 @@ class PerceptionFaultsTest(unittest.TestCase):
             t += 1.0
         else:
             self.fail("the respawned node never produced output")
+
+    def test_3_time_jumping_back_is_not_a_late_frame(self):
+        """A bag replayed in a loop starts its stamps again: the frames after the jump come out
+        (only a frame a little older than the newest published one is a late frame to drop)."""
+        self.send(200.0)
+        self.assertTrue(self.wait_output(200.0, 20), "no output at t = 200 s")
+        time.sleep(0.5)
+        self.send(3.0)
+        self.assertTrue(self.wait_output(3.0, 20), "the frame after time jumped back was dropped")
 
 
 if __name__ == "__main__":

@@ -35,6 +35,8 @@ from friction_walk.ros.conversions import MessageError, camera_model_from_info, 
 from friction_walk.ros.params import get_param, run_node
 
 BUFF = 2 ** 24
+#: [s] a frame stamped this much before the newest published one means time jumped back
+STAMP_JUMP = 1.0
 
 
 def disparity_to_depth(msg: DisparityImage) -> np.ndarray:
@@ -71,7 +73,7 @@ class PerceptionNode:
                                                                                flip_average))
         import torch
 
-        torch.set_num_threads(threads or max(1, (os.cpu_count() or 1) // workers))  # per calling thread
+        torch.set_num_threads(threads or max(1, (os.cpu_count() or 1) // workers))  # each worker's ops use this many
         warm = self.perception.warm_up()  # before subscribing: the first live frame must not stall
         self._lock = threading.Condition()
         self._image: Image | None = None
@@ -184,10 +186,13 @@ class PerceptionNode:
                     image_to_msg(friction.material_image(self.perception.materials), "rgb8", stamp, frame_id),
                     image_to_msg(friction.friction_quantile, "32FC1", stamp, frame_id), cloud_to_msg(cloud, stamp))
         with self._publish_lock:
-            if stamp.to_sec() <= self._last_published:  # another worker published a newer frame first
+            t = stamp.to_sec()
+            # another worker published a newer frame first; a stamp a second or more back is time that
+            # jumped (a bag replayed in a loop, a simulation restarted), not a late frame
+            if self._last_published - STAMP_JUMP < t <= self._last_published:
                 self.stale += 1
                 return
-            self._last_published = stamp.to_sec()
+            self._last_published = t
             for pub, msg in zip((self.pub_labels, self.pub_material, self.pub_quantile, self.pub_cloud), messages):
                 pub.publish(msg)
             self.frames += 1
