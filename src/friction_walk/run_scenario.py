@@ -130,9 +130,8 @@ def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: fl
             m = int(trace.material[i])
             if m < 0:
                 continue
-            limit = scenario.physics_friction(names[m])
-            if trace.friction_limit is not None and np.isfinite(trace.friction_limit[i]):
-                limit = max(limit, float(trace.friction_limit[i]))
+            has_limit = trace.friction_limit is not None and np.isfinite(trace.friction_limit[i])
+            limit = float(trace.friction_limit[i]) if has_limit else scenario.physics_friction(names[m])  # ≥ the centre's
             ratio = float(trace.rcof[i]) / limit
             samples += 1
             at_limit += ratio >= near_limit

@@ -18,6 +18,12 @@ def _free(points, cx, cy, yaw, length, width, z0, z1):
     return not inside.any()
 
 
+def _placements(rng, n, xs, ys):
+    """n random sole placements (x, y, yaw, height) over xs × ys, 0–10 cm high, drawn in that order."""
+    px, py = rng.uniform(*xs, n), rng.uniform(*ys, n)
+    return px, py, rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 0.1, n)
+
+
 def test_box_tests_match_the_definition():
     rng = np.random.default_rng(11)
     # the surface of two boxes, 1 cm apart, and a few stray points
@@ -43,8 +49,7 @@ def test_trunk_boxes_match_one_by_one():
     points = np.column_stack([rng.uniform(0.0, 1.0, 3000), rng.uniform(-0.5, 0.5, 3000), rng.uniform(0.0, 1.0, 3000)])
     boxes = ObstacleBoxes(points)
     n = 200
-    px, py = rng.uniform(-0.5, 1.5, n), rng.uniform(-1.0, 1.0, n)
-    pyaw, height = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 0.1, n)
+    px, py, pyaw, height = _placements(rng, n, (-0.5, 1.5), (-1.0, 1.0))
     left, right = rng.integers(0, n, 500), rng.integers(0, n, 500)
     trunk = (0.30, 0.45, 1.20, 0.25)
     got = boxes.trunks_free(left, right, px, py, pyaw, height, trunk)
@@ -62,8 +67,7 @@ def test_swing_foot_boxes_match_the_definition_and_are_kept():
     points = np.column_stack([rng.uniform(0.0, 1.0, 3000), rng.uniform(-0.5, 0.5, 3000), rng.uniform(0.0, 0.2, 3000)])
     boxes = ObstacleBoxes(points)
     n = 400
-    px, py = rng.uniform(-0.3, 1.3, n), rng.uniform(-0.8, 0.8, n)
-    pyaw, height = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 0.1, n)
+    px, py, pyaw, height = _placements(rng, n, (-0.3, 1.3), (-0.8, 0.8))
     cache = np.full(n, -1, np.int8)
     keys = rng.integers(0, n, 600)
     got = boxes.feet_free(keys, cache, px, py, pyaw, height, 0.3, 0.16, 0.03, 0.06)

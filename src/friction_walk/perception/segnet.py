@@ -222,10 +222,10 @@ def inference_net(model: SegNet) -> SegNet:
     """A copy of ``model`` for inference only: each batch norm folded into the conv before it (its
     eval-mode affine map applied to the conv's weights, computed in float64) and the weights
     channels_last. Why: on a 2-core CPU the folded net runs the 160x120 model with the mirror
-    average in ~44 ms instead of ~67 ms (bench/bench_segnet.py), which is what lets the camera's
-    frames through at 20 Hz. The logits differ from the model's by float rounding, which can flip
-    a max-pooling choice between near-equal values: probabilities within ~0.01, labels the same on
-    all but ~0.05 % of the pixels (test_segnet.py)."""
+    average in ~42 ms instead of ~50 ms (two threads, same minutes), the node's largest cost per
+    frame. The logits differ from the model's by float rounding, which can flip a max-pooling
+    choice between near-equal values: on the CI subset 1 image in 16 moved 5 % of its pixels by up
+    to 0.09 in probability, labels agree on ≥ 99.5 % (test_shipped_model.py)."""
     net = copy.deepcopy(model).eval()
     with torch.no_grad():
         for seq in net.modules():

@@ -89,9 +89,7 @@ def cost_to_go(x, y, level, source, max_travel, step, movement, target=-1, stop_
                         dist[i] = nd
                         hk, hv, size = push(hk, hv, size, nd + rate * math.hypot(x[i] - tx, y[i] - ty), i)
     if frontier < np.inf:  # stopped early: f* ≥ the frontier's f for every node not settled
-        cheapest = np.inf
-        for v in movement.ravel():
-            cheapest = min(cheapest, v)
+        cheapest = movement.min()
         for i in range(n):
             if not closed[i] and level[i] >= 0:
                 hops = math.ceil((math.hypot(x[i] - goal[0], y[i] - goal[1]) - goal[2]) / max_travel - 1e-9)

@@ -94,13 +94,14 @@ def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min,
 
 @nb.njit(cache=True)
 def _predecessors(bx, by, c, sn, side_a, reach, node_x, node_y, node_level, order, start, nx, ny, x0, y0, cell,
-                  grid, shape, out_node, out_i, out_j, at):
+                  grid, shape, out_node, out_i, out_j):
     """The usable grid nodes where sole ``side_a``, at the yaw of cosine ``c`` and sine ``sn``, may
     stand to put the other sole down at (bx, by) (in the reach rectangle of the node's frame), with
-    the step table's x and y box of that offset: written to ``out_*`` from ``at``; returns the new
-    end, or -1 when the arrays are full (the caller grows them and asks again)."""
+    the step table's x and y box of that offset: written to ``out_*``; returns how many, or -1 when
+    the arrays are full (the caller grows them and asks again)."""
     ry0, ry1 = (-reach[3], -reach[2]) if side_a == 0 else (reach[2], reach[3])
     ix0, ix1, iy0, iy1 = rectangle_cells(bx, by, c, sn, reach[0], reach[1], ry0, ry1, -1.0, x0, y0, cell)
+    at = 0
     for ix in range(max(ix0, 0), min(ix1 + 1, nx)):
         for iy in range(max(iy0, 0), min(iy1 + 1, ny)):
             cb = ix * ny + iy
@@ -213,12 +214,11 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             # per grid node, yaw and side was read by ~1.1 of b's states, A* settles few yaws a node)
             while True:
                 end = _predecessors(bx, by, c, sn, side_a, reach, node_x, node_y, node_level, order, start, nx, ny,
-                                    x0, y0, cell, grid, shape, pool_node, pool_i, pool_j, 0)
+                                    x0, y0, cell, grid, shape, pool_node, pool_i, pool_j)
                 if end >= 0:
                     break
                 pool_node, pool_i, pool_j = _grow(pool_node), _grow(pool_i), _grow(pool_j)
-            lo, hi = 0, end
-            for t in range(lo, hi):
+            for t in range(end):
                 node = pool_node[t]
                 a = node * n_yaw + j
                 if a == b:

@@ -212,8 +212,9 @@ class Executor:
             d["n"].append(n)
             d["f"].append(f)
             d["xy"].append(xy)
-            d["mat"].append(int(self.world.scenario.material_at(xy[0], xy[1])))
-            d["mu"].append(self._friction_limit(poses[SOLES[s]]))
+            mat, mu = self._materials_under(poses[SOLES[s]])
+            d["mat"].append(mat)
+            d["mu"].append(mu)
         if self._fall is None:
             why = ""
             if base[2, 3] < self._cfg.fall_pelvis_height:
@@ -247,8 +248,9 @@ class Executor:
             self.advance(min(1000, self._steps + 1 - self._k))
         return self.report()
 
-    def _friction_limit(self, sole: np.ndarray) -> float:
-        """The highest physical μ of the floor patches under the sole rectangle at this pose."""
+    def _materials_under(self, sole: np.ndarray) -> tuple[int, float]:
+        """The material id under the sole's centre (-1: none) and the highest physical μ of the floor
+        patches under its rectangle (corners and centre; NaN off every patch), one lookup."""
         if self._mu_of is None:
             from friction_walk.materials import load_materials
             names = load_materials().names
@@ -256,8 +258,8 @@ class Executor:
         yaw = float(np.arctan2(sole[1, 0], sole[0, 0]))
         pts = np.vstack([FootPose(float(sole[0, 3]), float(sole[1, 3]), yaw).corners(), sole[:2, 3]])
         m = np.asarray(self.world.scenario.material_at(pts[:, 0], pts[:, 1]), dtype=int)
-        m = m[m >= 0]
-        return float(self._mu_of[m].max()) if m.size else float("nan")
+        on = m[m >= 0]
+        return int(m[-1]), float(self._mu_of[on].max()) if on.size else float("nan")
 
     def _trace(self, d: dict) -> FootTrace:
         n, f, xy = np.array(d["n"]), np.array(d["f"]), np.array(d["xy"]).reshape(-1, 2)

@@ -127,7 +127,7 @@ class _QP:
         lo, hi = np.concatenate(lo), np.concatenate(hi)
         self.slack_lower, self.slack_upper = np.zeros(ns), np.full(ns, inf)
         backend = _PiqpQP if params.qp_solver == "piqp" else _OsqpQP
-        self.solver = backend(P, q, C, lo, hi, n, params, **settings)
+        self.solver = backend(P, q, C, lo, hi, params, **settings)
         self.solver.setup(*self._bounds(trust))
         self.iterations = 0
 
@@ -152,7 +152,7 @@ class _QP:
 class _PiqpQP:
     """min ½ zᵀPz + qᵀz s.t. lo ≤ C z ≤ hi (rows with lo = hi as equalities), bounds on z: PIQP."""
 
-    def __init__(self, P, q, C, lo, hi, n, params: SQPParams, **settings: object) -> None:
+    def __init__(self, P, q, C, lo, hi, params: SQPParams, **settings: object) -> None:
         self.eq, self.ineq = np.flatnonzero(lo == hi), np.flatnonzero(lo != hi)
         self.m = len(lo)
         self.solver = piqp.SparseSolver()
@@ -185,7 +185,7 @@ class _PiqpQP:
 class _OsqpQP:
     """The same QP for OSQP: the bounds as identity rows under C."""
 
-    def __init__(self, P, q, C, lo, hi, n, params: SQPParams, **settings: object) -> None:
+    def __init__(self, P, q, C, lo, hi, params: SQPParams, **settings: object) -> None:
         N = P.shape[0]
         self.m = len(lo)
         self.A = sp.vstack([C, sp.eye(N)], format="csc")
