@@ -22,7 +22,9 @@ stance:
   yaw_count: 32            # size of the global discrete yaw set (0.196 rad apart)
   # reachable region of the swing sole frame relative to the stance sole frame (left foot
   # relative to the right; mirrored for the right foot) — the robot's empirical stance limits
-  step_x: [-0.08, 0.12]    # [m] forward
+  step_x: [-0.08, 0.20]    # [m] forward: 0.20 m is the longest step the whole-body pipeline keeps
+                           # inside the legs' reach (0.66 m hip to ankle) at every sampled timing;
+                           # at 0.25 m its ZMP compensation moves the waist out of reach (bench_gait.py)
   step_y: [0.18, 0.30]     # [m] lateral (sole centres; soles are 0.13 m wide)
   step_yaw: [-0.25, 0.25]  # [rad] relative yaw
   foot_clearance: 0.02     # [m] minimum gap between the two soles
@@ -50,6 +52,9 @@ oracle:
                            # tables: what the whole-body pipeline made of sampled transitions
                            # (planning/oracle_tables.py, built by `friction_walk build-oracle`)
   tables: models/oracle_tables.npz   # the tables file (relative paths: to the package root)
+  rcof_margin: 1.2         # the tables' f_RCOF times this must fit under Q: each transition was sampled
+                           # inside a steady walk, and inside real plans (other neighbours, turns, sideways
+                           # swings) the pipeline made up to this much more of it (README); 1 = none
   # the physical model's parameters (the tables carry their own timings and RCOFs; with them the
   # least friction a stance can stand on is the tables' least f_RCOF)
   timings: [0.5, 0.6, 0.7, 0.8, 1.0, 1.2]   # [s] candidate values of each of dt and dt'
@@ -57,7 +62,9 @@ oracle:
   # build-oracle's sample grid: the moving sole relative to a left stance sole, [first, last, count]
   # (x spans both signs: a lift reads the other sole's pose, the mirror of a step's)
   grid:
-    x: [-0.12, 0.12, 5]    # [m]
+    x: [-0.20, 0.20, 9]    # [m] (5 cm apart; covers stance.step_x and its mirror image)
     y: [-0.30, -0.18, 3]   # [m] (the right sole: negative)
     yaw: [-0.25, 0.25, 3]  # [rad]
-    timings: [0.5, 0.6, 0.8, 1.0, 1.2]   # [s] each of dt and dt' (25 pairs)
+    timings: [0.25, 0.3, 0.4, 0.55, 0.8, 1.2, 1.6]   # [s] each of dt and dt' (49 pairs): from the fastest
+                           # the pipeline walks (a 0.2 m step in 1 s, friction demand > 1) to the
+                           # slowest that low-friction ground asks for

@@ -15,6 +15,11 @@ cost:
                                 # one is always active against f_cost and makes the QPs degenerate)
   base_orientation_weight: 10.0 # [1/rad²] weight of base pitch² + (base yaw - mean sole yaw)²: f_cost alone
                                 # leans the pelvis 20° and twists it 14° (0 turns this off)
+  sole_pressure: corners    # f_RCOF counts the moment that spins a sole about its normal, held with the
+                            # lever of how the sole presses (wholebody/evaluation.py): corners = the
+                            # half diagonal, 0.137 m (PyBullet holds the rigid box foot at its four
+                            # corners); uniform = 0.073 m (a compliant sole, a real robot's). Rebuild
+                            # the oracle tables after a change
 
 collision:
   alpha: 50.0               # [1/m] α of eq. (6): weight of the hinge max(0, d_safe - signed distance)

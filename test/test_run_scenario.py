@@ -25,7 +25,9 @@ def test_run_scenario_walks_to_the_goal(name, tmp_path):
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["plan_found"] and result["reached_goal"] and not result["fell"], result
     assert result["max_slip_m"] < 0.01
-    assert result["n_stances"] >= 13 and result["trajectory_duration_s"] > 5.0
+    # 1 m in steps of at most 0.2 m: at least 5 steps (11 stances), each at least 4 × 0.25 s
+    assert result["n_stances"] >= 11 and result["trajectory_duration_s"] > 5.0
+    assert result["safe"] and not result["slipped"]
     assert result["min_friction_margin"] > 0.0
     # the executed friction demand is measured and reported (not yet asserted below the limit:
     # touch-down bounces reach it for a sample or two; issue 17's note)
@@ -62,3 +64,26 @@ def test_run_scenario_from_segnet_refuses_a_goal_on_water(tmp_path):
     assert result["perception"] == "segnet" and not result["plan_found"] and not result["reached_goal"]
     assert result["reason"].startswith("goal") and "on water" in result["reason"], result["reason"]
     assert "perception" in result["timings_s"] and (tmp_path / "plan.png").stat().st_size > 5000
+
+
+def _run(name: str, out: Path, *args: str) -> dict:
+    res = subprocess.run([str(ROOT / "launch_scripts" / "friction_walk"), "run-scenario",
+                          str(ROOT / "scenarios" / f"{name}.yaml"), "--out", str(out), *args],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return json.loads((out / "result.json").read_text())
+
+
+@pytest.mark.slow
+def test_grass_crossing_is_safe_friction_aware_and_slips_blind(tmp_path):
+    """Issue 19: grass whose true μ (0.38) is near its quantile (0.365). The friction-aware robot
+    slows down on it and crosses safely; the blind one keeps its fast steps there and slips."""
+    aware = _run("grass_crossing", tmp_path / "aware")
+    blind = _run("grass_crossing", tmp_path / "blind", "--planner", "blind")
+    assert aware["planner"] == "friction" and blind["planner"] == "blind"
+    assert aware["reached_goal"] and not aware["fell"] and aware["max_slip_m"] < 0.01 and aware["safe"], aware
+    assert aware["min_friction_margin"] >= 0.0
+    assert blind["fell"] or blind["max_slip_m"] >= 0.01, blind
+    assert not blind["safe"] and blind["slipped"] or blind["fell"]
+    assert blind["max_slip_per_material_m"]["grass"] >= 0.01 or blind["fell"]  # it slid on the grass
+    assert aware["trajectory_duration_s"] > blind["trajectory_duration_s"]  # safety took time

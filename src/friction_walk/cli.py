@@ -151,7 +151,7 @@ def _cmd_build_oracle(args: argparse.Namespace) -> int:
     stabilization) on every sampled transition of config/planner.yaml's oracle grid; write them as
     a versioned .npz, which the planner reads (oracle.kind: tables, the default)."""
     from friction_walk.planning.config import load_planner_config
-    from friction_walk.planning.oracle_build import build_tables
+    from friction_walk.batch.oracle_build import build_tables
     from friction_walk.planning.oracle_plot import plot_oracle_tables
     from friction_walk.planning.oracle_tables import OracleTables
 
@@ -162,7 +162,8 @@ def _cmd_build_oracle(args: argparse.Namespace) -> int:
     if args.plot_only:
         tables = OracleTables.load(out)
     else:
-        tables = build_tables(config.oracle_grid, workers=args.workers, progress=not args.quiet)
+        tables = build_tables(config.oracle_grid, workers=args.workers, progress=not args.quiet,
+                              scheduler=args.scheduler)
         tables.save(out)
         m = tables.meta
         failed = f"{sum(m['failures'].values())} failed {m['failures']}" if m["failures"] else "none failed"
@@ -271,7 +272,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build-oracle", help="fill the oracle tables by running the whole-body pipeline",
                        description=_cmd_build_oracle.__doc__)
     p.add_argument("--out", default=None, help="tables to write (default: config/planner.yaml oracle.tables)")
-    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the local Dask cluster (default: one per core; 1 = no cluster, "
+                        "this process)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run the jobs on this Dask scheduler's workers instead of a local cluster")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", default=None, metavar="PNG", help="also write a picture of the tables")
     p.add_argument("--plot-only", action="store_true", help="no build: picture the tables at --out (with --plot)")

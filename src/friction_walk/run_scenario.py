@@ -34,6 +34,9 @@ PERCEPTIONS = ("ground-truth", "segnet")
 #: the goal counts as reached with both soles within these of it when the trajectory ends
 GOAL_POSITION_TOLERANCE = 0.05  # [m]
 GOAL_YAW_TOLERANCE = math.radians(10.0)  # [rad]
+#: [m] a sole that moves this far while in contact slipped: the walk was not safe (issue 19's line
+#: between a safe crossing and a slip; PyBullet's touch-downs settle by a millimetre or two)
+SLIP_LIMIT = 0.01
 
 
 class RunScenarioError(FrictionWalkError):
@@ -113,6 +116,18 @@ def _reached(report: ExecutionReport, world: SimWorld, scenario: Scenario) -> tu
     return bool(ok and not report.fell), out
 
 
+def _slip_per_material(report: ExecutionReport) -> dict[str, float]:
+    """Per material, the largest slip [m] of a sole whose centre was on it: where the robot slid."""
+    names = load_materials().names
+    out: dict[str, float] = {}
+    for trace in report.feet.values():
+        for m in np.unique(trace.material[trace.in_contact]):
+            key = names[m] if m >= 0 else "none"
+            worst = float(trace.slip[trace.in_contact & (trace.material == m)].max())
+            out[key] = max(out.get(key, 0.0), worst)
+    return out
+
+
 def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: float = 0.95) -> dict:
     """The executed contacts against the true friction of the ground under each sole, while the
     contact carries at least the execution's contact force (config/world.yaml, ~10 % of the weight:
@@ -143,7 +158,8 @@ def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: fl
             "contact_samples_near_friction_limit": at_limit}
 
 
-def _stances_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, int]:
+def stances_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, int]:
+    """Per material name, how many feet of the plan's stances stand on it (by the sole centre)."""
     names = load_materials().names
     counts: dict[str, int] = {}
     for s in plan.stances:
@@ -186,7 +202,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                   f"{scenario.name} ({planner} planner, {perception} perception)")
         summary.update(plan_found=plan.plan_found, n_stances=len(plan.stances), cost=plan.cost if plan.plan_found else None)
         if not plan.plan_found:
-            summary.update(reason=plan.reason, reached_goal=False, fell=False, max_slip_m=0.0, timings_s=timings)
+            summary.update(reason=plan.reason, reached_goal=False, fell=False, max_slip_m=0.0, slipped=False,
+                           safe=False, timings_s=timings)
             (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
             return RunResult(summary, plan, None)
         wb = WholeBodyPlanner(robot=world.robot, scenario=scenario).plan(plan, q_start=world.q_start)
@@ -204,12 +221,17 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         for i, img in enumerate(taken):
             cv2.imwrite(str(out / f"walk_{i}.png"), img[:, :, ::-1])
         reached, errors = _reached(report, world, scenario)
-        margins = [f.friction - wb.rcof_per_side[side] for s in plan.stances for side, f in s.contacts().items()
+        # each contact against the friction demand of its own stance (a fast step on carpet says
+        # nothing about a slow one on grass)
+        margins = [f.friction - wb.stance_rcof(k) for k, s in enumerate(plan.stances) for f in s.contacts().values()
                    if math.isfinite(f.friction)]
         summary.update(
             reached_goal=reached, goal_errors=errors, fell=report.fell, fall_reason=report.fall_reason,
-            max_slip_m=report.max_slip, max_measured_rcof=report.max_rcof, **_friction_demand(report, scenario),
-            stances_per_material=_stances_per_material(plan, scenario),
+            max_slip_m=report.max_slip, slipped=report.max_slip >= SLIP_LIMIT,
+            safe=reached and not report.fell and report.max_slip < SLIP_LIMIT,
+            max_slip_per_material_m=_slip_per_material(report),
+            max_measured_rcof=report.max_rcof, **_friction_demand(report, scenario),
+            stances_per_material=stances_per_material(plan, scenario),
             trajectory_duration_s=wb.duration, wholebody_cost=wb.cost, planned_rcof=wb.rcof,
             min_friction_margin=min(margins) if margins else None, timings_s=timings,
             wholebody=wb.summary(),

@@ -12,6 +12,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from friction_walk.materials import load_materials
+from friction_walk.perception.friction import pixel_friction
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.goal_bound import cost_to_go
 from friction_walk.planning.ground_truth import ground_truth_cloud
@@ -63,7 +65,9 @@ def test_a_movement_never_costs_less_than_its_bound(oracle):
     assert checked > 1000
     top = len(bound.thresholds) - 1
     assert bound.movement[0, top, top] == pytest.approx(sum(oracle.min_step_costs(REACH)), rel=0.05)
-    assert bound.movement[int(0.25 / bound.travel_step), top, top] > 1.05 * bound.movement[0, top, top]  # coupled
+    far = bound.movement[int(0.35 / bound.travel_step), top, top]  # coupled: a longer swing costs more
+    assert far > 1.05 * bound.movement[0, top, top]
+    assert np.all(np.diff(bound.movement[:int(0.35 / bound.travel_step), top, top]) >= -1e-9)
     assert np.isinf(bound.movement[-1]).all()  # no movement travels beyond the table
 
 
@@ -71,13 +75,14 @@ def test_a_folded_step_never_costs_less_than_its_box_bound(oracle):
     """Random folded steps (a right sole B put down next to a left stance sole A at the origin, then
     A lifted from that double support): the oracle's place + lift ≥ the step table's bound of B's
     box at the friction's level, and the placement ≥ ``step_place``'s."""
-    bound = movement_bound(oracle, REACH, max_swing_travel(REACH))
+    frictions = tuple(float(v) for v in np.unique(pixel_friction(np.eye(len(load_materials())), 0.95).quantile) if v > 0)
+    bound = movement_bound(oracle, REACH, max_swing_travel(REACH), frictions)  # as the planner builds it
     x0, y0, a0, dx, dy, da = bound.step_grid
     shape = bound.step.shape
     rng = np.random.default_rng(11)
     n = 3000
     new = np.column_stack([rng.uniform(*REACH.x, n), -rng.uniform(*REACH.y, n), -rng.uniform(*REACH.yaw, n)])
-    q = rng.uniform(0.0, 0.12, n)
+    q = np.where(rng.random(n) < 0.5, rng.choice(frictions, n), rng.uniform(0.0, 1.0, n))  # materials' Q, and any
     place, lift = oracle.step_costs((0.0, 0.0, 0.0), "l", new, q)
     ok = np.isfinite(place) & np.isfinite(lift)
     assert ok.sum() > 1000
@@ -88,7 +93,9 @@ def test_a_folded_step_never_costs_less_than_its_box_bound(oracle):
     want = bound.step[ix, iy, ia, level]
     assert (place + lift >= want - 1e-6)[ok].all()
     assert (place >= bound.step_place[ix, iy, ia, level] - 1e-6)[np.isfinite(place)].all()
-    assert np.median((place + lift)[ok] / want[ok]) < 1.03  # and tight (5 mm × 0.025 rad boxes, 7 levels)
+    tight = (place + lift)[ok] / want[ok]
+    on_level = np.isin(q[ok], frictions)  # a material's Q is a level of its own: only the boxes' slack
+    assert np.median(tight[on_level]) < 1.03 and np.median(tight[~on_level]) < 1.25
 
 
 def test_the_physical_model_gets_its_cheapest_step_everywhere():

@@ -39,12 +39,15 @@ class PlannerConfig:
     oracle: PhysicalModelParams = PhysicalModelParams()
     oracle_kind: str = "tables"  # ORACLE_KINDS
     oracle_tables: Path = PACKAGE_ROOT / "models" / "oracle_tables.npz"
-    oracle_grid: OracleGrid = OracleGrid.from_ranges((-0.12, 0.12, 5), (-0.30, -0.18, 3), (-0.25, 0.25, 3),
-                                                     (0.5, 0.6, 0.8, 1.0, 1.2))  # as config/planner.yaml
+    oracle_grid: OracleGrid = OracleGrid.from_ranges((-0.20, 0.20, 9), (-0.30, -0.18, 3), (-0.25, 0.25, 3),
+                                                     (0.25, 0.3, 0.4, 0.55, 0.8, 1.2, 1.6))  # as config/planner.yaml
+    oracle_rcof_margin: float = 1.2  # the tables' f_RCOF is multiplied by this before it is held to Q
 
     def __post_init__(self) -> None:
         if self.oracle_kind not in ORACLE_KINDS:
             raise ConfigError(f"unknown oracle kind {self.oracle_kind!r}; choose one of {', '.join(ORACLE_KINDS)}")
+        if not self.oracle_rcof_margin >= 1.0:
+            raise ConfigError(f"oracle.rcof_margin must be >= 1 (a safety factor), got {self.oracle_rcof_margin}")
 
 
 #: physical: planning/oracle.py's explicit model; tables: planning/oracle_tables.py
@@ -85,6 +88,7 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             oracle=PhysicalModelParams(timings=tuple(map(float, o["timings"])), rcof_floor=float(o["rcof_floor"])),
             oracle_kind=str(o.get("kind", "tables")),
             oracle_tables=package_path(str(o.get("tables", "models/oracle_tables.npz"))),
+            oracle_rcof_margin=float(o.get("rcof_margin", PlannerConfig.oracle_rcof_margin)),
             oracle_grid=(OracleGrid.from_ranges(*(tuple(o["grid"][k]) for k in ("x", "y", "yaw")),
                                                 tuple(map(float, o["grid"]["timings"])))
                          if "grid" in o else PlannerConfig.oracle_grid),

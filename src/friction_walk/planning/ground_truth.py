@@ -13,7 +13,7 @@ import numpy as np
 
 from friction_walk.cloud import FrictionCloud
 from friction_walk.materials import NO_LABEL, MaterialTable, load_materials
-from friction_walk.perception.friction import DEFAULT_ETA, pixel_friction
+from friction_walk.perception.friction import DEFAULT_ETA, FrictionMixture, pixel_friction
 from friction_walk.scenario import Obstacle, Scenario
 
 
@@ -52,7 +52,7 @@ def ground_truth_cloud(scenario: Scenario, spacing: float = 0.01, eta: float = D
     ids = mat[on_floor]
     probs = np.zeros((len(ids), len(materials)), np.float64)
     probs[np.arange(len(ids)), ids] = 1.0
-    fr = pixel_friction(probs, eta)
+    fr = pixel_friction(probs, eta, FrictionMixture.from_materials(materials))
     parts = [(floor, ids, fr.mean, fr.quantile, probs)]
     for ob in scenario.obstacles:
         p = _box_surface_points(ob, spacing)
@@ -75,7 +75,7 @@ def label_friction_tables(eta: float = DEFAULT_ETA,
     per η by callers that convert many label images (the ground-truth perception node)."""
     materials = materials or load_materials()
     n = len(materials)
-    fr = pixel_friction(np.eye(n, dtype=np.float64), eta)
+    fr = pixel_friction(np.eye(n, dtype=np.float64), eta, FrictionMixture.from_materials(materials))
     mean = np.zeros(256, np.float32)
     quantile = np.zeros(256, np.float32)
     mean[:n], quantile[:n] = fr.mean, fr.quantile

@@ -95,14 +95,51 @@ def _cell_range(axis, lo, hi):
 
 
 @nb.njit(cache=True)
+def _face_bound(cost, rcof, t, i, ni, j, nj, k, nk, lo3, hi3, threshold):
+    """The least cost at timing ``t`` over the box's part in a cell (weights ``lo3``..``hi3`` of the
+    upper corners) where not every corner fits ``threshold``: the oracle takes the largest f_RCOF of
+    the corners a pose weighs, so a pose is feasible only on a face of the cell (some axes at 0 or 1)
+    that the box reaches and whose corners all fit; its cost is at least the least of those corners'.
+    inf when the box reaches no such face (it lies inside the cell, away from the fitting corners)."""
+    best = np.inf
+    for mx in range(3):  # per axis: 0 = the lower face (weight 0), 1 = the upper face, 2 = anywhere
+        if (mx == 0 and lo3[0] > 0.0) or (mx == 1 and hi3[0] < 1.0):
+            continue
+        for my in range(3):
+            if (my == 0 and lo3[1] > 0.0) or (my == 1 and hi3[1] < 1.0):
+                continue
+            for ma in range(3):
+                if (ma == 0 and lo3[2] > 0.0) or (ma == 1 and hi3[2] < 1.0):
+                    continue
+                ok, face_min = True, np.inf
+                for ci in range(2):
+                    if (mx == 0 and ci == 1) or (mx == 1 and ci == 0):
+                        continue
+                    for cj in range(2):
+                        if (my == 0 and cj == 1) or (my == 1 and cj == 0):
+                            continue
+                        for ck in range(2):
+                            if (ma == 0 and ck == 1) or (ma == 1 and ck == 0):
+                                continue
+                            c = (ni if ci else i, nj if cj else j, nk if ck else k)
+                            cv, rv = cost[c[0], c[1], c[2], t], rcof[c[0], c[1], c[2], t]
+                            if not (math.isfinite(cv) and rv <= threshold):
+                                ok = False
+                            elif cv < face_min:
+                                face_min = cv
+                if ok and face_min < best:
+                    best = face_min
+    return best
+
+
+@nb.njit(cache=True)
 def _box_lower_bounds(ax, ay, aa, cost, rcof, thresholds, boxes):
     """(N, L): per box (x0, x1, y0, y1, a0, a1) and friction level, a lower bound of the oracle's
     cost anywhere in the box (``cost``, ``rcof``: one kind's tables, (x, y, yaw, timing)).
 
     Per oracle cell the box overlaps and timing pair: where all 8 corners fit the level (finite,
     f_RCOF ≤ threshold) the cost is multilinear in the cell, so its least value over the box's part
-    in the cell is at one of that part's vertices; where only some fit, a pose is feasible only on a
-    face whose weights fall on fitting corners, and its cost is at least the least of those."""
+    in the cell is at one of that part's vertices; where only some fit, see ``_face_bound``."""
     n_l, n_t = len(thresholds), cost.shape[3]
     out = np.full((len(boxes), n_l), np.inf)
     lo3, hi3, w = np.empty(3), np.empty(3), np.empty(3)
@@ -158,14 +195,8 @@ def _box_lower_bounds(ax, ay, aa, cost, rcof, thresholds, boxes):
                         for lv in range(n_l):
                             if all_finite and r_max <= thresholds[lv]:
                                 bound = vertex_min
-                            else:  # only faces on fitting corners can be feasible
-                                bound = np.inf
-                                for ci in (i, ni):
-                                    for cj in (j, nj):
-                                        for ck in (k, nk):
-                                            cv, rv = cost[ci, cj, ck, t], rcof[ci, cj, ck, t]
-                                            if math.isfinite(cv) and rv <= thresholds[lv] and cv < bound:
-                                                bound = cv
+                            else:
+                                bound = _face_bound(cost, rcof, t, i, ni, j, nj, k, nk, lo3, hi3, thresholds[lv])
                             if bound < out[b, lv]:
                                 out[b, lv] = bound
     return out
@@ -214,11 +245,22 @@ def _movement_table(cu, ru, lift_lb, cv, rv, place_lb, step, n_bins):
 
 
 def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, yaw_box: float = 0.05,
-                step_box: float = 0.005, step_yaw_box: float = 0.025) -> MovementBound:
+                step_box: float = 0.005, step_yaw_box: float = 0.025, rcof: np.ndarray | None = None,
+                frictions: np.ndarray | None = None) -> MovementBound:
     """``MovementBound`` of oracle tables (planning/oracle_tables.OracleTables) on ``reach`` (the
-    left sole relative to the right one), with ``levels`` friction levels (quantiles of the tables'
-    f_RCOF) and boxes of ``box`` [m] × ``box`` × ``yaw_box`` [rad] for the movements, of
-    ``step_box`` × ``step_box`` × ``step_yaw_box`` for the folded steps.
+    left sole relative to the right one), with friction levels ``levels`` − 1 thresholds spaced
+    geometrically over the tables' f_RCOF, plus ``frictions`` (the quantiles the planner will meet:
+    its materials'; a friction at a threshold loses nothing to the level), and boxes of ``box`` [m]
+    × ``box`` × ``yaw_box`` [rad] for the movements, of ``step_box`` × ``step_box`` ×
+    ``step_yaw_box`` for the folded steps. ``rcof``: the f_RCOF the oracle holds to Q
+    (``TableOracle.effective_rcof``: margin and swing included), default the tables' own; with
+    less than the oracle asks the bound stays admissible but loose.
+
+    Why geometric levels: a level is the friction of its threshold, and a friction between two
+    thresholds is bounded at the higher one, as if faster timings fitted; quantiles of the tables'
+    values crowd the thresholds where the slow timings are (f_RCOF below 0.1) and leave the fast
+    gait, where walks on real floors happen (Q 0.35-0.9), in one level: the bound there was the
+    fastest timing's cost, 1.6x under the cost on grass.
 
     Why finer boxes for the steps: the stance bound (planning/stance_bound.py) adds one box bound
     per step, so each box's slack accumulates along a walk; at 1 cm × 0.05 rad a 4 m walk's bound
@@ -228,13 +270,19 @@ def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, 
     from friction_walk.planning.oracle_tables import LIFT, PLACE
     g = tables.grid
     axes = tuple(np.asarray(a, dtype=np.float64) for a in (g.x, g.y, g.yaw))
-    cost, rcof = np.asarray(tables.cost, dtype=np.float64), np.asarray(tables.rcof, dtype=np.float64)
+    cost = np.asarray(tables.cost, dtype=np.float64)
+    rcof = np.asarray(tables.rcof if rcof is None else rcof, dtype=np.float64)
     ok = np.isfinite(cost) & np.isfinite(rcof)
     finite = rcof[ok]
     if finite.size == 0:
         raise ValueError("the oracle tables hold no feasible entry")
-    qs = np.unique(np.quantile(finite, np.linspace(0.0, 1.0, max(levels - 1, 1) + 1)[1:]))
-    thresholds = np.concatenate([qs[:-1], [math.inf]]) if len(qs) > 1 else np.array([math.inf])
+    lo, hi = float(finite.min()), float(finite.max())
+    qs = np.geomspace(lo, hi, max(levels - 1, 1)) if hi > lo else np.array([lo])
+    if frictions is not None:
+        f = np.asarray(frictions, dtype=np.float64)
+        qs = np.concatenate([qs, f[np.isfinite(f) & (f > lo) & (f < hi)]])
+    qs = np.unique(qs)
+    thresholds = np.concatenate([qs[qs < hi], [math.inf]])
     kind_args = {kind: (*axes, np.ascontiguousarray(cost[kind]), np.ascontiguousarray(rcof[kind]), thresholds)
                  for kind in (LIFT, PLACE)}
 
@@ -282,10 +330,12 @@ def table_bound(tables, reach: ReachRegion, levels: int = 8, box: float = 0.01, 
                          step_place_lb.reshape(shape), grid)
 
 
-def movement_bound(oracle, reach: ReachRegion, max_travel: float) -> MovementBound:
-    """The bound of ``oracle`` on ``reach``: from its tables when it has them (TableOracle), else
-    its cheapest lift and placement (``constant_bound``). Kept on the oracle, one per reach region:
-    a planner is built per cloud, the oracle once per process."""
+def movement_bound(oracle, reach: ReachRegion, max_travel: float,
+                   frictions: tuple[float, ...] = ()) -> MovementBound:
+    """The bound of ``oracle`` on ``reach``: from its tables when it has them (TableOracle; with
+    ``frictions`` among its levels, ``table_bound``), else its cheapest lift and placement
+    (``constant_bound``). Kept on the oracle, one per reach region and frictions: a planner is
+    built per cloud, the oracle once per process."""
     cache = getattr(oracle, "_movement_bounds", None)
     if cache is None:
         cache = {}
@@ -293,11 +343,12 @@ def movement_bound(oracle, reach: ReachRegion, max_travel: float) -> MovementBou
             oracle._movement_bounds = cache
         except AttributeError:  # an oracle that takes no attributes: compute each time
             pass
-    key = (tuple(reach.x), tuple(reach.y), tuple(reach.yaw), float(max_travel))
+    key = (tuple(reach.x), tuple(reach.y), tuple(reach.yaw), float(max_travel), tuple(map(float, frictions)))
     if key not in cache:
         tables = getattr(oracle, "tables", None)
         if tables is not None:
-            b = table_bound(tables, reach)
+            b = table_bound(tables, reach, rcof=getattr(oracle, "effective_rcof", None),
+                            frictions=np.asarray(frictions, dtype=np.float64))
             cache[key] = MovementBound(b.travel_step, b.thresholds, b.movement, b.place, oracle.friction_floor(),
                                        b.step, b.step_place, b.step_grid)
         else:

@@ -1,8 +1,9 @@
 """The paper's oracle: tables of what the whole lower pipeline made of sampled transitions.
 
 Each entry is one run of whole-body optimization → Hermite interpolation → ZMP stabilization on a
-small plan that contains the transition (``oracle_build.py``), read back as f_cost and f_RCOF over
-the part of the trajectory the transition's stance stands for (``WholeBodyResult.stance_window``).
+small plan that contains the transition (``oracle_samples.py``; the runs: ``batch/oracle_build.py``),
+read back as f_cost and f_RCOF over the part of the trajectory the transition's stance stands for
+(``WholeBodyResult.stance_window``).
 Two kinds of transition, in the frame of the sole that stays down (the stance side):
 
 - ``LIFT``: double support → single support, the other sole at ``rel`` lifted;
@@ -126,18 +127,77 @@ class OracleTables:
             raise OracleTableError(f"oracle tables {path} are not a readable table file: {e}") from None
 
 
-class TableOracle:
-    """The ``Oracle`` interface (planning/oracle.py) answered from ``OracleTables``."""
+def _swing_box_max(values: np.ndarray, axis_values: np.ndarray, axis: int, lo: float, hi: float) -> np.ndarray:
+    """Along ``axis`` of ``values`` (grid ``axis_values``): at each grid value v, the largest value
+    over [(v − hi) / 2, (v − lo) / 2] (the ends read by linear interpolation, inf staying inf) and v."""
+    v = np.moveaxis(values, axis, 0)
+    out = np.empty_like(v)
 
-    def __init__(self, tables: OracleTables) -> None:
+    def at(x: float) -> np.ndarray:
+        if x <= axis_values[0]:
+            return v[0]
+        if x >= axis_values[-1]:
+            return v[-1]
+        i = int(np.searchsorted(axis_values, x)) - 1
+        w = (x - axis_values[i]) / (axis_values[i + 1] - axis_values[i])
+        with np.errstate(invalid="ignore"):  # inf corners stay inf
+            return np.where(w <= 0.0, v[i], np.where(w >= 1.0, v[i + 1], (1 - w) * v[i] + w * v[i + 1]))
+
+    for i, x in enumerate(axis_values):
+        a, b = (x - hi) / 2.0, (x - lo) / 2.0
+        inside = [v[j] for j in np.flatnonzero((axis_values > a) & (axis_values < b))]
+        out[i] = np.max(np.stack([v[i], at(a), at(b), *inside]), axis=0)
+    return np.moveaxis(out, 0, axis)
+
+
+def swing_conservative_rcof(tables: OracleTables, swing_from: tuple[float, float],
+                            swing_yaw_from: tuple[float, float] | None = None) -> np.ndarray:
+    """``tables.rcof`` with each placement's f_RCOF the largest over the swings that can end there.
+
+    A single support does not know where its swing began (the stance graph's states are stances),
+    but the PLACE entries were sampled on a steady gait, whose swing travels 2x to land at x and
+    turns by 2·yaw. A swing that lifted off at x_o travels x − x_o: the closing step beside the
+    other sole (x = 0) after a 0.2 m step swings 0.2 m, not 0 (measured: the table said 0.119, the
+    pipeline made 0.369). So the entry at x takes the largest f_RCOF of the steady samples whose
+    travel 2x' is one the swing can have, x' ∈ [(x − hi) / 2, (x − lo) / 2] for lift-off offsets
+    x_o ∈ ``swing_from`` = (lo, hi) (the mirror of the reach region's forward range); the same
+    along yaw for lift-off yaws in ``swing_yaw_from``. Range ends read by linear interpolation;
+    never below the entry itself."""
+    for name, r in (("swing_from", swing_from), ("swing_yaw_from", swing_yaw_from)):
+        if r is not None and not float(r[0]) <= float(r[1]):
+            raise OracleTableError(f"{name} must be (low, high), got {r}")
+    out = tables.rcof.copy()
+    place = _swing_box_max(tables.rcof[PLACE], np.asarray(tables.grid.x, float), 0, *map(float, swing_from))
+    if swing_yaw_from is not None:
+        place = _swing_box_max(place, np.asarray(tables.grid.yaw, float), 2, *map(float, swing_yaw_from))
+    out[PLACE] = place
+    return out
+
+
+class TableOracle:
+    """The ``Oracle`` interface (planning/oracle.py) answered from ``OracleTables``.
+
+    ``swing_from`` / ``swing_yaw_from``: the ranges of x and yaw where a swing sole can lift off,
+    relative to the stance sole (``swing_conservative_rcof``; ``default_oracle`` passes the reach
+    region's); None reads the placements as sampled, on a steady gait. ``rcof_margin`` (≥ 1) multiplies every f_RCOF before
+    it is held to Q: the tables sample each transition inside a steady walk, and the same
+    transition inside a real plan (other neighbours, turns, the swing's sideways travel) needed up
+    to 1.2x more on the shipped scenarios (README, "A gait where friction matters")."""
+
+    def __init__(self, tables: OracleTables, swing_from: tuple[float, float] | None = None,
+                 rcof_margin: float = 1.0, swing_yaw_from: tuple[float, float] | None = None) -> None:
+        if not rcof_margin >= 1.0:
+            raise OracleTableError(f"rcof_margin must be >= 1, got {rcof_margin}")
         self.tables = tables
+        self.swing_from, self.rcof_margin = swing_from, float(rcof_margin)
         g = tables.grid
         self._axes = tuple(np.array(a, dtype=float) for a in (g.x, g.y, g.yaw))
         self._pairs = g.timing_pairs
         self._sums = self._pairs.sum(axis=1)
         flat = (2, -1, tables.cost.shape[-1])  # (kind, flat pose index, timing pair)
         self._cost = np.ascontiguousarray(tables.cost.reshape(flat))
-        self._rcof = np.ascontiguousarray(tables.rcof.reshape(flat))
+        rcof = tables.rcof if swing_from is None else swing_conservative_rcof(tables, swing_from, swing_yaw_from)
+        self._rcof = np.ascontiguousarray(rcof.reshape(flat) * self.rcof_margin)
         self._fastest = int(np.argmin(self._sums))
         self._cand_start, self._cand, self._beats = _undominated(self._cost, self._rcof,
                                                                  tuple(len(a) for a in self._axes))
@@ -204,6 +264,12 @@ class TableOracle:
         new, friction = _rows(new, friction)
         return _step_kernel(stance_side == "l", float(stance[0]), float(stance[1]), float(stance[2]),
                             new[:, 0], new[:, 1], new[:, 2], friction, *self._tables_args)
+
+    @property
+    def effective_rcof(self) -> np.ndarray:
+        """The f_RCOF this oracle holds to Q, in the tables' shape (kind, x, y, yaw, timing pair):
+        the tables' with the swing's conservative placements and ``rcof_margin``."""
+        return self._rcof.reshape(self.tables.rcof.shape)
 
     def friction_floor(self) -> float:
         """Just below the least f_RCOF in the tables: a transition needs RCOF ≤ Q, so at or below

@@ -17,7 +17,8 @@ from dataclasses import replace
 import numpy as np
 
 from friction_walk.cloud import FrictionCloud
-from friction_walk.materials import NO_LABEL, load_materials
+from friction_walk.materials import NO_LABEL, MaterialTable, load_materials
+from friction_walk.perception.friction import FrictionMixture, pixel_friction
 from friction_walk.planning.ara_star import STOP_EXHAUSTED, AraStarParams, ara_star
 from friction_walk.planning.config import PlannerConfig
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
@@ -64,18 +65,24 @@ class FootstepPlanner:
     """Plans on one terrain (a cloud): build once, ``plan`` many start/goal pairs."""
 
     def __init__(self, cloud: FrictionCloud, oracle: Oracle, config: PlannerConfig, sole: tuple[float, float],
-                 blind: bool = False, fill_start: bool = False) -> None:
+                 blind: bool = False, fill_start: bool = False, materials: MaterialTable | None = None) -> None:
         """``fill_start``: the cloud comes from the robot's camera, which cannot see the ground its
-        own body hides around the start stance; assume it (planning/start_region.py)."""
+        own body hides around the start stance; assume it (planning/start_region.py). ``materials``:
+        the friction p.d.f.s of the cloud's classes (default config/materials.yaml)."""
         self.cloud, self.oracle, self.config, self.sole, self.blind = cloud, oracle, config, sole, blind
         self.fill_start = fill_start
-        self.terrain = Terrain(cloud, config.terrain)
+        self.materials = materials or load_materials()
+        self.terrain = Terrain(cloud, config.terrain, self.materials)
         reach = config.stance.reach
         self.max_step = max_swing_travel(reach)
         self.reach_radius = max(math.hypot(x, y) for x in reach.x for y in reach.y)
         self.lift_cost, self.place_cost = oracle.min_step_costs(reach)
         self.k = (self.lift_cost + self.place_cost) / self.max_step  # eq. (5): cost per meter of foot travel
-        self.movement_bound = movement_bound(oracle, reach, self.max_step)
+        # the materials' own quantiles are friction levels of the bounds: on ground whose Q is one of
+        # them (a single material under the sole) the bound loses nothing to the levels
+        q = pixel_friction(np.eye(len(self.materials)), config.eta, FrictionMixture.from_materials(self.materials))
+        frictions = tuple(sorted(float(v) for v in np.unique(q.quantile) if v > 0)) + (config.blind_friction,)
+        self.movement_bound = movement_bound(oracle, reach, self.max_step, frictions)
 
     def _material_near(self, x: float, y: float) -> str:
         pts = self.terrain.points
@@ -84,7 +91,7 @@ class FootstepPlanner:
         flat = self.cloud.flat_valid() if self.cloud.organized else self.cloud
         i = int(np.argmin((flat.xyz[:, 0] - x) ** 2 + (flat.xyz[:, 1] - y) ** 2))
         m = int(flat.material[i])
-        return "no known material" if m == NO_LABEL else load_materials()[m].name
+        return "no known material" if m == NO_LABEL else self.materials[m].name
 
     def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None) -> FootstepPlan:
         t0 = time.perf_counter()
@@ -96,10 +103,10 @@ class FootstepPlanner:
         extra = [Placement(*f.as_tuple()) for f in (start.left, start.right, goal.left, goal.right)]
         terrain = self.terrain
         filled, added = (fill_start_region(self.cloud, start, self.sole, cfg.start_margin, cfg.cloud_spacing,
-                                           radius=cfg.start_radius, eta=cfg.eta)
+                                           radius=cfg.start_radius, eta=cfg.eta, materials=self.materials)
                          if self.fill_start else (self.cloud, 0))
         if added:  # the camera could not see around the feet: plan on the remembered ground there
-            terrain = Terrain(filled, cfg.terrain)
+            terrain = Terrain(filled, cfg.terrain, self.materials)
         graph = StanceGraph(terrain, self.oracle, cfg.stance, self.sole, extra,
                             cfg.blind_friction if self.blind else None)
         s_l, s_r, g_l, g_r = graph.extra_keys

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from friction_walk.cloud import FrictionCloud
 from friction_walk.config import load_robot_config
 from friction_walk.errors import FrictionWalkError
+from friction_walk.materials import MaterialTable
 from friction_walk.model.dimensions import sole_size
 from friction_walk.model.robot import RobotModel
 from friction_walk.planning.config import PlannerConfig, load_planner_config
@@ -34,20 +35,23 @@ def default_oracle(robot: RobotModel | None = None, config: PlannerConfig | None
     """The oracle config/planner.yaml names (``oracle.kind``): the physical model or the tables."""
     config = config or load_planner_config()
     if config.oracle_kind == "tables":
-        return TableOracle(OracleTables.load(config.oracle_tables))
+        reach = config.stance.reach  # a swing lifts off where the stance sole's last step left it
+        return TableOracle(OracleTables.load(config.oracle_tables), swing_from=(-reach.x[1], -reach.x[0]),
+                           rcof_margin=config.oracle_rcof_margin, swing_yaw_from=(-reach.yaw[1], -reach.yaw[0]))
     return PhysicalModelOracle(robot or RobotModel(), load_robot_config().standing, config.oracle)
 
 
 def plan_on_cloud(cloud: FrictionCloud, scenario: Scenario, planner: str = "friction",
                   config: PlannerConfig | None = None, oracle: Oracle | None = None,
-                  from_camera: bool = False) -> ScenarioPlan:
+                  from_camera: bool = False, materials: MaterialTable | None = None) -> ScenarioPlan:
     """Plan the scenario's start -> goal on ``cloud``; ``from_camera``: the cloud is what the
-    robot's camera saw (the ground its body hides around the start stance is assumed)."""
+    robot's camera saw (the ground its body hides around the start stance is assumed);
+    ``materials``: the friction p.d.f.s the planner believes (default config/materials.yaml)."""
     if planner not in PLANNERS:
         raise FrictionWalkError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     config = config or load_planner_config()
     fp = FootstepPlanner(cloud, oracle or default_oracle(config=config), config, sole_size(), blind=planner == "blind",
-                         fill_start=from_camera)
+                         fill_start=from_camera, materials=materials)
     return ScenarioPlan(cloud, fp.plan(scenario.start, scenario.goal), fp)
 
 
@@ -69,7 +73,9 @@ def warm_up(oracle: Oracle, config: PlannerConfig | None = None) -> float:
 
 
 def plan_scenario(scenario: Scenario, planner: str = "friction", config: PlannerConfig | None = None,
-                  oracle: Oracle | None = None) -> ScenarioPlan:
-    """Plan on the scenario's ground-truth friction cloud (perfect perception)."""
+                  oracle: Oracle | None = None, materials: MaterialTable | None = None) -> ScenarioPlan:
+    """Plan on the scenario's ground-truth friction cloud (perfect perception), the materials'
+    p.d.f.s those of ``materials`` (default config/materials.yaml)."""
     config = config or load_planner_config()
-    return plan_on_cloud(ground_truth_cloud(scenario, config.cloud_spacing, config.eta), scenario, planner, config, oracle)
+    cloud = ground_truth_cloud(scenario, config.cloud_spacing, config.eta, materials)
+    return plan_on_cloud(cloud, scenario, planner, config, oracle, materials=materials)

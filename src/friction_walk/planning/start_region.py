@@ -24,8 +24,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from friction_walk.cloud import FrictionCloud, concatenate
-from friction_walk.materials import NO_LABEL
-from friction_walk.perception.friction import DEFAULT_ETA, pixel_friction
+from friction_walk.materials import NO_LABEL, MaterialTable
+from friction_walk.perception.friction import DEFAULT_ETA, FrictionMixture, pixel_friction
 from friction_walk.scenario import Stance
 
 _FLOOR_BAND = 0.03  # [m] seen points this close to the soles' plane are floor
@@ -33,10 +33,10 @@ _FLOOR_BAND = 0.03  # [m] seen points this close to the soles' plane are floor
 
 def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, float], margin: float,
                       spacing: float = 0.01, z: float = 0.0, radius: float = 0.25,
-                      eta: float = DEFAULT_ETA) -> tuple[FrictionCloud, int]:
+                      eta: float = DEFAULT_ETA, materials: MaterialTable | None = None) -> tuple[FrictionCloud, int]:
     """The cloud plus assumed ground points around the start soles; returns (cloud, points added).
     ``radius`` [m]: the seen ground around each sole whose mixture the hidden ground takes (clouds
-    with probabilities)."""
+    with probabilities; ``materials``: their classes' p.d.f.s, default config/materials.yaml)."""
     flat = cloud.flat_valid() if cloud.organized else cloud
     if margin <= 0 or len(flat.xyz) == 0:
         return flat, 0
@@ -63,12 +63,12 @@ def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, fl
     new_xyz = np.column_stack([cand[blind], np.full(blind.sum(), z)]).astype(np.float32)
     assumed = dataclasses.replace(flat.select(src), xyz=new_xyz)
     if flat.probabilities is not None:
-        assumed = _region_mixture(assumed, flat, floor_idx, tree, feet, radius, eta)
+        assumed = _region_mixture(assumed, flat, floor_idx, tree, feet, radius, eta, materials)
     return concatenate([flat, assumed], flat.frame_id), int(blind.sum())
 
 
 def _region_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.ndarray, tree: cKDTree, feet,
-                    radius: float, eta: float) -> FrictionCloud:
+                    radius: float, eta: float, materials: MaterialTable | None = None) -> FrictionCloud:
     """``assumed``'s points given, per nearest start sole, the mean class probabilities of the seen
     floor within ``radius`` of that sole (unknown, all 0, where nothing is seen there)."""
     xy = assumed.xyz[:, :2].astype(np.float64)
@@ -83,7 +83,7 @@ def _region_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.n
     mean, quantile = np.zeros(len(xy), np.float32), np.zeros(len(xy), np.float32)
     if known.any():
         rows = probs[known].astype(np.float64)
-        fr = pixel_friction(rows / rows.sum(axis=1, keepdims=True), eta)
+        fr = pixel_friction(rows / rows.sum(axis=1, keepdims=True), eta, FrictionMixture.from_materials(materials))
         mean[known], quantile[known] = fr.mean, fr.quantile
     material = np.where(known, probs.argmax(axis=1), NO_LABEL).astype(np.uint8)
     return dataclasses.replace(assumed, material=material, friction_mean=mean, friction_quantile=quantile,

@@ -46,7 +46,7 @@ from scipy.spatial import cKDTree
 
 from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
-from friction_walk.materials import load_materials
+from friction_walk.materials import MaterialTable, load_materials
 from friction_walk.perception.friction import (DEFAULT_ETA, FrictionMixture, QuantileKernel, pixel_friction,
                                                quantile_kernel, rows_quantile)
 from friction_walk.planning.friction_closing import close_friction
@@ -150,8 +150,12 @@ class SoleArrays(NamedTuple):
 class Terrain:
     """A friction cloud indexed for foot placement: candidate contacts and sole evaluation."""
 
-    def __init__(self, cloud: FrictionCloud, params: TerrainParams = TerrainParams()) -> None:
+    def __init__(self, cloud: FrictionCloud, params: TerrainParams = TerrainParams(),
+                 materials: MaterialTable | None = None) -> None:
+        """``materials``: the friction p.d.f.s a point's class probabilities stand for (default:
+        config/materials.yaml)."""
         self.params = params
+        materials = materials or load_materials()
         valid = cloud.valid
         self.points = cloud.xyz[valid].astype(np.float64).reshape(-1, 3)  # (N, 3) full resolution [m]
         if len(self.points) == 0:
@@ -160,9 +164,9 @@ class Terrain:
         #: the rule in use: ``params.sole_friction``, or ``minimum`` for a cloud without probabilities
         self.sole_friction = params.sole_friction if cloud.probabilities is not None else "minimum"
         if self.sole_friction == "mixture":
-            self.weights, quantile = _mixture_weights(cloud.probabilities[valid], params.eta)
+            self.weights, quantile = _mixture_weights(cloud.probabilities[valid], params.eta, materials)
             self.friction = quantile  # (N,) each point's own quantile Q (its row's; unknown: 0)
-            extended = _with_unknown(FrictionMixture.from_materials())
+            extended = _with_unknown(FrictionMixture.from_materials(materials))
             mixture = quantile_kernel(params.eta, extended)
             zero = (extended.stds == 0) & (extended.means <= 0)
             zero_share = self.weights[:, zero].sum(axis=1, dtype=np.float64).astype(np.float32)
@@ -362,11 +366,11 @@ def _with_unknown(mixture: FrictionMixture) -> FrictionMixture:
     return FrictionMixture(np.append(mixture.means, 0.0), np.append(mixture.stds, 0.0))
 
 
-def _mixture_weights(probabilities: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:
+def _mixture_weights(probabilities: np.ndarray, eta: float,
+                     materials: MaterialTable) -> tuple[np.ndarray, np.ndarray]:
     """(N, K + 1) float64 rows: the (N, K) probabilities normalized to sum 1 (clouds carry them
     quantized), and a last column holding the whole mass of rows that are no distribution (non-finite,
     negative, or all 0: unknown ground); and each row's own (1-η)-quantile (float64)."""
-    materials = load_materials()
     p = np.asarray(probabilities, dtype=np.float64).reshape(-1, probabilities.shape[-1])
     if p.shape[1] != len(materials):
         raise TerrainError(f"the cloud's points carry {p.shape[1]} class probabilities; config/materials.yaml "
@@ -376,7 +380,7 @@ def _mixture_weights(probabilities: np.ndarray, eta: float) -> tuple[np.ndarray,
     w = np.zeros((len(p), p.shape[1] + 1), np.float64)
     w[known, :-1] = p[known] / total[known, None]
     w[~known, -1] = 1.0
-    q = pixel_friction(w, eta, _with_unknown(FrictionMixture.from_materials())).quantile
+    q = pixel_friction(w, eta, _with_unknown(FrictionMixture.from_materials(materials))).quantile
     return w, np.asarray(q, np.float64)
 
 

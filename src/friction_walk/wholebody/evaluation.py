@@ -1,10 +1,20 @@
 """f_cost and f_RCOF of a dense trajectory (DESIGN.md section 4): what the oracle predicts.
 
 f_cost = ∫ ‖τ_static(q(t))‖² dt (trapezoid rule over the samples). f_RCOF = max over samples and
-contacts of ‖tangential‖ / normal force, with the contact wrench of the full rigid-body dynamics
-(zmp.multibody_dynamics) split among the feet down by the same rule as the static torques: all on
-the one foot in single support, the weighted minimum norm in double support. Vectorized over the
-samples; tests check the static torques against ``Statics`` (Pinocchio).
+contacts of the friction coefficient the contact wrench needs (``friction_demand``), with the
+contact wrench of the full rigid-body dynamics (zmp.multibody_dynamics) split among the feet down by
+the same rule as the static torques: all on the one foot in single support, the weighted minimum
+norm in double support. Vectorized over the samples; tests check the static torques against
+``Statics`` (Pinocchio).
+
+Why the moment about the sole normal counts: a fast swing leg pushes the stance sole to spin (the
+yaw reaction of the leg's acceleration, 60 N·m at 0.25 s phases and 0.2 m steps), and a sole slides
+by spinning as surely as by sliding. Measured in PyBullet, a gait whose ‖f_t‖ / f_n is 0.31 slid
+1 cm on a floor of μ 0.37, the sole turning 0.2 rad. The ellipsoidal limit surface of a flat sole
+(Howe & Cutkosky 1996) holds the wrench while (‖f_t‖ / μ f_n)² + (m_z / μ f_n e)² ≤ 1, e = the
+sole's torsional lever (``model.dimensions.sole_torsion_lever``: the corners' distance from the
+centre where the weight rests on four corners, the mean point distance under uniform pressure); so
+the least μ that holds it is sqrt(‖f_t‖² + (m_z / e)²) / f_n.
 """
 
 from __future__ import annotations
@@ -58,6 +68,17 @@ def distribute_wrench(force: np.ndarray, moment: np.ndarray, soles: dict[str, np
     return out
 
 
+def friction_demand(wrench: np.ndarray, torsion_lever: float) -> np.ndarray:
+    """(N,) the least friction coefficient that holds each (N, 6) sole wrench (force; moment about
+    the sole origin, in sole axes): sqrt(‖f_t‖² + (m_z / e)²) / f_n, e = ``torsion_lever`` [m]
+    (0: the tangential force alone, ‖f_t‖ / f_n). inf where the sole would have to pull."""
+    fn = wrench[:, 2]
+    need = np.linalg.norm(wrench[:, :2], axis=1)
+    if torsion_lever > 0:
+        need = np.hypot(need, wrench[:, 5] / torsion_lever)
+    return np.where(fn > 1e-6, need / np.maximum(fn, 1e-6), np.inf)
+
+
 def static_torques(kin: BatchKinematics, poses: np.ndarray, soles: dict[str, np.ndarray],
                    contacts: list[tuple[str, ...]], moment_length: float = 1.0) -> np.ndarray:
     """(N, nv - 6) static joint torques [N·m]: gravity held by the contact wrenches of each sample."""
@@ -93,15 +114,17 @@ def static_torques(kin: BatchKinematics, poses: np.ndarray, soles: dict[str, np.
 @dataclass(frozen=True)
 class TrajectoryCosts:
     f_cost: float  # ∫ ‖τ_static‖² dt [N²·m²·s]
-    rcof: float  # max ‖f_t‖ / f_n over samples and contacts (inf if a foot down would pull)
+    rcof: float  # max friction_demand over samples and contacts (inf if a foot down would pull)
     rcof_per_side: dict[str, float]
     torque_sq: np.ndarray  # (N,) ‖τ_static‖² [N²·m²]
-    ratio: np.ndarray  # (N,) max ‖f_t‖ / f_n over the feet down at each sample (the oracle's windows)
+    ratio: np.ndarray  # (N,) max friction_demand over the feet down at each sample (the oracle's windows)
 
 
 def evaluate(kin: BatchKinematics, poses: np.ndarray, dynamics: Dynamics, soles: dict[str, np.ndarray],
-             contacts: list[tuple[str, ...]], dt: float, moment_length: float = 1.0) -> TrajectoryCosts:
-    """f_cost and f_RCOF of a dense motion (``poses`` from ``BatchKinematics.joint_poses``)."""
+             contacts: list[tuple[str, ...]], dt: float, moment_length: float = 1.0,
+             torsion_lever: float = 0.0) -> TrajectoryCosts:
+    """f_cost and f_RCOF of a dense motion (``poses`` from ``BatchKinematics.joint_poses``);
+    ``torsion_lever`` as in ``friction_demand`` (the pipeline passes the robot's sole's)."""
     tau = static_torques(kin, poses, soles, contacts, moment_length)
     sq = np.einsum("na,na->n", tau, tau)
     f_cost = float(np.trapezoid(sq, dx=dt)) if len(sq) > 1 else 0.0
@@ -112,9 +135,7 @@ def evaluate(kin: BatchKinematics, poses: np.ndarray, dynamics: Dynamics, soles:
         if not down.any():
             per_side[s] = 0.0
             continue
-        w = wrench[s][down]
-        fn = w[:, 2]
-        ratio = np.where(fn > 1e-6, np.linalg.norm(w[:, :2], axis=1) / np.maximum(fn, 1e-6), np.inf)
+        ratio = friction_demand(wrench[s][down], torsion_lever)
         per_side[s] = float(ratio.max())
         per_sample[down] = np.maximum(per_sample[down], ratio)
     return TrajectoryCosts(f_cost, max(per_side.values()), per_side, sq, per_sample)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from friction_walk.config import ConfigError, load_yaml
+from friction_walk.model.dimensions import SOLE_PRESSURES
 from friction_walk.paths import CONFIG_DIR
 
 WHOLEBODY_YAML = CONFIG_DIR / "wholebody.yaml"
@@ -24,6 +25,11 @@ class CostParams:
     pelvis_height: float = 0.76  # [m] highest base_link height without cost (knees bent)
     pelvis_height_weight: float = 1e4  # [1/m²] weight of max(0, z_base - pelvis_height)²
     base_orientation_weight: float = 10.0  # [1/rad²] weight of base pitch² + (base yaw - feet yaw)²
+    sole_pressure: str = "corners"  # how a sole holds spin in f_RCOF: corners | uniform (model.dimensions)
+
+    def __post_init__(self) -> None:
+        if self.sole_pressure not in SOLE_PRESSURES:
+            raise ConfigError(f"cost.sole_pressure = {self.sole_pressure!r}: one of {', '.join(SOLE_PRESSURES)}")
 
 
 @dataclass(frozen=True)

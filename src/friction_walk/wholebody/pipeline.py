@@ -20,6 +20,7 @@ import numpy as np
 
 from friction_walk.config import load_robot_config
 from friction_walk.errors import FrictionWalkError
+from friction_walk.model.dimensions import sole_torsion_lever
 from friction_walk.model.leg_ik import LegIK
 from friction_walk.model.posture import standing_configuration
 from friction_walk.model.robot import RobotModel
@@ -70,7 +71,7 @@ class WholeBodyResult:
     rcof: float  # f_RCOF (dimensionless)
     rcof_per_side: dict[str, float]
     torque_sq: np.ndarray  # (N,) ‖τ_static‖² per sample [N²·m²]
-    rcof_samples: np.ndarray  # (N,) max ‖f_t‖ / f_n over the feet down at each sample
+    rcof_samples: np.ndarray  # (N,) max friction demand (evaluation.friction_demand) over the feet down
     timings_s: dict[str, float] = field(default_factory=dict)  # per stage
 
     @property
@@ -80,13 +81,26 @@ class WholeBodyResult:
     def stance_window(self, k: int) -> tuple[float, float]:
         """(f_cost, f_RCOF) of the part of the trajectory that stance ``k`` of the plan stands for:
         from its first waypoint to the next stance's (the time its timing p = (Δt, Δt') spans), the
-        cost integrated over it by the trapezoid rule. The oracle tables are filled from these."""
+        cost integrated over it by the trapezoid rule, f_RCOF the largest demand strictly inside it:
+        the sample on a waypoint between two stances is a blend of both stances' accelerations (a
+        finite difference across the waypoint), so a slow stance next to a fast one would read the
+        fast one's demand there. The oracle tables are filled from these."""
         wt = self.waypoint_times
         if not 0 <= k < len(wt) // 2 - 1:
             raise WholeBodyError(f"stance {k} has no following stance in a plan of {len(wt) // 2}")
         inside = (self.times >= wt[2 * k] - 1e-9) & (self.times <= wt[2 * k + 2] + 1e-9)
         t = self.times[inside]
-        return float(np.trapezoid(self.torque_sq[inside], t)), float(self.rcof_samples[inside].max())
+        return float(np.trapezoid(self.torque_sq[inside], t)), self.stance_rcof(k)
+
+    def stance_rcof(self, k: int) -> float:
+        """f_RCOF strictly inside the time stance ``k`` stands for (see ``stance_window``); the last
+        stance's runs to the trajectory's end."""
+        wt = self.waypoint_times
+        if not 0 <= k < len(wt) // 2:
+            raise WholeBodyError(f"stance {k} is not in a plan of {len(wt) // 2}")
+        end = wt[2 * k + 2] - 1e-9 if 2 * k + 2 < len(wt) else np.inf
+        interior = (self.times > wt[2 * k] + 1e-9) & (self.times < end)
+        return float(self.rcof_samples[interior].max()) if interior.any() else 0.0
 
     def summary(self) -> dict:
         return {"duration_s": self.duration, "cost": self.cost, "rcof": self.rcof,
@@ -192,7 +206,8 @@ class WholeBodyPlanner:
         poses = kin.joint_poses(stab.Q)
         sole_poses = {side: kin.frame_poses(poses, f"{side}_sole") for side in SIDES}
         samples, contacts = motion.samples, motion.contacts
-        costs = evaluate(kin, poses, stab.dynamics, sole_poses, contacts, samples.dt, self.params.cost.moment_length)
+        costs = evaluate(kin, poses, stab.dynamics, sole_poses, contacts, samples.dt, self.params.cost.moment_length,
+                         sole_torsion_lever(self.params.cost.sole_pressure))
         timings["evaluation"] = time.perf_counter() - t3
         traj = JointTrajectory(samples.times, tuple(self.robot.joint_names), stab.Q[:, 7:])
         return WholeBodyResult(samples.times, stab.Q, traj, sqp.Q, samples.waypoint_times, motion.zmp_reference,
