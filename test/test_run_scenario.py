@@ -67,11 +67,13 @@ def test_run_scenario_from_segnet_refuses_a_goal_on_water(tmp_path):
 
 
 def _run(name: str, out: Path, *args: str) -> dict:
+    """run-scenario's result; its exit status says whether the robot reached the goal (1: not)."""
     res = subprocess.run([str(ROOT / "launch_scripts" / "friction_walk"), "run-scenario",
                           str(ROOT / "scenarios" / f"{name}.yaml"), "--out", str(out), *args],
                          capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stdout + res.stderr
-    return json.loads((out / "result.json").read_text())
+    result = json.loads((out / "result.json").read_text())
+    assert res.returncode == (0 if result["reached_goal"] else 1) and "Traceback" not in res.stderr, res.stderr
+    return result
 
 
 @pytest.mark.slow
@@ -84,6 +86,6 @@ def test_grass_crossing_is_safe_friction_aware_and_slips_blind(tmp_path):
     assert aware["reached_goal"] and not aware["fell"] and aware["max_slip_m"] < 0.01 and aware["safe"], aware
     assert aware["min_friction_margin"] >= 0.0
     assert blind["fell"] or blind["max_slip_m"] >= 0.01, blind
-    assert not blind["safe"] and blind["slipped"] or blind["fell"]
+    assert not blind["safe"] and (blind["slipped"] or blind["fell"])
     assert blind["max_slip_per_material_m"]["grass"] >= 0.01 or blind["fell"]  # it slid on the grass
     assert aware["trajectory_duration_s"] > blind["trajectory_duration_s"]  # safety took time
