@@ -51,6 +51,16 @@ def test_run_scenario_walks_to_the_goal(name, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("name", ["outdoor_puddle", "low_friction_corridor"])
+def test_the_other_shipped_scenarios_walk_safely_on_the_fast_gait(name, tmp_path):
+    """Issue 19's acceptance for the scenes beyond the lab: from ground truth, the goal, no fall, slip
+    under 1 cm, and every contact's quantile above its stance's whole-body f_RCOF."""
+    result = _run(name, tmp_path)
+    assert result["reached_goal"] and not result["fell"] and result["max_slip_m"] < 0.01 and result["safe"], result
+    assert result["min_friction_margin"] > 0.0
+
+
+@pytest.mark.slow
 def test_run_scenario_from_segnet_refuses_a_goal_on_water(tmp_path):
     """The whole chain on SegNet (the robot's head scan through the shipped model, fused as the planner
     node fuses it): the start on asphalt is read as ground to push off from, the goal in the

@@ -15,6 +15,7 @@ from sensor_msgs.msg import PointCloud2
 
 from friction_walk.cloud import FrictionCloud
 from friction_walk.paths import SCENARIO_DIR
+from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.sole_polygon import zero_friction_materials, zero_friction_share
 from friction_walk.ros.cloud_conversions import cloud_to_msg
@@ -65,8 +66,15 @@ class FrictionClosingTest(unittest.TestCase):
     def test_the_oracle_parameter_reaches_the_node(self):
         tables, physical = self.plan("planner_closed"), self.plan("planner_physical")
         self.assertTrue(tables.plan_found and physical.plan_found, physical.reason)
-        # the same chance constraints, other cost models: the tables' f_cost is ~10 % above the model's
-        self.assertGreater(tables.cost, 1.02 * physical.cost)
+        # the same chance constraints, other oracles: each plan's timings come from its own oracle's
+        # candidates (the tables' fast gait starts at 0.25 s phases, the physical model's at 0.5 s)
+        table_timings = set(load_planner_config().oracle_grid.timings)
+        model_timings = set(load_planner_config().oracle.timings)
+        for plan, allowed in ((tables, table_timings), (physical, model_timings)):
+            used = {round(t, 6) for st in plan.stances for t in st.timing}
+            self.assertTrue(used <= {round(t, 6) for t in allowed}, (used, allowed))
+        self.assertLess(min(t for st in tables.stances for t in st.timing), min(model_timings))
+        self.assertNotAlmostEqual(tables.cost, physical.cost, delta=0.02 * physical.cost)
 
     def test_a_closing_on_the_sole_mixture_is_refused_at_start_up(self):
         """~friction_closing closes per-point quantiles before a minimum: with ~sole_friction mixture
