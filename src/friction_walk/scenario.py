@@ -133,7 +133,7 @@ def _stance(value, what: str) -> Stance:
                   FootPose(*_numbers(value["right"], 3, f"{what}.right")))
 
 
-def _rectangles_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+def rectangles_overlap(a: np.ndarray, b: np.ndarray) -> bool:
     """Separating-axis test for two convex quadrilaterals given by their (4, 2) corners."""
     for poly in (a, b):
         for i in range(4):
@@ -201,7 +201,7 @@ def parse_scenario(data: object, source: str = "<memory>", materials: MaterialTa
                 corners = getattr(stance, side).corners(sole)
                 if np.any(scenario.material_at(corners[:, 0], corners[:, 1], materials) < 0):
                     raise ScenarioError(f"{label} {side} foot at {getattr(stance, side).as_tuple()} is (partly) off the floor")
-            if _rectangles_overlap(stance.left.corners(sole), stance.right.corners(sole)):
+            if rectangles_overlap(stance.left.corners(sole), stance.right.corners(sole)):
                 raise ScenarioError(f"{label} feet overlap: left {stance.left.as_tuple()}, right {stance.right.as_tuple()}")
     except ScenarioError as exc:
         raise fail(str(exc)) from None

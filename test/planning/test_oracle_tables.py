@@ -18,7 +18,7 @@ from friction_walk.planning.oracle_plot import plot_oracle_tables
 from friction_walk.batch.oracle_build import build_tables
 from friction_walk.planning.oracle_samples import SAMPLED_STANCE, compose, inverse, sample_plan
 from friction_walk.planning.oracle_tables import (FORMAT_VERSION, LIFT, PLACE, OracleGrid, OracleTableError,
-                                                  OracleTables, TableOracle)
+                                                  OracleTables, TableOracle, swing_conservative_rcof)
 from friction_walk.planning.scenario_planning import default_oracle, plan_scenario
 from friction_walk.scenario import load_scenario
 from friction_walk.wholebody.pipeline import WholeBodyPlanner
@@ -287,3 +287,47 @@ def test_on_the_shipped_tables_less_friction_needs_slower_steps_that_cost_more()
     slow = oracle.transition(left, right, left, None, 0.99 * fast.rcof)  # just too little for the fastest
     assert slow is not None and sum(slow.timing) > sum(fast.timing) and slow.cost > fast.cost
     assert slow.rcof <= 0.99 * fast.rcof
+
+
+def test_a_placement_needs_the_friction_of_the_longest_swing_that_can_end_there():
+    """A single support does not know where its swing began: each placement takes the largest
+    f_RCOF of the steady samples whose swing travel (2x) and turn (2 yaw) a swing lifting off in the
+    given ranges can have; lifts are left as they are, and nothing gets lower."""
+    x = (-0.2, -0.1, 0.0, 0.1, 0.2)
+    grid = OracleGrid(x, (-0.2,), (-0.2, 0.0, 0.2), (0.5,))
+    rcof = np.zeros((2, 5, 1, 3, 1))
+    rcof[:, :, 0, :, 0] = 0.1 + np.abs(np.array(x))[:, None] + 0.5 * np.abs(np.array([-0.2, 0.0, 0.2]))[None]
+    tables = OracleTables(grid, np.ones_like(rcof), rcof)
+    out = swing_conservative_rcof(tables, (-0.2, 0.08))
+    np.testing.assert_array_equal(out[LIFT], rcof[LIFT])
+    assert np.all(out >= rcof)
+    # a closing step at x = 0 can follow a 0.2 m step (lift-off at -0.2): the travel of a 0.1 m steady step
+    assert out[PLACE, 2, 0, 1, 0] == pytest.approx(rcof[PLACE, 3, 0, 1, 0])
+    # at 0.2 m the longest swing is the steady one: unchanged
+    assert out[PLACE, 4, 0, 1, 0] == pytest.approx(rcof[PLACE, 4, 0, 1, 0])
+    # x = 0.1: travel up to 0.3 m, the steady 0.15 m step, read between the 0.1 and 0.2 samples
+    assert out[PLACE, 3, 0, 1, 0] == pytest.approx(0.5 * (rcof[PLACE, 3, 0, 1, 0] + rcof[PLACE, 4, 0, 1, 0]))
+    # with lift-off yaws in (-0.2, 0.2), a straight placement may end a turn of 0.2 rad
+    turned = swing_conservative_rcof(tables, (-0.2, 0.08), (-0.2, 0.2))
+    assert turned[PLACE, 2, 0, 1, 0] == pytest.approx(out[PLACE, 2, 0, 1, 0] + 0.5 * 0.1)
+    # an infinite sample in range makes the placement infinite (the pipeline could not do that swing)
+    holes = rcof.copy()
+    holes[PLACE, 3, 0, 1, 0] = math.inf
+    assert math.isinf(swing_conservative_rcof(OracleTables(grid, np.ones_like(rcof), holes), (-0.2, 0.08))[PLACE, 2, 0, 1, 0])
+    with pytest.raises(OracleTableError, match="swing_from must be"):
+        swing_conservative_rcof(tables, (0.1, -0.1))
+
+
+def test_the_margin_scales_what_is_held_to_q():
+    tables = synthetic(5)
+    plain, strict = TableOracle(tables), TableOracle(tables, rcof_margin=1.5)
+    np.testing.assert_allclose(strict.effective_rcof, 1.5 * tables.rcof)
+    assert strict.friction_floor() == pytest.approx(1.5 * plain.friction_floor())
+    left, right = (0.0, 0.12, 0.0), (0.0, -0.12, 0.0)
+    fastest = plain.transition(left, right, left, None, 10.0)
+    q = 1.2 * fastest.rcof  # the fastest timing fits plainly, not with the margin
+    a, b = plain.transition(left, right, left, None, q), strict.transition(left, right, left, None, q)
+    assert a.timing == fastest.timing and b is not None and b.rcof <= q
+    assert sum(b.timing) > sum(a.timing) and b.cost > a.cost
+    with pytest.raises(OracleTableError, match="rcof_margin"):
+        TableOracle(tables, rcof_margin=0.9)

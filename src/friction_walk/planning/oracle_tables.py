@@ -179,10 +179,11 @@ class TableOracle:
 
     ``swing_from`` / ``swing_yaw_from``: the ranges of x and yaw where a swing sole can lift off,
     relative to the stance sole (``swing_conservative_rcof``; ``default_oracle`` passes the reach
-    region's); None reads the placements as sampled, on a steady gait. ``rcof_margin`` (≥ 1) multiplies every f_RCOF before
-    it is held to Q: the tables sample each transition inside a steady walk, and the same
-    transition inside a real plan (other neighbours, turns, the swing's sideways travel) needed up
-    to 1.2x more on the shipped scenarios (README, "A gait where friction matters")."""
+    region's); None reads the placements as sampled, on a steady gait. ``rcof_margin`` (≥ 1)
+    multiplies every f_RCOF before it is held to Q: the tables sample each transition inside a
+    steady walk, and the same transition inside a real plan (other neighbours, turns, the swing's
+    sideways travel) needed up to 1.2x more on the shipped scenarios (README, "A gait where
+    friction matters")."""
 
     def __init__(self, tables: OracleTables, swing_from: tuple[float, float] | None = None,
                  rcof_margin: float = 1.0, swing_yaw_from: tuple[float, float] | None = None) -> None:
