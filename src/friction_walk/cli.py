@@ -173,6 +173,25 @@ def _cmd_build_oracle(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_suite(args: argparse.Namespace) -> int:
+    """Seeded random scenes, each walked friction-aware and friction-blind, from ground truth and
+    from SegNet, on a local Dask cluster (or --scheduler): DIR/suite.json, suite.jsonl (as runs
+    finish; --resume continues from it), report.md, the scenes and every run's files."""
+    from friction_walk.suite.report import summarize
+    from friction_walk.suite.runner import run_suite
+
+    suite = run_suite(args.count, args.seed, args.out, tuple(args.planners.split(",")),
+                      tuple(args.perceptions.split(",")), args.wet_share, args.workers, args.scheduler, args.resume,
+                      progress=not args.quiet)
+    for r in summarize(suite):
+        rate = "-" if r["safe_rate"] is None else f"{r['safe_rate']:.2f}"
+        print(f"{r['planner']:8s} {r['perception']:12s} safe on feasible scenes {r['safe']}/{r['feasible']} ({rate}); "
+              f"infeasible without a plan {r['infeasible_no_plan']}/{r['infeasible']}; slipped {r['slipped']}, "
+              f"fell {r['fell']}")
+    print(f"{len(suite['runs'])} runs -> {args.out}/suite.json, {args.out}/report.md")
+    return 0
+
+
 def _cmd_bag_to_clouds(args: argparse.Namespace) -> int:
     """Friction clouds (PLY with friction attributes) and quantile images from a ROS 1 bag, without ROS."""
     from friction_walk.perception.bag_to_clouds import bag_to_clouds
@@ -268,6 +287,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, default=0.95, help="chance-constraint level (default 0.95)")
     p.add_argument("--max-frames", type=int, default=None, help="process at most this many frames")
     p.set_defaults(func=_cmd_bag_to_clouds)
+
+    p = sub.add_parser("suite", help="random scenes walked friction-aware and blind, on a Dask cluster",
+                       description=_cmd_suite.__doc__)
+    p.add_argument("--count", type=int, default=10, help="scenes (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="the same seed gives the same scenes (default 0)")
+    p.add_argument("--out", default="out/suite", help="output folder (default out/suite)")
+    p.add_argument("--wet-share", type=float, default=0.0, help="share of patches that are wet (default 0)")
+    p.add_argument("--planners", default="friction,blind", help="comma-separated (default friction,blind)")
+    p.add_argument("--perceptions", default="ground-truth,segnet", help="comma-separated (default both)")
+    p.add_argument("--workers", type=int, default=None, help="local Dask workers (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler to run on")
+    p.add_argument("--resume", action="store_true", help="keep the runs in DIR/suite.jsonl, run the rest")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_suite)
 
     p = sub.add_parser("build-oracle", help="fill the oracle tables by running the whole-body pipeline",
                        description=_cmd_build_oracle.__doc__)
