@@ -78,7 +78,7 @@ class PerceptionNode:
         self._lock = threading.Condition()
         self._image: Image | None = None
         self._image_arrival = 0.0  # wall clock (monotonic) when the newest image arrived
-        self._depths: deque = deque(maxlen=8)  # (stamp, msg) of depth or disparity
+        self._depths: deque = deque(maxlen=8)  # (stamp, msg, arrival [monotonic s]) of depth or disparity
         self._infos: deque = deque(maxlen=8)  # (stamp, msg) of camera_info
         self._info_misses = 0  # images in a row without a camera_info of their stamp
         self.frames = self.dropped = self.stale = 0
@@ -111,7 +111,7 @@ class PerceptionNode:
 
     def _on_depth(self, msg) -> None:
         with self._lock:
-            self._depths.append((msg.header.stamp.to_sec(), msg))
+            self._depths.append((msg.header.stamp.to_sec(), msg, time.monotonic()))
             self._lock.notify()
 
     def _on_info(self, msg: CameraInfo) -> None:
@@ -139,9 +139,11 @@ class PerceptionNode:
         if self._image is None:
             return None
         t = self._image.header.stamp.to_sec()
-        match = [m for s, m in self._depths if abs(s - t) <= self.max_dt]
+        match = [m for s, m, _ in self._depths if abs(s - t) <= self.max_dt]
         if not match:
-            if self._depths and max(s for s, _ in self._depths) > t + 1.0:
+            # its depth was lost once depths a second newer arrived *after* it; depths that came before
+            # it with later stamps are from before time jumped back (a bag in a loop): wait for its own
+            if any(s > t + STAMP_JUMP and a >= self._image_arrival for s, _, a in self._depths):
                 rospy.logerr_throttle(5.0, "perception: dropped an image: no depth with its stamp arrived")
                 self._image = None
             return None
