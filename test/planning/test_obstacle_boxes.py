@@ -84,3 +84,51 @@ def test_no_obstacles_is_free_everywhere():
     assert len(boxes) == 0 and boxes.free(0, 0, 0, 1, 1, -1, 1)
     assert boxes.trunks_free(np.array([0]), np.array([0]), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1),
                              (0.3, 0.45, 1.2, 0.25)).all()
+
+
+def test_the_swing_origin_region_holds_every_sole_the_stance_could_have_been_placed_from():
+    """Sampled off the region's grid: any right sole from which the left one was placed inside the
+    reach region lies inside the origin box, in the left sole's frame."""
+    from friction_walk.planning.obstacle_boxes import swing_origin_region
+    from friction_walk.planning.oracle import ReachRegion
+
+    reach = ReachRegion((-0.08, 0.20), (0.18, 0.30), (-0.25, 0.25))
+    half = (0.14, 0.085)
+    x0, x1, y0, y1 = swing_origin_region(reach, half)
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        dx, dy, dyaw = rng.uniform(*reach.x), rng.uniform(*reach.y), rng.uniform(*reach.yaw)
+        # the left sole at (dx, dy, dyaw) in the right sole's frame; the right sole's corners in the left frame
+        c, s = math.cos(dyaw), math.sin(dyaw)
+        corners = np.array([[sx * half[0], sy * half[1]] for sx in (-1, 1) for sy in (-1, 1)]) - (dx, dy)
+        local = corners @ np.array([[c, -s], [s, c]])  # rotate by -dyaw
+        assert (local[:, 0] >= x0 - 1e-9).all() and (local[:, 0] <= x1 + 1e-9).all()
+        assert (local[:, 1] >= y0 - 1e-9).all() and (local[:, 1] <= y1 + 1e-9).all()
+    assert y1 < 0.0 and x0 < -0.3  # to the right of the left sole, reaching well behind it
+
+
+def test_a_swept_swing_is_blocked_by_a_box_beside_the_path_but_not_by_one_ahead_of_it():
+    """Both placements are free; a box on the path between them (3-6 cm up) blocks the swing, one
+    beyond the new placement does not."""
+    from friction_walk.planning.obstacle_boxes import swing_origin_region
+    from friction_walk.planning.oracle import ReachRegion
+
+    reach = ReachRegion((-0.08, 0.20), (0.18, 0.30), (-0.25, 0.25))
+    half = (0.14, 0.085)
+    origin = swing_origin_region(reach, half)
+    # keys: 0 the left stance sole, 1 the right sole's next placement 0.2 m ahead
+    px, py, pyaw, height = np.array([0.0, 0.2]), np.array([0.0, -0.22]), np.zeros(2), np.zeros(2)
+
+    def block(x, y):
+        g = np.stack(np.meshgrid(np.linspace(x - 0.04, x + 0.04, 5), np.linspace(y - 0.04, y + 0.04, 5),
+                                 [0.045]), -1).reshape(-1, 3)
+        return ObstacleBoxes(g)
+
+    on_path = block(0.02, -0.22)  # between the soles the right foot swings from and to
+    assert not on_path.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
+    ahead = block(0.6, -0.22)
+    assert ahead.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
+    other_side = block(0.0, 0.35)  # left of the stance sole: the right foot never swings there
+    assert other_side.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
+    high = ObstacleBoxes(np.array([[0.02, -0.22, 0.3]]))  # above the swing (the trunk box's concern)
+    assert high.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]

@@ -106,3 +106,36 @@ def test_warm_up_plans_a_tiny_scene(oracle):
     """The planner node's start-up plan (scenario_planning.warm_up) runs on the configured oracle."""
     from friction_walk.planning.scenario_planning import warm_up
     assert warm_up(oracle, CONFIG) >= 0.0
+
+
+def test_no_swing_passes_through_a_box_beside_the_path(oracle):
+    """A box whose corner reaches toward the straight line from start to goal, clear of every
+    placement the plan would like: each swing of the plan, the sole moved from its old placement to
+    its new one (poses interpolated), keeps off the box (the whole-body plan swings the foot a few
+    centimetres up, lower than the box). Before the swept check the right foot's swing crossed the
+    corner and the robot fell (suite seed 1, scene 0)."""
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.scenario import FootPose, rectangles_overlap
+
+    box = {"center": [0.564, -0.155, 0.118], "size": [0.347, 0.226, 0.236], "yaw": -0.2965}
+    scenario = parse_scenario({"name": "box_beside", "floor": [{"material": "grass", "x": [-0.6, 1.8], "y": [-1.0, 1.0]}],
+                               "obstacles": [box], "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+                               "goal": {"left": [1.2, 0.3, 0.0], "right": [1.2, 0.1, 0.0]}})
+    config = load_planner_config()
+    cloud = ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
+    plan = plan_on_cloud(cloud, scenario, "friction", config, oracle).plan
+    assert plan.plan_found, plan.reason
+    ob = scenario.obstacles[0]
+    c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+    corners = np.array([[ob.size[0], ob.size[1]], [-ob.size[0], ob.size[1]], [-ob.size[0], -ob.size[1]],
+                        [ob.size[0], -ob.size[1]]]) / 2 @ np.array([[c, s], [-s, c]]) + ob.center[:2]
+    last = {"l": scenario.start.left, "r": scenario.start.right}
+    swings = 0
+    for side, f in plan.footsteps():
+        old = last[side]
+        for a in np.linspace(0.0, 1.0, 21):
+            pose = FootPose(old.x + a * (f.x - old.x), old.y + a * (f.y - old.y), old.yaw + a * (f.yaw - old.yaw))
+            assert not rectangles_overlap(corners, pose.corners(sole_size())), (side, old, f, a)
+        swings += (old.x, old.y) != (f.x, f.y)
+        last[side] = FootPose(f.x, f.y, f.yaw)
+    assert swings >= 4

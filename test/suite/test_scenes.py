@@ -81,6 +81,17 @@ def test_ground_whose_true_friction_cannot_hold_a_slow_step_blocks_like_water():
     assert not judge_feasibility(_scene(floor, true={"marble": 0.05}), SLOW)[0]
 
 
+def test_a_point_mass_at_zero_is_no_ground_whatever_its_physics_value():
+    """Cloth slides with μ 0.15 in PyBullet, above a slow step's need, but its p.d.f. is a point
+    mass at 0: the planner may never stand on it, and the judge does not count it as ground."""
+    floor = [BASE, {"material": "cloth", "x": [0.8, 1.2], "y": [-1.0, 1.0]}]
+    ok, why = judge_feasibility(_scene(floor, true={"cloth": 0.15}), SLOW)
+    assert 0.15 > SLOW and not ok and "corridor" in why
+    on_goal = [BASE, {"material": "snow", "x": [1.95, 2.3], "y": [-1.0, 1.0]}]  # under the goal soles' heels
+    ok, why = judge_feasibility(_scene(on_goal, true={"snow": 0.1}), SLOW)
+    assert not ok and why.startswith("the goal")
+
+
 def test_boxes_block_the_corridor_and_a_goal_on_water_is_named():
     wall = [{"center": [1.0, y, 0.2], "size": [0.2, 0.5, 0.4], "yaw": 0.0} for y in (-0.75, -0.25, 0.25, 0.75)]
     assert not judge_feasibility(_scene([BASE], wall), SLOW)[0]

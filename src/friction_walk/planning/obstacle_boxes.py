@@ -1,5 +1,5 @@
-"""Is an oriented box free of obstacle points? The stance graph's swing-foot and trunk checks,
-compiled (numba) over the obstacle points bucketed on a horizontal grid.
+"""Is an oriented box free of obstacle points? The stance graph's swing-foot, swept-swing and
+trunk checks, compiled (numba) over the obstacle points bucketed on a horizontal grid.
 
 Why: near a box the search asks this for every double support it generates (hundreds per
 expansion); through a k-d tree and numpy per call it took 60 µs each and most of the planning time
@@ -75,6 +75,52 @@ def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts
     return out
 
 
+@nb.njit(cache=True)
+def _sweeps_free(stance, keys, px, py, pyaw, height, ox0, ox1, oy0, oy1, hl, hw, above, top, pts, order, start, nx,
+                 ny, x0, y0, cell):
+    """Per placement key of the swing sole: the box in the stance sole's frame that bounds the
+    origin region (ox0..ox1, oy0..oy1 in that frame) and the sole rectangle (half sizes hl, hw) at
+    the key, from ``above`` the lower to ``top`` over the higher of the two soles, is free."""
+    c, s = math.cos(pyaw[stance]), math.sin(pyaw[stance])
+    out = np.empty(len(keys), np.bool_)
+    for i in range(len(keys)):
+        k = keys[i]
+        dx, dy = px[k] - px[stance], py[k] - py[stance]
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        d = pyaw[k] - pyaw[stance]
+        cd, sd = abs(math.cos(d)), abs(math.sin(d))
+        ex, ey = hl * cd + hw * sd, hl * sd + hw * cd
+        xa, xb = min(ox0, lx - ex), max(ox1, lx + ex)
+        ya, yb = min(oy0, ly - ey), max(oy1, ly + ey)
+        mx, my = (xa + xb) / 2.0, (ya + yb) / 2.0
+        z0 = min(height[k], height[stance]) + above
+        z1 = max(height[k], height[stance]) + top
+        out[i] = _box_free(px[stance] + c * mx - s * my, py[stance] + s * mx + c * my, pyaw[stance], xb - xa, yb - ya,
+                           z0, z1, pts, order, start, nx, ny, x0, y0, cell)
+    return out
+
+
+def swing_origin_region(reach, sole_half: tuple[float, float], samples: int = 9) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) in the left stance sole's frame that holds the whole right sole wherever it
+    can lift from: the right sole the left one was placed from, so the left sole's pose relative to
+    it lies in ``reach`` (x, y, yaw ranges of the left sole relative to the right). The right stance
+    sole's is the mirror (y → -y). The search state of a single support does not say where its
+    swing sole lifted, so a swing is checked from all of them (``ObstacleBoxes.sweeps_free``)."""
+    hl, hw = sole_half
+    corners = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw]])
+    pts = []
+    for dx in np.linspace(*reach.x, samples):
+        for dy in np.linspace(*reach.y, samples):
+            for dyaw in np.linspace(*reach.yaw, samples):
+                c, s = math.cos(dyaw), math.sin(dyaw)
+                # the right sole in the left one's frame: the inverse of (dx, dy, dyaw)
+                rx, ry = -(c * dx + s * dy), -(-s * dx + c * dy)
+                rot = np.array([[c, -s], [s, c]]).T  # the right sole's axes in the left frame: yaw -dyaw
+                pts.append(corners @ rot.T + (rx, ry))
+    pts = np.vstack(pts)
+    return float(pts[:, 0].min()), float(pts[:, 0].max()), float(pts[:, 1].min()), float(pts[:, 1].max())
+
+
 class ObstacleBoxes:
     """The obstacle points of a terrain, ready for box tests."""
 
@@ -105,6 +151,21 @@ class ObstacleBoxes:
             return np.ones(len(keys), bool)
         return _feet_free(keys, cache, px, py, pyaw, height, float(length), float(width), float(above), float(top),
                           self.points, *self._grid)
+
+    def sweeps_free(self, stance: int, keys: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
+                    height: np.ndarray, origin: tuple[float, float, float, float], sole_half: tuple[float, float],
+                    above: float, top: float) -> np.ndarray:
+        """Mask over the swing sole's placement ``keys`` next to the ``stance`` key: the box that
+        bounds the swing's ``origin`` region (in the stance sole's frame, ``swing_origin_region``,
+        mirrored for a right stance) and the sole at the key is free from ``above`` to ``top``:
+        the swing sole travels through it a few centimetres up (config/wholebody.yaml lift and
+        swing heights), beside the stance foot."""
+        keys = np.ascontiguousarray(keys, dtype=np.int64)
+        if self._grid is None:
+            return np.ones(len(keys), bool)
+        return _sweeps_free(int(stance), keys, px, py, pyaw, height, *(float(v) for v in origin),
+                            float(sole_half[0]), float(sole_half[1]), float(above), float(top), self.points,
+                            *self._grid)
 
     def trunks_free(self, left: np.ndarray, right: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
                     height: np.ndarray, trunk_box: tuple[float, float, float, float]) -> np.ndarray:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from friction_walk.planning.config import StanceParams
-from friction_walk.planning.obstacle_boxes import ObstacleBoxes
+from friction_walk.planning.obstacle_boxes import ObstacleBoxes, swing_origin_region
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
 from friction_walk.planning.terrain import Terrain
@@ -69,6 +69,10 @@ class StanceGraph:
         self._boxes = ObstacleBoxes(obstacle)
         self._has_obstacles = len(obstacle) > 0
         self._foot_free = np.full(n, -1, np.int8)
+        g = params.foot_clearance
+        self._swept_half = (sole[0] / 2.0 + g, sole[1] / 2.0 + g)
+        ox0, ox1, oy0, oy1 = swing_origin_region(reach, self._swept_half)
+        self._swing_origin = {"r": (ox0, ox1, oy0, oy1), "l": (ox0, ox1, -oy1, -oy0)}  # by the swing sole's side
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
         self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
         self._cos, self._sin = np.cos(yaws), np.sin(yaws)
@@ -158,6 +162,14 @@ class StanceGraph:
         """Mask over the double supports (left[i], right[i]): the trunk box above them is free."""
         return self._boxes.trunks_free(left, right, self.px, self.py, self.pyaw, self._height, self.params.trunk_box)
 
+    def _swing_free(self, stance: int, keys: np.ndarray, side: str) -> np.ndarray:
+        """Mask over ``keys`` (the ``side`` sole's next placements beside ``stance``): the swing
+        there is clear from wherever that sole can have lifted (obstacle_boxes.swing_origin_region):
+        a box beside the path, not on either placement, would catch the foot in flight."""
+        p = self.params
+        return self._boxes.sweeps_free(stance, keys, self.px, self.py, self.pyaw, self._height,
+                                       self._swing_origin[side], self._swept_half, p.obstacle_height, p.swing_height)
+
     # -- feasibility of a double support --------------------------------------------------------
     def _step_ok(self, stance: int, keys: np.ndarray, new_side: str) -> np.ndarray:
         """Mask of ``keys`` (placements of the ``new_side`` sole) in the reach region of the stance
@@ -211,6 +223,8 @@ class StanceGraph:
         """``placements_for``'s keys, the friction of each double support they make (the lower sole's)
         and their (x, y, yaw) rows."""
         keys = self.placements_for(stance, side)
+        if self._has_obstacles and keys.size:
+            keys = keys[self._swing_free(stance, keys, side)]
         fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
         fr = np.minimum(fr, self.friction(stance))
         return keys, fr, self._poses[keys]

@@ -11,9 +11,10 @@ the draw. Materials are distinct within a scene because a scenario's true fricti
 material.
 
 Feasibility does not ask the planner: a scene is feasible when both start soles and both goal
-soles rest on ground whose true μ exceeds what a slow step needs, and a corridor at least a sole
+soles (grown by one 2 cm grid cell) rest on ground whose true μ exceeds what a slow step needs, and a corridor at least a sole
 wide of such ground, clear of the boxes, connects them (a flood fill on a 2 cm grid of the ground
-eroded by half a sole width).
+eroded by half a sole width). The true μ of a point mass at 0 is 0: the value its patch gets in
+PyBullet (which cannot hold 0) does not make it ground.
 """
 
 from __future__ import annotations
@@ -159,7 +160,9 @@ def judge_feasibility(scenario: Scenario, slow_step_friction: float, sole: tuple
     xs, ys = np.arange(xmin + cell / 2, xmax, cell), np.arange(ymin + cell / 2, ymax, cell)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     mat = scenario.material_at(gx, gy, materials)
-    mu_of = np.array([scenario.physics_friction(n, materials) for n in materials.names])
+    # a point mass at 0 (water, cloth, snow, ...) holds nothing by its p.d.f.: its physics value only
+    # stands in for the 0 that PyBullet cannot simulate (the patch is a slide, not a floor)
+    mu_of = np.array([scenario.physics_friction(m.name, materials) if m.traversable else 0.0 for m in materials])
     good = (mat >= 0) & (mu_of[np.maximum(mat, 0)] > slow_step_friction) & ~_inside_boxes(scenario, gx, gy)
     # a sole-wide corridor: its centre line keeps half a sole width of good ground on every side
     r = int(math.ceil(sole[1] / 2 / cell))
@@ -167,9 +170,11 @@ def judge_feasibility(scenario: Scenario, slow_step_friction: float, sole: tuple
     centre = ndimage.binary_erosion(good, structure=disk, border_value=0)
 
     def cells_under(foot: FootPose) -> np.ndarray:
+        # the sole grown by one cell: the grid resolves a sole's edge no finer, and ground that
+        # changes within a cell of the edge is under the sole for any perception of it
         c, s = math.cos(foot.yaw), math.sin(foot.yaw)
         dx, dy = gx - foot.x, gy - foot.y
-        return (np.abs(c * dx + s * dy) <= sole[0] / 2) & (np.abs(-s * dx + c * dy) <= sole[1] / 2)
+        return (np.abs(c * dx + s * dy) <= sole[0] / 2 + cell) & (np.abs(-s * dx + c * dy) <= sole[1] / 2 + cell)
 
     for what, stance in (("start", scenario.start), ("goal", scenario.goal)):
         for side, foot in (("left", stance.left), ("right", stance.right)):
