@@ -192,6 +192,24 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    """The paper's section V-C in simulation: situation 1 (wood and ceramic) and situation 2 (a
+    cloth laid where plan 1 stepped on the ceramic), each walked friction-aware and blind, from
+    ground truth and SegNet, on a local Dask cluster (or --scheduler): DIR/experiment.md beside the
+    paper's figures, experiment.json, the Fig. 6 pictures and every run's files."""
+    from friction_walk.experiment.lab import run_lab_experiment
+
+    result = run_lab_experiment(args.out, args.scene, args.cloth_on, tuple(args.perceptions.split(",")), args.model,
+                                args.workers, args.scheduler, progress=not args.quiet)
+    for situation, runs in result["situations"].items():
+        for key, r in runs.items():
+            what = (f"{r.get('n_stances')} stances, walked {r.get('trajectory_duration_s', 0):.1f} s, reached "
+                    f"{r.get('reached_goal')}, fell {r.get('fell')}" if r.get("plan_found") else f"no plan: {r.get('reason')}")
+            print(f"situation {situation} {key:24s} {what}")
+    print(f"-> {args.out}/experiment.md, {args.out}/experiment.json")
+    return 0
+
+
 def _cmd_bag_to_clouds(args: argparse.Namespace) -> int:
     """Friction clouds (PLY with friction attributes) and quantile images from a ROS 1 bag, without ROS."""
     from friction_walk.perception.bag_to_clouds import bag_to_clouds
@@ -277,7 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--px-per-m", type=float, default=200.0, help="texture resolution [px/m] (default 200)")
     p.set_defaults(func=_cmd_textures)
 
-    from friction_walk.paths import DEFAULT_MODEL
+    from friction_walk.paths import DEFAULT_MODEL, SCENARIO_DIR
 
     p = sub.add_parser("bag-to-clouds", help="friction clouds and quantile images from a recorded bag (no ROS needed)",
                        description=_cmd_bag_to_clouds.__doc__)
@@ -301,6 +319,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="keep the runs in DIR/suite.jsonl, run the rest")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_suite)
+
+    p = sub.add_parser("experiment", help="the paper's lab experiment (section V-C) in simulation",
+                       description=_cmd_experiment.__doc__)
+    p.add_argument("which", choices=["lab"], help="the experiment (lab: wood, ceramic, then a cloth)")
+    p.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
+    p.add_argument("--scene", default=str(SCENARIO_DIR / "lab_wood_ceramic.yaml"),
+                   help="situation 1's scenario (default scenarios/lab_wood_ceramic.yaml)")
+    p.add_argument("--cloth-on", default="ceramic", help="the material the cloth is laid on (default ceramic)")
+    p.add_argument("--perceptions", default="ground-truth,segnet", help="comma-separated (default both)")
+    p.add_argument("--model", default=str(DEFAULT_MODEL), help="SegNet checkpoint (default: the shipped model)")
+    p.add_argument("--workers", type=int, default=None, help="local Dask workers (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler to run on")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_experiment)
 
     p = sub.add_parser("build-oracle", help="fill the oracle tables by running the whole-body pipeline",
                        description=_cmd_build_oracle.__doc__)

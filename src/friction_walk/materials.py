@@ -5,7 +5,7 @@ Ids are indices in the file's order; every image, cloud and dataset uses them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -81,6 +81,20 @@ class MaterialTable:
     def colors(self) -> np.ndarray:
         """(n, 3) uint8 display colours, indexable by id."""
         return np.array([m.color for m in self.materials], dtype=np.uint8)
+
+
+    def with_quantiles(self, quantiles: dict[str, float], eta: float) -> "MaterialTable":
+        """This table with each named material's mean moved so that the (1-η)-quantile of its p.d.f.
+        is the given value (its spread kept): "what if perception read Q here" (the experiment's
+        run on the paper's measured quantiles). A point mass moves to the value itself."""
+        from scipy.stats import norm
+
+        unknown = sorted(set(quantiles) - set(self.names))
+        if unknown:
+            raise ConfigError(f"unknown material {unknown}; known materials: {', '.join(self.names)}")
+        z = float(norm.ppf(eta))
+        return MaterialTable(tuple(replace(m, friction_mean=float(quantiles[m.name]) + z * m.friction_std)
+                                   if m.name in quantiles else m for m in self.materials))
 
 
 def _parse(path: Path) -> MaterialTable:

@@ -15,15 +15,16 @@ import cv2
 import numpy as np
 
 from friction_walk.cloud import FrictionCloud
+from friction_walk.contact_records import calibration, executed_contacts, stance_windows
 from friction_walk.errors import FrictionWalkError
-from friction_walk.materials import load_materials
+from friction_walk.materials import MaterialTable, load_materials
 from friction_walk.model.dimensions import sole_size
 from friction_walk.paths import DEFAULT_MODEL
 from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import FrictionMap, FrictionMapParams
 from friction_walk.planning.ground_truth import ground_truth_cloud
-from friction_walk.planning.plan_plot import plot_plan
+from friction_walk.planning.plan_plot import plot_cloud, plot_plan
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud, warm_up
 from friction_walk.scenario import Scenario, load_scenario
 from friction_walk.sim.execution import ExecutionReport, Executor
@@ -86,14 +87,18 @@ def perceived_cloud(world: SimWorld, model: Path, eta: float, camera=None, perce
     return fused.cloud()
 
 
-def scenario_cloud(scenario: Scenario, perception: str, model: Path, world: SimWorld | None = None) -> FrictionCloud:
-    """The friction cloud planning works on: the scenario's ground truth, or SegNet on the robot's
-    head scan (in ``world``, or a world built for the purpose)."""
+def scenario_cloud(scenario: Scenario, perception: str, model: Path, world: SimWorld | None = None,
+                   materials: MaterialTable | None = None) -> FrictionCloud:
+    """The friction cloud planning works on: the scenario's ground truth (its friction from
+    ``materials``' p.d.f.s, default config/materials.yaml), or SegNet on the robot's head scan (in
+    ``world``, or a world built for the purpose)."""
     if perception not in PERCEPTIONS:
         raise RunScenarioError(f"unknown perception {perception!r}; choose one of {', '.join(PERCEPTIONS)}")
     config = load_planner_config()
     if perception == "ground-truth":
-        return ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
+        return ground_truth_cloud(scenario, config.cloud_spacing, config.eta, materials)
+    if materials is not None:
+        raise RunScenarioError("other friction p.d.f.s are for ground-truth perception: SegNet's come with its model")
     own = world is None
     world = world or SimWorld.build(scenario)
     try:
@@ -170,9 +175,39 @@ def stances_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, in
     return counts
 
 
+def footsteps_per_material(plan: FootstepPlan, scenario: Scenario) -> dict[str, int]:
+    """Per material name, how many of the plan's distinct footsteps land on it (by the sole centre;
+    the start soles included): the paper's "times wood is stepped on"."""
+    names = load_materials().names
+    counts: dict[str, int] = {}
+    for _, f in plan.footsteps():
+        m = int(scenario.material_at(f.x, f.y))
+        key = names[m] if m >= 0 else "none"
+        counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def perceived_friction(cloud: FrictionCloud, scenario: Scenario) -> dict[str, dict]:
+    """What the cloud says on each true material of the floor: the median and 5th percentile of Q
+    over its floor points there, and the share with Q > 0.05 (ground the planner can use at all)."""
+    names = load_materials().names
+    c = cloud.flat_valid() if cloud.organized else cloud
+    floor = np.isfinite(c.xyz).all(axis=1) & (np.abs(c.xyz[:, 2]) < 0.03)
+    xy, q = c.xyz[floor, :2], c.friction_quantile[floor]
+    true = scenario.material_at(xy[:, 0], xy[:, 1])
+    out = {}
+    for m in np.unique(true[true >= 0]):
+        qm = q[true == m]
+        out[names[int(m)]] = {"points": int(qm.size), "median_q": float(np.median(qm)),
+                              "p05_q": float(np.percentile(qm, 5)), "share_q_above_0.05": float(np.mean(qm > 0.05))}
+    return out
+
+
 def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-truth", planner: str = "friction",
-                 model: Path | str = DEFAULT_MODEL, frames: int = 4) -> RunResult:
-    """Run the whole pipeline; writes ``out``/result.json, plan.json, plan.png, zmp.png, walk_*.png."""
+                 model: Path | str = DEFAULT_MODEL, frames: int = 4, materials: MaterialTable | None = None) -> RunResult:
+    """Run the whole pipeline; writes ``out``/result.json, cloud.png, plan.json, plan.png, zmp.png,
+    walk_*.png. ``materials``: the friction p.d.f.s the planner believes, for ground truth (default
+    config/materials.yaml; the floor's physics stays the scenario's)."""
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
@@ -185,8 +220,10 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     world = SimWorld.build(scenario)
     try:
         t = time.perf_counter()
-        cloud = scenario_cloud(scenario, perception, Path(model), world)
+        cloud = scenario_cloud(scenario, perception, Path(model), world, materials)
         timings["perception"] = time.perf_counter() - t
+        plot_cloud(cloud, out / "cloud.png", f"{scenario.name}: the friction cloud ({perception} perception)")
+        summary["perceived_friction"] = perceived_friction(cloud, scenario)
         # what a process pays once, before its first plan: the oracle tables and their bounds, numba's
         # cache of the planner's kernels (a tiny plan loads them); timed apart from the plan itself
         t = time.perf_counter()
@@ -194,7 +231,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         warm_up(oracle, config)
         timings["planner_setup"] = time.perf_counter() - t
         t = time.perf_counter()
-        planned = plan_on_cloud(cloud, scenario, planner, config, oracle, from_camera=perception != "ground-truth")
+        planned = plan_on_cloud(cloud, scenario, planner, config, oracle, from_camera=perception != "ground-truth",
+                                materials=materials)
         plan = planned.plan
         timings["footstep_planning"] = time.perf_counter() - t
         plan.save(out / "plan.json")
@@ -223,8 +261,11 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         reached, errors = _reached(report, world, scenario)
         # each contact against the friction demand of its own stance (a fast step on carpet says
         # nothing about a slow one on grass)
-        margins = [f.friction - wb.stance_rcof(k) for k, s in enumerate(plan.stances) for f in s.contacts().values()
+        stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
+        margins = [f.friction - stance_rcof[k] for k, s in enumerate(plan.stances) for f in s.contacts().values()
                    if math.isfinite(f.friction)]
+        contacts = executed_contacts(report, plan, stance_windows(wb.waypoint_times, len(plan.stances), np.inf),
+                                     stance_rcof, load_materials().names)
         summary.update(
             reached_goal=reached, goal_errors=errors, fell=report.fell, fall_reason=report.fall_reason,
             max_slip_m=report.max_slip, slipped=report.max_slip >= SLIP_LIMIT,
@@ -232,9 +273,11 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             max_slip_per_material_m=_slip_per_material(report),
             max_measured_rcof=report.max_rcof, **_friction_demand(report, scenario),
             stances_per_material=stances_per_material(plan, scenario),
+            footsteps_per_material=footsteps_per_material(plan, scenario),
             trajectory_duration_s=wb.duration, wholebody_cost=wb.cost, planned_rcof=wb.rcof,
             min_friction_margin=min(margins) if margins else None, timings_s=timings,
-            wholebody=wb.summary(),
+            wholebody=wb.summary(), contact_calibration=calibration(contacts),
+            contacts=[c.as_dict() for c in contacts],
         )
         (out / "result.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
         return RunResult(summary, plan, report)

@@ -4,7 +4,6 @@ ground truth with the shipped tables, no execution (test_run_scenario.py walks t
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -35,9 +34,11 @@ def oracle(config):
 
 def with_quantiles(quantiles: dict[str, float]) -> MaterialTable:
     """The materials table with each named material's mean moved so that its Q_{0.05} is the given value."""
-    table = load_materials()
-    return MaterialTable(tuple(dataclasses.replace(m, friction_mean=quantiles[m.name] + Z95 * m.friction_std)
-                               if m.name in quantiles else m for m in table))
+    table = load_materials().with_quantiles(quantiles, 0.95)
+    for name, q in quantiles.items():  # the definition, by hand
+        m = table.by_name(name)
+        assert m.friction_mean - Z95 * m.friction_std == pytest.approx(q)
+    return table
 
 
 def plan(scenario, config, oracle, planner="friction", materials=None):

@@ -3,8 +3,9 @@
 Why Dask and not a process pool of our own: a user with a cluster points ``--scheduler`` at it and
 the same build or suite runs there, workers that die are noticed by the scheduler, and a job's
 failure is a value, not a hang. Locally the cluster is one single-threaded worker process per
-core, each with one BLAS thread, bound to localhost (nothing listens beyond this machine), no
-dashboard.
+core, each with one BLAS thread, bound to localhost (nothing listens beyond this machine). Its
+HTTP server starts even without a dashboard (dask/distributed#8136), so it gets a free loopback
+port: two clusters on one machine do not fight over :8787.
 
 A job that raises, or whose worker dies (Dask's ``KilledWorker``: the scheduler gives up on a task
 the first time its worker dies under it, ``allowed-failures`` 0), comes back as a ``JobFailure``
@@ -64,7 +65,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         if n < 1:
             raise BatchError(f"a local cluster needs at least one worker, got {n}")
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, env=dict(WORKER_ENV), silence_logs=40)
+                               dashboard_address="127.0.0.1:0", env=dict(WORKER_ENV), silence_logs=40)
         try:
             with Client(cluster) as client:
                 yield client

@@ -1,5 +1,6 @@
-"""A top-down picture of a footstep plan on the friction map (white μ = 0, black μ = 1, as the
-paper's figures), soles coloured by the friction quantile under them."""
+"""Top-down pictures of what the footstep planner works on and makes: the material and friction
+clouds (white μ = 0, black μ = 1, as the paper's figures), and the plan, soles coloured by the
+friction quantile under them."""
 
 from __future__ import annotations
 
@@ -31,6 +32,60 @@ def friction_raster(cloud: FrictionCloud, resolution: float = 0.02) -> tuple[np.
     np.minimum.at(grid, (idx[:, 1], idx[:, 0]), q)
     grid[np.isinf(grid)] = np.nan
     return grid, (lo[0], lo[0] + shape[0] * resolution, lo[1], lo[1] + shape[1] * resolution)
+
+
+def material_raster(cloud: FrictionCloud, resolution: float = 0.02) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """An RGB image of the floor's material labels per ``resolution`` cell (the materials' display
+    colours; white where no point), on the same cells as ``friction_raster``."""
+    from friction_walk.materials import load_materials
+
+    c = cloud.flat_valid() if cloud.organized else cloud
+    floor = c.xyz[:, 2] < 0.05
+    xy, m = c.xyz[floor, :2], c.material[floor].astype(int)
+    if len(xy) == 0:
+        return np.ones((1, 1, 3)), (0.0, 1.0, 0.0, 1.0)
+    colours = np.array([mat.color for mat in load_materials()], float) / 255.0
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    shape = np.ceil((hi - lo) / resolution).astype(int) + 1
+    idx = np.floor((xy - lo) / resolution).astype(int)
+    image = np.ones((shape[1], shape[0], 3))
+    known = m < len(colours)
+    image[idx[known, 1], idx[known, 0]] = colours[m[known]]
+    return image, (lo[0], lo[0] + shape[0] * resolution, lo[1], lo[1] + shape[1] * resolution)
+
+
+def plot_cloud(cloud: FrictionCloud, path: Path, title: str = "") -> None:
+    """The friction cloud seen from above: its material labels (the most likely class per point)
+    beside its friction quantile Q (white 0, black 1): the paper's Fig. 6 (b, c)."""
+    from matplotlib.patches import Patch
+
+    from friction_walk.materials import load_materials
+
+    materials = load_materials()
+    image, extent = material_raster(cloud)
+    grid, extent_q = friction_raster(cloud)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    axes[0].imshow(image, origin="lower", extent=extent)
+    c = cloud.flat_valid() if cloud.organized else cloud
+    present = sorted(set(int(v) for v in np.unique(c.material[c.xyz[:, 2] < 0.05])) & set(range(len(materials))))
+    axes[0].legend(handles=[Patch(color=np.array(materials.materials[i].color) / 255.0, label=materials.materials[i].name)
+                            for i in present], fontsize=7, loc="upper right")
+    axes[0].set_title("material (most likely class)", fontsize=9)
+    im = axes[1].imshow(1.0 - np.clip(grid, 0, 1), origin="lower", extent=extent_q, cmap="gray", vmin=0, vmax=1)
+    cbar = fig.colorbar(im, ax=axes[1], fraction=0.04)
+    cbar.set_ticks([0, 0.5, 1])
+    cbar.set_ticklabels(["1", "0.5", "0"])
+    cbar.set_label("friction quantile Q")
+    axes[1].set_title("friction quantile Q (white 0, black 1)", fontsize=9)
+    for ax in axes:
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_aspect("equal")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def _sole(ax, pose: FootPose, sole: tuple[float, float], **kw) -> None:

@@ -13,24 +13,45 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import yaml
 
 from friction_walk.batch.engine import JobFailure, dask_client, run_jobs
 from friction_walk.errors import FrictionWalkError
-from friction_walk.suite.scenes import random_scene
+from friction_walk.suite.scenes import SuiteScene, random_scene
 
 PLANNERS = ("friction", "blind")
 PERCEPTIONS = ("ground-truth", "segnet")
 #: the fields every run has (named as result.json names them where it has them)
 RUN_FIELDS = ("scene", "index", "feasible", "feasibility_reason", "wet", "distance_m", "planner", "perception",
               "plan_found", "reason", "reached_goal", "fell", "max_slip_m", "slipped", "safe", "min_friction_margin",
-              "max_rcof_over_true_friction", "planning_time_s", "walk_time_s")
+              "max_rcof_over_true_friction", "planning_time_s", "walk_time_s", "contact_calibration", "contacts")
 
 
 def _key(run: dict) -> tuple:
     return int(run["index"]), str(run["planner"]), str(run["perception"])
+
+
+def _scene_fields(scene: SuiteScene) -> dict:
+    """What a run records of its scene."""
+    goal, start = scene.data["goal"]["left"], scene.data["start"]["left"]
+    return {"scene": scene.data["name"], "index": scene.index, "feasible": scene.feasible,
+            "feasibility_reason": scene.reason, "wet": list(scene.wet),
+            "distance_m": round(math.hypot(goal[0] - start[0], goal[1] - start[1]), 3)}
+
+
+def _write_scene(scene: SuiteScene, out: Path) -> Path:
+    """The scene's file under OUT/scenes/, written whole or not at all: the jobs of one scene run
+    at once on several workers (which may not share the client's disk), and none may read a file
+    another is still writing."""
+    path = out / "scenes" / f"{scene.data['name']}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(yaml.safe_dump(scene.data, sort_keys=False))
+    os.replace(tmp, path)
+    return path
 
 
 def run_job(job: tuple) -> dict:
@@ -38,13 +59,8 @@ def run_job(job: tuple) -> dict:
     out, seed, index, wet_share, slow_step, planner, perception = job
     scene = random_scene(seed, index, wet_share, slow_step=slow_step)
     name = scene.data["name"]
-    path = Path(out) / "scenes" / f"{name}.yaml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(scene.data, sort_keys=False))
-    goal, start = scene.data["goal"]["left"], scene.data["start"]["left"]
-    run = {"scene": name, "index": index, "feasible": scene.feasible, "feasibility_reason": scene.reason,
-           "wet": list(scene.wet), "distance_m": round(math.hypot(goal[0] - start[0], goal[1] - start[1]), 3),
-           "planner": planner, "perception": perception}
+    path = _write_scene(scene, Path(out))
+    run = _scene_fields(scene) | {"planner": planner, "perception": perception}
     try:
         from friction_walk.run_scenario import run_scenario
         s = run_scenario(path, Path(out) / "runs" / f"{name}_{planner}_{perception}", perception, planner).summary
@@ -53,6 +69,10 @@ def run_job(job: tuple) -> dict:
     run.update({k: s.get(k) for k in ("plan_found", "reason", "reached_goal", "fell", "max_slip_m", "slipped", "safe",
                                       "min_friction_margin", "max_rcof_over_true_friction")})
     run["reason"] = run["reason"] or ""
+    run["contact_calibration"] = s.get("contact_calibration")
+    # per executed contact [Q, measured RCOF, true μ, slipped]: the report's calibration plot
+    run["contacts"] = [[c["quantile"], c["measured_rcof"], c["true_friction"], c["slipped"]]
+                       for c in s.get("contacts", [])]
     run["planning_time_s"] = s.get("timings_s", {}).get("footstep_planning")
     run["walk_time_s"] = s.get("trajectory_duration_s")
     return run
@@ -61,7 +81,7 @@ def run_job(job: tuple) -> dict:
 def _empty(reason: str) -> dict:
     return {"plan_found": False, "reason": reason, "reached_goal": False, "fell": False, "max_slip_m": 0.0,
             "slipped": False, "safe": False, "min_friction_margin": None, "max_rcof_over_true_friction": None,
-            "planning_time_s": None, "walk_time_s": None}
+            "planning_time_s": None, "walk_time_s": None, "contact_calibration": None, "contacts": []}
 
 
 def run_suite(count: int, seed: int, out: Path | str, planners: tuple[str, ...] = PLANNERS,
@@ -100,9 +120,7 @@ def run_suite(count: int, seed: int, out: Path | str, planners: tuple[str, ...] 
                 if isinstance(run, JobFailure):
                     _, _, index, _, _, pl, pe = jobs[i]
                     scene = random_scene(seed, index, wet_share, slow_step=slow_step)
-                    run = {"scene": scene.data["name"], "index": index, "feasible": scene.feasible,
-                           "feasibility_reason": scene.reason, "wet": list(scene.wet), "distance_m": None,
-                           "planner": pl, "perception": pe} | _empty(f"lost: {run.reason}")
+                    run = _scene_fields(scene) | {"planner": pl, "perception": pe} | _empty(f"lost: {run.reason}")
                 done[_key(run)] = run
                 f.write(json.dumps(run) + "\n")
                 f.flush()

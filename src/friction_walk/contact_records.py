@@ -1,0 +1,121 @@
+"""What each planned contact met when it was executed: the measured friction demand against the
+friction the plan counted on (Q) and the floor's true μ.
+
+The suite's calibration (issue 20) and the friction memory's evidence (issue 21) are built from
+these. A contact is one foot of one planned stance, over the time that stance stands for (from its
+first waypoint to the next stance's, ``WholeBodyResult.waypoint_times``). Its measured RCOF is the
+largest ‖f_t‖/f_n while the foot carries at least the execution's contact force (config/world.yaml
+``contact_normal_force``, ~10 % of the weight): at touch-down and lift-off the ratio of two near-zero
+forces says nothing about friction. It is taken on forces averaged over ``SUSTAINED_S`` (20 ms):
+PyBullet's rigid touch-downs give impulses of one or two 5 ms samples with ratios up to the floor's
+μ that move no sole and that no planner models; the raw peak is kept as ``peak_rcof``. The planned
+side's f_RCOF also counts the sole's spin moment; the measured one is the linear ratio that
+PyBullet's Coulomb contact bounds by μ.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from friction_walk.planning.footsteps import FootstepPlan
+from friction_walk.sim.execution import ExecutionReport
+
+#: [m] a sole that moves this far while loaded within one stance slipped (issue 21's line)
+CONTACT_SLIP = 0.005
+#: [s] the measured RCOF is a ratio of forces averaged over this long, all of it loaded
+SUSTAINED_S = 0.02
+#: a measured ratio at or above this share of the true μ is at the friction cone's edge: sliding
+AT_LIMIT = 0.95
+
+
+@dataclass(frozen=True)
+class ExecutedContact:
+    stance: int  # index in the plan
+    foot: str  # 'l' | 'r'
+    x: float  # planned sole pose [m], [rad]
+    y: float
+    yaw: float
+    material: str  # true material under the sole centre most of the time ("none" off every patch)
+    quantile: float | None  # Q the plan counted on (None: not evaluated)
+    planned_rcof: float  # the whole-body plan's f_RCOF over the stance
+    measured_rcof: float  # largest ‖f_t‖/f_n while loaded, forces averaged over SUSTAINED_S
+    peak_rcof: float  # largest ‖f_t‖/f_n of one sample while loaded (impacts included)
+    true_friction: float | None  # highest true μ under the sole (None off every patch)
+    slip_m: float  # largest horizontal sole drift since touch-down within the stance
+    slipped: bool  # slip_m > CONTACT_SLIP
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def stance_windows(waypoint_times: np.ndarray, n_stances: int, end: float) -> list[tuple[float, float]]:
+    """The time each stance stands for: waypoint 2k to waypoint 2k+2 (the last to ``end``)."""
+    wt = np.asarray(waypoint_times, dtype=float)
+    return [(float(wt[2 * k]), float(wt[2 * k + 2]) if 2 * k + 2 < len(wt) else float(end)) for k in range(n_stances)]
+
+
+def sustained_ratio(normal: np.ndarray, tangential: np.ndarray, loaded: np.ndarray, window: int) -> float:
+    """The largest ratio of the tangential to the normal force, both averaged over ``window``
+    consecutive samples that are all loaded (the largest single-sample ratio where no such run
+    exists: a contact loaded for less than the window)."""
+    loaded = np.asarray(loaded, dtype=bool)
+    if not loaded.any():
+        return float("nan")
+    window = max(1, int(window))
+    if window > 1 and len(loaded) >= window:
+        kernel = np.ones(window)
+        full = np.convolve(loaded.astype(float), kernel, "valid") >= window - 0.5
+        if full.any():
+            n = np.convolve(np.where(loaded, normal, 0.0), kernel, "valid")
+            f = np.convolve(np.where(loaded, tangential, 0.0), kernel, "valid")
+            return float(np.max(f[full] / n[full]))
+    return float(np.max(tangential[loaded] / normal[loaded]))
+
+
+def executed_contacts(report: ExecutionReport, plan: FootstepPlan, windows: list[tuple[float, float]],
+                      planned_rcof: list[float], material_names: tuple[str, ...]) -> list[ExecutedContact]:
+    """Per planned stance and foot, what the foot met while loaded in that stance's window. Feet
+    never loaded there (the robot fell before, or a swing foot grazing) are left out."""
+    dt = float(np.median(np.diff(report.times))) if len(report.times) > 1 else SUSTAINED_S
+    window = max(1, int(round(SUSTAINED_S / dt)))
+    out = []
+    for k, (stance, (t0, t1)) in enumerate(zip(plan.stances, windows)):
+        inside = (report.times >= t0) & (report.times < t1)
+        for side, placement in stance.contacts().items():
+            trace = report.feet[side]
+            loaded = inside & trace.in_contact
+            if not loaded.any():
+                continue
+            mats = trace.material[loaded]
+            known = mats[mats >= 0]
+            material = material_names[int(np.bincount(known).argmax())] if known.size else "none"
+            limits = trace.friction_limit[loaded] if trace.friction_limit is not None else np.array([np.nan])
+            true_mu = float(np.nanmax(limits)) if np.isfinite(limits).any() else None
+            slip = float(trace.slip[loaded].max())
+            out.append(ExecutedContact(
+                stance=k, foot=side, x=placement.x, y=placement.y, yaw=placement.yaw, material=material,
+                quantile=float(placement.friction) if math.isfinite(placement.friction) else None,
+                planned_rcof=float(planned_rcof[k]),
+                measured_rcof=sustained_ratio(trace.normal_force[inside], trace.tangential_force[inside],
+                                              trace.in_contact[inside], window),
+                peak_rcof=float(np.nanmax(trace.rcof[loaded])),
+                true_friction=true_mu, slip_m=slip, slipped=slip > CONTACT_SLIP))
+    return out
+
+
+def calibration(contacts: list[ExecutedContact] | list[dict]) -> dict:
+    """How the executed contacts sat against what the plan assumed and what the floor held: how
+    many there were, how many had a measured RCOF ≤ their Q, and how many stayed inside the true
+    friction cone (measured RCOF < AT_LIMIT·μ; at the edge a contact slides), and how many slipped."""
+    rows = [c.as_dict() if isinstance(c, ExecutedContact) else c for c in contacts]
+    with_q = [r for r in rows if r["quantile"] is not None]
+    with_mu = [r for r in rows if r["true_friction"] is not None]
+    return {"contacts": len(rows),
+            "with_quantile": len(with_q),
+            "rcof_within_quantile": sum(r["measured_rcof"] <= r["quantile"] for r in with_q),
+            "with_true_friction": len(with_mu),
+            "rcof_within_true_friction": sum(r["measured_rcof"] < AT_LIMIT * r["true_friction"] for r in with_mu),
+            "slipped": sum(bool(r["slipped"]) for r in rows)}

@@ -1,0 +1,1 @@
+"""The paper's experiments reproduced in simulation (``friction_walk experiment``)."""

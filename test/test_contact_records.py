@@ -1,0 +1,65 @@
+"""Executed contacts (contact_records.py): per planned stance and foot, the measured friction demand
+while loaded, on forces averaged over 20 ms, against the plan's Q and the floor's true μ."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from friction_walk.contact_records import calibration, executed_contacts, stance_windows, sustained_ratio
+from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
+from friction_walk.sim.execution import ExecutionReport, FootTrace
+
+DT = 0.005  # the execution's 200 Hz samples
+
+
+def test_a_one_sample_impact_is_not_a_sustained_demand():
+    n = np.full(20, 600.0)
+    f = np.full(20, 60.0)
+    f[10] = 540.0  # one 5 ms sample at ratio 0.9
+    loaded = np.ones(20, bool)
+    assert sustained_ratio(n, f, loaded, 4) == pytest.approx((3 * 60.0 + 540.0) / (4 * 600.0))
+    assert sustained_ratio(n, f, loaded, 1) == pytest.approx(0.9)
+
+
+def test_a_run_shorter_than_the_window_falls_back_to_its_samples_and_unloaded_samples_never_count():
+    n = np.array([0.0, 100.0, 100.0, 0.0, 0.0])
+    f = np.array([50.0, 30.0, 20.0, 80.0, 0.0])
+    loaded = n > 60.0
+    assert sustained_ratio(n, f, loaded, 4) == pytest.approx(0.3)
+    assert np.isnan(sustained_ratio(n, f, np.zeros(5, bool), 4))
+
+
+def _trace(normal, tangential, slip, material, limit):
+    normal = np.asarray(normal, float)
+    contact = normal > 60.0
+    return FootTrace(normal, np.asarray(tangential, float), contact,
+                     np.where(contact, np.asarray(tangential, float) / np.maximum(normal, 1e-9), np.nan),
+                     np.asarray(slip, float), np.zeros((len(normal), 2)), np.asarray(material, int),
+                     np.asarray(limit, float))
+
+
+def test_contacts_follow_the_stance_windows_and_leave_out_feet_never_loaded():
+    # 0.2 s: stance 0 is a double support over [0, 0.1), stance 1 a left single support from 0.1 s
+    t = np.arange(40) * DT
+    left = _trace(np.full(40, 500.0), np.r_[np.full(20, 50.0), np.full(20, 275.0)], np.r_[np.zeros(30), np.full(10, 0.008)],
+                  np.full(40, 3), np.full(40, 0.6))
+    right = _trace(np.r_[np.full(20, 300.0), np.zeros(20)], np.r_[np.full(20, 30.0), np.zeros(20)], np.zeros(40),
+                   np.full(40, 7), np.full(40, 0.9))
+    report = ExecutionReport(t, {"l": left, "r": right}, np.ones(40), np.zeros(40), False, "", None, np.zeros(3))
+    lf, rf = FootPlacement(0.0, 0.1, 0.0, friction=0.5), FootPlacement(0.0, -0.1, 0.0, friction=0.8)
+    plan = FootstepPlan(True, (PlannedStance(lf, rf, (0.05, 0.05)), PlannedStance(lf, None, (0.1, 0.0))))
+    windows = stance_windows(np.array([0.0, 0.05, 0.1, 0.15]), 2, np.inf)
+    assert windows == [(0.0, 0.1), (0.1, np.inf)]
+    names = tuple(f"m{i}" for i in range(14))
+    contacts = executed_contacts(report, plan, windows, [0.1, 0.3], names)
+    assert [(c.stance, c.foot) for c in contacts] == [(0, "l"), (0, "r"), (1, "l")]
+    first, second = contacts[0], contacts[2]
+    assert first.measured_rcof == pytest.approx(0.1) and second.measured_rcof == pytest.approx(0.55)
+    assert first.material == "m3" and contacts[1].material == "m7" and second.true_friction == pytest.approx(0.6)
+    assert not first.slipped and second.slipped and second.slip_m == pytest.approx(0.008)
+    assert second.planned_rcof == 0.3 and second.quantile == 0.5
+    got = calibration(contacts)
+    assert got == {"contacts": 3, "with_quantile": 3, "rcof_within_quantile": 2, "with_true_friction": 3,
+                   "rcof_within_true_friction": 3, "slipped": 1}
+    assert calibration([c.as_dict() for c in contacts]) == got  # as result.json holds them
