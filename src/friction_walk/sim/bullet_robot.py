@@ -101,15 +101,20 @@ class BulletRobot:
         """The current ``q`` in Pinocchio layout."""
         return self.robot.configuration(self.base_pose(), self.joint_positions())
 
-    def link_poses(self) -> dict[str, np.ndarray]:
-        """4x4 world pose of every link's URDF frame."""
+    def link_poses(self, names: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+        """4x4 world pose of every link's URDF frame, or of the links ``names`` only (the executor
+        samples three of the body's links 200 times a simulated second)."""
+        wanted = self.link_index if names is None else {n: self.link_index[n] for n in names}
         out = {}
-        indices = [i for i in self.link_index.values() if i >= 0]
-        states = pb.getLinkStates(self.body, indices, computeForwardKinematics=True, physicsClientId=self.client)
-        names = {i: n for n, i in self.link_index.items()}
-        for i, s in zip(indices, states):
-            out[names[i]] = _transform(s[4], s[5])
-        out[names[-1]] = self.base_pose()
+        indices = [i for i in wanted.values() if i >= 0]
+        if indices:
+            states = pb.getLinkStates(self.body, indices, computeForwardKinematics=True, physicsClientId=self.client)
+            by_index = {i: n for n, i in wanted.items()}
+            for i, s in zip(indices, states):
+                out[by_index[i]] = _transform(s[4], s[5])
+        base = [n for n, i in wanted.items() if i < 0]
+        if base:
+            out[base[0]] = self.base_pose()
         return out
 
     def mass_and_com(self) -> tuple[float, np.ndarray]:

@@ -22,6 +22,8 @@ from friction_walk.sim.world import SimWorld
 
 FEET = {"l": "l_foot", "r": "r_foot"}
 SOLES = {"l": "l_sole", "r": "r_sole"}
+#: the links a report sample reads (the fall test's pelvis and the soles)
+SAMPLED_LINKS = ("base_link", *SOLES.values())
 
 
 class ExecutionError(FrictionWalkError):
@@ -199,7 +201,7 @@ class Executor:
             self._k += 1
 
     def _sample(self, t: float) -> None:
-        poses = self.world.body.link_poses()
+        poses = self.world.body.link_poses(SAMPLED_LINKS)
         base = poses["base_link"]
         tilt = float(np.arccos(np.clip(base[2, 2], -1.0, 1.0)))
         self._rec["t"].append(t)
