@@ -169,17 +169,19 @@ def judge_feasibility(scenario: Scenario, slow_step_friction: float, sole: tuple
     disk = np.hypot(*np.mgrid[-r:r + 1, -r:r + 1]) <= r
     centre = ndimage.binary_erosion(good, structure=disk, border_value=0)
 
-    def cells_under(foot: FootPose) -> np.ndarray:
-        # the sole grown by one cell: the grid resolves a sole's edge no finer, and ground that
-        # changes within a cell of the edge is under the sole for any perception of it
+    def sole_holds(foot: FootPose) -> bool:
+        # the sole grown by one cell, sampled every 5 mm (finer than the grid: a patch corner a
+        # centimetre from the sole's edge is under it for any perception of it)
+        u, v = np.meshgrid(np.linspace(-sole[0] / 2 - cell, sole[0] / 2 + cell, int(sole[0] / 0.005) + 9),
+                           np.linspace(-sole[1] / 2 - cell, sole[1] / 2 + cell, int(sole[1] / 0.005) + 9))
         c, s = math.cos(foot.yaw), math.sin(foot.yaw)
-        dx, dy = gx - foot.x, gy - foot.y
-        return (np.abs(c * dx + s * dy) <= sole[0] / 2 + cell) & (np.abs(-s * dx + c * dy) <= sole[1] / 2 + cell)
+        x, y = foot.x + c * u - s * v, foot.y + s * u + c * v
+        m = scenario.material_at(x, y, materials)
+        return bool(((m >= 0) & (mu_of[np.maximum(m, 0)] > slow_step_friction) & ~_inside_boxes(scenario, x, y)).all())
 
     for what, stance in (("start", scenario.start), ("goal", scenario.goal)):
         for side, foot in (("left", stance.left), ("right", stance.right)):
-            under = cells_under(foot)
-            if not under.any() or not good[under].all():
+            if not sole_holds(foot):
                 return False, f"the {what} {side} sole is not all on ground that holds a slow step"
     labels, _ = ndimage.label(centre, structure=np.ones((3, 3)))
 
