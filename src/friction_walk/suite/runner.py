@@ -3,7 +3,8 @@ from ground truth and from SegNet, as jobs on dask.distributed (``batch.engine``
 
 Every run is ``run_scenario`` on a scene file written under ``OUT/scenes/``, its own files under
 ``OUT/runs/``. Results are appended to ``OUT/suite.jsonl`` as they come, so an interrupted suite
-loses nothing and ``resume=True`` runs only what is missing; at the end ``OUT/suite.json`` holds
+loses nothing and ``resume=True`` runs only what is missing (the kept runs' scene fields, the
+feasibility verdict among them, are those of this version's judge); at the end ``OUT/suite.json`` holds
 ``{"seed": S, "runs": [...]}`` in a fixed order and ``OUT/report.md`` the figures
 (``suite/report.py``). A run that raises, or whose worker dies, is a run with ``plan_found`` false
 and the reason: the others go on.
@@ -112,6 +113,10 @@ def run_suite(count: int, seed: int, out: Path | str, planners: tuple[str, ...] 
     elif log.exists():
         log.unlink()
     slow_step = slow_step_friction(default_oracle())
+    scenes: dict[int, SuiteScene] = {}
+    for key, run in done.items():  # the scene's fields as this version's generator and judge see them
+        scene = scenes.setdefault(key[0], random_scene(seed, key[0], wet_share, slow_step=slow_step))
+        run.update(_scene_fields(scene))
     jobs = [(str(out), int(seed), i, float(wet_share), slow_step, pl, pe)
             for i in range(count) for pl in planners for pe in perceptions if (i, pl, pe) not in done]
     if jobs:
