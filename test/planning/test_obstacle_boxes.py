@@ -86,49 +86,62 @@ def test_no_obstacles_is_free_everywhere():
                              (0.3, 0.45, 1.2, 0.25)).all()
 
 
-def test_the_swing_origin_region_holds_every_sole_the_stance_could_have_been_placed_from():
-    """Sampled off the region's grid: any right sole from which the left one was placed inside the
-    reach region lies inside the origin box, in the left sole's frame."""
-    from friction_walk.planning.obstacle_boxes import swing_origin_region
+def _rect(x, y, yaw, half):
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[sx * half[0], sy * half[1]] for sx in (-1, 1) for sy in (-1, 1)])
+    return local @ np.array([[c, s], [-s, c]]) + (x, y)
+
+
+def test_every_swing_beside_a_stance_sole_meets_its_passing_zone():
+    """Random lift-offs (a right sole the left one was placed from) and landings (in the mirrored
+    reach region), in the left sole's frame: the segment between them holds a sole pose whose
+    rectangle lies inside the zone, so hull(lift ∪ zone) ∪ hull(zone ∪ landing) covers the sweep."""
+    from friction_walk.planning.obstacle_boxes import swing_passing_zone
     from friction_walk.planning.oracle import ReachRegion
 
     reach = ReachRegion((-0.08, 0.20), (0.18, 0.30), (-0.25, 0.25))
     half = (0.14, 0.085)
-    x0, x1, y0, y1 = swing_origin_region(reach, half)
+    x0, x1, y0, y1 = swing_passing_zone(reach, half)
     rng = np.random.default_rng(3)
     for _ in range(2000):
         dx, dy, dyaw = rng.uniform(*reach.x), rng.uniform(*reach.y), rng.uniform(*reach.yaw)
-        # the left sole at (dx, dy, dyaw) in the right sole's frame; the right sole's corners in the left frame
         c, s = math.cos(dyaw), math.sin(dyaw)
-        corners = np.array([[sx * half[0], sy * half[1]] for sx in (-1, 1) for sy in (-1, 1)]) - (dx, dy)
-        local = corners @ np.array([[c, -s], [s, c]])  # rotate by -dyaw
-        assert (local[:, 0] >= x0 - 1e-9).all() and (local[:, 0] <= x1 + 1e-9).all()
-        assert (local[:, 1] >= y0 - 1e-9).all() and (local[:, 1] <= y1 + 1e-9).all()
-    assert y1 < 0.0 and x0 < -0.3  # to the right of the left sole, reaching well behind it
+        lift = np.array([-(c * dx + s * dy), -(-s * dx + c * dy), -dyaw])  # inverse of the left sole's pose
+        land = np.array([rng.uniform(*reach.x), -rng.uniform(*reach.y), -rng.uniform(*reach.yaw)])
+        inside = []
+        for t in np.linspace(0.0, 1.0, 201):
+            x, y, yaw = (1 - t) * lift + t * land
+            r = _rect(x, y, yaw, half)
+            inside.append((r[:, 0] >= x0 - 1e-9).all() and (r[:, 0] <= x1 + 1e-9).all()
+                          and (r[:, 1] >= y0 - 1e-9).all() and (r[:, 1] <= y1 + 1e-9).all())
+        assert any(inside), (lift, land)
+    assert y1 < 0.0 and x1 - x0 < 0.6  # to the right of the left sole; a sole (0.28 m) and the lift-to-landing overlap
 
 
-def test_a_swept_swing_is_blocked_by_a_box_beside_the_path_but_not_by_one_ahead_of_it():
-    """Both placements are free; a box on the path between them (3-6 cm up) blocks the swing, one
-    beyond the new placement does not."""
-    from friction_walk.planning.obstacle_boxes import swing_origin_region
+def test_a_swing_is_blocked_by_a_box_beside_its_path_but_not_by_one_ahead_or_above_it():
+    """Both placements are free; a box on the path between them (3-6 cm up) blocks the landing
+    half, a box behind the stance sole blocks the lift-off half of a swing from there, and boxes
+    ahead of the landing, on the other side of the stance sole or above the swing block neither."""
+    from friction_walk.planning.obstacle_boxes import swing_passing_zone
     from friction_walk.planning.oracle import ReachRegion
 
     reach = ReachRegion((-0.08, 0.20), (0.18, 0.30), (-0.25, 0.25))
     half = (0.14, 0.085)
-    origin = swing_origin_region(reach, half)
-    # keys: 0 the left stance sole, 1 the right sole's next placement 0.2 m ahead
-    px, py, pyaw, height = np.array([0.0, 0.2]), np.array([0.0, -0.22]), np.zeros(2), np.zeros(2)
+    zone = swing_passing_zone(reach, half)
+    # keys: 0 the left stance sole, 1 the right sole's next placement 0.2 m ahead, 2 where it lifted, 0.2 m behind
+    px, py, pyaw, height = np.array([0.0, 0.2, -0.2]), np.array([0.0, -0.22, -0.22]), np.zeros(3), np.zeros(3)
 
-    def block(x, y):
-        g = np.stack(np.meshgrid(np.linspace(x - 0.04, x + 0.04, 5), np.linspace(y - 0.04, y + 0.04, 5),
-                                 [0.045]), -1).reshape(-1, 3)
-        return ObstacleBoxes(g)
+    def block(x, y, z=0.045):
+        g = np.stack(np.meshgrid(np.linspace(x - 0.04, x + 0.04, 5), np.linspace(y - 0.04, y + 0.04, 5), [z]), -1)
+        return ObstacleBoxes(g.reshape(-1, 3))
 
-    on_path = block(0.02, -0.22)  # between the soles the right foot swings from and to
-    assert not on_path.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
-    ahead = block(0.6, -0.22)
-    assert ahead.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
-    other_side = block(0.0, 0.35)  # left of the stance sole: the right foot never swings there
-    assert other_side.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
-    high = ObstacleBoxes(np.array([[0.02, -0.22, 0.3]]))  # above the swing (the trunk box's concern)
-    assert high.sweeps_free(0, np.array([1]), px, py, pyaw, height, origin, half, 0.03, 0.06)[0]
+    def landing(boxes):
+        return boxes.hulls_free(np.array([0]), np.array([1]), px, py, pyaw, height, zone, half, 0.03, 0.06)[0]
+
+    def lifting(boxes):
+        return boxes.hulls_free(np.array([0]), np.array([2]), px, py, pyaw, height, zone, half, 0.03, 0.06)[0]
+
+    assert not landing(block(0.05, -0.22)) and not lifting(block(-0.05, -0.22))  # beside the stance sole
+    assert not lifting(block(-0.3, -0.22)) and landing(block(-0.3, -0.22))  # behind: only the swing from there
+    for free in (block(0.6, -0.22), block(0.0, 0.35), block(0.05, -0.22, z=0.3)):  # ahead, other side, above
+        assert landing(free) and lifting(free)

@@ -1,4 +1,4 @@
-"""Is an oriented box free of obstacle points? The stance graph's swing-foot, swept-swing and
+"""Is an oriented box free of obstacle points? The stance graph's swing-foot, swing-sweep and
 trunk checks, compiled (numba) over the obstacle points bucketed on a horizontal grid.
 
 Why: near a box the search asks this for every double support it generates (hundreds per
@@ -76,49 +76,59 @@ def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts
 
 
 @nb.njit(cache=True)
-def _sweeps_free(stance, keys, px, py, pyaw, height, ox0, ox1, oy0, oy1, hl, hw, above, top, pts, order, start, nx,
-                 ny, x0, y0, cell):
-    """Per placement key of the swing sole: the box in the stance sole's frame that bounds the
-    origin region (ox0..ox1, oy0..oy1 in that frame) and the sole rectangle (half sizes hl, hw) at
-    the key, from ``above`` the lower to ``top`` over the higher of the two soles, is free."""
-    c, s = math.cos(pyaw[stance]), math.sin(pyaw[stance])
-    out = np.empty(len(keys), np.bool_)
-    for i in range(len(keys)):
-        k = keys[i]
-        dx, dy = px[k] - px[stance], py[k] - py[stance]
+def _hulls_free(frames, soles, px, py, pyaw, height, zx0, zx1, zy0, zy1, hl, hw, above, top, pts, order, start, nx,
+                ny, x0, y0, cell):
+    """Per pair i: the box in the frame of the sole at key ``frames[i]`` that bounds the zone
+    (zx0..zx1, zy0..zy1 in that frame) and the sole rectangle (half sizes hl, hw) at key
+    ``soles[i]``, from ``above`` the lower to ``top`` over the higher of the two, is free."""
+    out = np.empty(len(frames), np.bool_)
+    for i in range(len(frames)):
+        f, k = frames[i], soles[i]
+        c, s = math.cos(pyaw[f]), math.sin(pyaw[f])
+        dx, dy = px[k] - px[f], py[k] - py[f]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
-        d = pyaw[k] - pyaw[stance]
+        d = pyaw[k] - pyaw[f]
         cd, sd = abs(math.cos(d)), abs(math.sin(d))
         ex, ey = hl * cd + hw * sd, hl * sd + hw * cd
-        xa, xb = min(ox0, lx - ex), max(ox1, lx + ex)
-        ya, yb = min(oy0, ly - ey), max(oy1, ly + ey)
+        xa, xb = min(zx0, lx - ex), max(zx1, lx + ex)
+        ya, yb = min(zy0, ly - ey), max(zy1, ly + ey)
         mx, my = (xa + xb) / 2.0, (ya + yb) / 2.0
-        z0 = min(height[k], height[stance]) + above
-        z1 = max(height[k], height[stance]) + top
-        out[i] = _box_free(px[stance] + c * mx - s * my, py[stance] + s * mx + c * my, pyaw[stance], xb - xa, yb - ya,
-                           z0, z1, pts, order, start, nx, ny, x0, y0, cell)
+        z0 = min(height[k], height[f]) + above
+        z1 = max(height[k], height[f]) + top
+        out[i] = _box_free(px[f] + c * mx - s * my, py[f] + s * mx + c * my, pyaw[f], xb - xa, yb - ya, z0, z1, pts,
+                           order, start, nx, ny, x0, y0, cell)
     return out
 
 
-def swing_origin_region(reach, sole_half: tuple[float, float], samples: int = 9) -> tuple[float, float, float, float]:
-    """(x0, x1, y0, y1) in the left stance sole's frame that holds the whole right sole wherever it
-    can lift from: the right sole the left one was placed from, so the left sole's pose relative to
-    it lies in ``reach`` (x, y, yaw ranges of the left sole relative to the right). The right stance
-    sole's is the mirror (y → -y). The search state of a single support does not say where its
-    swing sole lifted, so a swing is checked from all of them (``ObstacleBoxes.sweeps_free``)."""
+def swing_passing_zone(reach, sole_half: tuple[float, float], samples: int = 9) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) in the left stance sole's frame: a zone the right sole passes through on
+    every swing beside it, wherever it lifts (a right sole the left one was placed from: the left
+    sole relative to it in ``reach``) and wherever it lands (the mirror of ``reach``).
+
+    A swing's sole moves along the segment between its two placements, its yaw in between. The
+    zone holds every sole whose centre lies in [x_land_min, x_lift_max] (the hindmost landing, the
+    foremost lift-off) and between the outermost lateral offsets of the two, at any yaw of either:
+    each swing's segment meets that strip (it lifts at or behind its front edge and lands at or
+    before its rear edge, or crosses it), so the swing's sweep lies in hull(lift sole ∪ zone) ∪
+    hull(zone ∪ landing sole). The search checks the first when the foot lifts and the second when
+    it lands, each from what that transition knows (a single-support state does not say where its
+    swing sole lifted). The right stance sole's zone is the mirror (y → -y)."""
     hl, hw = sole_half
-    corners = np.array([[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw]])
-    pts = []
+    lift_x, lift_y, yaws = [], [], []
     for dx in np.linspace(*reach.x, samples):
         for dy in np.linspace(*reach.y, samples):
             for dyaw in np.linspace(*reach.yaw, samples):
                 c, s = math.cos(dyaw), math.sin(dyaw)
-                # the right sole in the left one's frame: the inverse of (dx, dy, dyaw)
-                rx, ry = -(c * dx + s * dy), -(-s * dx + c * dy)
-                rot = np.array([[c, -s], [s, c]]).T  # the right sole's axes in the left frame: yaw -dyaw
-                pts.append(corners @ rot.T + (rx, ry))
-    pts = np.vstack(pts)
-    return float(pts[:, 0].min()), float(pts[:, 0].max()), float(pts[:, 1].min()), float(pts[:, 1].max())
+                lift_x.append(-(c * dx + s * dy))  # the right sole in the left one's frame
+                lift_y.append(-(-s * dx + c * dy))
+                yaws.append(-dyaw)
+    land_x, land_y = np.asarray(reach.x, float), -np.asarray(reach.y, float)
+    yaws = np.concatenate([yaws, -np.asarray(reach.yaw, float)])
+    cx0, cx1 = float(land_x.min()), float(max(lift_x))
+    cy0, cy1 = float(min(min(lift_y), land_y.min())), float(max(max(lift_y), land_y.max()))
+    ex = float(np.max(hl * np.abs(np.cos(yaws)) + hw * np.abs(np.sin(yaws))))
+    ey = float(np.max(hl * np.abs(np.sin(yaws)) + hw * np.abs(np.cos(yaws))))
+    return cx0 - ex, cx1 + ex, cy0 - ey, cy1 + ey
 
 
 class ObstacleBoxes:
@@ -152,20 +162,20 @@ class ObstacleBoxes:
         return _feet_free(keys, cache, px, py, pyaw, height, float(length), float(width), float(above), float(top),
                           self.points, *self._grid)
 
-    def sweeps_free(self, stance: int, keys: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
-                    height: np.ndarray, origin: tuple[float, float, float, float], sole_half: tuple[float, float],
-                    above: float, top: float) -> np.ndarray:
-        """Mask over the swing sole's placement ``keys`` next to the ``stance`` key: the box that
-        bounds the swing's ``origin`` region (in the stance sole's frame, ``swing_origin_region``,
-        mirrored for a right stance) and the sole at the key is free from ``above`` to ``top``:
-        the swing sole travels through it a few centimetres up (config/wholebody.yaml lift and
-        swing heights), beside the stance foot."""
-        keys = np.ascontiguousarray(keys, dtype=np.int64)
+    def hulls_free(self, frames: np.ndarray, soles: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
+                   height: np.ndarray, zone: tuple[float, float, float, float], sole_half: tuple[float, float],
+                   above: float, top: float) -> np.ndarray:
+        """Mask over the pairs (frames[i], soles[i]) of placement keys: the box in the frame of
+        ``frames[i]`` that bounds ``zone`` (``swing_passing_zone``, in that frame) and the sole at
+        ``soles[i]`` is free from ``above`` to ``top``: a swing's lift-off (frame: the stance sole
+        that stays, sole: the one that lifts) or landing (sole: where it lands) half, a few
+        centimetres up (config/wholebody.yaml lift and swing heights)."""
+        frames = np.ascontiguousarray(frames, dtype=np.int64)
+        soles = np.ascontiguousarray(soles, dtype=np.int64)
         if self._grid is None:
-            return np.ones(len(keys), bool)
-        return _sweeps_free(int(stance), keys, px, py, pyaw, height, *(float(v) for v in origin),
-                            float(sole_half[0]), float(sole_half[1]), float(above), float(top), self.points,
-                            *self._grid)
+            return np.ones(len(frames), bool)
+        return _hulls_free(frames, soles, px, py, pyaw, height, *(float(v) for v in zone), float(sole_half[0]),
+                           float(sole_half[1]), float(above), float(top), self.points, *self._grid)
 
     def trunks_free(self, left: np.ndarray, right: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
                     height: np.ndarray, trunk_box: tuple[float, float, float, float]) -> np.ndarray:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from friction_walk.planning.config import StanceParams
-from friction_walk.planning.obstacle_boxes import ObstacleBoxes, swing_origin_region
+from friction_walk.planning.obstacle_boxes import ObstacleBoxes, swing_passing_zone
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
 from friction_walk.planning.terrain import Terrain
@@ -71,8 +71,8 @@ class StanceGraph:
         self._foot_free = np.full(n, -1, np.int8)
         g = params.foot_clearance
         self._swept_half = (sole[0] / 2.0 + g, sole[1] / 2.0 + g)
-        ox0, ox1, oy0, oy1 = swing_origin_region(reach, self._swept_half)
-        self._swing_origin = {"r": (ox0, ox1, oy0, oy1), "l": (ox0, ox1, -oy1, -oy0)}  # by the swing sole's side
+        zx0, zx1, zy0, zy1 = swing_passing_zone(reach, self._swept_half)
+        self._passing_zone = {"r": (zx0, zx1, zy0, zy1), "l": (zx0, zx1, -zy1, -zy0)}  # by the swing sole's side
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
         self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
         self._cos, self._sin = np.cos(yaws), np.sin(yaws)
@@ -162,13 +162,21 @@ class StanceGraph:
         """Mask over the double supports (left[i], right[i]): the trunk box above them is free."""
         return self._boxes.trunks_free(left, right, self.px, self.py, self.pyaw, self._height, self.params.trunk_box)
 
-    def _swing_free(self, stance: int, keys: np.ndarray, side: str) -> np.ndarray:
-        """Mask over ``keys`` (the ``side`` sole's next placements beside ``stance``): the swing
-        there is clear from wherever that sole can have lifted (obstacle_boxes.swing_origin_region):
-        a box beside the path, not on either placement, would catch the foot in flight."""
+    def _landing_free(self, stance: int, keys: np.ndarray, side: str) -> np.ndarray:
+        """Mask over ``keys`` (the ``side`` sole's next placements beside ``stance``): the second
+        half of the swing there, from the zone it passes beside the stance sole to where it lands,
+        is clear (obstacle_boxes.swing_passing_zone; ``_lifts_free`` checks the first half)."""
         p = self.params
-        return self._boxes.sweeps_free(stance, keys, self.px, self.py, self.pyaw, self._height,
-                                       self._swing_origin[side], self._swept_half, p.obstacle_height, p.swing_height)
+        return self._boxes.hulls_free(np.full(keys.size, stance), keys, self.px, self.py, self.pyaw, self._height,
+                                      self._passing_zone[side], self._swept_half, p.obstacle_height, p.swing_height)
+
+    def _lifts_free(self, stances: np.ndarray, lifted: np.ndarray, side: str) -> np.ndarray:
+        """Mask over the pairs (stances[i], lifted[i]): lifting the ``side`` sole at ``lifted[i]``
+        beside the sole at ``stances[i]``, the first half of its swing, up to the zone it passes
+        beside that sole, is clear."""
+        p = self.params
+        return self._boxes.hulls_free(stances, lifted, self.px, self.py, self.pyaw, self._height,
+                                      self._passing_zone[side], self._swept_half, p.obstacle_height, p.swing_height)
 
     # -- feasibility of a double support --------------------------------------------------------
     def _step_ok(self, stance: int, keys: np.ndarray, new_side: str) -> np.ndarray:
@@ -224,7 +232,7 @@ class StanceGraph:
         and their (x, y, yaw) rows."""
         keys = self.placements_for(stance, side)
         if self._has_obstacles and keys.size:
-            keys = keys[self._swing_free(stance, keys, side)]
+            keys = keys[self._landing_free(stance, keys, side)]
         fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
         fr = np.minimum(fr, self.friction(stance))
         return keys, fr, self._poses[keys]
@@ -236,6 +244,12 @@ class StanceGraph:
         if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
             q = min(self.friction(left), self.friction(right))
             on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
+            if self._has_obstacles:  # the lifted sole's swing must clear the obstacles beside the stance
+                ends = np.array([left]), np.array([right])
+                if on_left != math.inf and not self._lifts_free(ends[0], ends[1], "r")[0]:
+                    on_left = math.inf
+                if on_right != math.inf and not self._lifts_free(ends[1], ends[0], "l")[0]:
+                    on_right = math.inf
             out = []
             if on_left != math.inf:
                 out.append(((left, NONE), on_left))
@@ -288,6 +302,8 @@ class StanceGraph:
         if self._has_obstacles and keys.size:
             stance_keys = np.full(keys.size, stance)
             free = self._trunks_free(stance_keys, keys) if side == "r" else self._trunks_free(keys, stance_keys)
+            # the old stance sole lifts next (unless the goal is reached): its swing's first half
+            free &= goal | self._lifts_free(keys, stance_keys, "l" if side == "r" else "r")
             keys, place, lift, goal = keys[free], place[free], lift[free], goal[free]
         out = []
         for k, p, c, g in zip(keys.tolist(), place.tolist(), lift.tolist(), goal.tolist()):
