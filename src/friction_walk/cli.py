@@ -327,7 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=str(SCENARIO_DIR / "lab_wood_ceramic.yaml"),
                    help="situation 1's scenario (default scenarios/lab_wood_ceramic.yaml)")
     p.add_argument("--cloth-on", default="ceramic", help="the material the cloth is laid on (default ceramic)")
-    p.add_argument("--perceptions", default="ground-truth,segnet", help="comma-separated (default both)")
+    p.add_argument("--perceptions", default="ground-truth,segnet,paper-quantiles",
+                   help="comma-separated (default all three; paper-quantiles: ground truth with the paper's Q "
+                        "for wood and ceramic, 0.1 and 0.4)")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="SegNet checkpoint (default: the shipped model)")
     p.add_argument("--workers", type=int, default=None, help="local Dask workers (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler to run on")

@@ -172,9 +172,11 @@ def _differences(result: dict, config, on: str) -> list[str]:
                       "takes there."))
     sn1 = s1.get("friction_segnet", {})
     if sn1 and not sn1.get("plan_found"):
-        out.append(f"- **SegNet.** The shipped model's map was refused: \"{sn1.get('reason', '')}\". The shipped model "
-                   "puts too much probability on zero-friction classes (paper, snow) on the lab's wood and tiles; "
-                   "making it good enough is issue 17's part 3 (a model trained on a GPU).")
+        out.append(f"- **SegNet.** Its map reads wood lower than the tiles, as the paper's CNN did (median Q "
+                   f"{_fmt(_q(sn1, 'wood'))} vs {_fmt(_q(sn1, on))}), but the plan was refused: \"{sn1.get('reason', '')}\". "
+                   "The ground beside the robot's own feet, seen steeply past its legs, gets too much probability on "
+                   "zero-friction classes (snow, paper) from the shipped model; a better model is issue 17's part 3 "
+                   "(models/README.md).")
     elif sn1:
         out.append(f"- **SegNet.** Median Q on wood {_fmt(_q(sn1, 'wood'))} and on {on} {_fmt(_q(sn1, on))} (the "
                    "paper: 0.1 vs 0.4).")
@@ -191,10 +193,13 @@ def _differences(result: dict, config, on: str) -> list[str]:
                    f"({100 * (d2 - d1) / d1:+.0f} %, {extra:+d} stances); the paper's took 5 % longer (63 vs 60 s). "
                    f"The detour costs about the same absolute time ({d2 - d1:.1f} s here, 3 s in the paper), but our "
                    f"walk is {d1:.0f} s, not 60: the share is larger for the shorter, faster walk.")
-    out.append("- **Planning times** are on this machine's CPU (see the benchmarks for the CPU model), against the "
-               "paper's 2016 C++/Python implementation; our footstep planner folds double supports into steps and "
-               "takes its costs from the oracle tables (DESIGN.md section 3), the whole-body optimizer is a sparse SQP "
-               "with OSQP.")
+    from friction_walk.benchmarking import machine_info
+
+    out.append(f"- **Planning times** are one run each on {machine_info()}, against the paper's 2016 implementation "
+               "on its own machine. Our footstep planner folds double supports into steps and takes its costs from "
+               "the oracle tables (DESIGN.md section 3); it is slower where friction binds (the paper's Q) because "
+               "more timing variants are near-equal there. The whole-body optimizer is trajopt's sparse SQP on a "
+               "QP solver (config/wholebody.yaml), for a shorter walk than the paper's 25 stances.")
     return out
 
 
