@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from friction_walk.contact_records import calibration, executed_contacts, stance_windows, sustained_ratio
+from friction_walk.contact_records import calibration, executed_contacts, stance_windows
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
-from friction_walk.sim.execution import ExecutionReport, FootTrace
+from friction_walk.sim.execution import ExecutionReport, FootTrace, sustained_ratio
 
 DT = 0.005  # the execution's 200 Hz samples
 
@@ -63,3 +63,17 @@ def test_contacts_follow_the_stance_windows_and_leave_out_feet_never_loaded():
     assert got == {"contacts": 3, "with_quantile": 3, "rcof_within_quantile": 2, "with_true_friction": 3,
                    "rcof_within_true_friction": 3, "slipped": 1}
     assert calibration([c.as_dict() for c in contacts]) == got  # as result.json holds them
+
+
+def test_the_reports_measured_rcof_is_the_sustained_one_and_the_peak_is_kept_apart():
+    t = np.arange(40) * DT
+    f = np.full(40, 60.0)
+    f[20] = 540.0  # a touch-down impulse
+    foot = _trace(np.full(40, 600.0), f, np.zeros(40), np.full(40, 3), np.full(40, 0.9))
+    idle = _trace(np.zeros(40), np.zeros(40), np.zeros(40), np.full(40, 3), np.full(40, 0.9))
+    report = ExecutionReport(t, {"l": foot, "r": idle}, np.ones(40), np.zeros(40), False, "", None, np.zeros(3))
+    assert report.sustained_window == 4
+    assert report.max_sustained_rcof == pytest.approx((3 * 60.0 + 540.0) / 2400.0)
+    assert report.max_rcof == pytest.approx(0.9)
+    summary = report.summary()
+    assert summary["max_measured_rcof"] == report.max_sustained_rcof and summary["max_peak_rcof"] == report.max_rcof

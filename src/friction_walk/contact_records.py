@@ -21,12 +21,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from friction_walk.planning.footsteps import FootstepPlan
-from friction_walk.sim.execution import ExecutionReport
+from friction_walk.sim.execution import SUSTAINED_S, ExecutionReport, sustained_ratio
 
 #: [m] a sole that moves this far while loaded within one stance slipped (issue 21's line)
 CONTACT_SLIP = 0.005
-#: [s] the measured RCOF is a ratio of forces averaged over this long, all of it loaded
-SUSTAINED_S = 0.02
 #: a measured ratio at or above this share of the true μ is at the friction cone's edge: sliding
 AT_LIMIT = 0.95
 
@@ -57,30 +55,11 @@ def stance_windows(waypoint_times: np.ndarray, n_stances: int, end: float) -> li
     return [(float(wt[2 * k]), float(wt[2 * k + 2]) if 2 * k + 2 < len(wt) else float(end)) for k in range(n_stances)]
 
 
-def sustained_ratio(normal: np.ndarray, tangential: np.ndarray, loaded: np.ndarray, window: int) -> float:
-    """The largest ratio of the tangential to the normal force, both averaged over ``window``
-    consecutive samples that are all loaded (the largest single-sample ratio where no such run
-    exists: a contact loaded for less than the window)."""
-    loaded = np.asarray(loaded, dtype=bool)
-    if not loaded.any():
-        return float("nan")
-    window = max(1, int(window))
-    if window > 1 and len(loaded) >= window:
-        kernel = np.ones(window)
-        full = np.convolve(loaded.astype(float), kernel, "valid") >= window - 0.5
-        if full.any():
-            n = np.convolve(np.where(loaded, normal, 0.0), kernel, "valid")
-            f = np.convolve(np.where(loaded, tangential, 0.0), kernel, "valid")
-            return float(np.max(f[full] / n[full]))
-    return float(np.max(tangential[loaded] / normal[loaded]))
-
-
 def executed_contacts(report: ExecutionReport, plan: FootstepPlan, windows: list[tuple[float, float]],
                       planned_rcof: list[float], material_names: tuple[str, ...]) -> list[ExecutedContact]:
     """Per planned stance and foot, what the foot met while loaded in that stance's window. Feet
     never loaded there (the robot fell before, or a swing foot grazing) are left out."""
-    dt = float(np.median(np.diff(report.times))) if len(report.times) > 1 else SUSTAINED_S
-    window = max(1, int(round(SUSTAINED_S / dt)))
+    window = report.sustained_window
     out = []
     for k, (stance, (t0, t1)) in enumerate(zip(plan.stances, windows)):
         inside = (report.times >= t0) & (report.times < t1)

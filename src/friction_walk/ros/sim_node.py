@@ -151,12 +151,12 @@ class SimNode:
         msg = ExecutionReportMsg(fell=report.fell, fall_reason=report.fall_reason,
                                  fall_time=-1.0 if report.fall_time is None else report.fall_time,
                                  duration=float(report.times[-1]) if len(report.times) else 0.0,
-                                 max_slip=report.max_slip, max_measured_rcof=report.max_rcof)
+                                 max_slip=report.max_slip, max_measured_rcof=report.max_sustained_rcof)
         msg.header.stamp = stamp
         self.pub_report.publish(msg)
         log = rospy.logwarn if report.fell else rospy.loginfo
         log("sim: execution done: fell=%s %s max slip %.4f m, max RCOF %.3f", report.fell, report.fall_reason,
-            report.max_slip, report.max_rcof)
+            report.max_slip, report.max_sustained_rcof)
 
     # -- main loop ------------------------------------------------------------------------------
     def spin(self) -> None:

@@ -22,6 +22,9 @@ from friction_walk.sim.world import SimWorld
 
 FEET = {"l": "l_foot", "r": "r_foot"}
 SOLES = {"l": "l_sole", "r": "r_sole"}
+#: [s] a sustained friction demand: the ratio of forces averaged over this long, all of it loaded
+#: (PyBullet's rigid touch-downs give impulses of one or two 5 ms samples that move no sole)
+SUSTAINED_S = 0.02
 #: the links a report sample reads (the fall test's pelvis and the soles)
 SAMPLED_LINKS = ("base_link", *SOLES.values())
 
@@ -61,6 +64,24 @@ class JointTrajectory:
         t0, t1 = self.times[i - 1], self.times[i]
         a = (t - t0) / (t1 - t0)
         return (1 - a) * self.positions[i - 1] + a * self.positions[i]
+
+
+def sustained_ratio(normal: np.ndarray, tangential: np.ndarray, loaded: np.ndarray, window: int) -> float:
+    """The largest ratio of the tangential to the normal force, both averaged over ``window``
+    consecutive samples that are all loaded (the largest single-sample ratio where no such run
+    exists: a contact loaded for less than the window)."""
+    loaded = np.asarray(loaded, dtype=bool)
+    if not loaded.any():
+        return float("nan")
+    window = max(1, int(window))
+    if window > 1 and len(loaded) >= window:
+        kernel = np.ones(window)
+        full = np.convolve(loaded.astype(float), kernel, "valid") >= window - 0.5
+        if full.any():
+            n = np.convolve(np.where(loaded, normal, 0.0), kernel, "valid")
+            f = np.convolve(np.where(loaded, tangential, 0.0), kernel, "valid")
+            return float(np.max(f[full] / n[full]))
+    return float(np.max(tangential[loaded] / normal[loaded]))
 
 
 @dataclass(frozen=True)
@@ -104,12 +125,27 @@ class ExecutionReport:
 
     @property
     def max_rcof(self) -> float:
+        """The largest ‖f_t‖/f_n of one sample while loaded (touch-down impulses included)."""
         return max(f.max_rcof for f in self.feet.values())
+
+    @property
+    def sustained_window(self) -> int:
+        """``SUSTAINED_S`` in report samples."""
+        dt = float(np.median(np.diff(self.times))) if len(self.times) > 1 else SUSTAINED_S
+        return max(1, int(round(SUSTAINED_S / dt)))
+
+    @property
+    def max_sustained_rcof(self) -> float:
+        """The largest friction demand held for ``SUSTAINED_S`` while loaded (0 when never loaded)."""
+        values = [sustained_ratio(f.normal_force, f.tangential_force, f.in_contact, self.sustained_window)
+                  for f in self.feet.values() if f.in_contact.any()]
+        return max(values) if values else 0.0
 
     def summary(self) -> dict:
         """Scalars for result files."""
         return {"fell": self.fell, "fall_reason": self.fall_reason, "fall_time_s": self.fall_time,
-                "max_slip_m": self.max_slip, "max_measured_rcof": self.max_rcof,
+                "max_slip_m": self.max_slip, "max_measured_rcof": self.max_sustained_rcof,
+                "max_peak_rcof": self.max_rcof,
                 "duration_s": float(self.times[-1]) if len(self.times) else 0.0}
 
 
