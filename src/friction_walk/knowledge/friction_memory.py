@@ -1,0 +1,235 @@
+"""A Bayesian friction memory: what executed steps say about μ, per material and per place
+(issue 21; the paper's conclusion: friction distributions "could also be learned over time with
+locomotion experience").
+
+**Model.** μ lives on a fixed grid over [0, ``MU_MAX``]. Each material starts from its table
+p.d.f. (config/materials.yaml, a normal truncated at 0); a point mass at 0 (water, cloth, ...)
+stays one: no step is ever planned there, and the table says nothing can hold on it.
+
+**Evidence.** An executed contact gives its largest sustained measured ratio r = ‖f_t‖/f_n while
+loaded (``contact_records``) and whether the sole slipped. The ratio is measured with noise
+σ (``noise``, default 0.03: force sensing and the 20 ms average), so a demand d ~ N(r, σ) met μ:
+- held without slip: P(held | μ) = P(d ≤ μ) = Φ((μ - r)/σ) (μ ≥ r, softly);
+- slipped: P(slip | μ) = 1 - Φ((μ - r)/σ) (μ ≤ r, softly).
+Both are censored observations; the update is exact on the grid, no Gaussian approximation.
+
+**Two levels.**
+- *Per material, across places* (the paper's "learned over time"): a contact on a sole whose
+  class mixture is w counts w_m of an observation for class m (its likelihood to the power w_m).
+  At this level a contact may come from a place unlike its material (wet, dirty): its likelihood
+  is the robust (1-ε)·L(μ) + ε·L̄, L̄ its mean over the grid (ε = ``outlier_share``, 0.2). A few
+  slips on one wet patch of ceramic barely move ceramic; the same evidence from place after place
+  does.
+- *Per place*: the 5 cm cells (``place_size``) the sole touched. A place's posterior starts from
+  the mixture of the material posteriors under the map's class probabilities there, learned from
+  every *other* place, blended with the same ε of "unlike its material" (uniform on the grid), and
+  multiplies in its own observations in full. A wet patch, which looks
+  like its dry material, drags its own places down without dragging the material everywhere.
+
+**Planning** reads the (1-η)-quantile of the posterior: of the sole's mixture of material
+posteriors (the sole-mixture rule of DESIGN.md section 4), or of a learned place's posterior.
+
+**Persistence** is a versioned ``.npz`` of the raw observations (no pickles): the posteriors are
+recomputed from them, so a file written with one noise setting can be read with another.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.special import log_ndtr
+
+from friction_walk.errors import FrictionWalkError
+from friction_walk.materials import MaterialTable, load_materials
+
+#: the μ grid's upper end and size (steps of 0.0025)
+MU_MAX = 2.0
+GRID_SIZE = 801
+#: the file format's version
+VERSION = 1
+
+
+class FrictionMemoryError(FrictionWalkError):
+    """A memory file that cannot be read (missing, malformed, another version or material table)."""
+
+
+@dataclass(frozen=True)
+class ContactObservation:
+    """One executed contact, as the memory takes it."""
+
+    ratio: float  # largest sustained measured ‖f_t‖/f_n while loaded
+    slipped: bool
+    probabilities: np.ndarray  # (K,) class mixture under the sole (sums to 1)
+    places: tuple[tuple[int, int], ...] = ()  # the place cells the sole touched
+
+    def __post_init__(self) -> None:
+        p = np.asarray(self.probabilities, dtype=float)
+        if not np.isfinite(self.ratio) or self.ratio < 0 or p.ndim != 1 or not np.all(p >= 0) or p.sum() <= 0:
+            raise FrictionMemoryError(f"a contact observation needs a finite ratio >= 0 and class probabilities "
+                                      f">= 0 with a positive sum, got ratio {self.ratio} and {p.shape} probabilities")
+
+
+def _log_prior(materials: MaterialTable, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, G) log prior density per material on the grid, and the mask of point masses at 0."""
+    means, stds = materials.means, materials.stds
+    point = stds <= 0
+    out = np.full((len(materials), len(grid)), -np.inf)
+    for k in np.flatnonzero(~point):
+        out[k] = -0.5 * ((grid - means[k]) / stds[k]) ** 2
+    for k in np.flatnonzero(point):
+        out[k, int(np.argmin(np.abs(grid - means[k])))] = 0.0
+    return out, point
+
+
+def _normalized(log_density: np.ndarray) -> np.ndarray:
+    """Probabilities on the grid (rows sum to 1) from unnormalized log densities."""
+    top = np.max(log_density, axis=-1, keepdims=True)
+    p = np.exp(log_density - np.where(np.isfinite(top), top, 0.0))
+    return p / p.sum(axis=-1, keepdims=True)
+
+
+def grid_quantile(p: np.ndarray, grid: np.ndarray, level: float) -> float:
+    """The ``level``-quantile of the distribution with probabilities ``p`` on ``grid``: the lowest
+    grid value whose cumulative probability reaches the level (conservative for a lower bound)."""
+    c = np.cumsum(p)
+    return float(grid[min(int(np.searchsorted(c, level * c[-1] - 1e-12)), len(grid) - 1)])
+
+
+class FrictionMemory:
+    """Material and place posteriors over μ from contact observations (the module docstring)."""
+
+    def __init__(self, materials: MaterialTable | None = None, noise: float = 0.03, place_size: float = 0.05,
+                 outlier_share: float = 0.2) -> None:
+        if not noise > 0 or not place_size > 0 or not 0.0 <= outlier_share < 1.0:
+            raise FrictionMemoryError(f"noise and place size must be positive and the outlier share in [0, 1), got "
+                                      f"{noise}, {place_size} and {outlier_share}")
+        self.materials = materials or load_materials()
+        self.noise, self.place_size, self.outlier_share = float(noise), float(place_size), float(outlier_share)
+        self.grid = np.linspace(0.0, MU_MAX, GRID_SIZE)
+        self._log_prior, self._point = _log_prior(self.materials, self.grid)
+        self.observations: list[ContactObservation] = []
+        self._cache: np.ndarray | None = None
+
+    # -- evidence ---------------------------------------------------------------------------------
+    def place_of(self, x: float, y: float) -> tuple[int, int]:
+        """The place cell of a map point."""
+        return int(np.floor(x / self.place_size)), int(np.floor(y / self.place_size))
+
+    def observe(self, obs: ContactObservation) -> None:
+        if len(obs.probabilities) != len(self.materials):
+            raise FrictionMemoryError(f"{len(obs.probabilities)} class probabilities for {len(self.materials)} materials")
+        self.observations.append(obs)
+        self._cache = None
+
+    def log_likelihood(self, obs: ContactObservation) -> np.ndarray:
+        """log P(observation | μ) on the grid (the censored likelihood of the module docstring)."""
+        z = (self.grid - obs.ratio) / self.noise
+        return log_ndtr(-z) if obs.slipped else log_ndtr(z)
+
+    def robust_log_likelihood(self, obs: ContactObservation) -> np.ndarray:
+        """The material level's likelihood: the contact may come from a place unlike its material."""
+        like = np.exp(self.log_likelihood(obs))
+        eps = self.outlier_share
+        return np.log((1.0 - eps) * like + eps * like.mean())
+
+    def _weights(self, obs: ContactObservation) -> np.ndarray:
+        p = np.asarray(obs.probabilities, dtype=float)
+        return p / p.sum()
+
+    def _material_log(self, exclude: tuple[int, int] | None = None) -> np.ndarray:
+        """(K, G) log posteriors of the materials from every observation (none at ``exclude``)."""
+        if exclude is None and self._cache is not None:
+            return self._cache
+        out = self._log_prior.copy()
+        for obs in self.observations:
+            if exclude is not None and exclude in obs.places:
+                continue
+            w = self._weights(obs)
+            learn = (w > 0) & ~self._point
+            if learn.any():
+                out[learn] += w[learn, None] * self.robust_log_likelihood(obs)[None, :]
+        if exclude is None:
+            self._cache = out
+        return out
+
+    # -- what planning reads ----------------------------------------------------------------------
+    def material_posterior(self, material: str) -> np.ndarray:
+        """The material's posterior probabilities on ``grid``."""
+        return _normalized(self._material_log()[self.materials.by_name(material).id])
+
+    def mixture_posterior(self, probabilities: np.ndarray, exclude: tuple[int, int] | None = None) -> np.ndarray:
+        """The mixture of the material posteriors under class probabilities (a sole's mixture)."""
+        w = np.asarray(probabilities, dtype=float)
+        w = w / w.sum()
+        return w @ _normalized(self._material_log(exclude))
+
+    def place_posterior(self, place: tuple[int, int], probabilities: np.ndarray) -> np.ndarray:
+        """A place's posterior: the material posteriors learned elsewhere, mixed by the map's
+        class ``probabilities`` there, times the place's own observations."""
+        prior = self.mixture_posterior(probabilities, exclude=place)
+        eps = self.outlier_share  # the place may be unlike its material (the material level's outlier)
+        log = np.log(np.maximum((1.0 - eps) * prior + eps / len(prior), 1e-300))
+        for obs in self.observations:
+            if place in obs.places:
+                log = log + self.log_likelihood(obs)
+        return _normalized(log)
+
+    def learned_places(self) -> set[tuple[int, int]]:
+        return {p for obs in self.observations for p in obs.places}
+
+    def quantile(self, probabilities: np.ndarray, eta: float, places: tuple[tuple[int, int], ...] = ()) -> float:
+        """The friction a planner may count on under a sole with class mixture ``probabilities``:
+        the (1-η)-quantile of the mixture of material posteriors, or, where the sole covers learned
+        places, the lowest of their posteriors' quantiles and that (a place that slipped before
+        speaks for itself)."""
+        q = grid_quantile(self.mixture_posterior(probabilities), self.grid, 1.0 - eta)
+        learned = self.learned_places()
+        for place in places:
+            if place in learned:
+                q = min(q, grid_quantile(self.place_posterior(place, probabilities), self.grid, 1.0 - eta))
+        return q
+
+    # -- persistence ------------------------------------------------------------------------------
+    def save(self, path: Path | str) -> Path:
+        """The observations and the settings, as a versioned .npz (no pickles)."""
+        path = Path(path)
+        n = len(self.observations)
+        k = len(self.materials)
+        places = [(i, px, py) for i, o in enumerate(self.observations) for px, py in o.places]
+        np.savez_compressed(
+            path, version=np.array(VERSION), materials=np.array(self.materials.names),
+            means=self.materials.means, stds=self.materials.stds, noise=np.array(self.noise),
+            place_size=np.array(self.place_size), outlier_share=np.array(self.outlier_share),
+            ratio=np.array([o.ratio for o in self.observations], float).reshape(n),
+            slipped=np.array([o.slipped for o in self.observations], bool).reshape(n),
+            probabilities=np.array([o.probabilities for o in self.observations], float).reshape(n, k),
+            places=np.array(places, np.int64).reshape(-1, 3))
+        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+
+    @classmethod
+    def load(cls, path: Path | str, materials: MaterialTable | None = None, noise: float | None = None) -> "FrictionMemory":
+        """Read a memory file; ``noise`` overrides the file's measurement noise."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                data = {key: f[key] for key in f.files}
+        except (OSError, ValueError, KeyError) as exc:
+            raise FrictionMemoryError(f"cannot read the friction memory {path}: {' '.join(str(exc).split())}") from None
+        need = {"version", "materials", "means", "stds", "noise", "place_size", "ratio", "slipped", "probabilities",
+                "places"}
+        if not need <= set(data):
+            raise FrictionMemoryError(f"{path} is not a friction memory (missing {sorted(need - set(data))})")
+        if int(data["version"]) != VERSION:
+            raise FrictionMemoryError(f"{path} is a version {int(data['version'])} friction memory; this reads {VERSION}")
+        memory = cls(materials, float(data["noise"]) if noise is None else noise, float(data["place_size"]),
+                     float(data.get("outlier_share", 0.2)))
+        if list(data["materials"]) != memory.materials.names:
+            raise FrictionMemoryError(f"{path} was learned over other material classes ({', '.join(data['materials'])})")
+        by_obs: dict[int, list[tuple[int, int]]] = {}
+        for i, px, py in data["places"].tolist():
+            by_obs.setdefault(i, []).append((px, py))
+        for i, (r, s, p) in enumerate(zip(data["ratio"], data["slipped"], data["probabilities"])):
+            memory.observe(ContactObservation(float(r), bool(s), np.asarray(p, float), tuple(by_obs.get(i, ()))))
+        return memory
