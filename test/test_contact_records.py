@@ -77,3 +77,21 @@ def test_the_reports_measured_rcof_is_the_sustained_one_and_the_peak_is_kept_apa
     assert report.max_rcof == pytest.approx(0.9)
     summary = report.summary()
     assert summary["max_measured_rcof"] == report.max_sustained_rcof and summary["max_peak_rcof"] == report.max_rcof
+
+
+def test_the_mixture_under_a_sole_is_the_mean_of_its_floor_points_probabilities():
+    from friction_walk.cloud import FrictionCloud
+    from friction_walk.contact_records import sole_mixture
+
+    xs, ys = np.meshgrid(np.arange(-0.5, 0.5, 0.01), np.arange(-0.3, 0.3, 0.01))
+    xyz = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)]).astype(np.float32)
+    probs = np.zeros((len(xyz), 14), np.float32)
+    probs[xyz[:, 0] < 0.0, 13] = 1.0  # wood behind x = 0
+    probs[xyz[:, 0] >= 0.0, 8] = 1.0  # ceramic ahead
+    xyz[np.hypot(xyz[:, 0] - 0.3, xyz[:, 1]) < 0.02, 2] = 0.2  # a box top: not floor
+    n = len(xyz)
+    cloud = FrictionCloud(xyz, np.zeros((n, 3), np.uint8), np.zeros(n, np.uint8), np.ones(n, np.float32),
+                          np.ones(n, np.float32), probabilities=probs)
+    mix = np.array(sole_mixture(cloud, 0.06, 0.0, 0.0, (0.24, 0.13)))  # a quarter of it behind x = 0
+    assert mix.sum() == pytest.approx(1.0) and mix[13] == pytest.approx(0.25, abs=0.03) and mix[8] == pytest.approx(0.75, abs=0.03)
+    assert sole_mixture(cloud, 3.0, 0.0, 0.0, (0.24, 0.13)) is None  # off the map

@@ -44,6 +44,7 @@ class ExecutedContact:
     true_friction: float | None  # highest true μ under the sole (None off every patch)
     slip_m: float  # largest horizontal sole drift since touch-down within the stance
     slipped: bool  # slip_m > CONTACT_SLIP
+    probabilities: list[float] | None = None  # class mixture under the sole in the plan's map (None: unknown)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -82,6 +83,40 @@ def executed_contacts(report: ExecutionReport, plan: FootstepPlan, windows: list
                                               trace.in_contact[inside], window),
                 peak_rcof=float(np.nanmax(trace.rcof[loaded])),
                 true_friction=true_mu, slip_m=slip, slipped=slip > CONTACT_SLIP))
+    return out
+
+
+def sole_mixture(cloud, x: float, y: float, yaw: float, sole: tuple[float, float],
+                 floor_band: float = 0.03) -> list[float] | None:
+    """The mean class probabilities of the map's floor points under a sole rectangle (the sole
+    mixture of DESIGN.md section 4; points of unknown class left out); None where the map has no
+    such point or carries no probabilities."""
+    if cloud.probabilities is None:
+        return None
+    c = cloud.flat_valid() if cloud.organized else cloud
+    cs, sn = math.cos(yaw), math.sin(yaw)
+    dx, dy = c.xyz[:, 0] - x, c.xyz[:, 1] - y
+    under = (np.abs(cs * dx + sn * dy) <= sole[0] / 2) & (np.abs(-sn * dx + cs * dy) <= sole[1] / 2)
+    p = c.probabilities[under].astype(np.float64)
+    z = c.xyz[under, 2]
+    known = (p.sum(axis=1) > 0) & (np.abs(z - np.median(z)) < floor_band) if len(z) else np.zeros(0, bool)
+    if not known.any():
+        return None
+    mean = p[known].mean(axis=0)
+    return (mean / mean.sum()).tolist()
+
+
+def with_mixtures(contacts: list[ExecutedContact], cloud, sole: tuple[float, float]) -> list[ExecutedContact]:
+    """The contacts with the class mixture under each sole from ``cloud`` (the plan's map)."""
+    from dataclasses import replace
+
+    cache: dict[tuple, list[float] | None] = {}
+    out = []
+    for c in contacts:
+        key = (round(c.x, 4), round(c.y, 4), round(c.yaw, 4))
+        if key not in cache:
+            cache[key] = sole_mixture(cloud, c.x, c.y, c.yaw, sole)
+        out.append(replace(c, probabilities=cache[key]))
     return out
 
 

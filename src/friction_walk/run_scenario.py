@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from friction_walk.cloud import FrictionCloud
-from friction_walk.contact_records import calibration, executed_contacts, stance_windows
+from friction_walk.contact_records import calibration, executed_contacts, stance_windows, with_mixtures
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import MaterialTable, load_materials
 from friction_walk.model.dimensions import sole_size
@@ -264,8 +264,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
         margins = [f.friction - stance_rcof[k] for k, s in enumerate(plan.stances) for f in s.contacts().values()
                    if math.isfinite(f.friction)]
-        contacts = executed_contacts(report, plan, stance_windows(wb.waypoint_times, len(plan.stances), np.inf),
-                                     stance_rcof, load_materials().names)
+        contacts = with_mixtures(executed_contacts(report, plan, stance_windows(wb.waypoint_times, len(plan.stances),
+                                                                               np.inf), stance_rcof, load_materials().names),
+                                 cloud, sole_size())
         summary.update(
             reached_goal=reached, goal_errors=errors, fell=report.fell, fall_reason=report.fall_reason,
             max_slip_m=report.max_slip, slipped=report.max_slip >= SLIP_LIMIT,
