@@ -45,6 +45,16 @@ def test_later_patches_lie_on_top():
                                   [13, 9, 9, 8, -1])
 
 
+def test_a_patch_may_carry_its_own_true_friction():
+    """A wet strip of ceramic: the camera sees ceramic, PyBullet holds 0.2 there and the table's
+    value (or the file's per material) everywhere else."""
+    wet = {"material": "ceramic", "x": [0.4, 0.7], "y": [-1.0, 0.0], "true_friction": 0.2}
+    s = parse_scenario({**BASE, "floor": BASE["floor"] + [wet], "true_friction": {"wood": 0.5}})
+    assert s.floor[-1].true_friction == 0.2 and s.floor[1].true_friction is None
+    np.testing.assert_allclose(s.friction_at([0.5, 0.0, 0.0, 3.0], [-0.5, -0.5, 0.5, 0.0]), [0.2, 0.97, 0.5, np.nan])
+    np.testing.assert_array_equal(s.material_at([0.5, 0.0], [-0.5, -0.5]), [8, 8])  # still ceramic to the eye
+
+
 def _bad(**changes):
     return {**BASE, **changes}
 
@@ -58,6 +68,9 @@ def _bad(**changes):
     (_bad(goal={"left": [1.45, 0.1, 0.0], "right": [1.0, -0.1, 0.0]}), r"goal left foot .* off the floor"),
     (_bad(start={"left": [0.0, 0.1]}), "start must have exactly 'left' and 'right'"),
     (_bad(true_friction={"wood": -1}), r"true_friction.wood = -1.0 must be in \(0, 2\]"),
+    (_bad(floor=[{"material": "wood", "x": [-0.5, 1.5], "y": [-1, 1], "true_friction": "wet"}]),
+     r"floor\[0\].true_friction must be a number, got 'wet'"),
+    (_bad(floor=[{"material": "wood", "x": [-0.5, 1.5], "y": [-1, 1], "colour": 1}]), r"floor\[0\] must be"),
     (_bad(obstacles=[{"center": [0, 0, 0], "size": [0, 1, 1]}]), r"obstacles\[0\].size must be positive"),
     (_bad(colour="red"), r"unknown keys \['colour'\]"),
     ([1, 2], "expected a mapping"),

@@ -151,7 +151,8 @@ def _friction_demand(report: ExecutionReport, scenario: Scenario, near_limit: fl
             if m < 0:
                 continue
             has_limit = trace.friction_limit is not None and np.isfinite(trace.friction_limit[i])
-            limit = float(trace.friction_limit[i]) if has_limit else scenario.physics_friction(names[m])  # ≥ the centre's
+            limit = float(trace.friction_limit[i]) if has_limit else \
+                float(scenario.friction_at(*trace.sole_xy[i]))  # ≥ the centre's
             ratio = float(trace.rcof[i]) / limit
             samples += 1
             at_limit += ratio >= near_limit

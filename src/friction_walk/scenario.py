@@ -29,6 +29,7 @@ class FloorPatch:
     material: str
     x: tuple[float, float]  # [m]
     y: tuple[float, float]  # [m]
+    true_friction: float | None = None  # this patch's own physics μ (a wet strip); None: the material's
 
     def contains(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         return (px >= self.x[0]) & (px <= self.x[1]) & (py >= self.y[0]) & (py <= self.y[1])
@@ -91,10 +92,22 @@ class Scenario:
         return out
 
     def physics_friction(self, material: str, materials: MaterialTable | None = None) -> float:
-        """The lateral friction a patch of ``material`` has in simulation."""
+        """The lateral friction a patch of ``material`` has in simulation (unless it has its own)."""
         if material in self.true_friction:
             return self.true_friction[material]
         return (materials or load_materials()).by_name(material).physics_friction
+
+    def patch_friction(self, patch: FloorPatch, materials: MaterialTable | None = None) -> float:
+        """The lateral friction of one patch in simulation: its own, else its material's."""
+        return patch.true_friction if patch.true_friction is not None else self.physics_friction(patch.material, materials)
+
+    def friction_at(self, x: np.ndarray | float, y: np.ndarray | float, materials: MaterialTable | None = None) -> np.ndarray:
+        """The physics μ of the top patch under each (x, y); NaN off the floor."""
+        px, py = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        out = np.full(px.shape, np.nan)
+        for patch in self.floor:
+            out[patch.contains(px, py)] = self.patch_friction(patch, materials)
+        return out
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -145,6 +158,17 @@ def rectangles_overlap(a: np.ndarray, b: np.ndarray) -> bool:
     return True
 
 
+def _friction(value, label: str) -> float:
+    """A physics μ from a scenario file: a number in (0, 2]."""
+    try:
+        mu = float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{label} must be a number, got {value!r}") from None
+    if not 0.0 < mu <= 2.0:
+        raise ScenarioError(f"{label} = {mu} must be in (0, 2]")
+    return mu
+
+
 def parse_scenario(data: object, source: str = "<memory>", materials: MaterialTable | None = None,
                    sole: tuple[float, float] | None = None) -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) and build the ``Scenario``."""
@@ -167,21 +191,18 @@ def parse_scenario(data: object, source: str = "<memory>", materials: MaterialTa
             raise ScenarioError("'floor' must be a non-empty list of patches")
         patches = []
         for i, raw in enumerate(data["floor"]):
-            if not isinstance(raw, dict) or set(raw) != {"material", "x", "y"}:
-                raise ScenarioError(f"floor[{i}] must be {{material, x: [min, max], y: [min, max]}}")
+            if not isinstance(raw, dict) or not {"material", "x", "y"} <= set(raw) <= {"material", "x", "y", "true_friction"}:
+                raise ScenarioError(f"floor[{i}] must be {{material, x: [min, max], y: [min, max], true_friction (optional)}}")
             materials.by_name(str(raw["material"]))  # unknown material: names the known ones
+            own = raw.get("true_friction")
+            if own is not None:
+                own = _friction(own, f"floor[{i}].true_friction")
             patches.append(FloorPatch(str(raw["material"]), _pair(raw["x"], f"floor[{i}].x"),
-                                      _pair(raw["y"], f"floor[{i}].y")))
+                                      _pair(raw["y"], f"floor[{i}].y"), own))
         true_friction = {}
         for name, mu in (data.get("true_friction") or {}).items():
             materials.by_name(str(name))
-            try:
-                mu = float(mu)
-            except (TypeError, ValueError):
-                raise ScenarioError(f"true_friction.{name} must be a number, got {mu!r}") from None
-            if not 0.0 < mu <= 2.0:
-                raise ScenarioError(f"true_friction.{name} = {mu} must be in (0, 2]")
-            true_friction[str(name)] = mu
+            true_friction[str(name)] = _friction(mu, f"true_friction.{name}")
         obstacles = []
         for i, raw in enumerate(data.get("obstacles") or []):
             if not isinstance(raw, dict) or not {"center", "size"} <= set(raw) <= {"center", "size", "yaw"}:

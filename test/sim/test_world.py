@@ -55,6 +55,24 @@ def test_box_pushed_at_2mps_slides_v2_over_2mug():
         world.close()
 
 
+def test_a_patch_with_its_own_friction_gets_it_in_the_physics():
+    """A wet strip on the wood: its floor cells hold 0.3, the wood around it the file's 0.84."""
+    data = {**THREE_PATCHES, "floor": THREE_PATCHES["floor"] + [{"material": "wood", "x": [0.5, 1.0], "y": [-0.5, 0.5],
+                                                                "true_friction": 0.3}]}
+    scenario = parse_scenario(data)
+    world = SimWorld.build(scenario, with_robot=False)
+    try:
+        seen = set()
+        for body in world.floor_bodies:
+            (x, y, _), _ = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
+            mu = pb.getDynamicsInfo(body, -1, physicsClientId=world.client)[1]
+            assert mu == pytest.approx(float(scenario.friction_at(x, y))), (x, y)
+            seen.add(round(mu, 3))
+        assert {0.2, 0.3, 0.84, 1.0} <= seen
+    finally:
+        world.close()
+
+
 def _hold(world, seconds):
     q = world.q_start[7:]
     return JointTrajectory(np.array([0.0, seconds]), tuple(world.robot.joint_names), np.stack([q, q]))

@@ -165,7 +165,6 @@ class Executor:
         self._every = max(1, int(round(1.0 / (self._cfg.sample_rate * self._dt))))
         self._traj: JointTrajectory | None = None
         self._target = world.body.joint_positions()
-        self._mu_of: np.ndarray | None = None  # physical μ by material id (the scenario's)
 
     def _joint_indices(self, traj: JointTrajectory) -> np.ndarray:
         """Indices of the trajectory's joints in the robot's joint order."""
@@ -289,15 +288,11 @@ class Executor:
     def _materials_under(self, sole: np.ndarray) -> tuple[int, float]:
         """The material id under the sole's centre (-1: none) and the highest physical μ of the floor
         patches under its rectangle (corners and centre; NaN off every patch), one lookup."""
-        if self._mu_of is None:
-            from friction_walk.materials import load_materials
-            names = load_materials().names
-            self._mu_of = np.array([self.world.scenario.physics_friction(n) for n in names])
         yaw = float(np.arctan2(sole[1, 0], sole[0, 0]))
         pts = np.vstack([FootPose(float(sole[0, 3]), float(sole[1, 3]), yaw).corners(), sole[:2, 3]])
         m = np.asarray(self.world.scenario.material_at(pts[:, 0], pts[:, 1]), dtype=int)
-        on = m[m >= 0]
-        return int(m[-1]), float(self._mu_of[on].max()) if on.size else float("nan")
+        mu = self.world.scenario.friction_at(pts[:, 0], pts[:, 1])
+        return int(m[-1]), float(np.nanmax(mu)) if np.isfinite(mu).any() else float("nan")
 
     def _trace(self, d: dict) -> FootTrace:
         n, f, xy = np.array(d["n"]), np.array(d["f"]), np.array(d["xy"]).reshape(-1, 2)

@@ -192,7 +192,7 @@ class SimWorld:
             body = pb.createMultiBody(0.0, col, vis, centre, physicsClientId=c)
             pb.changeVisualShape(body, -1, textureUniqueId=textures[cell.patch], rgbaColor=[1, 1, 1, 1],
                                  physicsClientId=c)
-            pb.changeDynamics(body, -1, lateralFriction=self.scenario.physics_friction(patch.material, materials),
+            pb.changeDynamics(body, -1, lateralFriction=self.scenario.patch_friction(patch, materials),
                               frictionAnchor=1, physicsClientId=c)
             self.floor_bodies[body] = materials.by_name(patch.material).id
         # plain ground around the patches, a little lower so it never competes with them

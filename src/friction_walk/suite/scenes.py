@@ -162,8 +162,14 @@ def judge_feasibility(scenario: Scenario, slow_step_friction: float, sole: tuple
     mat = scenario.material_at(gx, gy, materials)
     # a point mass at 0 (water, cloth, snow, ...) holds nothing by its p.d.f.: its physics value only
     # stands in for the 0 that PyBullet cannot simulate (the patch is a slide, not a floor)
-    mu_of = np.array([scenario.physics_friction(m.name, materials) if m.traversable else 0.0 for m in materials])
-    good = (mat >= 0) & (mu_of[np.maximum(mat, 0)] > slow_step_friction) & ~_inside_boxes(scenario, gx, gy)
+    traversable = np.array([m.traversable for m in materials])
+
+    def holds(m: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # the top patch's own physics μ (a wet strip has its own), a point mass at 0 never
+        mu = np.nan_to_num(scenario.friction_at(x, y, materials), nan=0.0)
+        return (m >= 0) & traversable[np.maximum(m, 0)] & (mu > slow_step_friction) & ~_inside_boxes(scenario, x, y)
+
+    good = holds(mat, gx, gy)
     # a sole-wide corridor: its centre line keeps half a sole width of good ground on every side
     r = int(math.ceil(sole[1] / 2 / cell))
     disk = np.hypot(*np.mgrid[-r:r + 1, -r:r + 1]) <= r
@@ -177,7 +183,7 @@ def judge_feasibility(scenario: Scenario, slow_step_friction: float, sole: tuple
         c, s = math.cos(foot.yaw), math.sin(foot.yaw)
         x, y = foot.x + c * u - s * v, foot.y + s * u + c * v
         m = scenario.material_at(x, y, materials)
-        return bool(((m >= 0) & (mu_of[np.maximum(m, 0)] > slow_step_friction) & ~_inside_boxes(scenario, x, y)).all())
+        return bool(holds(m, x, y).all())
 
     for what, stance in (("start", scenario.start), ("goal", scenario.goal)):
         for side, foot in (("left", stance.left), ("right", stance.right)):
