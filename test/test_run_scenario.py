@@ -99,3 +99,23 @@ def test_grass_crossing_is_safe_friction_aware_and_slips_blind(tmp_path):
     assert not blind["safe"] and (blind["slipped"] or blind["fell"])
     assert blind["max_slip_per_material_m"]["grass"] >= 0.01 or blind["fell"]  # it slid on the grass
     assert aware["trajectory_duration_s"] > blind["trajectory_duration_s"]  # safety took time
+
+
+@pytest.mark.slow
+def test_a_run_on_wet_tiles_teaches_the_friction_memory_where_it_slipped(tmp_path):
+    """wet_ceramic with a fresh memory: the right foot slips on the wet tiles (they look dry), and
+    the memory file then holds that place at a low quantile while dry ceramic keeps its table's."""
+    from friction_walk.knowledge.friction_memory import FrictionMemory
+    from friction_walk.materials import load_materials
+    from friction_walk.run_scenario import run_scenario
+
+    memory_file = tmp_path / "memory.npz"
+    s = run_scenario(ROOT / "scenarios" / "wet_ceramic.yaml", tmp_path / "run", friction_memory=memory_file).summary
+    assert s["reached_goal"] and s["friction_memory"]["observations_before"] == 0 and s["friction_memory"]["added"] >= 6
+    wet = [c for c in s["contacts"] if c["slipped"]]
+    assert wet and all(c["true_friction"] == pytest.approx(0.2) for c in wet)
+    memory = FrictionMemory.load(memory_file)
+    ceramic = np.eye(len(load_materials()))[load_materials().by_name("ceramic").id]
+    c = wet[0]
+    assert memory.quantile(ceramic, 0.95, memory.places_under(c["x"], c["y"], c["yaw"], sole_size())) < 0.2
+    assert memory.quantile(ceramic, 0.95) > 0.85  # the dry tiles elsewhere

@@ -227,7 +227,8 @@ def _cmd_run_scenario(args: argparse.Namespace) -> int:
     """The whole pipeline on a scenario, executed in PyBullet: DIR/result.json and pictures."""
     from friction_walk.run_scenario import run_scenario
 
-    result = run_scenario(args.scenario, args.out, args.perception, args.planner, args.model)
+    result = run_scenario(args.scenario, args.out, args.perception, args.planner, args.model,
+                          friction_memory=args.friction_memory)
     s = result.summary
     if not s["plan_found"]:
         print(f"{s['scenario']}: no plan: {s.get('reason', '')} -> {args.out}/result.json")
@@ -266,6 +267,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ground-truth: the scenario's materials; segnet: the model on the head camera's view")
     p.add_argument("--planner", default="friction", choices=["friction", "blind"], help="footstep planner")
     p.add_argument("--model", default=str(_MODEL), help="SegNet checkpoint for --perception segnet")
+    p.add_argument("--friction-memory", default=None, metavar="FILE.npz",
+                   help="plan on what this friction memory learned (per material), then add the run's executed "
+                        "contacts to it (created when missing)")
     p.set_defaults(func=_cmd_run_scenario)
 
     p = sub.add_parser("plan", help="plan footsteps for a scenario (plan.json and a picture)",

@@ -97,8 +97,7 @@ def scenario_cloud(scenario: Scenario, perception: str, model: Path, world: SimW
     config = load_planner_config()
     if perception == "ground-truth":
         return ground_truth_cloud(scenario, config.cloud_spacing, config.eta, materials)
-    if materials is not None:
-        raise RunScenarioError("other friction p.d.f.s are for ground-truth perception: SegNet's come with its model")
+
     own = world is None
     world = world or SimWorld.build(scenario)
     try:
@@ -205,10 +204,14 @@ def perceived_friction(cloud: FrictionCloud, scenario: Scenario) -> dict[str, di
 
 
 def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-truth", planner: str = "friction",
-                 model: Path | str = DEFAULT_MODEL, frames: int = 4, materials: MaterialTable | None = None) -> RunResult:
+                 model: Path | str = DEFAULT_MODEL, frames: int = 4, materials: MaterialTable | None = None,
+                 friction_memory: Path | str | None = None) -> RunResult:
     """Run the whole pipeline; writes ``out``/result.json, cloud.png, plan.json, plan.png, zmp.png,
-    walk_*.png. ``materials``: the friction p.d.f.s the planner believes, for ground truth (default
-    config/materials.yaml; the floor's physics stays the scenario's)."""
+    walk_*.png. ``materials``: the friction p.d.f.s the planner believes (default
+    config/materials.yaml; the ground-truth cloud is built from them; the floor's physics stays the
+    scenario's). ``friction_memory``: a friction memory file (knowledge/friction_memory.py; a new
+    one where it does not exist yet): the plan believes what it learned (per material), and the
+    run's executed contacts are added to it and saved."""
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
@@ -218,6 +221,14 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     config = load_planner_config()
     timings: dict[str, float] = {}
     summary: dict = {"scenario": scenario.name, "perception": perception, "planner": planner}
+    memory = None
+    if friction_memory is not None:
+        from friction_walk.knowledge.friction_memory import FrictionMemory
+
+        memory = FrictionMemory.load(friction_memory, materials) if Path(friction_memory).exists() \
+            else FrictionMemory(materials)
+        summary["friction_memory"] = {"file": str(friction_memory), "observations_before": len(memory.observations)}
+        materials = memory.planning_materials(config.eta)
     world = SimWorld.build(scenario)
     try:
         t = time.perf_counter()
@@ -282,6 +293,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             wholebody=wb.summary(), contact_calibration=calibration(contacts),
             contacts=[c.as_dict() for c in contacts],
         )
+        if memory is not None:
+            summary["friction_memory"]["added"] = memory.observe_contacts(summary["contacts"], sole_size())
+            memory.save(friction_memory)
         (out / "result.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
         return RunResult(summary, plan, report)
     finally:

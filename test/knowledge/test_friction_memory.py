@@ -133,3 +133,32 @@ def test_bad_files_and_observations_get_one_line_errors(tmp_path):
         ContactObservation(float("nan"), False, one_hot("wood"))
     with pytest.raises(FrictionMemoryError, match="class probabilities for"):
         FrictionMemory().observe(ContactObservation(0.2, False, np.ones(3)))
+
+
+def test_the_planner_believes_the_posteriors_quantile_on_one_material():
+    memory = FrictionMemory()
+    assert memory.planning_materials(0.95) is memory.materials  # nothing learned: the table
+    for r in (0.4, 0.42, 0.45):  # grass slipping at 0.4-0.45, everywhere
+        memory.observe(ContactObservation(r, True, one_hot("grass")))
+    table = memory.planning_materials(0.95)
+    grass = table.by_name("grass")
+    exact = memory.quantile(one_hot("grass"), 0.95)
+    assert grass.friction_mean - norm.ppf(0.95) * grass.friction_std == pytest.approx(exact, abs=1e-9)
+    assert exact < norm.ppf(0.05, 0.53, 0.10)  # lower than the table's
+    assert table.by_name("wood") == MATERIALS.by_name("wood")  # no evidence: unchanged
+
+
+def test_a_runs_contacts_become_one_observation_per_footstep():
+    memory = FrictionMemory()
+    wood = one_hot("wood").tolist()
+    contacts = [  # one sole down through three stances (double, single, double), then another step
+        {"stance": 0, "foot": "l", "x": 0.0, "y": 0.1, "yaw": 0.0, "measured_rcof": 0.1, "slipped": False, "probabilities": wood},
+        {"stance": 1, "foot": "l", "x": 0.0, "y": 0.1, "yaw": 0.0, "measured_rcof": 0.3, "slipped": False, "probabilities": wood},
+        {"stance": 2, "foot": "l", "x": 0.0, "y": 0.1, "yaw": 0.0, "measured_rcof": 0.2, "slipped": True, "probabilities": wood},
+        {"stance": 2, "foot": "r", "x": 0.2, "y": -0.1, "yaw": 0.0, "measured_rcof": 0.2, "slipped": False, "probabilities": None},
+    ]
+    assert memory.observe_contacts(contacts, (0.24, 0.13)) == 1  # the unseen footstep left out
+    (obs,) = memory.observations
+    assert obs.ratio == 0.3 and obs.slipped
+    cells = set(obs.places)
+    assert memory.place_of(0.0, 0.1) in cells and memory.place_of(0.11, 0.16) in cells and len(cells) >= 6

@@ -191,22 +191,83 @@ class FrictionMemory:
                 q = min(q, grid_quantile(self.place_posterior(place, probabilities), self.grid, 1.0 - eta))
         return q
 
+    def planning_materials(self, eta: float) -> MaterialTable:
+        """The materials table the planner believes after what was learned: per material with
+        evidence, the normal with the posterior's mean whose (1-η)-quantile is the posterior's
+        (exact for a sole on one material; a sole's mixture of classes is then approximate). The
+        planner's terrain and oracle take friction as normals per class (DESIGN.md section 4);
+        learned places are not in it yet (issue 21)."""
+        from dataclasses import replace
+
+        from scipy.stats import norm
+
+        if not self.observations:
+            return self.materials
+        z = float(norm.ppf(eta))
+        out = []
+        log = self._material_log()
+        for m in self.materials:
+            if self._point[m.id] or np.allclose(log[m.id], self._log_prior[m.id]):
+                out.append(m)
+                continue
+            p = _normalized(log[m.id])
+            mean = float(p @ self.grid)
+            q = grid_quantile(p, self.grid, 1.0 - eta)
+            out.append(replace(m, friction_mean=mean, friction_std=max(mean - q, 0.0) / z))
+        return MaterialTable(tuple(out))
+
+    def places_under(self, x: float, y: float, yaw: float, sole: tuple[float, float]) -> tuple[tuple[int, int], ...]:
+        """The place cells a sole rectangle covers (sampled every centimetre)."""
+        u, v = np.meshgrid(np.arange(-sole[0] / 2, sole[0] / 2 + 1e-9, 0.01), np.arange(-sole[1] / 2, sole[1] / 2 + 1e-9, 0.01))
+        c, s = np.cos(yaw), np.sin(yaw)
+        px, py = x + c * u - s * v, y + s * u + c * v
+        cells = {(int(a), int(b)) for a, b in zip(np.floor(px.ravel() / self.place_size), np.floor(py.ravel() / self.place_size))}
+        return tuple(sorted(cells))
+
+    def observe_contacts(self, contacts: list[dict], sole: tuple[float, float]) -> int:
+        """Add the executed contacts of a run (``result.json``'s ``contacts``), one observation per
+        footstep: a sole that stays down through several stances held (or slipped at) the largest
+        of their ratios, which is one piece of evidence, not several. Footsteps without a class
+        mixture (the map saw nothing there) are left out. Returns how many were added."""
+        steps: dict[tuple, dict] = {}
+        for c in contacts:
+            if c.get("probabilities") is None or c.get("measured_rcof") is None:
+                continue
+            key = (c["foot"], round(c["x"], 4), round(c["y"], 4), round(c["yaw"], 4))
+            seen = steps.get(key)
+            if seen is None:
+                steps[key] = dict(c)
+            else:
+                seen["measured_rcof"] = max(seen["measured_rcof"], c["measured_rcof"])
+                seen["slipped"] = bool(seen["slipped"] or c["slipped"])
+        for c in steps.values():
+            self.observe(ContactObservation(float(c["measured_rcof"]), bool(c["slipped"]),
+                                            np.asarray(c["probabilities"], float),
+                                            self.places_under(c["x"], c["y"], c["yaw"], sole)))
+        return len(steps)
+
     # -- persistence ------------------------------------------------------------------------------
     def save(self, path: Path | str) -> Path:
         """The observations and the settings, as a versioned .npz (no pickles)."""
+        import os
+
         path = Path(path)
         n = len(self.observations)
         k = len(self.materials)
         places = [(i, px, py) for i, o in enumerate(self.observations) for px, py in o.places]
-        np.savez_compressed(
-            path, version=np.array(VERSION), materials=np.array(self.materials.names),
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        arrays = dict(
+            version=np.array(VERSION), materials=np.array(self.materials.names),
             means=self.materials.means, stds=self.materials.stds, noise=np.array(self.noise),
             place_size=np.array(self.place_size), outlier_share=np.array(self.outlier_share),
             ratio=np.array([o.ratio for o in self.observations], float).reshape(n),
             slipped=np.array([o.slipped for o in self.observations], bool).reshape(n),
             probabilities=np.array([o.probabilities for o in self.observations], float).reshape(n, k),
             places=np.array(places, np.int64).reshape(-1, 3))
-        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+        with tmp.open("wb") as f:  # exactly at ``path`` (savez would append .npz), replaced whole
+            np.savez_compressed(f, **arrays)
+        os.replace(tmp, path)
+        return path
 
     @classmethod
     def load(cls, path: Path | str, materials: MaterialTable | None = None, noise: float | None = None) -> "FrictionMemory":
