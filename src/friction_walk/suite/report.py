@@ -157,6 +157,7 @@ def _calibration_plot(runs: list[dict], path: Path) -> None:
     planner) and against the floor's true μ (all): points under the diagonal held."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
     for ax, column, title in ((axes[0], 0, "against Q (friction-aware plans)"), (axes[1], 2, "against true μ")):
+        slip_label = "slipped > 5 mm"
         for planner, colour in (("friction", "#4c78a8"), ("blind", "#e45756")):
             if column == 0 and planner == "blind":
                 continue  # the blind planner's Q is its assumed friction, not a perception
@@ -168,7 +169,8 @@ def _calibration_plot(runs: list[dict], path: Path) -> None:
                 sx = [a for a, sl in zip(x, slipped) if sl]
                 sy = [b for b, sl in zip(y, slipped) if sl]
                 if sx:
-                    ax.scatter(sx, sy, s=20, marker="x", color="k", label="slipped > 5 mm")
+                    ax.scatter(sx, sy, s=20, marker="x", color="k", label=slip_label)
+                    slip_label = None
         ax.plot([0, 1.5], [0, 1.5], "k--", lw=0.8)
         ax.set_xlim(0, 1.5)
         ax.set_ylim(0, 1.2)
