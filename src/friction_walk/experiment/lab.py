@@ -3,9 +3,10 @@
 Situation 1 is the wood and ceramic mock-up (``scenarios/lab_wood_ceramic.yaml``, or ``scene``).
 Situation 2 lays a flat cloth on a spot of ``cloth_on`` (ceramic) where situation 1's
 friction-aware, ground-truth plan put a foot, as the paper did with its first trajectory. Each
-situation is walked friction-aware and friction-blind, from ground truth and from SegNet: eight
-``run_scenario`` runs, as jobs on dask.distributed (``batch.engine``). The report puts our figures
-beside the paper's and says, from the runs' own numbers, where and why they differ.
+situation is walked friction-aware and friction-blind, from ground truth, from SegNet and from
+ground truth with the paper's measured quantiles (``PERCEPTIONS``): twelve ``run_scenario`` runs,
+as jobs on dask.distributed (``batch.engine``). The report (``experiment/report.py``) puts our
+figures beside the paper's and says, from the runs' own numbers, where and why they differ.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def _run_all(client, jobs: list[tuple], progress: bool, desc: str) -> list[dict]
     results: list[dict] = [{}] * len(jobs)
     for i, value in run_jobs(client, _run, jobs, desc, progress):
         if isinstance(value, JobFailure):
-            value = {"plan_found": False, "reason": f"lost: {value.reason}", "reached_goal": False, "fell": False,
+            value = {"plan_found": False, "reason": f"failed: {value.reason}", "reached_goal": False, "fell": False,
                      "max_slip_m": 0.0, "safe": False}
         results[i] = value
     return results
@@ -145,7 +146,7 @@ def run_lab_experiment(out: Path | str, scene: Path | str = DEFAULT_SCENE, cloth
         first = _run_all(client, [(str(s1 / "scene.yaml"), str(s1 / f"{pl}_{pe}"), pe, pl, str(model))
                                   for pl, pe in runs], progress, "situation 1")
         reference = s1 / "friction_ground-truth" / "plan.json"
-        if not reference.exists():  # situation 1 was run from SegNet only: its friction-aware plan
+        if not reference.exists():  # situation 1 was run without ground truth: the first perception's plan
             reference = s1 / f"friction_{perceptions[0]}" / "plan.json"
         data, cloth = cloth_scene(base, reference, cloth_on)
         s2 = out / "situation2"
