@@ -160,7 +160,8 @@ def _random_scenario(seed: int) -> dict:
             "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
             "goal": {"left": [0.45, 0.1, 0.0], "right": [0.45, -0.1, 0.0]}}
     if seed % 2:
-        data["obstacles"] = [{"center": [rng.uniform(0.1, 0.3), -0.29, 0.05], "size": [0.08, 0.05, 0.1]}]
+        # beside the walk, outside the zone a right-foot swing passes through (0.37 m from the left sole)
+        data["obstacles"] = [{"center": [rng.uniform(0.1, 0.3), -0.42, 0.05], "size": [0.08, 0.05, 0.1]}]
     return data
 
 
