@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 from pathlib import Path
 
@@ -104,7 +105,8 @@ def test_grass_crossing_is_safe_friction_aware_and_slips_blind(tmp_path):
 @pytest.mark.slow
 def test_a_run_on_wet_tiles_teaches_the_friction_memory_where_it_slipped(tmp_path):
     """wet_ceramic with a fresh memory: the right foot slips on the wet tiles (they look dry), and
-    the memory file then holds that place at a low quantile while dry ceramic keeps its table's."""
+    the memory file then holds that place at a low quantile while dry ceramic keeps its table's.
+    Run 2 with that memory keeps off the learned wet place: no slip, no fall (issue 21)."""
     from friction_walk.knowledge.friction_memory import FrictionMemory
     from friction_walk.materials import load_materials
     from friction_walk.run_scenario import run_scenario
@@ -119,3 +121,14 @@ def test_a_run_on_wet_tiles_teaches_the_friction_memory_where_it_slipped(tmp_pat
     c = wet[0]
     assert memory.quantile(ceramic, 0.95, memory.places_under(c["x"], c["y"], c["yaw"], sole_size())) < 0.2
     assert memory.quantile(ceramic, 0.95) > 0.85  # the dry tiles elsewhere
+    far = np.array([[1.4, -0.6], [-0.4, -0.6]])  # dry ceramic beyond the wet tiles and behind the start
+    assert np.all(np.isinf(memory.friction_caps(far, np.stack([ceramic, ceramic]), 0.95)))
+
+    again = run_scenario(ROOT / "scenarios" / "wet_ceramic.yaml", tmp_path / "run2", friction_memory=memory_file).summary
+    assert again["friction_memory"]["observations_before"] == s["friction_memory"]["added"]
+    assert again["plan_found"] and again["reached_goal"] and not again["fell"] and not again["slipped"]
+    assert again["max_slip_m"] < 0.005
+    learned = memory.friction_caps(np.array([[c["x"], c["y"]]]), ceramic[None, :], 0.95)[0]
+    assert learned < 0.2
+    for step in again["contacts"]:  # none of run 2's soles stands where run 1 slipped
+        assert math.hypot(step["x"] - c["x"], step["y"] - c["y"]) > 0.1

@@ -24,8 +24,10 @@ if ((${#missing[@]})); then
     sudo="sudo"
   fi
   say "installing ${#missing[@]} Debian packages: ${missing[*]}"
-  $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -q
-  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+  # another apt (an unattended upgrade, a second checkout's setup) may hold dpkg's lock: wait for it
+  lock=(-o DPkg::Lock::Timeout=600)
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get "${lock[@]}" update -q
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get "${lock[@]}" install -y -q --no-install-recommends "${missing[@]}"
 else
   say "Debian packages present"
 fi

@@ -210,8 +210,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     walk_*.png. ``materials``: the friction p.d.f.s the planner believes (default
     config/materials.yaml; the ground-truth cloud is built from them; the floor's physics stays the
     scenario's). ``friction_memory``: a friction memory file (knowledge/friction_memory.py; a new
-    one where it does not exist yet): the plan believes what it learned (per material), and the
-    run's executed contacts are added to it and saved."""
+    one where it does not exist yet): the plan believes what it learned (per material, and the places
+    where experience lowered friction cap it), and the run's executed contacts are added to it and
+    saved."""
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
@@ -244,7 +245,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         timings["planner_setup"] = time.perf_counter() - t
         t = time.perf_counter()
         planned = plan_on_cloud(cloud, scenario, planner, config, oracle, from_camera=perception != "ground-truth",
-                                materials=materials)
+                                materials=materials, caps=memory)
         plan = planned.plan
         timings["footstep_planning"] = time.perf_counter() - t
         plan.save(out / "plan.json")

@@ -162,3 +162,52 @@ def test_a_runs_contacts_become_one_observation_per_footstep():
     assert obs.ratio == 0.3 and obs.slipped
     cells = set(obs.places)
     assert memory.place_of(0.0, 0.1) in cells and memory.place_of(0.11, 0.16) in cells and len(cells) >= 6
+
+
+@settings(max_examples=80, deadline=None)
+@given(history=st.lists(st.tuples(st.floats(0.05, 1.2), st.booleans(), st.integers(0, 6)), max_size=5),
+       ratio=st.floats(0.05, 1.2), material=st.sampled_from(["wood", "grass", "ceramic"]),
+       where=st.integers(0, 6))
+def test_at_a_place_no_slip_never_lowers_the_quantile_and_a_slip_never_raises_it(history, ratio, material, where):
+    """The same monotonicity where the planner reads a place (cells along a row, some touched)."""
+    probs = one_hot(material)
+    place = ((3, 0),)
+
+    def q(extra):
+        memory = FrictionMemory()
+        for r, s, cell in [*history, *extra]:
+            memory.observe(ContactObservation(r, s, probs, ((cell, 0),)))
+        return memory.quantile(probs, 0.95, place)
+
+    before = q([])
+    assert q([(ratio, False, where)]) >= before - 1e-12
+    assert q([(ratio, True, where)]) <= before + 1e-12
+
+
+def test_steps_that_held_leave_a_place_at_its_materials_quantile():
+    """Held evidence is no sign of "unlike its material": no cap, the material's quantile (the
+    baseline outlier share ε is what the planner accepts everywhere it has not stepped)."""
+    memory = FrictionMemory()
+    ceramic = one_hot("ceramic")
+    table_q = memory.quantile(ceramic, 0.95)
+    for r in (0.05, 0.1, 0.3):
+        memory.observe(ContactObservation(r, False, ceramic, ((0, 0), (0, 1))))
+    assert memory.quantile(ceramic, 0.95, ((0, 0),)) >= table_q - 1e-12
+    xy = np.array([[0.01, 0.01], [0.2, 0.2]])
+    assert np.all(np.isinf(memory.friction_caps(xy, np.stack([ceramic, ceramic]), 0.95)))
+
+
+def test_a_slip_caps_ground_that_looks_the_same_nearby_only():
+    """One slip at 0.2 on ceramic at the origin: the cells it touched cap at about the 5 % point
+    of [0, 0.2]; ceramic 0.2 m away is capped higher but still low (tempered evidence: wet patches
+    are larger than a sole), ceramic beyond 3ℓ = 0.3 m and wood next door are not capped at all."""
+    memory = FrictionMemory()
+    ceramic, wood = one_hot("ceramic"), one_hot("wood")
+    memory.observe(ContactObservation(0.2, True, ceramic, ((0, 0), (1, 0))))
+    xy = np.array([[0.02, 0.02], [0.27, 0.02], [0.50, 0.02], [0.02, 0.07]])
+    probs = np.stack([ceramic, ceramic, ceramic, wood])
+    caps = memory.friction_caps(xy, probs, 0.95)
+    assert caps[0] < 0.03
+    assert caps[0] < caps[1] < memory.quantile(ceramic, 0.95)
+    assert np.isinf(caps[2]) and np.isinf(caps[3])
+    assert memory.quantile(ceramic, 0.95) > 0.85  # the material barely moves

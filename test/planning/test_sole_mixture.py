@@ -219,3 +219,49 @@ def test_hidden_start_ground_takes_the_mixture_seen_around_each_sole():
     for foot in (start.left, start.right):
         c = terrain.evaluate_foot(foot.x, foot.y, foot.yaw, SOLE_L, SOLE_W)
         assert c.valid and c.friction > 0.3
+
+
+class _StripCaps:
+    """Caps from a test: ``value`` on the strip x in [x0, x1] (a wet place a memory learned)."""
+
+    def __init__(self, x0: float, x1: float, value: float) -> None:
+        self.x0, self.x1, self.value = x0, x1, value
+
+    def friction_caps(self, xy, probabilities, eta):
+        assert probabilities is None or probabilities.shape == (len(xy), K)
+        return np.where((xy[:, 0] >= self.x0) & (xy[:, 0] <= self.x1), self.value, np.inf)
+
+
+@settings(max_examples=25, deadline=None)
+@given(x=st.floats(0.3, 0.7), yaw=st.floats(-math.pi, math.pi), margin=st.sampled_from([0.0, 0.02]))
+def test_a_sole_reads_no_more_than_the_least_cap_under_it(x, yaw, margin):
+    """Ceramic with a capped strip (0.15) at x 0.48-0.52: a sole whose grown rectangle holds a strip
+    point reads min(mixture Q, 0.15), any other sole its mixture Q; region friction likewise."""
+    cloud = floor_cloud(uniform(one_hot(CERAMIC)))
+    caps = _StripCaps(0.48, 0.52, 0.15)
+    plain, capped = Terrain(cloud), Terrain(cloud, caps=caps)
+    got = capped.sole_arrays(x, 0.5, [yaw], SOLE_L, SOLE_W, friction_margin=margin).friction[0]
+    free = plain.sole_arrays(x, 0.5, [yaw], SOLE_L, SOLE_W, friction_margin=margin).friction[0]
+    pts = cloud.xyz.astype(np.float64)
+    m = inside(x, 0.5, yaw, pts, SOLE_L / 2 + margin, SOLE_W / 2 + margin)
+    on_strip = bool(((pts[m, 0] >= 0.48) & (pts[m, 0] <= 0.52)).any())
+    assert got == pytest.approx(min(free, 0.15) if on_strip else free, abs=1e-12)
+    assert free == pytest.approx(ref_quantile(one_hot(CERAMIC)), abs=1e-9)
+    assert capped.region_friction(0.5, 0.5, 0.1)[1] == pytest.approx(0.15)
+    assert capped.region_friction(0.2, 0.5, 0.1)[1] == pytest.approx(free, abs=1e-9)
+
+
+def test_caps_lower_the_minimum_rule_too_and_bad_caps_are_clear_errors():
+    cloud = floor_cloud(uniform(one_hot(CERAMIC)))
+    bare = FrictionCloud(cloud.xyz, cloud.rgb, cloud.material, cloud.friction_mean, cloud.friction_quantile)
+    t = Terrain(bare, caps=_StripCaps(0.4, 0.6, 0.1))
+    assert t.sole_friction == "minimum"
+    assert t.evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W).friction == pytest.approx(0.1)
+    assert t.evaluate_foot(0.5, 0.5, 0.0, SOLE_L, SOLE_W).friction < Terrain(bare).evaluate_foot(
+        0.5, 0.5, 0.0, SOLE_L, SOLE_W).friction
+
+    class Broken:
+        def friction_caps(self, xy, probabilities, eta):
+            return np.full(len(xy) - 1, 0.5)
+    with pytest.raises(TerrainError, match="one number per point"):
+        Terrain(cloud, caps=Broken())

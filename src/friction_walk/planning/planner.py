@@ -29,7 +29,7 @@ from friction_walk.planning.reachability import connected_labels
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
 from friction_walk.planning.stance_bound import StanceBound
 from friction_walk.planning.start_region import fill_start_region
-from friction_walk.planning.terrain import Terrain
+from friction_walk.planning.terrain import FrictionCapSource, Terrain
 from friction_walk.scenario import Stance
 
 Pose2 = tuple[float, float, float]
@@ -65,14 +65,17 @@ class FootstepPlanner:
     """Plans on one terrain (a cloud): build once, ``plan`` many start/goal pairs."""
 
     def __init__(self, cloud: FrictionCloud, oracle: Oracle, config: PlannerConfig, sole: tuple[float, float],
-                 blind: bool = False, fill_start: bool = False, materials: MaterialTable | None = None) -> None:
+                 blind: bool = False, fill_start: bool = False, materials: MaterialTable | None = None,
+                 caps: FrictionCapSource | None = None) -> None:
         """``fill_start``: the cloud comes from the robot's camera, which cannot see the ground its
         own body hides around the start stance; assume it (planning/start_region.py). ``materials``:
-        the friction p.d.f.s of the cloud's classes (default config/materials.yaml)."""
+        the friction p.d.f.s of the cloud's classes (default config/materials.yaml). ``caps``: what
+        experience says of places (a friction memory), at most that friction under a sole."""
         self.cloud, self.oracle, self.config, self.sole, self.blind = cloud, oracle, config, sole, blind
         self.fill_start = fill_start
         self.materials = materials or load_materials()
-        self.terrain = Terrain(cloud, config.terrain, self.materials)
+        self.caps = caps
+        self.terrain = Terrain(cloud, config.terrain, self.materials, caps)
         reach = config.stance.reach
         self.max_step = max_swing_travel(reach)
         self.reach_radius = max(math.hypot(x, y) for x in reach.x for y in reach.y)
@@ -106,7 +109,7 @@ class FootstepPlanner:
                                            radius=cfg.start_radius, eta=cfg.eta, materials=self.materials)
                          if self.fill_start else (self.cloud, 0))
         if added:  # the camera could not see around the feet: plan on the remembered ground there
-            terrain = Terrain(filled, cfg.terrain, self.materials)
+            terrain = Terrain(filled, cfg.terrain, self.materials, self.caps)
         graph = StanceGraph(terrain, self.oracle, cfg.stance, self.sole, extra,
                             cfg.blind_friction if self.blind else None)
         s_l, s_r, g_l, g_r = graph.extra_keys

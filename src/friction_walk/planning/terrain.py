@@ -26,6 +26,9 @@ vertical window, for floors under overhangs):
     quantiles may first be closed over balls of ``friction_closing`` (planning/friction_closing.py):
     low-friction specks thinner than twice that, below what a segmentation resolves, do not count;
     regions wider than that count to their borders.
+  - either way, no more than the least **cap** under the (grown) sole: what experience says of a
+    place (a friction memory's caps, issue 21; ``caps``). Caps only lower friction, so every bound
+    the planner draws from the points' own quantiles stays an upper bound.
 
 Friction does not make a contact invalid here: zero friction is the oracle's infinite cost.
 One range search serves every yaw tried at a position (the planner tries a discrete set, and keeps
@@ -37,7 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numba as nb
 import numpy as np
@@ -151,9 +154,10 @@ class Terrain:
     """A friction cloud indexed for foot placement: candidate contacts and sole evaluation."""
 
     def __init__(self, cloud: FrictionCloud, params: TerrainParams = TerrainParams(),
-                 materials: MaterialTable | None = None) -> None:
+                 materials: MaterialTable | None = None, caps: FrictionCapSource | None = None) -> None:
         """``materials``: the friction p.d.f.s a point's class probabilities stand for (default:
-        config/materials.yaml)."""
+        config/materials.yaml). ``caps``: what experience says of places (a friction memory's
+        ``friction_caps``): a sole over a capped point reads at most the least cap under it."""
         self.params = params
         materials = materials or load_materials()
         valid = cloud.valid
@@ -170,10 +174,13 @@ class Terrain:
             mixture = quantile_kernel(params.eta, extended)
             zero = (extended.stds == 0) & (extended.means <= 0)
             zero_share = self.weights[:, zero].sum(axis=1, dtype=np.float64).astype(np.float32)
+            cap = _caps(caps, self.points, cloud.probabilities[valid], params.eta)
         else:
             q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
             raw = np.where(np.isfinite(q), np.maximum(q, 0.0), 0.0)
             self.friction = close_friction(self.points, raw, params.friction_closing)  # (N,) quantile Q per point
+            self.friction = np.minimum(self.friction, _caps(caps, self.points, None, params.eta))
+            cap = np.zeros(0, np.float64)
             self.weights = np.zeros((0, 1), np.float64)
             mixture = quantile_kernel(params.eta)
             zero_share = np.zeros(0, np.float32)
@@ -182,7 +189,9 @@ class Terrain:
         self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]),
                                           p.vertical_window, p.support_cell, p.height_tolerance, p.min_support,
                                           p.max_slope, p.max_roughness, self.sole_friction == "mixture",
-                                          self.weights, mixture, zero_share, float(params.zero_veto))
+                                          self.weights, mixture, zero_share, float(params.zero_veto), cap)
+        #: (N,) the caps of the points (inf: none); the minimum rule folds them into ``friction``
+        self.caps = cap if self.sole_friction == "mixture" else np.full(len(self.points), np.inf)
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
         down = pcd.voxel_down_sample(params.voxel_size)
@@ -295,7 +304,7 @@ class Terrain:
         if self.sole_friction == "minimum":
             return len(idx), float(self.friction[idx].min())
         row = self.weights[idx].mean(axis=0, keepdims=True)
-        return len(idx), float(rows_quantile(row, self.kernel_data.mixture)[0])
+        return len(idx), min(float(rows_quantile(row, self.kernel_data.mixture)[0]), float(self.caps[idx].min()))
 
     def valid_mask(self, e: SoleArrays) -> np.ndarray:
         """``reject(...) == ""`` for every yaw of ``e``, vectorized."""
@@ -342,6 +351,27 @@ class _PointGrid(NamedTuple):
     order: np.ndarray
 
 
+class FrictionCapSource(Protocol):
+    """What knows more about places than the map: a friction memory (knowledge/friction_memory.py)."""
+
+    def friction_caps(self, xy: np.ndarray, probabilities: np.ndarray | None, eta: float) -> np.ndarray:
+        """(N,) the most friction a sole over each (N, 2) point may read (inf: no limit)."""
+        ...
+
+
+def _caps(source: FrictionCapSource | None, points: np.ndarray, probabilities: np.ndarray | None,
+          eta: float) -> np.ndarray:
+    """The points' caps from ``source`` (all inf without one), checked."""
+    if source is None:
+        return np.full(len(points), np.inf)
+    probs = None if probabilities is None else np.asarray(probabilities).reshape(len(points), -1)
+    cap = np.asarray(source.friction_caps(points[:, :2], probs, eta), np.float64).reshape(-1)
+    if cap.shape != (len(points),) or np.isnan(cap).any():
+        raise TerrainError(f"friction caps must be one number per point ({len(points)}), got {cap.shape} with NaN: "
+                           f"{bool(np.isnan(cap).any())}")
+    return np.maximum(cap, 0.0)
+
+
 class SoleKernelData(NamedTuple):
     """What the compiled sole evaluation needs of a terrain (its points, their grid, its params)."""
 
@@ -359,6 +389,7 @@ class SoleKernelData(NamedTuple):
     mixture: QuantileKernel  # the K classes' p.d.f.s plus the unknown point mass at 0, at level η
     zero_share: np.ndarray  # (N,) float32 probability of a zero-friction class (unknown included); (0,) unused
     zero_veto: float  # a point with zero_share >= this under a sole gives it friction 0
+    cap: np.ndarray  # (N,) mixture rule: the most friction a sole over the point may read (inf: none); (0,) unused
 
 
 def _with_unknown(mixture: FrictionMixture) -> FrictionMixture:
@@ -473,14 +504,14 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
     sole rectangle, their least-squares plane dz = a·dx + b·dy + c (dz from the points' mean
     height), the supported fraction of the cells over the sole, the largest distance to the plane,
     and the friction inside the rectangle grown by ``margin``: the quantile of the mean class
-    probabilities there (mixture; the quantiles of all soles solved in one batch at the end) or
-    the minimum quantile. Loops over points (numba):
+    probabilities there, no more than the least cap there (mixture; the quantiles of all soles
+    solved in one batch at the end) or the minimum quantile. Loops over points (numba):
     numpy's dozens of small array operations per sole cost ten times more.
 
     ``cache`` = (slot, pool, used, start, length) keeps range searches: group g's points are
     ``pool[start[slot[g]]:][:length[slot[g]]]`` once searched (start −1: not yet; slot −1: do not
     keep), appended while the pool has room (``used[0]`` entries taken). Without a height hint only."""
-    points, q = data.points, data.friction
+    points, q = data.points, data.cap if data.use_mixture else data.friction
     n_l = max(1, math.ceil(2.0 * half_l / data.support_cell - 1e-9))
     n_w = max(1, math.ceil(2.0 * half_w / data.support_cell - 1e-9))
     min_spread = 1e-6 * data.support_cell ** 4  # var(x)·var(y) − cov(x, y)² above it: not points on a line
@@ -544,7 +575,7 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
         seen = np.flatnonzero(count > 0)
         q = rows_quantile(mix[seen], data.mixture)
         for i in range(len(seen)):
-            friction[seen[i]] = 0.0 if vetoed[seen[i]] else q[i]
+            friction[seen[i]] = 0.0 if vetoed[seen[i]] else min(q[i], friction[seen[i]])
     return count, fit, support, roughness, slope, height, friction, normal
 
 
