@@ -10,7 +10,8 @@ find_package(GTest REQUIRED)
 # The Python library (src/friction_walk) must be set up before messages are generated.
 catkin_python_setup()
 
-add_message_files(DIRECTORY msg FILES FootstepStance.msg FootstepPlan.msg ExecutionReport.msg FrictionMapInfo.msg)
+add_message_files(DIRECTORY msg FILES FootstepStance.msg FootstepPlan.msg ExecutionReport.msg FrictionMapInfo.msg
+  ContactObservation.msg ContactObservations.msg)
 add_service_files(DIRECTORY srv FILES PlanFootsteps.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 

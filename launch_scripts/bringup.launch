@@ -17,6 +17,7 @@
   <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
+  <arg name="friction_memory" default="" doc="friction memory file the planner believes and the executed footsteps teach (planning.launch; '' = none)"/>
 
   <include file="$(find friction_walk)/launch_scripts/sim.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -41,6 +42,7 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="sole_friction" value="$(arg sole_friction)"/>
     <arg name="friction_closing" value="$(arg friction_closing)"/>
+    <arg name="friction_memory" value="$(arg friction_memory)"/>
   </include>
   <node pkg="friction_walk" type="mission_node" name="mission" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

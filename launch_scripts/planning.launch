@@ -15,6 +15,7 @@
   <arg name="max_head_speed" default="0.2" doc="[rad/s] clouds taken while the neck moved faster than this are not fused (0 = no check)"/>
   <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
   <arg name="oracle" default="" doc="step costs and timings: tables (the whole-body pipeline's, built by friction_walk build-oracle) or physical (the explicit model); empty = config/planner.yaml oracle.kind"/>
+  <arg name="friction_memory" default="" doc="friction memory file (.npz; created if missing): plans believe what executed footsteps taught, and /friction/contact_observations teach it ('' = none)"/>
   <node pkg="friction_walk" type="footstep_planner_node" name="footstep_planner" output="screen">
     <param name="planner" value="$(arg planner)"/>
     <param name="time_budget" value="$(arg time_budget)"/>
@@ -27,6 +28,7 @@
     <param if="$(eval sole_friction != '')" name="sole_friction" value="$(arg sole_friction)"/>
     <param if="$(eval friction_closing != '')" name="friction_closing" value="$(arg friction_closing)"/>
     <param if="$(eval oracle != '')" name="oracle" value="$(arg oracle)"/>
+    <param name="friction_memory" value="$(arg friction_memory)"/>
   </node>
   <node pkg="friction_walk" type="wholebody_node" name="wholebody_planner" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

@@ -95,3 +95,27 @@ def test_the_mixture_under_a_sole_is_the_mean_of_its_floor_points_probabilities(
     mix = np.array(sole_mixture(cloud, 0.06, 0.0, 0.0, (0.24, 0.13)))  # a quarter of it behind x = 0
     assert mix.sum() == pytest.approx(1.0) and mix[13] == pytest.approx(0.25, abs=0.03) and mix[8] == pytest.approx(0.75, abs=0.03)
     assert sole_mixture(cloud, 3.0, 0.0, 0.0, (0.24, 0.13)) is None  # off the map
+
+
+def test_footsteps_are_found_from_the_contact_alone():
+    """Left: down 0-0.2 s with 10 ms of chatter at 0.1 s (one footstep), then a 30 ms graze; right:
+    down from 0.15 s, drifting 8 mm (a slip), never lifting. No plan is needed."""
+    from friction_walk.contact_records import executed_footsteps
+
+    t = np.arange(80) * DT
+    ln = np.r_[np.full(20, 500.0), np.zeros(2), np.full(18, 500.0), np.zeros(20), np.full(6, 400.0), np.zeros(14)]
+    lt = np.where(ln > 0, 50.0, 0.0)
+    rn = np.r_[np.zeros(30), np.full(50, 400.0)]
+    rt = np.where(rn > 0, 120.0, 0.0)
+    rxy = np.zeros((80, 2))
+    rxy[30:, 0] = np.linspace(0.3, 0.308, 50)
+    left = _trace(ln, lt, np.zeros(80), np.full(80, 3), np.full(80, 0.6))
+    right = FootTrace(rn, rt, rn > 60, np.where(rn > 60, rt / np.maximum(rn, 1e-9), np.nan), np.zeros(80), rxy,
+                      np.full(80, 3), np.full(80, 0.6), np.full(80, 0.25))
+    report = ExecutionReport(t, {"l": left, "r": right}, np.ones(80), np.zeros(80), False, "", None, np.zeros(3))
+    steps = executed_footsteps(report)
+    assert [(s.foot, s.touchdown) for s in steps] == [("l", 0.0), ("r", pytest.approx(0.15))]
+    lstep, rstep = steps
+    assert lstep.liftoff == pytest.approx(39 * DT) and lstep.measured_rcof == pytest.approx(0.1) and not lstep.slipped
+    assert rstep.x == pytest.approx(0.3) and rstep.yaw == pytest.approx(0.25) and rstep.measured_rcof == pytest.approx(0.3)
+    assert rstep.slipped and rstep.slip_m == pytest.approx(0.008)

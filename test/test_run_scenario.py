@@ -130,5 +130,6 @@ def test_a_run_on_wet_tiles_teaches_the_friction_memory_where_it_slipped(tmp_pat
     assert again["max_slip_m"] < 0.005
     learned = memory.friction_caps(np.array([[c["x"], c["y"]]]), ceramic[None, :], 0.95)[0]
     assert learned < 0.2
+    assert (tmp_path / "run" / "memory.png").stat().st_size > 10_000
     for step in again["contacts"]:  # none of run 2's soles stands where run 1 slipped
         assert math.hypot(step["x"] - c["x"], step["y"] - c["y"]) > 0.1

@@ -86,6 +86,62 @@ def executed_contacts(report: ExecutionReport, plan: FootstepPlan, windows: list
     return out
 
 
+#: [s] loaded intervals of one foot closer than this are one footstep (touch-down chatter)
+FOOTSTEP_GAP_S = 0.05
+#: [s] a loaded interval shorter than this is a graze, not a footstep
+MIN_FOOTSTEP_S = 0.1
+
+
+@dataclass(frozen=True)
+class ExecutedFootstep:
+    """One footstep as the robot measured it, whatever plan put the foot there: what a real robot's
+    contact estimator reports, and what ``/friction/contact_observations`` carries."""
+
+    foot: str  # 'l' | 'r'
+    x: float  # sole pose at touch-down [m], [rad]
+    y: float
+    yaw: float
+    touchdown: float  # [s]
+    liftoff: float  # [s] (the end of the record if it never lifted)
+    measured_rcof: float  # largest ‖f_t‖/f_n on forces averaged over SUSTAINED_S while loaded
+    slip_m: float  # largest horizontal sole drift since touch-down while loaded
+    slipped: bool  # slip_m > CONTACT_SLIP
+    probabilities: list[float] | None = None  # class mixture under the sole in a map (None: unknown)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def executed_footsteps(report: ExecutionReport) -> list[ExecutedFootstep]:
+    """Per foot, each loaded interval of at least ``MIN_FOOTSTEP_S`` (gaps under ``FOOTSTEP_GAP_S``
+    bridged), in time order. The pose is the touch-down one: where the foot was put is the place
+    the evidence is about, and a slip drifts from it."""
+    window = report.sustained_window
+    dt = float(np.median(np.diff(report.times))) if len(report.times) > 1 else SUSTAINED_S
+    out = []
+    for side, trace in report.feet.items():
+        loaded = np.asarray(trace.in_contact, bool)
+        idx = np.flatnonzero(loaded)
+        if not len(idx):
+            continue
+        breaks = np.flatnonzero(np.diff(idx) * dt > FOOTSTEP_GAP_S)
+        for a, b in zip(np.r_[0, breaks + 1], np.r_[breaks, len(idx) - 1]):
+            i0, i1 = int(idx[a]), int(idx[b])
+            if (i1 - i0 + 1) * dt < MIN_FOOTSTEP_S:
+                continue
+            span = slice(i0, i1 + 1)
+            # slip since touch-down across the bridged gaps: drift from the first loaded pose
+            drift = np.linalg.norm(trace.sole_xy[span][loaded[span]] - trace.sole_xy[i0], axis=1)
+            slip = float(max(drift.max(initial=0.0), trace.slip[span].max(initial=0.0)))
+            yaw = float(trace.sole_yaw[i0]) if trace.sole_yaw is not None else 0.0
+            out.append(ExecutedFootstep(
+                side, float(trace.sole_xy[i0, 0]), float(trace.sole_xy[i0, 1]), yaw, float(report.times[i0]),
+                float(report.times[i1]),
+                sustained_ratio(trace.normal_force[span], trace.tangential_force[span], loaded[span], window),
+                slip, slip > CONTACT_SLIP))
+    return sorted(out, key=lambda f: f.touchdown)
+
+
 def sole_mixture(cloud, x: float, y: float, yaw: float, sole: tuple[float, float],
                  floor_band: float = 0.03) -> list[float] | None:
     """The mean class probabilities of the map's floor points under a sole rectangle (the sole
@@ -106,8 +162,9 @@ def sole_mixture(cloud, x: float, y: float, yaw: float, sole: tuple[float, float
     return (mean / mean.sum()).tolist()
 
 
-def with_mixtures(contacts: list[ExecutedContact], cloud, sole: tuple[float, float]) -> list[ExecutedContact]:
-    """The contacts with the class mixture under each sole from ``cloud`` (the plan's map)."""
+def with_mixtures(contacts: list, cloud, sole: tuple[float, float]) -> list:
+    """The contacts (ExecutedContact or ExecutedFootstep) with the class mixture under each sole from
+    ``cloud`` (the plan's map)."""
     from dataclasses import replace
 
     cache: dict[tuple, list[float] | None] = {}

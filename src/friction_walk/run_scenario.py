@@ -207,7 +207,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                  model: Path | str = DEFAULT_MODEL, frames: int = 4, materials: MaterialTable | None = None,
                  friction_memory: Path | str | None = None) -> RunResult:
     """Run the whole pipeline; writes ``out``/result.json, cloud.png, plan.json, plan.png, zmp.png,
-    walk_*.png. ``materials``: the friction p.d.f.s the planner believes (default
+    walk_*.png (and memory.png with a friction memory). ``materials``: the friction p.d.f.s the planner believes (default
     config/materials.yaml; the ground-truth cloud is built from them; the floor's physics stays the
     scenario's). ``friction_memory``: a friction memory file (knowledge/friction_memory.py; a new
     one where it does not exist yet): the plan believes what it learned (per material, and the places
@@ -297,6 +297,10 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         if memory is not None:
             summary["friction_memory"]["added"] = memory.observe_contacts(summary["contacts"], sole_size())
             memory.save(friction_memory)
+            from friction_walk.knowledge.memory_plot import plot_memory
+
+            plot_memory(cloud, memory, config.eta, out / "memory.png",
+                        f"{scenario.name}: the friction memory after this run ({len(memory.observations)} footsteps)")
         (out / "result.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
         return RunResult(summary, plan, report)
     finally:

@@ -14,7 +14,9 @@ from stereo_msgs.msg import DisparityImage
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from friction_walk.msg import ExecutionReport
+from friction_walk.msg import ContactObservations, ExecutionReport
+from friction_walk.paths import SCENARIO_DIR
+from friction_walk.scenario import load_scenario
 from friction_walk.ros.conversions import depth_to_meters, msg_to_image
 
 TOPICS = {
@@ -86,8 +88,9 @@ class SimNodeTest(unittest.TestCase):
 
     def test_2_executes_a_trajectory(self):
         self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")
-        reports = []
+        reports, contacts = [], []
         rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
+        rospy.Subscriber("/friction/contact_observations", ContactObservations, contacts.append)
         with self.lock:
             js = self.msgs["/joint_states"][-1]
         pub = rospy.Publisher("/whole_body_trajectory", JointTrajectory, queue_size=1, latch=True)
@@ -106,6 +109,21 @@ class SimNodeTest(unittest.TestCase):
         self.assertFalse(reports[-1].fell, reports[-1].fall_reason)
         self.assertLess(reports[-1].max_slip, 1e-3)
         self.assertGreaterEqual(reports[-1].duration, 2.0)
+        # the feet stood through it: one footstep each, found from the contact forces alone, at the
+        # scenario's start soles (map frame), held
+        self.wait_for(lambda: len(contacts) > 0, 10.0, "/friction/contact_observations")
+        obs = contacts[-1]
+        self.assertEqual(obs.header.frame_id, "map")
+        self.assertEqual(sorted(c.foot for c in obs.contacts), ["l", "r"])
+        start = load_scenario(SCENARIO_DIR / "lab_wood_ceramic.yaml").start
+        for c in obs.contacts:
+            want = start.left if c.foot == "l" else start.right
+            self.assertLess(np.hypot(c.sole.x - want.x, c.sole.y - want.y), 0.03, (c.sole, want))
+            self.assertFalse(c.slipped)
+            self.assertLessEqual(c.touchdown, c.liftoff)
+            self.assertGreaterEqual(c.liftoff.to_sec() - c.touchdown.to_sec(), 1.9)
+            self.assertLess(c.measured_rcof, 0.3)
+            self.assertEqual(len(c.probabilities), 0)  # the sim holds no map
 
     def test_3_moves_the_head_without_an_execution_report(self):
         self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")

@@ -44,12 +44,21 @@ the whole-body pipeline's tables at ``~oracle_tables``, default ``oracle.tables`
 
 After each cloud fused the node publishes ``~map_info`` (friction_walk/FrictionMapInfo, latched:
 the stamps of the clouds held), which the mission node waits on during its head scan.
+
+With ``~friction_memory`` (a file path; default '' = none; knowledge/friction_memory.py, created
+where it does not exist) plans believe what executed steps taught: the material posteriors, and
+caps where a place held less than its looks. Each ``/friction/contact_observations``
+(friction_walk/ContactObservations, from the sim or a robot's contact estimator) is learned: the
+class mixture under each sole is taken from the map where the message has none, the file is saved,
+and ``~memory_markers`` (visualization_msgs/MarkerArray, latched) shows the capped cells and the
+places soles touched in rviz.
 """
 
 from __future__ import annotations
 
 import threading
 from dataclasses import fields, replace
+from pathlib import Path
 
 import numpy as np
 import rospy
@@ -63,7 +72,7 @@ from friction_walk.errors import FrictionWalkError
 from friction_walk.model.dimensions import sole_size
 from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
-from friction_walk.msg import FootstepStance, FrictionMapInfo
+from friction_walk.msg import ContactObservations, FootstepStance, FrictionMapInfo
 from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING
 from friction_walk.planning.config import ORACLE_KINDS, load_planner_config, package_path
 from friction_walk.planning.footsteps import FootstepPlan
@@ -71,6 +80,9 @@ from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionM
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle, warm_up
 from friction_walk.ros.cloud_conversions import cloud_to_msg
+from friction_walk.ros.contact_messages import footsteps_from_msg
+from friction_walk.ros.conversions import MessageError
+from friction_walk.ros.memory_markers import memory_markers
 from friction_walk.planning.terrain import SOLE_FRICTION_RULES
 from friction_walk.ros.live_cloud import MAX_HEAD_SPEED, HeadMoving, LiveCloud
 from friction_walk.ros.params import ParameterError, get_param, run_node
@@ -168,6 +180,17 @@ class FootstepPlannerNode:
         if self_filter or watch_head:
             rospy.Subscriber("/joint_states", JointState, self._on_joints, queue_size=50)
         rospy.Subscriber("/friction/cloud", PointCloud2, self._on_cloud, queue_size=1, buff_size=2 ** 26)
+        self.memory, self.memory_path = None, None
+        memory_file = get_param("~friction_memory", "", lambda p: isinstance(p, str), "a file path ('' = none)")
+        self.pub_memory = rospy.Publisher("~memory_markers", MarkerArray, queue_size=1, latch=True)
+        if memory_file:  # a friction memory: plans believe it, executed footsteps teach it (issue 21)
+            from friction_walk.knowledge.friction_memory import FrictionMemory
+
+            self.memory_path = Path(memory_file).expanduser()
+            self.memory = (FrictionMemory.load(self.memory_path) if self.memory_path.exists() else FrictionMemory())
+            rospy.Subscriber("/friction/contact_observations", ContactObservations, self._on_contacts, queue_size=5)
+            rospy.loginfo("footstep_planner: friction memory %s (%d footsteps)", self.memory_path,
+                          len(self.memory.observations))
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
         p = self.map.params
         rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of the last "
@@ -209,9 +232,38 @@ class FootstepPlannerNode:
         info.header.stamp, info.header.frame_id = msg.header.stamp, self.frame_id
         self.pub_info.publish(info)
 
+    def _on_contacts(self, msg: ContactObservations) -> None:
+        """Executed footsteps: the class mixture under each sole from the map (where the message has
+        none), into the memory, the memory saved; footsteps the map never saw are left out."""
+        from friction_walk.contact_records import sole_mixture
+
+        try:
+            steps = footsteps_from_msg(msg, len(self.memory.materials))
+            if msg.header.frame_id and msg.header.frame_id != self.frame_id:
+                raise MessageError(f"they are in frame {msg.header.frame_id!r}; the map is in {self.frame_id!r}")
+        except FrictionWalkError as exc:
+            rospy.logerr_throttle(5.0, f"footstep_planner: dropped /friction/contact_observations: {exc}")
+            return
+        with self._lock:
+            cloud = self.map.cloud()
+            for s in steps:
+                if s["probabilities"] is None and len(cloud.xyz):
+                    s["probabilities"] = sole_mixture(cloud, s["x"], s["y"], s["yaw"], self.sole)
+            added = self.memory.observe_contacts(steps, self.sole)
+            try:
+                self.memory.save(self.memory_path)
+            except OSError as exc:
+                rospy.logerr(f"footstep_planner: cannot save the friction memory {self.memory_path}: {exc}")
+            markers = memory_markers(self.memory, cloud, self.config.eta, self.frame_id, msg.header.stamp)
+        self.pub_memory.publish(markers)
+        rospy.loginfo("footstep_planner: learned %d footsteps (%d slipped, %d unseen in the map left out); the memory "
+                      "holds %d", added, sum(s["slipped"] for s in steps), len(steps) - added,
+                      len(self.memory.observations))
+
     def _on_plan(self, req) -> PlanFootstepsResponse:
         with self._lock:
             cloud = self.map.cloud()  # the plan uses this map even if clouds arrive meanwhile
+            materials = self.memory.planning_materials(self.config.eta) if self.memory is not None else None
         self.pub_map.publish(cloud_to_msg(cloud, rospy.Time.from_sec(cloud.stamp)))
         if len(cloud.xyz) == 0:
             plan = FootstepPlan(False, reason="no /friction/cloud received yet: start perception or publish a cloud")
@@ -222,7 +274,7 @@ class FootstepPlannerNode:
                           FootPose(req.goal_right.x, req.goal_right.y, req.goal_right.theta))
             try:
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
-                                          fill_start=self.from_camera)
+                                          fill_start=self.from_camera, materials=materials, caps=self.memory)
                 plan = planner.plan(start, goal)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))

@@ -4,7 +4,10 @@ Publishes (DESIGN.md section 5): ``/clock`` (sim time), ``/joint_states``, ``/tf
 base_link -> every link), the camera topics ``/multisense/left/image_rect_color``,
 ``/multisense/left/camera_info``, ``/multisense/right/image_rect_color``,
 ``/multisense/right/camera_info``, ``/multisense/depth`` (32FC1 m), ``/multisense/left/disparity``,
-plus the ground-truth ``/sim/material_labels`` (mono8) and ``/sim/execution_report``. Executes
+plus the ground-truth ``/sim/material_labels`` (mono8), ``/sim/execution_report`` and, after each
+walk, ``/friction/contact_observations`` (friction_walk/ContactObservations: each footstep found from
+the contact forces alone, its touch-down pose in ``map``, the largest sustained force ratio and its
+slip; no class mixture: the sim holds no map). Executes
 trajectory_msgs/JointTrajectory from ``/whole_body_trajectory`` (the newest one wins; the
 execution report follows each) and, while no whole-body trajectory runs, head motions from
 ``/head_trajectory`` (neck joints only; the other joints keep their targets; no execution report:
@@ -30,7 +33,10 @@ from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from friction_walk.errors import FrictionWalkError
+from friction_walk.contact_records import executed_footsteps
+from friction_walk.msg import ContactObservations
 from friction_walk.msg import ExecutionReport as ExecutionReportMsg
+from friction_walk.ros.contact_messages import footsteps_to_msg
 from friction_walk.ros.conversions import (MessageError, camera_info_msg, image_to_msg, robot_transforms,
                                            trajectory_from_msg)
 from friction_walk.ros.params import ParameterError, get_param, run_node
@@ -78,6 +84,9 @@ class SimNode:
         self.pub_disparity = rospy.Publisher("/multisense/left/disparity", DisparityImage, queue_size=IMAGE_QUEUE)
         self.pub_labels = rospy.Publisher("/sim/material_labels", Image, queue_size=IMAGE_QUEUE)
         self.pub_report = rospy.Publisher("/sim/execution_report", ExecutionReportMsg, queue_size=1, latch=True)
+        self.pub_contacts = rospy.Publisher("/friction/contact_observations", ContactObservations, queue_size=1,
+                                            latch=True)
+        self._started = 0.0  # sim time the running whole-body trajectory began [s]
         self._pending: JointTrajectoryMsg | None = None
         self._pending_head: JointTrajectoryMsg | None = None
         self._lock = threading.Lock()
@@ -104,6 +113,7 @@ class SimNode:
             try:
                 self.executor.begin(trajectory_from_msg(msg), settle=1.0)
                 self._running = "whole_body"
+                self._started = sim_time
                 rospy.loginfo("sim: executing a %d-point trajectory of %.2f s at t = %.2f s", len(msg.points),
                               msg.points[-1].time_from_start.to_sec(), sim_time)
             except FrictionWalkError as exc:
@@ -154,9 +164,11 @@ class SimNode:
                                  max_slip=report.max_slip, max_measured_rcof=report.max_sustained_rcof)
         msg.header.stamp = stamp
         self.pub_report.publish(msg)
+        steps = executed_footsteps(report)
+        self.pub_contacts.publish(footsteps_to_msg(steps, self._started, "map", stamp))
         log = rospy.logwarn if report.fell else rospy.loginfo
-        log("sim: execution done: fell=%s %s max slip %.4f m, max RCOF %.3f", report.fell, report.fall_reason,
-            report.max_slip, report.max_sustained_rcof)
+        log("sim: execution done: fell=%s %s max slip %.4f m, max RCOF %.3f, %d footsteps (%d slipped)", report.fell,
+            report.fall_reason, report.max_slip, report.max_sustained_rcof, len(steps), sum(s.slipped for s in steps))
 
     # -- main loop ------------------------------------------------------------------------------
     def spin(self) -> None:

@@ -98,6 +98,7 @@ class FootTrace:
     friction_limit: np.ndarray | None = None  # the highest physical μ of the floor under the sole polygon
     #                                           (corners and centre; NaN off every patch): a sole across
     #                                           two materials can hold up to the grippier one's
+    sole_yaw: np.ndarray | None = None  # [rad] the sole's heading
 
     @property
     def max_rcof(self) -> float:
@@ -208,7 +209,7 @@ class Executor:
         if not keep_targets:
             self._target = self.world.body.joint_positions()
         self._rec = {k: [] for k in ("t", "h", "tilt")}
-        self._feet = {s: {k: [] for k in ("n", "f", "xy", "mat", "mu")} for s in FEET}
+        self._feet = {s: {k: [] for k in ("n", "f", "xy", "yaw", "mat", "mu")} for s in FEET}
         self._fall: tuple[str, float] | None = None
 
     @property
@@ -249,6 +250,8 @@ class Executor:
             d["n"].append(n)
             d["f"].append(f)
             d["xy"].append(xy)
+            sole = poses[SOLES[s]]
+            d["yaw"].append(float(np.arctan2(sole[1, 0], sole[0, 0])))
             mat, mu = self._materials_under(poses[SOLES[s]])
             d["mat"].append(mat)
             d["mu"].append(mu)
@@ -306,4 +309,5 @@ class Executor:
                 slip[i] = float(np.linalg.norm(xy[i] - anchor))
             else:
                 anchor = None
-        return FootTrace(n, f, contact, rcof, slip, xy, np.array(d["mat"], dtype=int), np.array(d["mu"], dtype=float))
+        return FootTrace(n, f, contact, rcof, slip, xy, np.array(d["mat"], dtype=int), np.array(d["mu"], dtype=float),
+                         np.array(d["yaw"], dtype=float))

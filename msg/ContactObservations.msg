@@ -1,0 +1,3 @@
+# The footsteps of one execution (published on /friction/contact_observations after each walk)
+Header header
+ContactObservation[] contacts
