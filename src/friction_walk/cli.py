@@ -127,13 +127,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from friction_walk.model.dimensions import sole_size
     from friction_walk.planning.plan_plot import plot_plan
     from friction_walk.planning.scenario_planning import plan_on_cloud
+    from friction_walk.knowledge.corrections import apply_corrections, load_corrections
+    from friction_walk.planning.config import load_planner_config
     from friction_walk.run_scenario import scenario_cloud
     from friction_walk.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    regions = load_corrections(args.corrections) if args.corrections else []
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cloud = scenario_cloud(scenario, args.perception, Path(args.model))
+    cloud = apply_corrections(scenario_cloud(scenario, args.perception, Path(args.model)), regions,
+                              load_planner_config().eta)
     plan = plan_on_cloud(cloud, scenario, args.planner, from_camera=args.perception == "segnet").plan
     plan.save(out / "plan.json")
     plot_plan(cloud, plan, scenario.start, scenario.goal, sole_size(), out / "plan.png",
@@ -228,7 +232,7 @@ def _cmd_run_scenario(args: argparse.Namespace) -> int:
     from friction_walk.run_scenario import run_scenario
 
     result = run_scenario(args.scenario, args.out, args.perception, args.planner, args.model,
-                          friction_memory=args.friction_memory)
+                          friction_memory=args.friction_memory, corrections=args.corrections)
     s = result.summary
     if not s["plan_found"]:
         print(f"{s['scenario']}: no plan: {s.get('reason', '')} -> {args.out}/result.json")
@@ -268,8 +272,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="friction", choices=["friction", "blind"], help="footstep planner")
     p.add_argument("--model", default=str(_MODEL), help="SegNet checkpoint for --perception segnet")
     p.add_argument("--friction-memory", default=None, metavar="FILE.npz",
-                   help="plan on what this friction memory learned (per material), then add the run's executed "
+                   help="plan on what this friction memory learned (per material and place), then add the run's executed "
                         "contacts to it (created when missing)")
+    p.add_argument("--corrections", default=None, metavar="FILE.yaml",
+                   help="an operator's corrections (YAML: regions of a polygon and a material, in the map "
+                        "frame): the map takes those materials there for sure")
     p.set_defaults(func=_cmd_run_scenario)
 
     p = sub.add_parser("plan", help="plan footsteps for a scenario (plan.json and a picture)",
@@ -281,6 +288,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="friction", choices=["friction", "blind"],
                    help="friction: chance-constrained (default); blind: every surface has high friction")
     p.add_argument("--model", default=str(_MODEL), help="SegNet checkpoint for --perception segnet")
+    p.add_argument("--corrections", default=None, metavar="FILE.yaml",
+                   help="an operator's corrections (YAML: regions of a polygon and a material, in the map "
+                        "frame): the map takes those materials there for sure")
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("render", help="render the head camera's view of a scenario at the start stance",

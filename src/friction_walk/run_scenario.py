@@ -205,7 +205,7 @@ def perceived_friction(cloud: FrictionCloud, scenario: Scenario) -> dict[str, di
 
 def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-truth", planner: str = "friction",
                  model: Path | str = DEFAULT_MODEL, frames: int = 4, materials: MaterialTable | None = None,
-                 friction_memory: Path | str | None = None) -> RunResult:
+                 friction_memory: Path | str | None = None, corrections: Path | str | None = None) -> RunResult:
     """Run the whole pipeline; writes ``out``/result.json, cloud.png, plan.json, plan.png, zmp.png,
     walk_*.png (and memory.png with a friction memory). ``materials``: the friction p.d.f.s the planner believes (default
     config/materials.yaml; the ground-truth cloud is built from them; the floor's physics stays the
@@ -216,7 +216,10 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
+    from friction_walk.knowledge.corrections import apply_corrections, load_corrections
+
     scenario = load_scenario(path)
+    regions = load_corrections(corrections, materials) if corrections is not None else []
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     config = load_planner_config()
@@ -235,6 +238,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         t = time.perf_counter()
         cloud = scenario_cloud(scenario, perception, Path(model), world, materials)
         timings["perception"] = time.perf_counter() - t
+        if regions:
+            cloud = apply_corrections(cloud, regions, config.eta, materials)
+            summary["corrections"] = {"file": str(corrections), "regions": [r.material for r in regions]}
         plot_cloud(cloud, out / "cloud.png", f"{scenario.name}: the friction cloud ({perception} perception)")
         summary["perceived_friction"] = perceived_friction(cloud, scenario)
         # what a process pays once, before its first plan: the oracle tables and their bounds, numba's
