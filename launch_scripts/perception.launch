@@ -24,6 +24,8 @@
   <include file="$(find friction_walk)/launch_scripts/mesh.launch"/>
   <!-- respawn: rviz on software OpenGL (a headless or remote display) now and then crashes while it
        creates its GL context; roslaunch starts it again -->
+  <!-- operator corrections drawn with rviz's Publish Point tool (ros/correction_tool_node.py) -->
+  <node if="$(arg rviz)" pkg="friction_walk" type="correction_tool_node" name="correction_tool" output="screen"/>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find friction_walk)/config/friction.rviz"
         respawn="true" respawn_delay="2"/>
 </launch>

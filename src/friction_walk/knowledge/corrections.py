@@ -106,6 +106,21 @@ def make_correction(material: str, polygon, frame: str = MAP_FRAME,
     return RegionCorrection(material, p)
 
 
+def overlaps(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether polygons ``a`` and ``b`` share a point (a vertex inside the other, or edges crossing)."""
+    if polygon_contains(a, b).any() or polygon_contains(b, a).any():
+        return True
+    return any(_segments_cross(a[i], a[(i + 1) % len(a)], b[j], b[(j + 1) % len(b)])
+               for i in range(len(a)) for j in range(len(b)))
+
+
+def clear_corrections(corrections: list[RegionCorrection], polygon: np.ndarray | None) -> list[RegionCorrection]:
+    """The corrections left after clearing those overlapping ``polygon`` (all of them with None)."""
+    if polygon is None:
+        return []
+    return [c for c in corrections if not overlaps(c.polygon, np.asarray(polygon, np.float64))]
+
+
 def parse_corrections(data, materials: MaterialTable | None = None, source: str = "corrections") -> list[RegionCorrection]:
     """The regions of a corrections document (the module docstring)."""
     if not isinstance(data, dict) or not isinstance(data.get("regions"), list):

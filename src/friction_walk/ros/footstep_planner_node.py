@@ -52,6 +52,14 @@ caps where a place held less than its looks. Each ``/friction/contact_observatio
 class mixture under each sole is taken from the map where the message has none, the file is saved,
 and ``~memory_markers`` (visualization_msgs/MarkerArray, latched) shows the capped cells and the
 places soles touched in rviz.
+
+Operator corrections (knowledge/corrections.py): ``/friction/set_region_material``
+(friction_walk/SetRegionMaterial: a polygon in ``map`` and a material, or "clear") makes every map
+point inside the region that material for sure until cleared; ``~corrections`` (a YAML file,
+default '' = none) gives the ones to start with. A refused correction (unknown material, a polygon
+that crosses itself or has no area, another frame) answers success false with one line and
+changes nothing. Plans, ``~map_cloud`` and ``~correction_markers`` (visualization_msgs/MarkerArray,
+latched: each region's outline and material) use them.
 """
 
 from __future__ import annotations
@@ -69,6 +77,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from friction_walk.errors import FrictionWalkError
+from friction_walk.knowledge.corrections import apply_corrections
 from friction_walk.model.dimensions import sole_size
 from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
@@ -82,12 +91,13 @@ from friction_walk.planning.scenario_planning import PLANNERS, default_oracle, w
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.ros.contact_messages import footsteps_from_msg
 from friction_walk.ros.conversions import MessageError
+from friction_walk.ros.correction_markers import correction_markers
 from friction_walk.ros.memory_markers import memory_markers
 from friction_walk.planning.terrain import SOLE_FRICTION_RULES
 from friction_walk.ros.live_cloud import MAX_HEAD_SPEED, HeadMoving, LiveCloud
 from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import FootPose, Stance
-from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse
+from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse, SetRegionMaterial, SetRegionMaterialResponse
 
 
 def plan_to_msg(plan: FootstepPlan, frame_id: str) -> FootstepPlanMsg:
@@ -191,6 +201,16 @@ class FootstepPlannerNode:
             rospy.Subscriber("/friction/contact_observations", ContactObservations, self._on_contacts, queue_size=5)
             rospy.loginfo("footstep_planner: friction memory %s (%d footsteps)", self.memory_path,
                           len(self.memory.observations))
+        from friction_walk.knowledge.corrections import load_corrections
+        from friction_walk.materials import load_materials
+
+        self.materials = load_materials()
+        corrections_file = get_param("~corrections", "", lambda p: isinstance(p, str), "a file path ('' = none)")
+        self.corrections = load_corrections(Path(corrections_file).expanduser()) if corrections_file else []
+        self.pub_corrections = rospy.Publisher("~correction_markers", MarkerArray, queue_size=1, latch=True)
+        self._publish_corrections()
+        self.correction_service = rospy.Service("/friction/set_region_material", SetRegionMaterial,
+                                                self._on_set_region_material)
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
         p = self.map.params
         rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of the last "
@@ -232,6 +252,39 @@ class FootstepPlannerNode:
         info.header.stamp, info.header.frame_id = msg.header.stamp, self.frame_id
         self.pub_info.publish(info)
 
+    def _publish_corrections(self) -> None:
+        self.pub_corrections.publish(correction_markers(self.corrections, self.materials, self.frame_id,
+                                                        rospy.Time.now()))
+
+    def _on_set_region_material(self, req) -> SetRegionMaterialResponse:
+        from friction_walk.knowledge.corrections import CorrectionError, clear_corrections, make_correction
+
+        frame = req.region.header.frame_id or self.frame_id
+        vertices = [[p.x, p.y] for p in req.region.polygon.points]
+        try:
+            if req.material == "clear":
+                if frame != self.frame_id:
+                    raise CorrectionError(f"the region is in frame {frame!r}; corrections are in {self.frame_id!r}")
+                polygon = make_correction("wood", vertices, "map").polygon if vertices else None
+                with self._lock:
+                    before = len(self.corrections)
+                    self.corrections = clear_corrections(self.corrections, polygon)
+                    text = f"cleared {before - len(self.corrections)} of {before} corrections"
+            else:
+                if frame != self.frame_id:
+                    raise CorrectionError(f"the region is in frame {frame!r}; corrections are in {self.frame_id!r}")
+                c = make_correction(req.material, vertices, "map", self.materials)
+                with self._lock:
+                    self.corrections = [*self.corrections, c]
+                    text = (f"the region of {len(c.polygon)} vertices is {c.material} until cleared "
+                            f"({len(self.corrections)} corrections)")
+        except CorrectionError as exc:
+            rospy.logwarn(f"footstep_planner: refused a correction: {exc}")
+            return SetRegionMaterialResponse(success=False, message=str(exc))
+        self._publish_corrections()
+        rospy.loginfo(f"footstep_planner: {text}")
+        return SetRegionMaterialResponse(success=True, message=text)
+
     def _on_contacts(self, msg: ContactObservations) -> None:
         """Executed footsteps: the class mixture under each sole from the map (where the message has
         none), into the memory, the memory saved; footsteps the map never saw are left out."""
@@ -245,7 +298,7 @@ class FootstepPlannerNode:
             rospy.logerr_throttle(5.0, f"footstep_planner: dropped /friction/contact_observations: {exc}")
             return
         with self._lock:
-            cloud = self.map.cloud()
+            cloud = apply_corrections(self.map.cloud(), self.corrections, self.config.eta, self.materials)
             for s in steps:
                 if s["probabilities"] is None and len(cloud.xyz):
                     s["probabilities"] = sole_mixture(cloud, s["x"], s["y"], s["yaw"], self.sole)
@@ -263,6 +316,8 @@ class FootstepPlannerNode:
     def _on_plan(self, req) -> PlanFootstepsResponse:
         with self._lock:
             cloud = self.map.cloud()  # the plan uses this map even if clouds arrive meanwhile
+            if self.corrections:
+                cloud = apply_corrections(cloud, self.corrections, self.config.eta, self.materials)
             materials = self.memory.planning_materials(self.config.eta) if self.memory is not None else None
         self.pub_map.publish(cloud_to_msg(cloud, rospy.Time.from_sec(cloud.stamp)))
         if len(cloud.xyz) == 0:
