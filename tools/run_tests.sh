@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Run the test suites in the project's environment: the C++ unit tests, pytest (unit and scenario tests) and every
-# rostest file in test/ros/ (each starts its own ROS master; headless). Usage:
+# rostest file in test/ros/ (each starts its own ROS master; headless). pytest and rostest run with only the
+# loopback network where the machine allows it (tools/confined.sh): no node of a test graph can be reached from
+# another machine. Usage:
 #   tools/run_tests.sh [gtest|pytest|rostest]...   (default: all three)
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -22,12 +24,12 @@ for suite in "${suites[@]}"; do
       ;;
     pytest)
       echo "== pytest"
-      python -m pytest -q test || failed+=("pytest")
+      tools/confined.sh python -m pytest -q test || failed+=("pytest")
       ;;
     rostest)
       for t in test/ros/*.test; do
         echo "== rostest $(basename "$t")"
-        timeout 600 rostest friction_walk "$(basename "$t")" || failed+=("rostest $(basename "$t")")
+        tools/confined.sh timeout 600 rostest friction_walk "$(basename "$t")" || failed+=("rostest $(basename "$t")")
       done
       ;;
     *) echo "unknown suite $suite (gtest|pytest|rostest)" >&2; exit 2 ;;

@@ -220,7 +220,8 @@ def _cmd_bag_to_clouds(args: argparse.Namespace) -> int:
     from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
 
     perception = FrictionPerception(args.model, PerceptionParams(eta=args.eta))
-    results = bag_to_clouds(Path(args.bag), Path(args.out), perception, args.max_frames)
+    results = bag_to_clouds(Path(args.bag), Path(args.out), perception, args.max_frames,
+                            depth_source=args.depth_source, baseline=args.baseline)
     for r in results:
         print(f"{r.stamp:.3f}: {r.points} points -> {r.ply}")
     print(f"{len(results)} frames -> {args.out}/")
@@ -313,11 +314,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bag-to-clouds", help="friction clouds and quantile images from a recorded bag (no ROS needed)",
                        description=_cmd_bag_to_clouds.__doc__)
-    p.add_argument("bag", help="ROS 1 bag with /multisense/left/image_rect_color, /multisense/depth, camera_info")
+    p.add_argument("bag", help="ROS 1 bag with the Multisense colour (raw or /compressed), a depth and camera_info")
     p.add_argument("--out", default="out/bag_clouds", help="output folder (default out/bag_clouds)")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="SegNet checkpoint (default: the shipped model)")
     p.add_argument("--eta", type=float, default=0.95, help="chance-constraint level (default 0.95)")
     p.add_argument("--max-frames", type=int, default=None, help="process at most this many frames")
+    p.add_argument("--depth-source", default="auto",
+                   choices=["auto", "depth", "openni_depth", "disparity", "disparity_image"],
+                   help="which depth to use (default auto: /multisense/depth, else openni_depth, else "
+                        "disparity_image, else the mono16 disparity)")
+    p.add_argument("--baseline", type=float, default=None,
+                   help="[m] stereo baseline for a mono16 disparity when the bag has no right camera_info")
     p.set_defaults(func=_cmd_bag_to_clouds)
 
     p = sub.add_parser("suite", help="random scenes walked friction-aware and blind, on a Dask cluster",

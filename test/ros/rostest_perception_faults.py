@@ -11,7 +11,7 @@ import unittest
 import numpy as np
 import rospy
 import rostest
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from friction_walk.ros.conversions import camera_info_msg, image_to_msg
 from friction_walk.sim.camera import CameraModel
@@ -54,6 +54,26 @@ class PerceptionFaultsTest(unittest.TestCase):
                 return True
             time.sleep(0.05)
         return False
+
+    def test_0_compressed_colour_and_a_garbled_one(self):
+        """A bag's colour is usually /compressed: a JPEG frame comes out; bytes that are no image are
+        dropped with one line and the node keeps going (no raw colour has come yet: auto uses it)."""
+        from friction_walk.ros.multisense_layout import compressed_msg
+
+        comp = rospy.Publisher("/multisense/left/image_rect_color/compressed", CompressedImage, queue_size=10)
+        deadline = time.time() + 30
+        while time.time() < deadline and comp.get_num_connections() == 0:
+            time.sleep(0.1)
+        for t, good in ((0.3, False), (0.4, True)):
+            stamp = rospy.Time.from_sec(t)
+            self.info.publish(camera_info_msg(CAM, stamp, "cam"))
+            self.depth.publish(image_to_msg(self.z, "32FC1", stamp, "cam"))
+            msg = compressed_msg(self.rgb, stamp, "cam") if good else CompressedImage(format="jpeg", data=b"garbage")
+            msg.header.stamp = stamp
+            comp.publish(msg)
+            time.sleep(0.3)
+        self.assertTrue(self.wait_output(0.4, 30), "no output for a compressed frame")
+        self.assertFalse(any(abs(s - 0.3) < 1e-6 for _, s in self.out), "a garbled image produced output")
 
     def test_1_malformed_then_a_burst(self):
         bad = image_to_msg(np.zeros((4, 4), np.uint16), "mono16", rospy.Time.from_sec(0.5), "cam")

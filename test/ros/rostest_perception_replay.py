@@ -5,6 +5,10 @@ frame; malformed images, depth and camera_info sent before the bag plays do not 
 bag starts paused and is resumed once the node has subscribed, so a slow start (a cold numba cache)
 cannot lose frames.
 
+Both fixture layouts replay: the first (raw colour, 32FC1 depth, /tf) and the Multisense driver's
+(JPEG /compressed colour, mono16 disparity with the right camera_info's baseline, /tf and a
+latched /tf_static; perception_replay_multisense.test).
+
 The materials of the lab scene are where they belong: per pixel against the sim's true labels
 (recorded in the bag), and in the world. Each ``/friction/cloud`` carries the 14 class
 probabilities (the UINT8 ``p_<material>`` fields); placed in the map by the bag's tf, the most
@@ -80,11 +84,18 @@ class PerceptionReplayTest(unittest.TestCase):
         self.materials = [NAMES.index(n) for n in rospy.get_param("~materials", ["wood", "ceramic"])]
         self.tf = tf2_ros.Buffer(cache_time=rospy.Duration(1000.0), debug=False)  # the bag's tf, for the checks
         with rosbag.Bag(rospy.get_param("~bag")) as bag:
-            frames = {m.header.stamp.to_sec(): m for _, m, _ in bag.read_messages(["/multisense/left/image_rect_color"])}
+            # the first layout has raw colour, the driver's only /compressed; tf moving and static
+            topics = bag.get_type_and_topic_info().topics
+            color = next(t for t in ("/multisense/left/image_rect_color", "/multisense/left/image_rect_color/compressed")
+                         if t in topics)
+            frames = {m.header.stamp.to_sec(): m for _, m, _ in bag.read_messages([color])}
             truth = {m.header.stamp.to_sec(): m for _, m, _ in bag.read_messages(["/sim/material_labels"])}
-            for _, m, _ in bag.read_messages(["/tf"]):
+            for topic, m, _ in bag.read_messages(["/tf", "/tf_static"]):
                 for t in m.transforms:
-                    self.tf.set_transform(t, "bag")
+                    if topic == "/tf_static":
+                        self.tf.set_transform_static(t, "bag")
+                    else:
+                        self.tf.set_transform(t, "bag")
         map_infos = []
         rospy.Subscriber("/footstep_planner/map_info", FrictionMapInfo, map_infos.append)
         maps = []

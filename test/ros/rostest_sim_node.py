@@ -9,7 +9,7 @@ import numpy as np
 import rospy
 import rostest
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from stereo_msgs.msg import DisparityImage
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -17,16 +17,20 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from friction_walk.msg import ContactObservations, ExecutionReport
 from friction_walk.paths import SCENARIO_DIR
 from friction_walk.scenario import load_scenario
+from friction_walk.perception.depth_sources import color_array, depth_meters
 from friction_walk.ros.conversions import depth_to_meters, msg_to_image
 
 TOPICS = {
     "/clock": Clock, "/joint_states": JointState, "/tf": TFMessage,
-    "/multisense/left/image_rect_color": Image, "/multisense/left/camera_info": CameraInfo,
+    "/multisense/left/image_rect_color": Image, "/multisense/left/image_rect_color/compressed": CompressedImage,
+    "/multisense/left/camera_info": CameraInfo, "/multisense/left/image_rect_color/camera_info": CameraInfo,
     "/multisense/right/image_rect_color": Image, "/multisense/right/camera_info": CameraInfo,
-    "/multisense/depth": Image, "/multisense/left/disparity": DisparityImage, "/sim/material_labels": Image,
+    "/multisense/depth": Image, "/multisense/openni_depth": Image, "/multisense/left/disparity": Image,
+    "/multisense/left/disparity_image": DisparityImage, "/sim/material_labels": Image,
 }
 CAMERA = ["/multisense/left/image_rect_color", "/multisense/left/camera_info", "/multisense/depth",
-          "/multisense/right/image_rect_color", "/multisense/left/disparity", "/sim/material_labels"]
+          "/multisense/right/image_rect_color", "/multisense/left/disparity", "/multisense/openni_depth",
+          "/multisense/left/disparity_image", "/multisense/left/image_rect_color/compressed", "/sim/material_labels"]
 
 
 def stamp_of(msg):
@@ -83,6 +87,26 @@ class SimNodeTest(unittest.TestCase):
         self.assertTrue(np.all(np.isfinite(depth[floor])) and np.all((depth[floor] > 0.2) & (depth[floor] < 5.0)))
         info = snapshot["/multisense/right/camera_info"][-1]
         self.assertAlmostEqual(-info.P[3] / info.P[0], 0.07, places=6)
+        # the driver's layout: every depth source gives the same depth (within its quantization), the
+        # compressed colour decodes to the raw one (within JPEG's error)
+        layout = ("/multisense/depth", "/multisense/openni_depth", "/multisense/left/disparity",
+                  "/multisense/left/disparity_image", "/multisense/left/image_rect_color/compressed",
+                  "/multisense/left/image_rect_color")
+        stamp = max(set.intersection(*({round(stamp_of(m), 6) for m in snapshot[t]} for t in layout)))
+        same = {t: next(m for m in snapshot[t] if round(stamp_of(m), 6) == stamp) for t in layout}
+        depth = depth_to_meters(same["/multisense/depth"])
+        labels = msg_to_image(next(m for m in snapshot["/sim/material_labels"] if round(stamp_of(m), 6) == stamp),
+                              ("mono8",))
+        floor = np.isin(labels, [8, 13])
+        fx, baseline = info.P[0], -info.P[3] / info.P[0]
+        for source, topic, tol in (("openni_depth", "/multisense/openni_depth", lambda z: 0.0006),
+                                   ("disparity", "/multisense/left/disparity", lambda z: z * z / (16 * fx * baseline)),
+                                   ("disparity_image", "/multisense/left/disparity_image", lambda z: 1e-4 * z)):
+            other = depth_meters(source, same[topic], fx, baseline)
+            np.testing.assert_array_less(np.abs(other[floor] - depth[floor]), tol(depth[floor]) + 1e-6)
+        jpeg = color_array(same["/multisense/left/image_rect_color/compressed"])
+        raw = msg_to_image(same["/multisense/left/image_rect_color"], ("rgb8",))
+        self.assertLess(float(np.abs(jpeg.astype(float) - raw).mean()), 6.0)
         frames = {t.child_frame_id for t in snapshot["/tf"][-1].transforms}
         self.assertTrue({"odom", "base_link", "l_sole", "r_sole", "multisense/left_camera_optical_frame"} <= frames)
 

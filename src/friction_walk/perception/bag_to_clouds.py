@@ -1,6 +1,10 @@
 """Friction clouds from a recorded ROS 1 bag without ROS: the bag is read with the pure-Python
 ``rosbags`` library (no roscore, no Debian ROS), each camera frame goes through the same
-perception as the node, and the results are written as files people can open anywhere:
+perception as the node, and the results are written as files people can open anywhere.
+
+The bag may hold the colour raw or ``/compressed`` and any of the Multisense driver's depth
+sources (perception/depth_sources.py; ``depth_source`` ``auto`` picks as the node does, from the
+bag's topics); frames pair by stamp within ``max_stamp_difference``. Written:
 
 - ``cloud_<stamp>.ply``: the friction cloud (points with data only) with the attributes
   ``friction_quantile``, ``friction_mean``, ``material``, colours and, when the cloud carries them
@@ -22,12 +26,14 @@ import numpy as np
 from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import load_materials
+from friction_walk.perception.depth_sources import (COLOR_TOPIC, COMPRESSED_TOPIC, DEPTH_SOURCES, DepthSourceError,
+                                                    baseline_from_right_info, color_array, depth_meters,
+                                                    pick_depth_source)
 from friction_walk.perception.pipeline import FrictionPerception
 from friction_walk.sim.camera import CameraModel
 
-IMAGE_TOPIC = "/multisense/left/image_rect_color"
-DEPTH_TOPIC = "/multisense/depth"
-INFO_TOPIC = "/multisense/left/camera_info"
+INFO_TOPICS = ("/multisense/left/camera_info", COLOR_TOPIC + "/camera_info")
+RIGHT_INFO_TOPIC = "/multisense/right/camera_info"
 
 
 class BagError(FrictionWalkError):
@@ -43,29 +49,6 @@ class BagFrameResult:
 
 def _stamp(header) -> float:
     return header.stamp.sec + 1e-9 * header.stamp.nanosec
-
-
-def _image(msg) -> np.ndarray:
-    dtypes = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1),
-              "mono16": (np.uint16, 1)}
-    if msg.encoding not in dtypes:
-        raise BagError(f"image encoding {msg.encoding!r} not supported (rgb8, bgr8, 32FC1, 16UC1)")
-    dtype, ch = dtypes[msg.encoding]
-    row = msg.width * ch * np.dtype(dtype).itemsize
-    buf = np.asarray(msg.data, dtype=np.uint8)
-    if msg.step < row or buf.size < msg.step * msg.height:
-        raise BagError(f"{msg.width}x{msg.height} {msg.encoding} image with too little data")
-    a = buf[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row].copy().view(dtype)
-    a = a.reshape(msg.height, msg.width, ch)
-    if msg.encoding == "bgr8":
-        a = a[:, :, ::-1]
-    if ch == 1:
-        a = a[:, :, 0]
-        if a.dtype == np.uint16:
-            z = a.astype(np.float32) / 1000.0
-            z[a == 0] = np.nan
-            return z
-    return np.ascontiguousarray(a)
 
 
 def write_ply(cloud: FrictionCloud, path: Path) -> int:
@@ -92,40 +75,66 @@ def write_ply(cloud: FrictionCloud, path: Path) -> int:
 
 
 def bag_to_clouds(bag: Path, out: Path, perception: FrictionPerception, max_frames: int | None = None,
-                  max_stamp_difference: float = 0.02) -> list[BagFrameResult]:
-    """Process every camera frame of ``bag`` (image + depth with the same stamp + camera_info)."""
+                  max_stamp_difference: float = 0.02, depth_source: str = "auto",
+                  baseline: float | None = None) -> list[BagFrameResult]:
+    """Process every camera frame of ``bag`` (colour + depth with the same stamp + camera_info).
+    ``baseline`` [m]: for a mono16 disparity when the bag has no right camera_info."""
     from rosbags.rosbag1 import Reader, ReaderError
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC)
     out.mkdir(parents=True, exist_ok=True)
-    images, depths, info = {}, {}, None
+    images, depths, info, right = {}, {}, None, None
     try:
         with Reader(bag) as reader:
-            conns = [c for c in reader.connections if c.topic in (IMAGE_TOPIC, DEPTH_TOPIC, INFO_TOPIC)]
-            if not any(c.topic == IMAGE_TOPIC for c in conns):
-                raise BagError(f"{bag} has no {IMAGE_TOPIC}; topics: {sorted({c.topic for c in reader.connections})}")
+            topics = {c.topic for c in reader.connections}
+            color = COLOR_TOPIC if COLOR_TOPIC in topics else COMPRESSED_TOPIC
+            if color not in topics:
+                raise BagError(f"{bag} has no {COLOR_TOPIC} (raw or /compressed); topics: {sorted(topics)}")
+            try:
+                source = pick_depth_source(topics) if depth_source == "auto" else depth_source
+            except DepthSourceError as exc:
+                raise BagError(f"{bag}: {exc}; topics: {sorted(topics)}") from None
+            if source not in DEPTH_SOURCES:
+                raise BagError(f"unknown depth source {source!r}; choose auto or one of {', '.join(DEPTH_SOURCES)}")
+            depth_topic = DEPTH_SOURCES[source][0]
+            wanted = {color, depth_topic, *INFO_TOPICS, RIGHT_INFO_TOPIC}
+            conns = [c for c in reader.connections if c.topic in wanted]
             for conn, _, raw in reader.messages(connections=conns):
                 msg = store.deserialize_ros1(raw, conn.msgtype)
-                if conn.topic == INFO_TOPIC:
+                if conn.topic in INFO_TOPICS:
                     info = info or msg
-                elif conn.topic == IMAGE_TOPIC:
+                elif conn.topic == RIGHT_INFO_TOPIC:
+                    right = right or msg
+                elif conn.topic == color:
                     images[_stamp(msg.header)] = msg
                 else:
                     depths[_stamp(msg.header)] = msg
     except (ReaderError, OSError) as exc:
         raise BagError(f"cannot read bag {bag}: {exc}") from None
     if info is None:
-        raise BagError(f"{bag} has no {INFO_TOPIC}: the camera intrinsics are needed for the cloud")
+        raise BagError(f"{bag} has no {' or '.join(INFO_TOPICS)}: the camera intrinsics are needed for the cloud")
     k = info.K if hasattr(info, "K") else info.k
     camera = CameraModel(width=info.width, height=info.height, fx=k[0], fy=k[4], cx=k[2], cy=k[5])
+    if source == "disparity" and baseline is None:
+        if right is None:
+            raise BagError(f"{bag}: a mono16 disparity needs the stereo baseline: the bag has no {RIGHT_INFO_TOPIC}; "
+                           f"give --baseline")
+        baseline = baseline_from_right_info(right)
     results = []
     for t in sorted(images)[:max_frames]:
         near = [s for s in depths if abs(s - t) <= max_stamp_difference]
         if not near:
             continue
         msg = images[t]
-        rgb, depth = _image(msg), _image(depths[min(near, key=lambda s: abs(s - t))])
+        try:
+            rgb = color_array(msg)
+            depth = depth_meters(source, depths[min(near, key=lambda s: abs(s - t))], camera.fx, baseline)
+        except DepthSourceError as exc:
+            raise BagError(f"{bag}: frame {t:.3f}: {exc}") from None
+        if depth.shape != rgb.shape[:2] or (camera.width, camera.height) != (rgb.shape[1], rgb.shape[0]):
+            raise BagError(f"{bag}: frame {t:.3f}: sizes disagree: colour {rgb.shape[1]}x{rgb.shape[0]}, depth "
+                           f"{depth.shape[1]}x{depth.shape[0]}, camera_info {camera.width}x{camera.height}")
         friction, cloud = perception.cloud(rgb, depth, camera, msg.header.frame_id, t)
         tag = f"{t:.3f}"
         ply = out / f"cloud_{tag}.ply"
@@ -135,5 +144,5 @@ def bag_to_clouds(bag: Path, out: Path, perception: FrictionPerception, max_fram
         cv2.imwrite(str(out / f"material_{tag}.png"), friction.material_image(perception.materials)[:, :, ::-1])
         results.append(BagFrameResult(t, ply, n))
     if not results:
-        raise BagError(f"{bag}: no image had a depth image with the same stamp (within {max_stamp_difference} s)")
+        raise BagError(f"{bag}: no image had a {source} depth with the same stamp (within {max_stamp_difference} s)")
     return results

@@ -1,10 +1,21 @@
-"""The perception node: Multisense-style camera topics in, friction images and the friction cloud out.
+"""The perception node: Multisense camera topics in, friction images and the friction cloud out.
 
-Subscribes ``/multisense/left/image_rect_color`` (rgb8/bgr8), ``/multisense/depth`` (32FC1 m or
-16UC1 mm) or ``/multisense/left/disparity`` (stereo_msgs/DisparityImage), and
-``/multisense/left/camera_info``; pairs image, depth and camera_info by stamp (topics arrive on
-separate connections in any order; a camera_info with another stamp, e.g. a latched static one, is
-used once no matching one can come); publishes
+Inputs, as the Carnegie Robotics ``multisense_ros`` driver publishes them (DESIGN.md section 5):
+- colour: ``/multisense/left/image_rect_color`` (rgb8/bgr8) or its ``/compressed`` (JPEG/PNG, as a
+  recorded bag usually holds it); ``~image_transport`` ``auto`` (default: raw while raw arrives,
+  compressed when no raw came for a second), ``raw`` or ``compressed``;
+- depth, one of (perception/depth_sources.py) ``/multisense/depth`` (32FC1 m),
+  ``/multisense/openni_depth`` (16UC1 mm), ``/multisense/left/disparity`` (mono16, 1/16 px; f from
+  the camera_info, the baseline from ``/multisense/right/camera_info`` or ``~baseline``) and
+  ``/multisense/left/disparity_image`` (stereo_msgs/DisparityImage). ``~depth_source``: ``auto``
+  (default: for each image, the first of depth, openni_depth, disparity_image, disparity that has
+  a depth of its stamp) or a name. Other layouts (another namespace, a ZED or RealSense) are remapped in the launch file;
+- intrinsics: ``/multisense/left/camera_info`` or ``/multisense/left/image_rect_color/camera_info``.
+
+Image, depth and camera_info are paired by stamp (within ``~max_stamp_difference``, default 20 ms;
+topics arrive on separate connections in any order; a camera_info with another stamp, e.g. a
+latched static one, is used once no matching one can come); an image whose depth never comes is
+dropped with a throttled line. Publishes
 ``/friction/material_labels`` (mono8 ids), ``/friction/material_image`` (rgb8 class colours),
 ``/friction/quantile_image`` (32FC1 Q) and the organized ``/friction/cloud`` in the camera's optical
 frame. ``~workers`` threads (default 2) each take the newest complete frame and drop older ones,
@@ -24,29 +35,21 @@ from collections import deque
 
 import numpy as np
 import rospy
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, PointCloud2
 from stereo_msgs.msg import DisparityImage
 
 from friction_walk.errors import FrictionWalkError
 from friction_walk.paths import DEFAULT_MODEL
+from friction_walk.perception.depth_sources import (COLOR_TOPIC, COMPRESSED_TOPIC, DEPTH_PREFERENCE, DEPTH_SOURCES,
+                                                    baseline_from_right_info, color_array, depth_meters)
 from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
 from friction_walk.ros.cloud_conversions import cloud_to_msg
-from friction_walk.ros.conversions import MessageError, camera_model_from_info, depth_to_meters, image_to_msg, msg_to_image
+from friction_walk.ros.conversions import MessageError, camera_model_from_info, image_to_msg
 from friction_walk.ros.params import get_param, run_node
 
 BUFF = 2 ** 24
 #: [s] a frame stamped this much before the newest published one means time jumped back
 STAMP_JUMP = 1.0
-
-
-def disparity_to_depth(msg: DisparityImage) -> np.ndarray:
-    """Depth [m] of a disparity image: f·T / d, NaN where d ≤ 0."""
-    d = msg_to_image(msg.image, ("32FC1",))
-    if msg.f <= 0 or msg.T <= 0:
-        raise MessageError(f"disparity image has no usable f = {msg.f}, T = {msg.T}")
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(d > 0, msg.f * msg.T / d, np.nan).astype(np.float32)
-    return z
 
 
 class PerceptionNode:
@@ -60,6 +63,11 @@ class PerceptionNode:
         flip_average = get_param("~flip_average", True)
         self.max_dt = get_param("~max_stamp_difference", 0.02, lambda t: t >= 0.0, ">= 0 s")
         self.info_wait = get_param("~camera_info_wait", 0.5, lambda t: t >= 0.0, ">= 0 s")
+        self.depth_source = get_param("~depth_source", "auto", lambda v: v == "auto" or v in DEPTH_SOURCES,
+                                      f"auto or one of {', '.join(DEPTH_SOURCES)}")
+        self.transport = get_param("~image_transport", "auto", lambda v: v in ("auto", "raw", "compressed"),
+                                   "auto, raw or compressed")
+        self.baseline = get_param("~baseline", 0.0, lambda b: b >= 0.0, ">= 0 m (0 = from the right camera_info)")
         workers = get_param("~workers", 2, lambda n: isinstance(n, int) and 1 <= n <= 16, "an integer in 1..16")
         threads = get_param("~torch_threads", 0, lambda n: isinstance(n, int) and n >= 0,
                             "0 (the CPU's cores shared among the workers) or >= 1")
@@ -78,7 +86,9 @@ class PerceptionNode:
         self._lock = threading.Condition()
         self._image: Image | None = None
         self._image_arrival = 0.0  # wall clock (monotonic) when the newest image arrived
-        self._depths: deque = deque(maxlen=8)  # (stamp, msg, arrival [monotonic s]) of depth or disparity
+        self._depths: deque = deque(maxlen=16)  # (stamp, (source, msg), arrival [monotonic s]) of every depth source
+        self._raw_arrival = -1e9  # wall clock (monotonic) of the newest raw colour image
+        self._right_info: CameraInfo | None = None
         self._infos: deque = deque(maxlen=8)  # (stamp, msg) of camera_info
         self._info_misses = 0  # images in a row without a camera_info of their stamp
         self.frames = self.dropped = self.stale = 0
@@ -88,10 +98,17 @@ class PerceptionNode:
         self.pub_material = rospy.Publisher("/friction/material_image", Image, queue_size=1)
         self.pub_quantile = rospy.Publisher("/friction/quantile_image", Image, queue_size=1)
         self.pub_cloud = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1)
-        rospy.Subscriber("/multisense/left/image_rect_color", Image, self._on_image, queue_size=1, buff_size=BUFF)
-        rospy.Subscriber("/multisense/depth", Image, self._on_depth, queue_size=2, buff_size=BUFF)
-        rospy.Subscriber("/multisense/left/disparity", DisparityImage, self._on_depth, queue_size=2, buff_size=BUFF)
+        if self.transport in ("auto", "raw"):
+            rospy.Subscriber(COLOR_TOPIC, Image, self._on_image, queue_size=1, buff_size=BUFF)
+        if self.transport in ("auto", "compressed"):
+            rospy.Subscriber(COMPRESSED_TOPIC, CompressedImage, self._on_image, queue_size=1, buff_size=BUFF)
+        for name, (topic, kind) in DEPTH_SOURCES.items():
+            if self.depth_source in ("auto", name):
+                rospy.Subscriber(topic, DisparityImage if kind.startswith("stereo_msgs") else Image,
+                                 self._on_depth, callback_args=name, queue_size=2, buff_size=BUFF)
         rospy.Subscriber("/multisense/left/camera_info", CameraInfo, self._on_info, queue_size=4)
+        rospy.Subscriber(COLOR_TOPIC + "/camera_info", CameraInfo, self._on_info, queue_size=4)
+        rospy.Subscriber("/multisense/right/camera_info", CameraInfo, self._on_right_info, queue_size=1)
         self._workers = [threading.Thread(target=self._run, name=f"perception-{i}", daemon=True)
                          for i in range(workers)]
         for w in self._workers:
@@ -101,18 +118,27 @@ class PerceptionNode:
                       device, " bf16" if bf16 else "", workers, torch.get_num_threads(), warm)
 
     # -- inputs: keep the newest -----------------------------------------------------------------
-    def _on_image(self, msg: Image) -> None:
+    def _on_image(self, msg) -> None:
+        raw = isinstance(msg, Image)
         with self._lock:
+            now = time.monotonic()
+            if raw:
+                self._raw_arrival = now
+            elif self.transport == "auto" and now - self._raw_arrival < 1.0:
+                return  # the same frames come raw too: decoding them twice buys nothing
             if self._image is not None:
                 self.dropped += 1  # the previous one never got processed: newest wins
             self._image = msg
             self._image_arrival = time.monotonic()
             self._lock.notify()
 
-    def _on_depth(self, msg) -> None:
+    def _on_depth(self, msg, source: str) -> None:
         with self._lock:
-            self._depths.append((msg.header.stamp.to_sec(), msg, time.monotonic()))
+            self._depths.append((msg.header.stamp.to_sec(), (source, msg), time.monotonic()))
             self._lock.notify()
+
+    def _on_right_info(self, msg: CameraInfo) -> None:
+        self._right_info = msg
 
     def _on_info(self, msg: CameraInfo) -> None:
         with self._lock:
@@ -139,12 +165,16 @@ class PerceptionNode:
         if self._image is None:
             return None
         t = self._image.header.stamp.to_sec()
-        match = [m for s, m, _ in self._depths if abs(s - t) <= self.max_dt]
+        # the preferred source among those with a depth of this stamp (~depth_source: that one only)
+        match = sorted((m for s, m, _ in self._depths if abs(s - t) <= self.max_dt
+                        and self.depth_source in ("auto", m[0])), key=lambda m: -DEPTH_PREFERENCE.index(m[0]))
+        source = self.depth_source if self.depth_source != "auto" else "any"
         if not match:
             # its depth was lost once depths a second newer arrived *after* it; depths that came before
             # it with later stamps are from before time jumped back (a bag in a loop): wait for its own
             if any(s > t + STAMP_JUMP and a >= self._image_arrival for s, _, a in self._depths):
-                rospy.logerr_throttle(5.0, "perception: dropped an image: no depth with its stamp arrived")
+                rospy.logerr_throttle(5.0, f"perception: dropped an image: no {source} depth with its stamp arrived "
+                                           f"(within {self.max_dt} s)")
                 self._image = None
             return None
         ready, info = self._camera_info(t)
@@ -164,21 +194,23 @@ class PerceptionNode:
                 self._process(*job)
 
     # -- processing ------------------------------------------------------------------------------
-    def _process(self, image: Image, depth_msg, info: CameraInfo | None) -> None:
+    def _process(self, image, depth: tuple, info: CameraInfo | None) -> None:
+        source, depth_msg = depth
         try:
             if info is None:
                 raise MessageError("no camera_info received yet on /multisense/left/camera_info")
             camera = camera_model_from_info(info)
-            rgb = msg_to_image(image, ("rgb8", "bgr8"))
-            if image.encoding == "bgr8":
-                rgb = np.ascontiguousarray(rgb[:, :, ::-1])
-            depth = disparity_to_depth(depth_msg) if isinstance(depth_msg, DisparityImage) else depth_to_meters(depth_msg)
+            rgb = color_array(image)
+            baseline = None
+            if source == "disparity":
+                baseline = self.baseline or (baseline_from_right_info(self._right_info) if self._right_info else None)
+            depth = depth_meters(source, depth_msg, camera.fx, baseline)
             if depth.shape != rgb.shape[:2] or (camera.width, camera.height) != (rgb.shape[1], rgb.shape[0]):
                 raise MessageError(f"sizes disagree: image {rgb.shape[1]}x{rgb.shape[0]}, depth "
                                    f"{depth.shape[1]}x{depth.shape[0]}, camera_info {camera.width}x{camera.height}")
             if not np.isfinite(depth).any():
                 raise MessageError("depth image has no valid pixel (all NaN or zero)")
-            frame_id = image.header.frame_id or info.header.frame_id
+            frame_id = image.header.frame_id or info.header.frame_id or depth_msg.header.frame_id
             friction, cloud = self.perception.cloud(rgb, depth, camera, frame_id, image.header.stamp.to_sec())
         except FrictionWalkError as exc:
             rospy.logerr_throttle(5.0, f"perception: dropped a frame: {exc}")

@@ -1,10 +1,10 @@
 """The simulated robot as a ROS node: PyBullet physics, the Multisense-style head camera, execution.
 
 Publishes (DESIGN.md section 5): ``/clock`` (sim time), ``/joint_states``, ``/tf`` (map -> odom ->
-base_link -> every link), the camera topics ``/multisense/left/image_rect_color``,
-``/multisense/left/camera_info``, ``/multisense/right/image_rect_color``,
-``/multisense/right/camera_info``, ``/multisense/depth`` (32FC1 m), ``/multisense/left/disparity``,
-plus the ground-truth ``/sim/material_labels`` (mono8), ``/sim/execution_report`` and, after each
+base_link -> every link), the camera topics in the ``multisense_ros`` driver's layout and types
+(ros/multisense_layout.py: colour raw and JPEG-compressed, the camera infos, depth as 32FC1 m,
+openni 16UC1 mm, mono16 disparity and stereo_msgs/DisparityImage; the optional ones are encoded
+only while someone subscribes), plus the ground-truth ``/sim/material_labels`` (mono8), ``/sim/execution_report`` and, after each
 walk, ``/friction/contact_observations`` (friction_walk/ContactObservations: each footstep found from
 the contact forces alone, its touch-down pose in ``map``, the largest sustained force ratio and its
 slip; no class mixture: the sim holds no map). Executes
@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 import rospy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Header
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from stereo_msgs.msg import DisparityImage
+from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
@@ -37,8 +37,9 @@ from friction_walk.contact_records import executed_footsteps
 from friction_walk.msg import ContactObservations
 from friction_walk.msg import ExecutionReport as ExecutionReportMsg
 from friction_walk.ros.contact_messages import footsteps_to_msg
-from friction_walk.ros.conversions import (MessageError, camera_info_msg, image_to_msg, robot_transforms,
-                                           trajectory_from_msg)
+from friction_walk.ros.multisense_layout import TOPICS as CAMERA_TOPICS
+from friction_walk.ros.multisense_layout import frame_messages
+from friction_walk.ros.conversions import MessageError, image_to_msg, robot_transforms, trajectory_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import load_scenario
 from friction_walk.sim.execution import Executor, ExecutionReport
@@ -76,12 +77,9 @@ class SimNode:
         self.pub_clock = rospy.Publisher("/clock", Clock, queue_size=10)
         self.pub_joints = rospy.Publisher("/joint_states", JointState, queue_size=10)
         self.pub_tf = rospy.Publisher("/tf", TFMessage, queue_size=10)
-        self.pub_left = rospy.Publisher("/multisense/left/image_rect_color", Image, queue_size=IMAGE_QUEUE)
-        self.pub_left_info = rospy.Publisher("/multisense/left/camera_info", CameraInfo, queue_size=IMAGE_QUEUE)
-        self.pub_right = rospy.Publisher("/multisense/right/image_rect_color", Image, queue_size=IMAGE_QUEUE)
-        self.pub_right_info = rospy.Publisher("/multisense/right/camera_info", CameraInfo, queue_size=IMAGE_QUEUE)
-        self.pub_depth = rospy.Publisher("/multisense/depth", Image, queue_size=IMAGE_QUEUE)
-        self.pub_disparity = rospy.Publisher("/multisense/left/disparity", DisparityImage, queue_size=IMAGE_QUEUE)
+        kinds = {"compressed": CompressedImage, "camera_info": CameraInfo, "disparity_image": DisparityImage}
+        self.pub_camera = {t: rospy.Publisher(t, next((k for key, k in kinds.items() if t.endswith(key)), Image),
+                                              queue_size=IMAGE_QUEUE) for t in CAMERA_TOPICS}
         self.pub_labels = rospy.Publisher("/sim/material_labels", Image, queue_size=IMAGE_QUEUE)
         self.pub_report = rospy.Publisher("/sim/execution_report", ExecutionReportMsg, queue_size=1, latch=True)
         self.pub_contacts = rospy.Publisher("/friction/contact_observations", ContactObservations, queue_size=1,
@@ -142,20 +140,15 @@ class SimNode:
 
     def _publish_frame(self, frame: StereoFrame) -> None:
         stamp = rospy.Time.from_sec(frame.stamp)
-        self.pub_left.publish(image_to_msg(frame.left_rgb, "rgb8", stamp, LEFT_OPTICAL))
-        self.pub_left_info.publish(camera_info_msg(frame.camera, stamp, LEFT_OPTICAL))
-        if frame.right_rgb is not None:
-            self.pub_right.publish(image_to_msg(frame.right_rgb, "rgb8", stamp, RIGHT_OPTICAL))
-            self.pub_right_info.publish(camera_info_msg(frame.camera, stamp, RIGHT_OPTICAL, right=True))
-        self.pub_depth.publish(image_to_msg(frame.depth, "32FC1", stamp, LEFT_OPTICAL))
+        # the raw colour, the infos and the metric depth always; the other encodings only when asked for
+        always = {"/multisense/left/image_rect_color", "/multisense/left/camera_info", "/multisense/right/camera_info",
+                  "/multisense/right/image_rect_color", "/multisense/depth"}
+        wanted = {t for t, pub in self.pub_camera.items() if t in always or pub.get_num_connections() > 0}
+        messages = frame_messages(frame.camera, frame.left_rgb, frame.depth, stamp, LEFT_OPTICAL, RIGHT_OPTICAL,
+                                  frame.right_rgb, wanted)
+        for topic, msg in messages.items():
+            self.pub_camera[topic].publish(msg)
         self.pub_labels.publish(image_to_msg(frame.labels, "mono8", stamp, LEFT_OPTICAL))
-        cam = frame.camera
-        disp = DisparityImage(f=cam.fx, T=cam.baseline, min_disparity=0.0, max_disparity=float(cam.width), delta_d=0.0)
-        disp.header.stamp, disp.header.frame_id = stamp, LEFT_OPTICAL
-        with np.errstate(divide="ignore", invalid="ignore"):
-            d = np.where(np.isfinite(frame.depth), cam.fx * cam.baseline / frame.depth, -1.0).astype(np.float32)
-        disp.image = image_to_msg(d, "32FC1", stamp, LEFT_OPTICAL)
-        self.pub_disparity.publish(disp)
 
     def _publish_report(self, report: ExecutionReport, stamp: rospy.Time) -> None:
         msg = ExecutionReportMsg(fell=report.fell, fall_reason=report.fall_reason,
