@@ -1,4 +1,7 @@
 <launch>
+  <!-- Off the network: roscpp nodes (rosout, the mesh node) listen on every interface. To keep the
+       graph to this machine, start it as  tools/confined.sh roslaunch friction_walk ...  (a network
+       namespace with only loopback), or firewall the ROS ports (README: "Who can reach the graph"). -->
   <!-- Everything: the PyBullet robot in a scenario -> perception (SegNet, friction cloud) -> mesh ->
        footstep and whole-body planning -> execution in the simulator. The mission node scans with
        the head (config/world.yaml head_scan), waits for each view in the planner's friction map,

@@ -1,4 +1,7 @@
 <launch>
+  <!-- Off the network: roscpp nodes (rosout, the mesh node) listen on every interface. To keep the
+       graph to this machine, start it as  tools/confined.sh roslaunch friction_walk ...  (a network
+       namespace with only loopback), or firewall the ROS ports (README: "Who can reach the graph"). -->
   <!-- Friction perception: SegNet + friction quantiles -> /friction/* images and the friction cloud,
        the C++ mesh node on that cloud, and optionally rviz. Input: the Multisense topics. -->
   <arg name="model" default="$(find friction_walk)/models/segnet_default.pt" doc="SegNet checkpoint (.pt)"/>

@@ -133,3 +133,16 @@ def test_a_run_on_wet_tiles_teaches_the_friction_memory_where_it_slipped(tmp_pat
     assert (tmp_path / "run" / "memory.png").stat().st_size > 10_000
     for step in again["contacts"]:  # none of run 2's soles stands where run 1 slipped
         assert math.hypot(step["x"] - c["x"], step["y"] - c["y"]) > 0.1
+
+
+@pytest.mark.slow
+def test_a_towel_dropped_after_the_plan_is_stepped_on_without_replanning(tmp_path):
+    """towel_dropped: the cloth appears 2 s into the walk on the tiles the one-shot plan uses; the
+    robot steps on it (the failure issue 22's replanning is for) and result.json says so."""
+    from friction_walk.run_scenario import run_scenario
+
+    s = run_scenario(ROOT / "scenarios" / "towel_dropped.yaml", tmp_path).summary
+    assert s["plan_found"] and "cloth" not in s["footsteps_per_material"]  # planned before the towel fell
+    assert s["stepped_on_untraversable"] == ["cloth"] and not s["safe"]
+    on_towel = [c for c in s["contacts"] if c["material"] == "cloth"]
+    assert on_towel and max(c["measured_rcof"] for c in on_towel) == pytest.approx(0.15, abs=0.01)  # slid at its μ

@@ -91,3 +91,23 @@ def test_malformed_yaml_and_missing_file(tmp_path):
         load_scenario(tmp_path / "missing.yaml")
     p.write_text(yaml.safe_dump(BASE))
     assert load_scenario(p).name == "t"
+
+
+def test_changes_are_parsed_in_time_order_and_applied_by_at():
+    from friction_walk.scenario import parse_scenario
+
+    base = {"name": "c", "floor": [{"material": "wood", "x": [-1, 2], "y": [-1, 1]}],
+            "start": {"left": [0, 0.1, 0], "right": [0, -0.1, 0]}, "goal": {"left": [1, 0.1, 0], "right": [1, -0.1, 0]}}
+    s = parse_scenario({**base, "changes": [
+        {"at_s": 2.0, "floor": [{"material": "water", "x": [0.4, 0.6], "y": [-0.2, 0.2]}]},
+        {"at_s": 5.0, "obstacles": [{"center": [0.8, 0.0, 0.1], "size": [0.2, 0.2, 0.2]}]}]})
+    assert [c.at_s for c in s.changes] == [2.0, 5.0]
+    assert s.at(1.0) is s and s.material_at(0.5, 0.0) == s.at(1.0).material_at(0.5, 0.0)
+    later = s.at(2.5)
+    assert later.material_at(0.5, 0.0) == 6 and len(later.changes) == 1 and not later.obstacles  # water: id 6
+    assert len(s.at(9.0).obstacles) == 1 and not s.at(9.0).changes
+    for changes, match in (([{"at_s": -1.0}], "must be >= 0"), ([{"floor": []}], r"changes\[0\] must be"),
+                           ([{"at_s": 1, "floor": [{"material": "velvet", "x": [0, 1], "y": [0, 1]}]}], "velvet"),
+                           ([{"at_s": 3}, {"at_s": 1}], "in the order"), ({"at_s": 1}, "must be a list")):
+        with pytest.raises(ScenarioError, match=match):
+            parse_scenario({**base, "changes": changes})

@@ -236,7 +236,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     world = SimWorld.build(scenario)
     try:
         t = time.perf_counter()
-        cloud = scenario_cloud(scenario, perception, Path(model), world, materials)
+        # what the robot sees at the start: the world before any of the scenario's later changes
+        cloud = scenario_cloud(world.scenario, perception, Path(model), world, materials)
         timings["perception"] = time.perf_counter() - t
         if regions:
             cloud = apply_corrections(cloud, regions, config.eta, materials)
@@ -286,10 +287,15 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         contacts = with_mixtures(executed_contacts(report, plan, stance_windows(wb.waypoint_times, len(plan.stances),
                                                                                np.inf), stance_rcof, load_materials().names),
                                  cloud, sole_size())
+        table = load_materials()
+        # a sole on a zero-friction class (cloth, water, ...), e.g. a towel dropped after the plan
+        untraversable = sorted({c.material for c in contacts if c.material in table.names
+                                and not table.by_name(c.material).traversable})
         summary.update(
             reached_goal=reached, goal_errors=errors, fell=report.fell, fall_reason=report.fall_reason,
             max_slip_m=report.max_slip, slipped=report.max_slip >= SLIP_LIMIT,
-            safe=reached and not report.fell and report.max_slip < SLIP_LIMIT,
+            stepped_on_untraversable=untraversable,
+            safe=reached and not report.fell and report.max_slip < SLIP_LIMIT and not untraversable,
             max_slip_per_material_m=_slip_per_material(report),
             max_measured_rcof=report.max_sustained_rcof, max_peak_rcof=report.max_rcof,
             **_friction_demand(report, scenario),

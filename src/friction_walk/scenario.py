@@ -7,7 +7,7 @@ is wrong, so the command line can print it without a traceback.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +42,16 @@ class Obstacle:
     center: tuple[float, float, float]
     size: tuple[float, float, float]
     yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class WorldChange:
+    """What appears at sim time ``at_s`` [s] (DESIGN.md section 6 ``changes``: a towel dropped on the
+    path, a box pushed in): floor patches on top of everything before them, and boxes."""
+
+    at_s: float
+    floor: tuple["FloorPatch", ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -81,6 +91,17 @@ class Scenario:
     start: Stance
     goal: Stance
     source: str = "<memory>"
+    changes: tuple[WorldChange, ...] = ()  # in time order; what the world becomes later
+
+    def at(self, t: float) -> "Scenario":
+        """The world at sim time ``t`` [s]: the changes due by then applied (their patches on top,
+        their boxes added), the later ones still pending."""
+        due = [c for c in self.changes if c.at_s <= t]
+        if not due:
+            return self
+        return replace(self, floor=self.floor + tuple(p for c in due for p in c.floor),
+                       obstacles=self.obstacles + tuple(o for c in due for o in c.obstacles),
+                       changes=tuple(c for c in self.changes if c.at_s > t))
 
     def material_at(self, x: np.ndarray | float, y: np.ndarray | float, materials: MaterialTable | None = None) -> np.ndarray:
         """Material id under each (x, y); -1 off the floor. The last patch listed lies on top."""
@@ -127,6 +148,37 @@ def _pair(value, what: str) -> tuple[float, float]:
     if not lo < hi:
         raise ScenarioError(f"{what} = [{lo}, {hi}] is empty: min must be < max")
     return lo, hi
+
+
+def _patches(raw_list, what: str, materials: MaterialTable) -> list["FloorPatch"]:
+    """Floor patches of a scenario list (``floor`` or a change's)."""
+    patches = []
+    for i, raw in enumerate(raw_list):
+        if not isinstance(raw, dict) or not {"material", "x", "y"} <= set(raw) <= {"material", "x", "y", "true_friction"}:
+            raise ScenarioError(f"{what}[{i}] must be {{material, x: [min, max], y: [min, max], true_friction (optional)}}")
+        materials.by_name(str(raw["material"]))  # unknown material: names the known ones
+        own = raw.get("true_friction")
+        if own is not None:
+            own = _friction(own, f"{what}[{i}].true_friction")
+        patches.append(FloorPatch(str(raw["material"]), _pair(raw["x"], f"{what}[{i}].x"),
+                                  _pair(raw["y"], f"{what}[{i}].y"), own))
+    return patches
+
+
+def _obstacles(raw_list, what: str) -> list[Obstacle]:
+    """Boxes of a scenario list (``obstacles`` or a change's)."""
+    if not isinstance(raw_list, list):
+        raise ScenarioError(f"{what} must be a list of boxes")
+    out = []
+    for i, raw in enumerate(raw_list):
+        if not isinstance(raw, dict) or not {"center", "size"} <= set(raw) <= {"center", "size", "yaw"}:
+            raise ScenarioError(f"{what}[{i}] must be {{center: [x, y, z], size: [sx, sy, sz], yaw}}")
+        size = _numbers(raw["size"], 3, f"{what}[{i}].size")
+        if min(size) <= 0:
+            raise ScenarioError(f"{what}[{i}].size must be positive")
+        out.append(Obstacle(_numbers(raw["center"], 3, f"{what}[{i}].center"), size,
+                            _numbers([raw.get("yaw", 0.0)], 1, f"{what}[{i}].yaw")[0]))
+    return out
 
 
 def _numbers(value, n: int, what: str) -> tuple[float, ...]:
@@ -181,7 +233,7 @@ def parse_scenario(data: object, source: str = "<memory>", materials: MaterialTa
     try:
         if not isinstance(data, dict):
             raise ScenarioError("expected a mapping with name, floor, start and goal")
-        unknown = set(data) - {"name", "floor", "true_friction", "obstacles", "start", "goal"}
+        unknown = set(data) - {"name", "floor", "true_friction", "obstacles", "start", "goal", "changes"}
         if unknown:
             raise ScenarioError(f"unknown keys {sorted(unknown)}")
         for key in ("floor", "start", "goal"):
@@ -189,33 +241,33 @@ def parse_scenario(data: object, source: str = "<memory>", materials: MaterialTa
                 raise ScenarioError(f"missing '{key}'")
         if not isinstance(data["floor"], list) or not data["floor"]:
             raise ScenarioError("'floor' must be a non-empty list of patches")
-        patches = []
-        for i, raw in enumerate(data["floor"]):
-            if not isinstance(raw, dict) or not {"material", "x", "y"} <= set(raw) <= {"material", "x", "y", "true_friction"}:
-                raise ScenarioError(f"floor[{i}] must be {{material, x: [min, max], y: [min, max], true_friction (optional)}}")
-            materials.by_name(str(raw["material"]))  # unknown material: names the known ones
-            own = raw.get("true_friction")
-            if own is not None:
-                own = _friction(own, f"floor[{i}].true_friction")
-            patches.append(FloorPatch(str(raw["material"]), _pair(raw["x"], f"floor[{i}].x"),
-                                      _pair(raw["y"], f"floor[{i}].y"), own))
+        patches = _patches(data["floor"], "floor", materials)
         true_friction = {}
         for name, mu in (data.get("true_friction") or {}).items():
             materials.by_name(str(name))
             true_friction[str(name)] = _friction(mu, f"true_friction.{name}")
-        obstacles = []
-        for i, raw in enumerate(data.get("obstacles") or []):
-            if not isinstance(raw, dict) or not {"center", "size"} <= set(raw) <= {"center", "size", "yaw"}:
-                raise ScenarioError(f"obstacles[{i}] must be {{center: [x, y, z], size: [sx, sy, sz], yaw}}")
-            size = _numbers(raw["size"], 3, f"obstacles[{i}].size")
-            if min(size) <= 0:
-                raise ScenarioError(f"obstacles[{i}].size must be positive")
-            obstacles.append(Obstacle(_numbers(raw["center"], 3, f"obstacles[{i}].center"), size,
-                                      _numbers([raw.get("yaw", 0.0)], 1, f"obstacles[{i}].yaw")[0]))
+        obstacles = _obstacles(data.get("obstacles") or [], "obstacles")
+        changes = []
+        raw_changes = data.get("changes") or []
+        if not isinstance(raw_changes, list):
+            raise ScenarioError("'changes' must be a list of {at_s, floor, obstacles}")
+        for i, raw in enumerate(raw_changes):
+            if not isinstance(raw, dict) or "at_s" not in raw or not set(raw) <= {"at_s", "floor", "obstacles"}:
+                raise ScenarioError(f"changes[{i}] must be {{at_s, floor: [patches], obstacles: [boxes]}}")
+            at = _numbers([raw["at_s"]], 1, f"changes[{i}].at_s")[0]
+            if at < 0:
+                raise ScenarioError(f"changes[{i}].at_s = {at} must be >= 0 s")
+            floor = raw.get("floor") or []
+            if not isinstance(floor, list):
+                raise ScenarioError(f"changes[{i}].floor must be a list of patches")
+            changes.append(WorldChange(at, tuple(_patches(floor, f"changes[{i}].floor", materials)),
+                                       tuple(_obstacles(raw.get("obstacles") or [], f"changes[{i}].obstacles"))))
+        if [c.at_s for c in changes] != sorted(c.at_s for c in changes):
+            raise ScenarioError("changes must be listed in the order of their at_s")
         scenario = Scenario(
             name=str(data.get("name", Path(source).stem)), floor=tuple(patches), true_friction=true_friction,
             obstacles=tuple(obstacles), start=_stance(data["start"], "start"), goal=_stance(data["goal"], "goal"),
-            source=source,
+            source=source, changes=tuple(changes),
         )
         for label, stance in (("start", scenario.start), ("goal", scenario.goal)):
             for side in ("left", "right"):

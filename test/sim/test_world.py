@@ -158,3 +158,39 @@ def test_bad_trajectories_are_rejected():
             Executor(world).run(JointTrajectory(np.array([0.0, 1.0]), ("l_wrist",), np.zeros((2, 1))))
     finally:
         world.close()
+
+
+def test_a_change_appears_at_its_time_with_its_friction_and_looks():
+    """A towel dropped on the tiles at 0.05 s and a box at 0.1 s (DESIGN.md section 6 changes):
+    before, the camera sees ceramic there and nothing stands on it; after, a cloth slab with
+    cloth's physics μ and labels, and the box, and the world's scenario says cloth."""
+    data = {**parse_scenario_data("lab_wood_ceramic.yaml"),
+            "changes": [{"at_s": 0.05, "floor": [{"material": "cloth", "x": [0.4, 0.8], "y": [-0.35, -0.05]}]},
+                        {"at_s": 0.1, "obstacles": [{"center": [1.2, 0.5, 0.1], "size": [0.2, 0.2, 0.2]}]}]}
+    scenario = parse_scenario(data)
+    world = SimWorld.build(scenario)
+    cloth = 9
+    try:
+        def cloth_pixels():
+            return int(np.sum(world.label_image(world.render_camera("left").segmentation) == cloth))
+
+        assert cloth_pixels() == 0 and world.scenario.material_at(0.6, -0.2) != cloth
+        bodies, boxes = len(world.floor_bodies), len(world.obstacle_bodies)
+        world.step(int(0.06 / world.robot_config.simulation.time_step) + 1)
+        assert world.changes_applied == 1 and len(world.floor_bodies) == bodies + 1
+        assert world.scenario.material_at(0.6, -0.2) == cloth and len(world.scenario.changes) == 1
+        towel = next(b for b, m in world.floor_bodies.items() if m == cloth)
+        assert pb.getDynamicsInfo(towel, -1, physicsClientId=world.client)[1] == pytest.approx(
+            scenario.physics_friction("cloth"))
+        assert cloth_pixels() > 500
+        assert len(world.obstacle_bodies) == boxes
+        world.step(int(0.05 / world.robot_config.simulation.time_step) + 1)
+        assert len(world.obstacle_bodies) == boxes + 1 and not world.scenario.changes
+    finally:
+        world.close()
+
+
+def parse_scenario_data(name: str) -> dict:
+    import yaml
+
+    return yaml.safe_load((SCENARIOS / name).read_text())

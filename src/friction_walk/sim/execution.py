@@ -160,7 +160,6 @@ class Executor:
     def __init__(self, world: SimWorld) -> None:
         self.world = world
         self._foot_links = {s: world.body.link_index[n] for s, n in FEET.items()}
-        self._ground = set(world.ground_bodies)
         self._cfg = world.config.execution
         self._dt = world.robot_config.simulation.time_step
         self._every = max(1, int(round(1.0 / (self._cfg.sample_rate * self._dt))))
@@ -179,7 +178,7 @@ class Executor:
         """Normal and tangential force [N] between a foot and the ground (all contact points summed)."""
         body = self.world.body.body
         normal, tangential = 0.0, np.zeros(3)
-        for g in self._ground:
+        for g in self.world.ground_bodies:
             for cp in pb.getContactPoints(body, g, self._foot_links[side], -1, physicsClientId=self.world.client):
                 # cp[9]: normal force; cp[10], cp[12]: friction forces along the directions cp[11], cp[13]
                 normal += cp[9]
@@ -188,7 +187,7 @@ class Executor:
 
     def _other_link_on_ground(self) -> str:
         body, feet = self.world.body.body, set(self._foot_links.values())
-        for g in self._ground:
+        for g in self.world.ground_bodies:
             for cp in pb.getContactPoints(body, g, physicsClientId=self.world.client):
                 if cp[3] not in feet:
                     names = {i: n for n, i in self.world.body.link_index.items()}

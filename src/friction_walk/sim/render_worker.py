@@ -95,6 +95,7 @@ def _serve(scenario_path: str, camera: CameraModel, with_right: bool) -> None:
             break
         try:
             q = req["q"]
+            world.apply_changes(float(req["stamp"]))  # the scenario's changes, on the sim's clock
             world.body.reset(q)
             left = world.render_camera("left", camera, q)
             right = world.render_camera("right", camera, q) if with_right else None

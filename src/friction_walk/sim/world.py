@@ -152,6 +152,11 @@ class SimWorld:
     floor_bodies: dict[int, int] = field(default_factory=dict)  # body id -> material id
     obstacle_bodies: list[int] = field(default_factory=list)
     background: int = -1
+    materials: MaterialTable | None = None
+    #: changes applied so far (``apply_changes``); ``scenario`` is the world as it is now
+    changes_applied: int = 0
+    #: [s] sim time: physics steps taken since the world was built (the clock ``changes`` run on)
+    time: float = 0.0
 
     @classmethod
     def build(cls, scenario: Scenario, config: WorldConfig | None = None, robot_config: RobotConfig | None = None,
@@ -165,8 +170,10 @@ class SimWorld:
         world = cls(scenario, client, robot, None, None,  # type: ignore[arg-type]
                     PositionGains(robot_config.simulation.position_gain, robot_config.simulation.velocity_gain),
                     config, robot_config)
+        world.materials = materials
         world._add_floor(materials)
-        world._add_obstacles()
+        world._add_obstacles(world.scenario.obstacles)
+        world.apply_changes(0.0)
         if with_robot:
             ik = LegIK(robot)
             s = scenario.start
@@ -204,9 +211,40 @@ class SimWorld:
                                              physicsClientId=c)
         pb.changeDynamics(self.background, -1, lateralFriction=self.config.background_friction, physicsClientId=c)
 
-    def _add_obstacles(self) -> None:
+    def apply_changes(self, t: float) -> int:
+        """Make the scenario's changes due by sim time ``t`` [s] (DESIGN.md section 6 ``changes``):
+        each new floor patch is a 2 mm slab on top of the floor (a towel, a wet mat: higher than
+        every patch before it, so it is what a foot touches and what the camera sees), with its
+        material's texture and its physics μ; each new box a box. ``scenario`` becomes the world
+        as it now is (``Scenario.at``). Returns how many changes were made."""
+        due = [ch for ch in self.scenario.changes if ch.at_s <= t]
+        if not due:
+            return 0
+        c, materials = self.client, self.materials or load_materials()
+        for change in due:
+            self.changes_applied += 1
+            top = 0.002 * self.changes_applied
+            for k, patch in enumerate(change.floor):
+                size = (patch.x[1] - patch.x[0], patch.y[1] - patch.y[0])
+                seed = self.config.texture_seed + 1000 * self.changes_applied + k
+                texture = pb.loadTexture(str(_texture_file(patch.material, size, seed, self.config.px_per_m)),
+                                         physicsClientId=c)
+                cell = FloorCell(-1, patch.x, patch.y)
+                col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[size[0] / 2, size[1] / 2, 0.001],
+                                              collisionFramePosition=[0, 0, -0.001], physicsClientId=c)
+                centre = [(patch.x[0] + patch.x[1]) / 2.0, (patch.y[0] + patch.y[1]) / 2.0, top]
+                body = pb.createMultiBody(0.0, col, _quad_visual(c, cell, patch.x, patch.y), centre, physicsClientId=c)
+                pb.changeVisualShape(body, -1, textureUniqueId=texture, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+                pb.changeDynamics(body, -1, lateralFriction=self.scenario.patch_friction(patch, materials),
+                                  frictionAnchor=1, physicsClientId=c)
+                self.floor_bodies[body] = materials.by_name(patch.material).id
+            self._add_obstacles(change.obstacles)
+        self.scenario = self.scenario.at(t)
+        return len(due)
+
+    def _add_obstacles(self, obstacles) -> None:
         c = self.client
-        for ob in self.scenario.obstacles:
+        for ob in obstacles:
             half = [s / 2.0 for s in ob.size]
             col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
             vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.45, 0.35, 1], physicsClientId=c)
@@ -250,8 +288,13 @@ class SimWorld:
         return views
 
     def step(self, n: int = 1) -> None:
+        """``n`` physics steps; the scenario's changes appear when their time comes."""
+        dt = self.robot_config.simulation.time_step
         for _ in range(n):
             pb.stepSimulation(physicsClientId=self.client)
+            self.time += dt
+            if self.scenario.changes and self.scenario.changes[0].at_s <= self.time:
+                self.apply_changes(self.time)
 
     def close(self) -> None:
         if pb.isConnected(self.client):
