@@ -211,3 +211,14 @@ def test_a_slip_caps_ground_that_looks_the_same_nearby_only():
     assert caps[0] < caps[1] < memory.quantile(ceramic, 0.95)
     assert np.isinf(caps[2]) and np.isinf(caps[3])
     assert memory.quantile(ceramic, 0.95) > 0.85  # the material barely moves
+
+
+def test_a_copy_is_what_a_plan_reads_while_learning_goes_on():
+    memory = FrictionMemory()
+    memory.observe(ContactObservation(0.2, True, one_hot("ceramic"), ((0, 0),)))
+    snapshot = memory.copy()
+    memory.observe(ContactObservation(0.1, True, one_hot("wood"), ((5, 5),)))
+    assert len(snapshot.observations) == 1 and len(memory.observations) == 2
+    xy = np.array([[0.01, 0.01]])
+    np.testing.assert_array_equal(snapshot.friction_caps(xy, one_hot("ceramic")[None], 0.95),
+                                  memory.friction_caps(xy, one_hot("ceramic")[None], 0.95))

@@ -141,6 +141,13 @@ class FrictionMemory:
         self.observations: list[ContactObservation] = []
         self._cache: np.ndarray | None = None
 
+    def copy(self) -> "FrictionMemory":
+        """The memory as it is now (the observations list copied): what a plan reads while new
+        footsteps keep coming in on another thread."""
+        out = FrictionMemory(self.materials, self.noise, self.place_size, self.outlier_share, self.spread)
+        out.observations = list(self.observations)
+        return out
+
     # -- evidence ---------------------------------------------------------------------------------
     def place_of(self, x: float, y: float) -> tuple[int, int]:
         """The place cell of a map point."""

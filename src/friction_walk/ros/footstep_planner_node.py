@@ -318,7 +318,8 @@ class FootstepPlannerNode:
             cloud = self.map.cloud()  # the plan uses this map even if clouds arrive meanwhile
             if self.corrections:
                 cloud = apply_corrections(cloud, self.corrections, self.config.eta, self.materials)
-            materials = self.memory.planning_materials(self.config.eta) if self.memory is not None else None
+            memory = self.memory.copy() if self.memory is not None else None  # learning goes on meanwhile
+        materials = memory.planning_materials(self.config.eta) if memory is not None else None
         self.pub_map.publish(cloud_to_msg(cloud, rospy.Time.from_sec(cloud.stamp)))
         if len(cloud.xyz) == 0:
             plan = FootstepPlan(False, reason="no /friction/cloud received yet: start perception or publish a cloud")
@@ -329,7 +330,7 @@ class FootstepPlannerNode:
                           FootPose(req.goal_right.x, req.goal_right.y, req.goal_right.theta))
             try:
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
-                                          fill_start=self.from_camera, materials=materials, caps=self.memory)
+                                          fill_start=self.from_camera, materials=materials, caps=memory)
                 plan = planner.plan(start, goal)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))
