@@ -82,6 +82,13 @@ def make_correction(material: str, polygon, frame: str = MAP_FRAME,
         raise CorrectionError(f"the correction is in frame {frame!r}; corrections are in {MAP_FRAME!r}, the map's frame")
     if material not in materials.names:
         raise CorrectionError(f"unknown material {material!r}; choose one of {', '.join(materials.names)}")
+    return RegionCorrection(material, checked_polygon(polygon))
+
+
+def checked_polygon(polygon) -> np.ndarray:
+    """(V, 2) vertices of a polygon that can be meant: 3 or more distinct finite vertices in order
+    around it, edges that do not cross, an area (CorrectionError with one line otherwise); a
+    closing vertex equal to the first is dropped."""
     try:
         p = np.asarray(polygon, dtype=np.float64)
     except (TypeError, ValueError):
@@ -103,7 +110,7 @@ def make_correction(material: str, polygon, frame: str = MAP_FRAME,
     area = 0.5 * abs(float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])))
     if area < 1e-6:
         raise CorrectionError(f"the polygon has no area ({area:.2g} m²)")
-    return RegionCorrection(material, p)
+    return p
 
 
 def overlaps(a: np.ndarray, b: np.ndarray) -> bool:

@@ -121,8 +121,7 @@ def _grid_quantiles(p: np.ndarray, grid: np.ndarray, level) -> np.ndarray:
 def grid_quantile(p: np.ndarray, grid: np.ndarray, level: float) -> float:
     """The ``level``-quantile of the distribution with probabilities ``p`` on ``grid``: the lowest
     grid value whose cumulative probability reaches the level (conservative for a lower bound)."""
-    c = np.cumsum(p)
-    return float(grid[min(int(np.searchsorted(c, level * c[-1] - 1e-12)), len(grid) - 1)])
+    return float(_grid_quantiles(np.asarray(p)[None, :], grid, level)[0])
 
 
 class FrictionMemory:
@@ -138,6 +137,7 @@ class FrictionMemory:
         self.spread = float(spread)
         self.grid = np.linspace(0.0, MU_MAX, GRID_SIZE)
         self._log_prior, self._point = _log_prior(self.materials, self.grid)
+        self._table = _normalized(self._log_prior)  # (K, G) the table's p.d.f.s on the grid
         self.observations: list[ContactObservation] = []
         self._cache: np.ndarray | None = None
 
@@ -207,7 +207,7 @@ class FrictionMemory:
         cells = np.asarray(cells, np.float64).reshape(-1, 2)
         probs = np.asarray(probabilities, np.float64).reshape(len(cells), -1)
         probs = probs / np.maximum(probs.sum(axis=1, keepdims=True), 1e-300)
-        like_material = probs @ _normalized(self._log_prior)  # (C, G) the table's p.d.f.s
+        like_material = probs @ self._table  # (C, G)
         eps = self.outlier_share
         prior = (1.0 - eps) * like_material + eps / like_material.shape[1]
         weights = self.evidence_weights(cells, probs) if weights is None else weights  # (C, O)
@@ -240,7 +240,15 @@ class FrictionMemory:
 
     def learned_places(self) -> set[tuple[int, int]]:
         """The cells some sole touched."""
-        return {p for obs in self.observations for p in obs.places}
+        return set(self.touched_places())
+
+    def touched_places(self) -> dict[tuple[int, int], bool]:
+        """The cells some sole touched, each with whether a sole slipped there."""
+        out: dict[tuple[int, int], bool] = {}
+        for obs in self.observations:
+            for place in obs.places:
+                out[place] = out.get(place, False) or obs.slipped
+        return out
 
     def quantile(self, probabilities: np.ndarray, eta: float, places: tuple[tuple[int, int], ...] = ()) -> float:
         """The friction a planner may count on under a sole with class mixture ``probabilities``
@@ -301,6 +309,13 @@ class FrictionMemory:
             caps[reached] = self._caps(cells[reached], probs[reached], eta, weights[reached])
         out[near] = caps[inverse]
         return out
+
+    def cloud_caps(self, cloud, eta: float):
+        """(the cloud's points with data, their ``friction_caps``) of a FrictionCloud: what the
+        pictures of the memory draw over a map."""
+        flat = cloud.flat_valid() if cloud.organized else cloud
+        probs = None if flat.probabilities is None else flat.probabilities.astype(np.float64)
+        return flat, self.friction_caps(flat.xyz[:, :2].astype(np.float64), probs, eta)
 
     def planning_materials(self, eta: float) -> MaterialTable:
         """The materials table the planner believes after what was learned: per material with

@@ -23,9 +23,7 @@ from friction_walk.planning.plan_plot import friction_raster  # noqa: E402
 
 def learned_cloud(cloud: FrictionCloud, memory: FrictionMemory, eta: float) -> FrictionCloud:
     """``cloud`` with each point's quantile no more than the memory's cap there."""
-    flat = cloud.flat_valid() if cloud.organized else cloud
-    probs = None if flat.probabilities is None else flat.probabilities.astype(np.float64)
-    caps = memory.friction_caps(flat.xyz[:, :2].astype(np.float64), probs, eta)
+    flat, caps = memory.cloud_caps(cloud, eta)
     q = np.minimum(flat.friction_quantile.astype(np.float64), caps).astype(np.float32)
     return replace(flat, friction_quantile=q)
 
@@ -36,10 +34,7 @@ def plot_memory(cloud: FrictionCloud, memory: FrictionMemory, eta: float, path: 
     panels = (("the map alone", cloud), ("after experience: capped where the memory learned less",
                                          learned_cloud(cloud, memory, eta)))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
-    slipped: dict[tuple[int, int], bool] = {}
-    for obs in memory.observations:
-        for place in obs.places:
-            slipped[place] = slipped.get(place, False) or obs.slipped
+    slipped = memory.touched_places()
     im = None
     for ax, (name, c) in zip(axes, panels):
         grid, extent = friction_raster(c)

@@ -42,24 +42,32 @@ class DepthSourceError(FrictionWalkError):
     """A depth or colour message that cannot be decoded (one line: what arrived)."""
 
 
-_DTYPES = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1),
-           "mono16": (np.uint16, 1), "mono8": (np.uint8, 1)}
+#: encoding -> (dtype, channels): every image encoding this project reads or writes
+ENCODINGS = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "mono8": (np.uint8, 1), "8UC1": (np.uint8, 1),
+             "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1), "mono16": (np.uint16, 1), "rgba8": (np.uint8, 4),
+             "bgra8": (np.uint8, 4)}
 
 
-def image_array(msg, accept: tuple[str, ...]) -> np.ndarray:
-    """The pixels of a sensor_msgs/Image of one of the ``accept`` encodings (H, W[, C]), row
-    padding and big-endian data handled."""
-    if msg.encoding not in accept:
-        raise DepthSourceError(f"image encoding {msg.encoding!r}, expected {' or '.join(accept)}")
-    dtype, ch = _DTYPES[msg.encoding]
+def _buffer(data) -> np.ndarray:
+    """A message's ``data`` as uint8, without a copy where it is bytes (rospy) or an array (rosbags)."""
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        return np.frombuffer(data, dtype=np.uint8)
+    return np.asarray(data, dtype=np.uint8)
+
+
+def image_array(msg, accept: tuple[str, ...] | None = None) -> np.ndarray:
+    """The pixels of a sensor_msgs/Image of one of the ``accept`` encodings (default: any of
+    ``ENCODINGS``) as a copy, (H, W) or (H, W, C); row padding and big-endian data handled."""
+    if msg.encoding not in (accept or ENCODINGS) or msg.encoding not in ENCODINGS:
+        raise DepthSourceError(f"image encoding {msg.encoding!r}, expected {' or '.join(accept or ENCODINGS)}")
+    dtype, ch = ENCODINGS[msg.encoding]
     dt = np.dtype(dtype).newbyteorder(">" if getattr(msg, "is_bigendian", 0) else "<")
     row = msg.width * ch * dt.itemsize
-    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8) if isinstance(msg.data, (bytes, list)) \
-        else np.asarray(msg.data, dtype=np.uint8)
+    buf = _buffer(msg.data)
     if msg.width == 0 or msg.height == 0 or msg.step < row or buf.size < msg.step * msg.height:
         raise DepthSourceError(f"{msg.width}x{msg.height} {msg.encoding} image with too little data "
                                f"({buf.size} bytes, step {msg.step})")
-    a = buf[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row].copy().view(dt).astype(dtype)
+    a = buf[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row].copy().view(dt).astype(dtype, copy=False)
     return a.reshape(msg.height, msg.width, ch) if ch > 1 else a.reshape(msg.height, msg.width)
 
 
@@ -68,8 +76,7 @@ def color_array(msg) -> np.ndarray:
     if hasattr(msg, "format"):  # sensor_msgs/CompressedImage
         import cv2
 
-        data = np.frombuffer(bytes(msg.data), np.uint8) if isinstance(msg.data, (bytes, list)) \
-            else np.asarray(msg.data, np.uint8)
+        data = _buffer(msg.data)
         bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
         if bgr is None:
             raise DepthSourceError(f"compressed image ({msg.format!r}, {data.size} bytes) could not be decoded "

@@ -13,12 +13,8 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image
 
 from friction_walk.errors import FrictionWalkError
+from friction_walk.perception.depth_sources import ENCODINGS, DepthSourceError, image_array
 from friction_walk.sim.camera import CameraModel
-
-#: encoding -> (dtype, channels)
-ENCODINGS = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "mono8": (np.uint8, 1), "8UC1": (np.uint8, 1),
-             "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1), "mono16": (np.uint16, 1), "rgba8": (np.uint8, 4),
-             "bgra8": (np.uint8, 4)}
 
 
 class MessageError(FrictionWalkError):
@@ -37,22 +33,12 @@ def image_to_msg(array: np.ndarray, encoding: str, stamp: rospy.Time, frame_id: 
 
 
 def msg_to_image(msg: Image, accept: tuple[str, ...] | None = None) -> np.ndarray:
-    """The image as an (H, W) or (H, W, C) array (a copy), checked against ``accept`` encodings."""
-    if accept is not None and msg.encoding not in accept:
-        raise MessageError(f"image encoding '{msg.encoding}' not supported here; expected one of {', '.join(accept)}")
-    if msg.encoding not in ENCODINGS:
-        raise MessageError(f"unknown image encoding '{msg.encoding}'")
-    dtype, channels = ENCODINGS[msg.encoding]
-    row = msg.width * channels * np.dtype(dtype).itemsize
-    if msg.height == 0 or msg.width == 0:
-        raise MessageError("empty image (0 pixels)")
-    if msg.step < row or len(msg.data) < msg.step * msg.height:
-        raise MessageError(f"{msg.width}x{msg.height} {msg.encoding} image needs {row * msg.height} bytes "
-                           f"(step {msg.step}), got {len(msg.data)}")
-    buf = np.frombuffer(msg.data, dtype=np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
-    a = buf[:, :row].copy().view(np.dtype(dtype).newbyteorder(">" if msg.is_bigendian else "<"))
-    a = a.astype(dtype, copy=False).reshape(msg.height, msg.width, channels)
-    return a[:, :, 0] if channels == 1 else a
+    """The image as an (H, W) or (H, W, C) array (a copy), checked against ``accept`` encodings
+    (perception/depth_sources.image_array, which bag-to-clouds reads bags with too)."""
+    try:
+        return image_array(msg, accept)
+    except DepthSourceError as exc:
+        raise MessageError(str(exc)) from None
 
 
 def depth_to_meters(msg: Image) -> np.ndarray:

@@ -252,27 +252,30 @@ class FootstepPlannerNode:
         info.header.stamp, info.header.frame_id = msg.header.stamp, self.frame_id
         self.pub_info.publish(info)
 
+    def _corrected_map(self):
+        """The fused map with the operator's corrections (call with ``_lock`` held)."""
+        return apply_corrections(self.map.cloud(), self.corrections, self.config.eta, self.materials)
+
     def _publish_corrections(self) -> None:
         self.pub_corrections.publish(correction_markers(self.corrections, self.materials, self.frame_id,
                                                         rospy.Time.now()))
 
     def _on_set_region_material(self, req) -> SetRegionMaterialResponse:
-        from friction_walk.knowledge.corrections import CorrectionError, clear_corrections, make_correction
+        from friction_walk.knowledge.corrections import (CorrectionError, checked_polygon, clear_corrections,
+                                                         make_correction)
 
         frame = req.region.header.frame_id or self.frame_id
         vertices = [[p.x, p.y] for p in req.region.polygon.points]
         try:
+            if frame != self.frame_id:
+                raise CorrectionError(f"the region is in frame {frame!r}; corrections are in {self.frame_id!r}")
             if req.material == "clear":
-                if frame != self.frame_id:
-                    raise CorrectionError(f"the region is in frame {frame!r}; corrections are in {self.frame_id!r}")
-                polygon = make_correction("wood", vertices, "map").polygon if vertices else None
+                polygon = checked_polygon(vertices) if vertices else None
                 with self._lock:
                     before = len(self.corrections)
                     self.corrections = clear_corrections(self.corrections, polygon)
                     text = f"cleared {before - len(self.corrections)} of {before} corrections"
             else:
-                if frame != self.frame_id:
-                    raise CorrectionError(f"the region is in frame {frame!r}; corrections are in {self.frame_id!r}")
                 c = make_correction(req.material, vertices, "map", self.materials)
                 with self._lock:
                     self.corrections = [*self.corrections, c]
@@ -298,7 +301,7 @@ class FootstepPlannerNode:
             rospy.logerr_throttle(5.0, f"footstep_planner: dropped /friction/contact_observations: {exc}")
             return
         with self._lock:
-            cloud = apply_corrections(self.map.cloud(), self.corrections, self.config.eta, self.materials)
+            cloud = self._corrected_map()
             for s in steps:
                 if s["probabilities"] is None and len(cloud.xyz):
                     s["probabilities"] = sole_mixture(cloud, s["x"], s["y"], s["yaw"], self.sole)
@@ -307,17 +310,16 @@ class FootstepPlannerNode:
                 self.memory.save(self.memory_path)
             except OSError as exc:
                 rospy.logerr(f"footstep_planner: cannot save the friction memory {self.memory_path}: {exc}")
-            markers = memory_markers(self.memory, cloud, self.config.eta, self.frame_id, msg.header.stamp)
-        self.pub_memory.publish(markers)
+            memory = self.memory.copy()
+        # the markers read every map point: drawn from a copy, without holding up fusion and plans
+        self.pub_memory.publish(memory_markers(memory, cloud, self.config.eta, self.frame_id, msg.header.stamp))
         rospy.loginfo("footstep_planner: learned %d footsteps (%d slipped, %d unseen in the map left out); the memory "
                       "holds %d", added, sum(s["slipped"] for s in steps), len(steps) - added,
                       len(self.memory.observations))
 
     def _on_plan(self, req) -> PlanFootstepsResponse:
         with self._lock:
-            cloud = self.map.cloud()  # the plan uses this map even if clouds arrive meanwhile
-            if self.corrections:
-                cloud = apply_corrections(cloud, self.corrections, self.config.eta, self.materials)
+            cloud = self._corrected_map()  # the plan uses this map even if clouds arrive meanwhile
             memory = self.memory.copy() if self.memory is not None else None  # learning goes on meanwhile
         materials = memory.planning_materials(self.config.eta) if memory is not None else None
         self.pub_map.publish(cloud_to_msg(cloud, rospy.Time.from_sec(cloud.stamp)))

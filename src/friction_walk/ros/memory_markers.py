@@ -21,11 +21,9 @@ def memory_markers(memory: FrictionMemory, cloud: FrictionCloud, eta: float, fra
         m.header.frame_id, m.header.stamp = frame_id, stamp
         m.pose.orientation.w = 1.0
         m.scale = Vector3(x=size, y=size, z=height)
-    flat = cloud.flat_valid() if cloud.organized else cloud
-    if len(flat.xyz) and memory.observations:
+    if memory.observations:
+        flat, caps = memory.cloud_caps(cloud, eta)
         xyz = flat.xyz.astype(np.float64)
-        probs = None if flat.probabilities is None else flat.probabilities.astype(np.float64)
-        caps = memory.friction_caps(xyz[:, :2], probs, eta)
         low = np.isfinite(caps)
         if low.any():
             cells = np.floor(xyz[low, :2] / size).astype(np.int64)
@@ -39,11 +37,7 @@ def memory_markers(memory: FrictionMemory, cloud: FrictionCloud, eta: float, fra
                 capped.points.append(Point(x=(i + 0.5) * size, y=(j + 0.5) * size, z=float(zi) + 0.006))
                 v = float(np.clip(qi, 0.0, 1.0))
                 capped.colors.append(ColorRGBA(r=1.0 - v, g=v, b=0.1, a=0.8))
-    slipped: dict[tuple[int, int], bool] = {}
-    for obs in memory.observations:
-        for place in obs.places:
-            slipped[place] = slipped.get(place, False) or obs.slipped
-    for (i, j), bad in sorted(slipped.items()):
+    for (i, j), bad in sorted(memory.touched_places().items()):
         touched.points.append(Point(x=(i + 0.5) * size, y=(j + 0.5) * size, z=0.002))
         touched.colors.append(ColorRGBA(r=1.0 if bad else 0.1, g=0.2 if bad else 0.9, b=0.1, a=0.5))
     if not capped.points:

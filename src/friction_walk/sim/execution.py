@@ -244,14 +244,13 @@ class Executor:
         self._rec["tilt"].append(tilt)
         for s in FEET:
             n, f = self._foot_wrench(s)
-            xy = poses[SOLES[s]][:2, 3]
+            sole = poses[SOLES[s]]
             d = self._feet[s]
             d["n"].append(n)
             d["f"].append(f)
-            d["xy"].append(xy)
-            sole = poses[SOLES[s]]
+            d["xy"].append(sole[:2, 3])
             d["yaw"].append(float(np.arctan2(sole[1, 0], sole[0, 0])))
-            mat, mu = self._materials_under(poses[SOLES[s]])
+            mat, mu = self._materials_under(sole)
             d["mat"].append(mat)
             d["mu"].append(mu)
         if self._fall is None:

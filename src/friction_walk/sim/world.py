@@ -184,24 +184,10 @@ class SimWorld:
 
     def _add_floor(self, materials: MaterialTable) -> None:
         c, t = self.client, self.config.floor_thickness
-        textures = {}
-        for i, patch in enumerate(self.scenario.floor):
-            size = (patch.x[1] - patch.x[0], patch.y[1] - patch.y[0])
-            path = _texture_file(patch.material, size, self.config.texture_seed + i, self.config.px_per_m)
-            textures[i] = pb.loadTexture(str(path), physicsClientId=c)
+        textures = {i: self._patch_texture(patch, self.config.texture_seed + i)
+                    for i, patch in enumerate(self.scenario.floor)}
         for cell in floor_cells(self.scenario):
-            patch = self.scenario.floor[cell.patch]
-            half = [(cell.x[1] - cell.x[0]) / 2.0, (cell.y[1] - cell.y[0]) / 2.0, t / 2.0]
-            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, collisionFramePosition=[0, 0, -t / 2.0],
-                                          physicsClientId=c)
-            vis = _quad_visual(c, cell, patch.x, patch.y)
-            centre = [(cell.x[0] + cell.x[1]) / 2.0, (cell.y[0] + cell.y[1]) / 2.0, 0.0]
-            body = pb.createMultiBody(0.0, col, vis, centre, physicsClientId=c)
-            pb.changeVisualShape(body, -1, textureUniqueId=textures[cell.patch], rgbaColor=[1, 1, 1, 1],
-                                 physicsClientId=c)
-            pb.changeDynamics(body, -1, lateralFriction=self.scenario.patch_friction(patch, materials),
-                              frictionAnchor=1, physicsClientId=c)
-            self.floor_bodies[body] = materials.by_name(patch.material).id
+            self._add_floor_body(cell, self.scenario.floor[cell.patch], textures[cell.patch], 0.0, t, materials)
         # plain ground around the patches, a little lower so it never competes with them
         xmin, xmax, ymin, ymax = self.scenario.bounds
         half = [(xmax - xmin) / 2.0 + 10.0, (ymax - ymin) / 2.0 + 10.0, t / 2.0]
@@ -210,6 +196,28 @@ class SimWorld:
         self.background = pb.createMultiBody(0.0, col, vis, [(xmin + xmax) / 2, (ymin + ymax) / 2, -t / 2 - 0.002],
                                              physicsClientId=c)
         pb.changeDynamics(self.background, -1, lateralFriction=self.config.background_friction, physicsClientId=c)
+
+    def _patch_texture(self, patch, seed: int) -> int:
+        """PyBullet's id of the patch's material texture at its size (``seed``: which variant)."""
+        size = (patch.x[1] - patch.x[0], patch.y[1] - patch.y[0])
+        path = _texture_file(patch.material, size, seed, self.config.px_per_m)
+        return pb.loadTexture(str(path), physicsClientId=self.client)
+
+    def _add_floor_body(self, cell: FloorCell, patch, texture: int, top: float, thickness: float,
+                        materials: MaterialTable) -> int:
+        """A floor box over ``cell`` whose top face is at ``top`` [m], textured with its patch's
+        texture and holding the patch's physics μ."""
+        c = self.client
+        half = [(cell.x[1] - cell.x[0]) / 2.0, (cell.y[1] - cell.y[0]) / 2.0, thickness / 2.0]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, collisionFramePosition=[0, 0, -thickness / 2.0],
+                                      physicsClientId=c)
+        centre = [(cell.x[0] + cell.x[1]) / 2.0, (cell.y[0] + cell.y[1]) / 2.0, top]
+        body = pb.createMultiBody(0.0, col, _quad_visual(c, cell, patch.x, patch.y), centre, physicsClientId=c)
+        pb.changeVisualShape(body, -1, textureUniqueId=texture, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+        pb.changeDynamics(body, -1, lateralFriction=self.scenario.patch_friction(patch, materials),
+                          frictionAnchor=1, physicsClientId=c)
+        self.floor_bodies[body] = materials.by_name(patch.material).id
+        return body
 
     def apply_changes(self, t: float) -> int:
         """Make the scenario's changes due by sim time ``t`` [s] (DESIGN.md section 6 ``changes``):
@@ -220,24 +228,13 @@ class SimWorld:
         due = [ch for ch in self.scenario.changes if ch.at_s <= t]
         if not due:
             return 0
-        c, materials = self.client, self.materials or load_materials()
+        materials = self.materials or load_materials()
         for change in due:
             self.changes_applied += 1
             top = 0.002 * self.changes_applied
             for k, patch in enumerate(change.floor):
-                size = (patch.x[1] - patch.x[0], patch.y[1] - patch.y[0])
-                seed = self.config.texture_seed + 1000 * self.changes_applied + k
-                texture = pb.loadTexture(str(_texture_file(patch.material, size, seed, self.config.px_per_m)),
-                                         physicsClientId=c)
-                cell = FloorCell(-1, patch.x, patch.y)
-                col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[size[0] / 2, size[1] / 2, 0.001],
-                                              collisionFramePosition=[0, 0, -0.001], physicsClientId=c)
-                centre = [(patch.x[0] + patch.x[1]) / 2.0, (patch.y[0] + patch.y[1]) / 2.0, top]
-                body = pb.createMultiBody(0.0, col, _quad_visual(c, cell, patch.x, patch.y), centre, physicsClientId=c)
-                pb.changeVisualShape(body, -1, textureUniqueId=texture, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
-                pb.changeDynamics(body, -1, lateralFriction=self.scenario.patch_friction(patch, materials),
-                                  frictionAnchor=1, physicsClientId=c)
-                self.floor_bodies[body] = materials.by_name(patch.material).id
+                texture = self._patch_texture(patch, self.config.texture_seed + 1000 * self.changes_applied + k)
+                self._add_floor_body(FloorCell(-1, patch.x, patch.y), patch, texture, top, 0.002, materials)
             self._add_obstacles(change.obstacles)
         self.scenario = self.scenario.at(t)
         return len(due)
