@@ -160,8 +160,8 @@ def _random_scenario(seed: int) -> dict:
             "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
             "goal": {"left": [0.45, 0.1, 0.0], "right": [0.45, -0.1, 0.0]}}
     if seed % 2:
-        # beside the walk, outside the zone a right-foot swing passes through (0.37 m from the left sole)
-        data["obstacles"] = [{"center": [rng.uniform(0.1, 0.3), -0.42, 0.05], "size": [0.08, 0.05, 0.1]}]
+        # beside the walk, where right-foot swings pass: the graph keeps their origins (lifted entries)
+        data["obstacles"] = [{"center": [rng.uniform(0.1, 0.3), -0.29, 0.05], "size": [0.08, 0.05, 0.1]}]
     return data
 
 
@@ -205,7 +205,7 @@ class _Goals:
                            for f in (goal.left, goal.right))
 
     def __call__(self, s):
-        return s[0] != NONE and s[1] != NONE and bool(self.masks[0][s[0]] and self.masks[1][s[1]])
+        return s[0] >= 0 and s[1] >= 0 and bool(self.masks[0][s[0]] and self.masks[1][s[1]])
 
 
 def _small_scene(oracle, seed: int):
@@ -247,6 +247,8 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
                                len(graph.px))
     checked = list(ctg)
     assert start in ctg and len(checked) > 100  # the scene can be walked, the check covers many states
+    if seed % 2:  # the box splits single supports by where their swing began
+        assert any(min(s) < NONE for s in checked)
     over = [s for s in checked if h(s) > ctg[s] + 1e-6]
     assert not over, f"{len(over)} states where h exceeds the cost to go, e.g. {over[0]}: {h(over[0])} > {ctg[over[0]]}"
     assert all(h(s) >= per_sole(s) - 1e-6 for s in checked)
@@ -267,8 +269,10 @@ def test_a_stance_bound_stopped_early_stays_a_lower_bound(oracle, stop_factor, m
     ctg = _true_cost_to_go(graph, (graph.extra_keys[0], graph.extra_keys[1]), goals)
     bound = stance_bound(stop_factor=stop_factor, max_settled=max_settled)
     assert all(bound(s) <= ctg[s] + 1e-6 for s in ctg)
-    tight = sum(bound(s) >= 0.9 * ctg[s] for s in ctg) / len(ctg)
-    assert (tight > 0.9) if stop_factor == 10.0 else (tight < 1.0)
+    # tightness where the swing's origin does not matter: the bound knows no swing sweeps
+    plain = [s for s in ctg if min(s) >= NONE]
+    tight = sum(bound(s) >= 0.9 * ctg[s] for s in plain) / len(plain)
+    assert (tight > 0.9) if stop_factor == 10.0 else (tight < 1.0), tight
 
 
 def test_no_step_moves_the_centre_for_less_than_the_rate(oracle):

@@ -92,42 +92,78 @@ def _rect(x, y, yaw, half):
     return local @ np.array([[c, s], [-s, c]]) + (x, y)
 
 
-def test_every_swing_beside_a_stance_sole_meets_its_passing_zone():
-    """Random lift-offs (a right sole the left one was placed from) and landings (in the mirrored
-    reach region), in the left sole's frame: the segment between them holds a sole pose whose
-    rectangle lies inside the zone, so hull(lift ∪ zone) ∪ hull(zone ∪ landing) covers the sweep."""
-    from friction_walk.planning.obstacle_boxes import swing_passing_zone
+def _wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _swept_points(points, origin, landing, half, z0, z1, samples=201):
+    """Which points a sole (half sizes ``half``) sweeping from ``origin`` to ``landing`` ((x, y, yaw),
+    centre along the segment, yaw along the shorter turn) passes through, z0..z1 up, sampled finely."""
+    hit = np.zeros(len(points), bool)
+    turn = _wrap(landing[2] - origin[2])
+    band = (points[:, 2] >= z0) & (points[:, 2] <= z1)
+    for t in np.linspace(0.0, 1.0, samples):
+        x, y = origin[0] + t * (landing[0] - origin[0]), origin[1] + t * (landing[1] - origin[1])
+        yaw = origin[2] + t * turn
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = points[:, 0] - x, points[:, 1] - y
+        hit |= band & (np.abs(c * dx + s * dy) <= half[0]) & (np.abs(-s * dx + c * dy) <= half[1])
+    return hit
+
+
+def test_a_swept_box_holds_every_sole_along_the_swing():
+    """Random swings (any turn, any length, a sole 0.32 × 0.2 m grown): wherever a sampled sole of
+    the swing covers a point, ``sweeps_free`` says blocked; and a sole that only translates along
+    its own axis is tested exactly (a point 2 mm past its far end, or beside it, does not block)."""
+    rng = np.random.default_rng(21)
+    half = (0.16, 0.105)
+    blocked = 0
+    for _ in range(300):
+        points = np.column_stack([rng.uniform(-0.6, 0.6, 40), rng.uniform(-0.6, 0.6, 40), rng.uniform(0.0, 0.1, 40)])
+        boxes = ObstacleBoxes(points)
+        px, py = rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.3, 0.3, 2)
+        pyaw, height = rng.uniform(-math.pi, math.pi, 2), rng.uniform(0.0, 0.02, 2)
+        free = boxes.sweeps_free(np.array([0]), np.array([1]), px, py, pyaw, height, half, 0.03, 0.06)[0]
+        hit = _swept_points(points, (px[0], py[0], pyaw[0]), (px[1], py[1], pyaw[1]), half,
+                            height.min() + 0.03, height.max() + 0.06)
+        if hit.any():
+            assert not free
+            blocked += 1
+    assert 30 < blocked < 270
+    px, py, pyaw, height = np.array([0.0, 0.3]), np.zeros(2), np.zeros(2), np.zeros(2)
+    for point, free in (((0.3 + half[0] + 0.002, 0.0), True), ((0.15, half[1] + 0.002), True),
+                        ((0.3 + half[0] - 0.002, 0.0), False), ((0.15, half[1] - 0.002), False)):
+        boxes = ObstacleBoxes(np.array([[*point, 0.045]]))
+        assert boxes.sweeps_free(np.array([0]), np.array([1]), px, py, pyaw, height, half, 0.03, 0.06)[0] == free
+
+
+def test_the_landing_region_holds_every_sole_the_reach_region_lands():
+    """Random landings of the right sole beside the left one (the mirror of the reach region), in
+    the left sole's frame: every corner lies in ``landing_region``; so the box bounding a swing's
+    origin sole and the region holds every swing from there (a swing lies in the hull of its ends)."""
+    from friction_walk.planning.obstacle_boxes import landing_region
     from friction_walk.planning.oracle import ReachRegion
 
-    reach = ReachRegion((-0.08, 0.20), (0.18, 0.30), (-0.25, 0.25))
-    half = (0.14, 0.085)
-    x0, x1, y0, y1 = swing_passing_zone(reach, half)
+    reach = ReachRegion((-0.12, 0.20), (0.18, 0.30), (-0.40, 0.40))
+    half = (0.16, 0.105)
+    x0, x1, y0, y1 = landing_region(reach, half)
     rng = np.random.default_rng(3)
     for _ in range(2000):
-        dx, dy, dyaw = rng.uniform(*reach.x), rng.uniform(*reach.y), rng.uniform(*reach.yaw)
-        c, s = math.cos(dyaw), math.sin(dyaw)
-        lift = np.array([-(c * dx + s * dy), -(-s * dx + c * dy), -dyaw])  # inverse of the left sole's pose
-        land = np.array([rng.uniform(*reach.x), -rng.uniform(*reach.y), -rng.uniform(*reach.yaw)])
-        inside = []
-        for t in np.linspace(0.0, 1.0, 201):
-            x, y, yaw = (1 - t) * lift + t * land
-            r = _rect(x, y, yaw, half)
-            inside.append((r[:, 0] >= x0 - 1e-9).all() and (r[:, 0] <= x1 + 1e-9).all()
-                          and (r[:, 1] >= y0 - 1e-9).all() and (r[:, 1] <= y1 + 1e-9).all())
-        assert any(inside), (lift, land)
-    assert y1 < 0.0 and x1 - x0 < 0.6  # to the right of the left sole; a sole (0.28 m) and the lift-to-landing overlap
+        r = _rect(rng.uniform(*reach.x), -rng.uniform(*reach.y), -rng.uniform(*reach.yaw), half)
+        assert (r[:, 0] >= x0 - 1e-9).all() and (r[:, 0] <= x1 + 1e-9).all()
+        assert (r[:, 1] >= y0 - 1e-9).all() and (r[:, 1] <= y1 + 1e-9).all()
+    assert y1 < 0.0  # to the right of the left sole
 
 
-def test_a_swing_is_blocked_by_a_box_beside_its_path_but_not_by_one_ahead_or_above_it():
-    """Both placements are free; a box on the path between them (3-6 cm up) blocks the landing
-    half, a box behind the stance sole blocks the lift-off half of a swing from there, and boxes
-    ahead of the landing, on the other side of the stance sole or above the swing block neither."""
-    from friction_walk.planning.obstacle_boxes import swing_passing_zone
+def test_a_swing_is_blocked_by_a_box_on_its_path_but_not_by_one_ahead_beside_or_above_it():
+    """Both placements are free; a box between them (3-6 cm up) blocks the swing, and boxes ahead
+    of the landing, on the other side of the stance sole or above the swing do not; the origin's
+    hull with the landing region is free only where no box is near."""
+    from friction_walk.planning.obstacle_boxes import landing_region
     from friction_walk.planning.oracle import ReachRegion
 
     reach = ReachRegion((-0.08, 0.20), (0.18, 0.30), (-0.25, 0.25))
     half = (0.14, 0.085)
-    zone = swing_passing_zone(reach, half)
     # keys: 0 the left stance sole, 1 the right sole's next placement 0.2 m ahead, 2 where it lifted, 0.2 m behind
     px, py, pyaw, height = np.array([0.0, 0.2, -0.2]), np.array([0.0, -0.22, -0.22]), np.zeros(3), np.zeros(3)
 
@@ -135,13 +171,13 @@ def test_a_swing_is_blocked_by_a_box_beside_its_path_but_not_by_one_ahead_or_abo
         g = np.stack(np.meshgrid(np.linspace(x - 0.04, x + 0.04, 5), np.linspace(y - 0.04, y + 0.04, 5), [z]), -1)
         return ObstacleBoxes(g.reshape(-1, 3))
 
-    def landing(boxes):
-        return boxes.hulls_free(np.array([0]), np.array([1]), px, py, pyaw, height, zone, half, 0.03, 0.06)[0]
+    def swing(boxes):
+        return boxes.sweeps_free(np.array([2]), np.array([1]), px, py, pyaw, height, half, 0.03, 0.06)[0]
 
-    def lifting(boxes):
-        return boxes.hulls_free(np.array([0]), np.array([2]), px, py, pyaw, height, zone, half, 0.03, 0.06)[0]
+    def open_(boxes):
+        return boxes.hulls_free(np.array([0]), np.array([2]), px, py, pyaw, landing_region(reach, half), half)[0]
 
-    assert not landing(block(0.05, -0.22)) and not lifting(block(-0.05, -0.22))  # beside the stance sole
-    assert not lifting(block(-0.3, -0.22)) and landing(block(-0.3, -0.22))  # behind: only the swing from there
-    for free in (block(0.6, -0.22), block(0.0, 0.35), block(0.05, -0.22, z=0.3)):  # ahead, other side, above
-        assert landing(free) and lifting(free)
+    assert not swing(block(0.0, -0.22)) and not open_(block(0.0, -0.22))  # on the way
+    for free in (block(0.6, -0.22), block(0.0, 0.35), block(0.0, -0.22, z=0.3)):  # ahead, other side, above
+        assert swing(free)
+    assert open_(block(0.0, 0.35)) and not open_(block(0.0, -0.22, z=0.3))  # the region: any height

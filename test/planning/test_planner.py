@@ -12,7 +12,7 @@ import pytest
 from friction_walk.planning.config import StanceParams, load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud, plan_scenario
-from friction_walk.planning.stance_graph import NONE, StanceGraph
+from friction_walk.planning.stance_graph import NONE, StanceGraph, lifted
 from friction_walk.scenario import load_scenario, parse_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -100,6 +100,8 @@ def test_a_tiny_time_budget_is_reported(oracle):
 def test_unfold_puts_back_the_double_supports_between_steps():
     folded = [(0, 1), (0, NONE), (NONE, 5), (7, NONE), (7, 9)]  # start, steps, a goal double support
     assert StanceGraph.unfold(folded) == [(0, 1), (0, NONE), (0, 5), (NONE, 5), (7, 5), (7, NONE), (7, 9)]
+    near_a_box = [(0, 1), (0, lifted(1)), (lifted(0), 5), (7, NONE), (7, 9)]  # swing origins kept: NONE out
+    assert StanceGraph.unfold(near_a_box) == StanceGraph.unfold(folded)
 
 
 def test_warm_up_plans_a_tiny_scene(oracle):
@@ -139,3 +141,35 @@ def test_no_swing_passes_through_a_box_beside_the_path(oracle):
         swings += (old.x, old.y) != (f.x, f.y)
         last[side] = FootPose(f.x, f.y, f.yaw)
     assert swings >= 4
+
+
+def test_a_box_just_ahead_is_walked_around_with_every_swing_clear(oracle):
+    """A box whose near face is 0.3 m ahead of the start: every first swing passes close to it.
+    The search keeps where each swing began near the box and checks the exact sweep, so it finds a
+    way around (the old check, sure for every origin at once, refused every first step), and every
+    swing of the plan, its sole moved from the old placement to the new one, keeps off the box.
+    Stopped by an expansion count, not the clock: the same plan on any machine."""
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.planning.ara_star import AraStarParams
+    from friction_walk.scenario import FootPose, rectangles_overlap
+
+    scenario = parse_scenario({"name": "box_ahead", "floor": [{"material": "wood", "x": [-0.5, 1.5], "y": [-0.8, 0.8]}],
+                               "obstacles": [{"center": [0.45, 0.0, 0.1], "size": [0.3, 0.3, 0.2]}],
+                               "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+                               "goal": {"left": [0.9, 0.1, 0.0], "right": [0.9, -0.1, 0.0]}})
+    config = replace(load_planner_config(), search=AraStarParams(initial_epsilon=2.0, epsilon_step=0.5,
+                                                                 max_expansions=20000))
+    plan = plan_on_cloud(ground_truth_cloud(scenario, config.cloud_spacing, config.eta), scenario, "friction",
+                         config, oracle).plan
+    assert plan.plan_found, plan.reason
+    ob = scenario.obstacles[0]
+    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * np.array(ob.size[:2]) / 2 + ob.center[:2]
+    last = {"l": scenario.start.left, "r": scenario.start.right}
+    for side, f in plan.footsteps():
+        old = last[side]
+        for a in np.linspace(0.0, 1.0, 41):
+            pose = FootPose(old.x + a * (f.x - old.x), old.y + a * (f.y - old.y), old.yaw + a * (f.yaw - old.yaw))
+            assert not rectangles_overlap(corners, pose.corners(sole_size())), (side, old, f, a)
+        last[side] = FootPose(f.x, f.y, f.yaw)
+    assert max(abs(s.left.y) for s in plan.stances if s.left) > 0.25 or \
+        max(abs(s.right.y) for s in plan.stances if s.right) > 0.25  # it went around

@@ -110,10 +110,13 @@ SuccessorFn = Callable[[S], Iterable[tuple[S, float]]]
 
 
 def ara_star(start: S, successors: SuccessorFn, heuristic: Callable[[S], float], is_goal: Callable[[S], bool],
-             params: AraStarParams = AraStarParams()) -> SearchResult[S]:
+             params: AraStarParams = AraStarParams(), successors_take_g: bool = False) -> SearchResult[S]:
     """Search from ``start`` to any state passing ``is_goal``; see the module docstring.
 
     ``successors(s)`` yields ``(next_state, cost)`` pairs; ``heuristic`` is evaluated once per state.
+    With ``successors_take_g`` it is called as ``successors(s, g(s))``: it may then yield nothing
+    for a state whose expansion it knows cannot lower any g (one dominated by a state expanded
+    before with no larger g, the same successors and costs), which is what expanding it would do.
 
     Python's cyclic garbage collector is paused during the search: the search allocates and keeps
     hundreds of thousands of small tuples (OPEN entries, states), which hold no reference cycles,
@@ -122,7 +125,7 @@ def ara_star(start: S, successors: SuccessorFn, heuristic: Callable[[S], float],
     paused = gc.isenabled()
     gc.disable()
     try:
-        return _Search(start, successors, heuristic, is_goal, params).run()
+        return _Search(start, successors, heuristic, is_goal, params, successors_take_g).run()
     finally:
         if paused:
             gc.enable()
@@ -132,12 +135,13 @@ class _Search(Generic[S]):
     """The search's memory across ImprovePath calls: g, back-pointers, h cache, OPEN, CLOSED, INCONS."""
 
     def __init__(self, start: S, successors: SuccessorFn, heuristic: Callable[[S], float],
-                 is_goal: Callable[[S], bool], params: AraStarParams) -> None:
+                 is_goal: Callable[[S], bool], params: AraStarParams, successors_take_g: bool = False) -> None:
         self.t0 = time.perf_counter()
         self.params = params
         self.deadline = INF if params.time_budget is None else self.t0 + params.time_budget
         self.max_expansions = INF if params.max_expansions is None else params.max_expansions
         self.successors, self.heuristic, self.is_goal = successors, heuristic, is_goal
+        self.take_g = successors_take_g
         self.start = start
         self.eps = float(params.initial_epsilon)
         self.g: dict[S, float] = {start: 0.0}
@@ -158,7 +162,7 @@ class _Search(Generic[S]):
         heap, g, parent, hcache = self.open, self.g, self.parent, self.h
         closed, incons = self.closed, self.incons
         successors, heuristic, is_goal = self.successors, self.heuristic, self.is_goal
-        eps, push, pop, clock = self.eps, heapq.heappush, heapq.heappop, time.perf_counter
+        eps, push, pop, clock, take_g = self.eps, heapq.heappush, heapq.heappop, time.perf_counter, self.take_g
         deadline, max_expansions = self.deadline, self.max_expansions
         expansions, counter, g_goal = self.expansions, self.counter, self.g_goal
         stop = None
@@ -185,7 +189,7 @@ class _Search(Generic[S]):
                         g_goal = gs
                         self.goal_state = s
                     continue
-                for t, c in successors(s):
+                for t, c in (successors(s, gs) if take_g else successors(s)):
                     if not c >= 0.0:
                         raise AraStarError(f"transition {s!r} -> {t!r} has cost {c!r}; ARA* needs costs ≥ 0")
                     ng = gs + c

@@ -1,11 +1,13 @@
-"""Is an oriented box free of obstacle points? The stance graph's swing-foot, swing-sweep and
-trunk checks, compiled (numba) over the obstacle points bucketed on a horizontal grid.
+"""Is an oriented box free of obstacle points? The stance graph's swing-foot, swing-sweep,
+swing-region and trunk checks, compiled (numba) over the obstacle points bucketed on a horizontal grid.
 
 Why: near a box the search asks this for every double support it generates (hundreds per
 expansion); through a k-d tree and numpy per call it took 60 µs each and most of the planning time
 around obstacles. The test is the same: a point is inside when |lx| ≤ length/2, |ly| ≤ width/2 in
 the box frame (lx = c·dx + s·dy, ly = -s·dx + c·dy) and z0 ≤ z ≤ z1; only the points of the grid
-cells that the box's bounding circle touches are tested.
+cells that the box's bounding circle touches are tested, and of those only the ones in the box's
+height range (a cell keeps its points sorted by height): a swing's band, a few centimetres up,
+skips the rest of a tall obstacle.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ CELL = 0.05
 
 
 @nb.njit(cache=True)
-def _box_free(cx, cy, yaw, length, width, z0, z1, pts, order, start, nx, ny, x0, y0, cell):
+def _box_free(cx, cy, yaw, length, width, z0, z1, pts, start, nx, ny, x0, y0, cell):
     r = math.hypot(length, width) / 2.0
     ix0, ix1 = max(int(math.floor((cx - r - x0) / cell)), 0), min(int(math.floor((cx + r - x0) / cell)), nx - 1)
     iy0, iy1 = max(int(math.floor((cy - r - y0) / cell)), 0), min(int(math.floor((cy + r - y0) / cell)), ny - 1)
@@ -31,11 +33,16 @@ def _box_free(cx, cy, yaw, length, width, z0, z1, pts, order, start, nx, ny, x0,
     for ix in range(ix0, ix1 + 1):
         for iy in range(iy0, iy1 + 1):
             b = ix * ny + iy
-            for t in range(start[b], start[b + 1]):
-                p = order[t]
-                z = pts[p, 2]
-                if z < z0 or z > z1:
-                    continue
+            lo, hi = start[b], start[b + 1]
+            while lo < hi:  # the first point of the cell at or above z0 (a cell's points rise in z)
+                mid = (lo + hi) // 2
+                if pts[mid, 2] < z0:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            for p in range(lo, start[b + 1]):
+                if pts[p, 2] > z1:
+                    break
                 dx, dy = pts[p, 0] - cx, pts[p, 1] - cy
                 if abs(c * dx + s * dy) <= hl and abs(-s * dx + c * dy) <= hw:
                     return False
@@ -43,7 +50,7 @@ def _box_free(cx, cy, yaw, length, width, z0, z1, pts, order, start, nx, ny, x0,
 
 
 @nb.njit(cache=True)
-def _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, bottom, pts, order, start, nx, ny,
+def _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, bottom, pts, start, nx, ny,
                  x0, y0, cell):
     """Per double support (left[i], right[i]): its trunk box (centred between the soles, their mean
     heading, from ``bottom`` above their mean height, ``height_box`` tall) is free."""
@@ -53,13 +60,13 @@ def _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, b
         cx, cy = (px[a] + px[b]) / 2.0, (py[a] + py[b]) / 2.0
         yaw = math.atan2(math.sin(pyaw[a]) + math.sin(pyaw[b]), math.cos(pyaw[a]) + math.cos(pyaw[b]))
         z = (height[a] + height[b]) / 2.0
-        out[i] = _box_free(cx, cy, yaw, length, width, z + bottom, z + bottom + height_box, pts, order, start, nx, ny,
+        out[i] = _box_free(cx, cy, yaw, length, width, z + bottom, z + bottom + height_box, pts, start, nx, ny,
                            x0, y0, cell)
     return out
 
 
 @nb.njit(cache=True)
-def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts, order, start, nx, ny, x0, y0,
+def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts, start, nx, ny, x0, y0,
                cell):
     """Per placement key: the swing foot's box over it (``length`` × ``width`` at its yaw, from
     ``above`` to ``top`` over the key's height) is free; ``cache`` (-1 unknown, 0, 1) per key, filled."""
@@ -68,7 +75,7 @@ def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts
         k = keys[i]
         if cache[k] < 0:
             h = height[k]
-            free = _box_free(px[k], py[k], pyaw[k], length, width, h + above, h + top, pts, order, start, nx, ny,
+            free = _box_free(px[k], py[k], pyaw[k], length, width, h + above, h + top, pts, start, nx, ny,
                              x0, y0, cell)
             cache[k] = 1 if free else 0
         out[i] = cache[k] == 1
@@ -76,11 +83,58 @@ def _feet_free(keys, cache, px, py, pyaw, height, length, width, above, top, pts
 
 
 @nb.njit(cache=True)
-def _hulls_free(frames, soles, px, py, pyaw, height, zx0, zx1, zy0, zy1, hl, hw, above, top, pts, order, start, nx,
-                ny, x0, y0, cell):
+def _abs_cos_max(p, q):
+    """max |cos ψ| over ψ in [p, q] (p ≤ q): 1 where the interval holds a multiple of π."""
+    if math.floor(q / math.pi) >= math.ceil(p / math.pi):
+        return 1.0
+    return max(abs(math.cos(p)), abs(math.cos(q)))
+
+
+@nb.njit(cache=True)
+def _abs_sin_max(p, q):
+    return _abs_cos_max(p - math.pi / 2.0, q - math.pi / 2.0)
+
+
+@nb.njit(cache=True)
+def _sweeps_free(origins, landings, px, py, pyaw, height, hl, hw, above, top, pts, start, nx, ny, x0, y0,
+                 cell):
+    """Per pair i: the sweep of the sole (half sizes hl, hw) moving from key ``origins[i]`` to key
+    ``landings[i]`` (centre along the segment, yaw along the shorter turn between the two), from
+    ``above`` the lower to ``top`` over the higher placement, is free.
+
+    The test box is aligned with the segment (length L): each intermediate sole lies within
+    [t·L - ex, t·L + ex] × [-ey, ey] of it, with ex, ey its half extents along and across the
+    segment at its yaw φ relative to it. With R = |(hl, hw)| and β = atan2(hw, hl),
+    ex(φ) = R·max(|cos(φ-β)|, |cos(φ+β)|) and ey(φ) = R·max(|sin(φ-β)|, |sin(φ+β)|), maximised in
+    closed form over the turn's interval of φ: the box [-ex_max, L + ex_max] × [-ey_max, ey_max]
+    holds the whole sweep, and is exact for a sole that translates along its own axis."""
+    out = np.empty(len(origins), np.bool_)
+    r = math.hypot(hl, hw)
+    beta = math.atan2(hw, hl)
+    for i in range(len(origins)):
+        o, d = origins[i], landings[i]
+        dx, dy = px[d] - px[o], py[d] - py[o]
+        length = math.hypot(dx, dy)
+        theta = math.atan2(dy, dx) if length > 1e-9 else pyaw[o]
+        turn = (pyaw[d] - pyaw[o] + math.pi) % (2.0 * math.pi) - math.pi
+        a = (pyaw[o] - theta + math.pi) % (2.0 * math.pi) - math.pi
+        lo, hi = (a, a + turn) if turn >= 0.0 else (a + turn, a)
+        ex = r * max(_abs_cos_max(lo - beta, hi - beta), _abs_cos_max(lo + beta, hi + beta))
+        ey = r * max(_abs_sin_max(lo - beta, hi - beta), _abs_sin_max(lo + beta, hi + beta))
+        c, s = math.cos(theta), math.sin(theta)
+        m = length / 2.0
+        z0 = min(height[o], height[d]) + above
+        z1 = max(height[o], height[d]) + top
+        out[i] = _box_free(px[o] + c * m, py[o] + s * m, theta, length + 2.0 * ex, 2.0 * ey, z0, z1, pts,
+                           start, nx, ny, x0, y0, cell)
+    return out
+
+
+@nb.njit(cache=True)
+def _hulls_free(frames, soles, px, py, pyaw, zx0, zx1, zy0, zy1, hl, hw, pts, start, nx, ny, x0, y0, cell):
     """Per pair i: the box in the frame of the sole at key ``frames[i]`` that bounds the zone
     (zx0..zx1, zy0..zy1 in that frame) and the sole rectangle (half sizes hl, hw) at key
-    ``soles[i]``, from ``above`` the lower to ``top`` over the higher of the two, is free."""
+    ``soles[i]`` holds no obstacle point at any height."""
     out = np.empty(len(frames), np.bool_)
     for i in range(len(frames)):
         f, k = frames[i], soles[i]
@@ -93,42 +147,24 @@ def _hulls_free(frames, soles, px, py, pyaw, height, zx0, zx1, zy0, zy1, hl, hw,
         xa, xb = min(zx0, lx - ex), max(zx1, lx + ex)
         ya, yb = min(zy0, ly - ey), max(zy1, ly + ey)
         mx, my = (xa + xb) / 2.0, (ya + yb) / 2.0
-        z0 = min(height[k], height[f]) + above
-        z1 = max(height[k], height[f]) + top
-        out[i] = _box_free(px[f] + c * mx - s * my, py[f] + s * mx + c * my, pyaw[f], xb - xa, yb - ya, z0, z1, pts,
-                           order, start, nx, ny, x0, y0, cell)
+        out[i] = _box_free(px[f] + c * mx - s * my, py[f] + s * mx + c * my, pyaw[f], xb - xa, yb - ya, -math.inf,
+                           math.inf, pts, start, nx, ny, x0, y0, cell)
     return out
 
 
-def swing_passing_zone(reach, sole_half: tuple[float, float], samples: int = 9) -> tuple[float, float, float, float]:
-    """(x0, x1, y0, y1) in the left stance sole's frame: a zone the right sole passes through on
-    every swing beside it, wherever it lifts (a right sole the left one was placed from: the left
-    sole relative to it in ``reach``) and wherever it lands (the mirror of ``reach``).
+def landing_region(reach, sole_half: tuple[float, float]) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) in the left stance sole's frame: a box holding the right sole wherever it
+    may land beside it (the mirror of ``reach``), at any yaw the region allows.
 
-    A swing's sole moves along the segment between its two placements, its yaw in between. The
-    zone holds every sole whose centre lies in [x_land_min, x_lift_max] (the hindmost landing, the
-    foremost lift-off) and between the outermost lateral offsets of the two, at any yaw of either:
-    each swing's segment meets that strip (it lifts at or behind its front edge and lands at or
-    before its rear edge, or crosses it), so the swing's sweep lies in hull(lift sole ∪ zone) ∪
-    hull(zone ∪ landing sole). The search checks the first when the foot lifts and the second when
-    it lands, each from what that transition knows (a single-support state does not say where its
-    swing sole lifted). The right stance sole's zone is the mirror (y → -y)."""
+    A swing from a placement O to a landing D lies in the convex hull of the two soles, so every
+    swing from O beside the stance sole lies in the box bounding O's sole and this region. Where
+    that box is free of obstacles the search need not remember O (stance_graph: the single
+    support's lifted sole is NONE). The right stance sole's region is the mirror (y → -y)."""
     hl, hw = sole_half
-    lift_x, lift_y, yaws = [], [], []
-    for dx in np.linspace(*reach.x, samples):
-        for dy in np.linspace(*reach.y, samples):
-            for dyaw in np.linspace(*reach.yaw, samples):
-                c, s = math.cos(dyaw), math.sin(dyaw)
-                lift_x.append(-(c * dx + s * dy))  # the right sole in the left one's frame
-                lift_y.append(-(-s * dx + c * dy))
-                yaws.append(-dyaw)
-    land_x, land_y = np.asarray(reach.x, float), -np.asarray(reach.y, float)
-    yaws = np.concatenate([yaws, -np.asarray(reach.yaw, float)])
-    cx0, cx1 = float(land_x.min()), float(max(lift_x))
-    cy0, cy1 = float(min(min(lift_y), land_y.min())), float(max(max(lift_y), land_y.max()))
+    yaws = np.linspace(-reach.yaw[1], -reach.yaw[0], 65)
     ex = float(np.max(hl * np.abs(np.cos(yaws)) + hw * np.abs(np.sin(yaws))))
     ey = float(np.max(hl * np.abs(np.sin(yaws)) + hw * np.abs(np.cos(yaws))))
-    return cx0 - ex, cx1 + ex, cy0 - ey, cy1 + ey
+    return reach.x[0] - ex, reach.x[1] + ex, -reach.y[1] - ey, -reach.y[0] + ey
 
 
 class ObstacleBoxes:
@@ -137,8 +173,10 @@ class ObstacleBoxes:
     def __init__(self, points: np.ndarray) -> None:
         self.points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         if len(self.points):
-            _, _, order, start, nx, ny, x0, y0 = buckets(self.points[:, 0].copy(), self.points[:, 1].copy(), CELL)
-            self._grid = (order, start, nx, ny, x0, y0, CELL)
+            cx, cy, _, start, nx, ny, x0, y0 = buckets(self.points[:, 0].copy(), self.points[:, 1].copy(), CELL)
+            order = np.lexsort((self.points[:, 2], cx * ny + cy))  # by cell, then rising in z
+            self._sorted = np.ascontiguousarray(self.points[order])
+            self._grid = (start, nx, ny, x0, y0, CELL)
         else:
             self._grid = None
 
@@ -149,7 +187,7 @@ class ObstacleBoxes:
         if self._grid is None:
             return True
         return bool(_box_free(float(cx), float(cy), float(yaw), float(length), float(width), float(z0), float(z1),
-                              self.points, *self._grid))
+                              self._sorted, *self._grid))
 
     def feet_free(self, keys: np.ndarray, cache: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
                   height: np.ndarray, length: float, width: float, above: float, top: float) -> np.ndarray:
@@ -160,22 +198,32 @@ class ObstacleBoxes:
         if self._grid is None:
             return np.ones(len(keys), bool)
         return _feet_free(keys, cache, px, py, pyaw, height, float(length), float(width), float(above), float(top),
-                          self.points, *self._grid)
+                          self._sorted, *self._grid)
+
+    def sweeps_free(self, origins: np.ndarray, landings: np.ndarray, px: np.ndarray, py: np.ndarray,
+                    pyaw: np.ndarray, height: np.ndarray, sole_half: tuple[float, float], above: float,
+                    top: float) -> np.ndarray:
+        """Mask over the pairs (origins[i], landings[i]) of placement keys: a swing sole (half sizes
+        ``sole_half``, grown by the clearance) moving from one to the other along their segment
+        clears every obstacle point from ``above`` to ``top`` (``_sweeps_free``)."""
+        origins = np.ascontiguousarray(origins, dtype=np.int64)
+        landings = np.ascontiguousarray(landings, dtype=np.int64)
+        if self._grid is None:
+            return np.ones(len(origins), bool)
+        return _sweeps_free(origins, landings, px, py, pyaw, height, float(sole_half[0]), float(sole_half[1]),
+                            float(above), float(top), self._sorted, *self._grid)
 
     def hulls_free(self, frames: np.ndarray, soles: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
-                   height: np.ndarray, zone: tuple[float, float, float, float], sole_half: tuple[float, float],
-                   above: float, top: float) -> np.ndarray:
+                   zone: tuple[float, float, float, float], sole_half: tuple[float, float]) -> np.ndarray:
         """Mask over the pairs (frames[i], soles[i]) of placement keys: the box in the frame of
-        ``frames[i]`` that bounds ``zone`` (``swing_passing_zone``, in that frame) and the sole at
-        ``soles[i]`` is free from ``above`` to ``top``: a swing's lift-off (frame: the stance sole
-        that stays, sole: the one that lifts) or landing (sole: where it lands) half, a few
-        centimetres up (config/wholebody.yaml lift and swing heights)."""
+        ``frames[i]`` bounding ``zone`` (x0, x1, y0, y1 there, e.g. ``landing_region``) and the sole
+        at ``soles[i]`` (half sizes ``sole_half``) holds no obstacle point at any height."""
         frames = np.ascontiguousarray(frames, dtype=np.int64)
         soles = np.ascontiguousarray(soles, dtype=np.int64)
         if self._grid is None:
             return np.ones(len(frames), bool)
-        return _hulls_free(frames, soles, px, py, pyaw, height, *(float(v) for v in zone), float(sole_half[0]),
-                           float(sole_half[1]), float(above), float(top), self.points, *self._grid)
+        return _hulls_free(frames, soles, px, py, pyaw, *(float(v) for v in zone), float(sole_half[0]),
+                           float(sole_half[1]), self._sorted, *self._grid)
 
     def trunks_free(self, left: np.ndarray, right: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
                     height: np.ndarray, trunk_box: tuple[float, float, float, float]) -> np.ndarray:
@@ -185,5 +233,5 @@ class ObstacleBoxes:
         if self._grid is None:
             return np.ones(len(left), bool)
         length, width, height_box, bottom = (float(v) for v in trunk_box)
-        return _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, bottom, self.points,
+        return _trunks_free(left, right, px, py, pyaw, height, length, width, height_box, bottom, self._sorted,
                             *self._grid)

@@ -162,12 +162,12 @@ class FootstepPlanner:
 
         def is_goal(s: State) -> bool:
             left, right = s
-            return left != NONE and right != NONE and goal_l[left] and goal_r[right]
+            return left >= 0 and right >= 0 and goal_l[left] and goal_r[right]
 
-        def successors(s: State):
-            return graph.step_successors(s, at_goal)
+        def successors(s: State, g: float):
+            return graph.step_successors(s, at_goal, g)
 
-        result = ara_star(start_state, successors, heuristic, is_goal, search)
+        result = ara_star(start_state, successors, heuristic, is_goal, search, successors_take_g=True)
         figures = {"iterations": [{"epsilon": it.epsilon, "bound": it.bound, "cost": it.cost, "time_s": it.time,
                                    "expansions": it.expansions} for it in result.iterations],
                    "planner": "blind" if self.blind else "friction"}
@@ -270,9 +270,9 @@ class FootstepPlanner:
 
         def heuristic(s: State) -> float:
             left, right = s
-            if left != NONE and right != NONE:
+            if left >= 0 and right >= 0:
                 return cycle * (n_own(left, 0) + n_own(right, 1))
-            if left != NONE:
+            if left >= 0:
                 return place + cycle * (n_own(left, 0) + n_other(left, 1))
             return place + cycle * (n_own(right, 1) + n_other(right, 0))
         return heuristic

@@ -12,7 +12,13 @@ alternate double support → single support → double support.
   Q the friction quantile under each sole (zero friction ⇒ no transition).
 
 A state is ``(left, right)``, each a placement key (candidate index × yaw count + yaw index, or an
-index past those for the exact start/goal placements) or -1 when that foot is not in contact.
+index past those for the exact start/goal placements) or negative when that foot is not in
+contact: -1 (``NONE``) where it does not matter where the lifted sole came from, ``lifted(k)``
+= -2 - k where it does. Swings must clear the obstacles: where the box bounding the lifted sole's
+origin and every landing beside the stance sole is free (obstacle_boxes.landing_region), no swing
+can meet one and the state forgets the origin; otherwise it keeps it and each landing is checked
+on the exact sweep from there (obstacle_boxes.sweeps_free). Far from obstacles the graph is the
+stance graph of the paper; near them a single support is split by where its swing began.
 """
 
 from __future__ import annotations
@@ -23,13 +29,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from friction_walk.planning.config import StanceParams
-from friction_walk.planning.obstacle_boxes import ObstacleBoxes, swing_passing_zone
+from friction_walk.planning.obstacle_boxes import ObstacleBoxes, landing_region
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
 from friction_walk.planning.terrain import Terrain
 
 State = tuple[int, int]
 NONE = -1
+
+
+def lifted(origin: int) -> int:
+    """The state entry of a sole in the air that lifted from placement ``origin``."""
+    return -2 - origin
+
+
+def origin_of(entry: int) -> int:
+    """The lift-off placement of a lifted sole's state entry, or NONE where the state forgets it."""
+    return -2 - entry if entry < NONE else NONE
 
 
 @dataclass(frozen=True)
@@ -41,6 +57,35 @@ class Placement:
 
 def _wrap(a):
     return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _pairs(left: np.ndarray, right: np.ndarray, cost: np.ndarray) -> list[tuple[State, float]]:
+    """(state, cost) pairs, the search's successors, from per-step left and right entries."""
+    return list(zip(zip(left.tolist(), right.tolist()), cost.tolist()))
+
+
+class _Expanded:
+    """The single supports of one stance sole expanded so far: their g and which of the stance's
+    landings their swing reaches (StanceGraph.step_successors' dominance test)."""
+
+    def __init__(self, n: int) -> None:
+        self.full_g = math.inf  # the least g of one that reaches every landing
+        self.g = np.zeros(0)
+        self.clear = np.zeros((0, n), bool)
+
+    def dominated(self, g: float, clear: np.ndarray | None) -> bool:
+        """Was a state expanded at no larger g whose landings include these (None: all)?"""
+        if self.full_g <= g:
+            return True
+        if clear is None or not self.g.size:
+            return False
+        return bool(np.any((self.g <= g) & ~(clear & ~self.clear).any(axis=1)))
+
+    def add(self, g: float, clear: np.ndarray | None) -> None:
+        if clear is None:
+            self.full_g = min(self.full_g, g)
+        else:
+            self.g, self.clear = np.append(self.g, g), np.vstack([self.clear, clear])
 
 
 class StanceGraph:
@@ -71,8 +116,8 @@ class StanceGraph:
         self._foot_free = np.full(n, -1, np.int8)
         g = params.foot_clearance
         self._swept_half = (sole[0] / 2.0 + g, sole[1] / 2.0 + g)
-        zx0, zx1, zy0, zy1 = swing_passing_zone(reach, self._swept_half)
-        self._passing_zone = {"r": (zx0, zx1, zy0, zy1), "l": (zx0, zx1, -zy1, -zy0)}  # by the swing sole's side
+        zx0, zx1, zy0, zy1 = landing_region(reach, self._swept_half)
+        self._landing_region = {"r": (zx0, zx1, zy0, zy1), "l": (zx0, zx1, -zy1, -zy0)}  # by the swing sole's side
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
         self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
         self._cos, self._sin = np.cos(yaws), np.sin(yaws)
@@ -89,6 +134,10 @@ class StanceGraph:
         self._search_pool = np.empty(max(1 << 16, 2 * len(terrain.points)), np.int64)  # one search fits, always
         self._search_used = np.zeros(1, np.int64)
         self._sole_half = terrain.sole_half_sizes(sole[0], sole[1], params.friction_margin)
+        # near obstacles: the folded steps of each stance sole, and the sweeps and g of the single
+        # supports on it expanded so far (step_successors)
+        self._steps: dict[tuple[int, str], tuple[list[tuple[State, float]], np.ndarray]] = {}
+        self._expanded: dict[tuple[int, str], _Expanded] = {}
 
     # -- placements -------------------------------------------------------------------------
     def placement(self, key: int) -> tuple[float, float, float]:
@@ -162,21 +211,24 @@ class StanceGraph:
         """Mask over the double supports (left[i], right[i]): the trunk box above them is free."""
         return self._boxes.trunks_free(left, right, self.px, self.py, self.pyaw, self._height, self.params.trunk_box)
 
-    def _landing_free(self, stance: int, keys: np.ndarray, side: str) -> np.ndarray:
-        """Mask over ``keys`` (the ``side`` sole's next placements beside ``stance``): the second
-        half of the swing there, from the zone it passes beside the stance sole to where it lands,
-        is clear (obstacle_boxes.swing_passing_zone; ``_lifts_free`` checks the first half)."""
+    def _sweeps_free(self, origin: int, keys: np.ndarray) -> np.ndarray:
+        """Mask over ``keys``: the swing from placement ``origin`` to each clears the obstacles
+        ``obstacle_height`` to ``swing_height`` up (the whole-body swing's height, config/wholebody.yaml),
+        the sole grown by the clearance."""
         p = self.params
-        return self._boxes.hulls_free(np.full(keys.size, stance), keys, self.px, self.py, self.pyaw, self._height,
-                                      self._passing_zone[side], self._swept_half, p.obstacle_height, p.swing_height)
+        return self._boxes.sweeps_free(np.full(keys.size, origin), keys, self.px, self.py, self.pyaw, self._height,
+                                       self._swept_half, p.obstacle_height, p.swing_height)
 
-    def _lifts_free(self, stances: np.ndarray, lifted: np.ndarray, side: str) -> np.ndarray:
-        """Mask over the pairs (stances[i], lifted[i]): lifting the ``side`` sole at ``lifted[i]``
-        beside the sole at ``stances[i]``, the first half of its swing, up to the zone it passes
-        beside that sole, is clear."""
-        p = self.params
-        return self._boxes.hulls_free(stances, lifted, self.px, self.py, self.pyaw, self._height,
-                                      self._passing_zone[side], self._swept_half, p.obstacle_height, p.swing_height)
+    def _single_supports(self, stances: np.ndarray, origins: np.ndarray, side: str) -> np.ndarray:
+        """The state entries of the ``side`` sole lifted from ``origins[i]`` beside ``stances[i]``:
+        NONE where every swing from there beside that stance is clear (the box bounding the origin
+        sole and the landing region is free), else ``lifted(origin)``: its landings are then
+        checked on their exact sweeps."""
+        if not self._has_obstacles:
+            return np.full(stances.size, NONE, np.int64)
+        clear = self._boxes.hulls_free(stances, origins, self.px, self.py, self.pyaw, self._landing_region[side],
+                                       self._swept_half)
+        return np.where(clear, NONE, -2 - origins)
 
     # -- feasibility of a double support --------------------------------------------------------
     def _step_ok(self, stance: int, keys: np.ndarray, new_side: str) -> np.ndarray:
@@ -222,17 +274,19 @@ class StanceGraph:
 
     # -- the graph ------------------------------------------------------------------------------
     def transition(self, s: State, t: State) -> TransitionCost | None:
-        keys = {k for k in (*s, *t) if k != NONE}
+        keys = {k for k in (*s, *t) if k >= 0}
         q = min(self.friction(k) for k in keys)
-        p = [None if k == NONE else self._pose[k] for k in (*s, *t)]
+        p = [None if k < 0 else self._pose[k] for k in (*s, *t)]
         return self.oracle.transition(p[0], p[1], p[2], p[3], q)
 
-    def _placements_with_friction(self, stance: int, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``placements_for``'s keys, the friction of each double support they make (the lower sole's)
-        and their (x, y, yaw) rows."""
+    def _placements_with_friction(self, stance: int, side: str, origin: int) -> tuple[np.ndarray, np.ndarray,
+                                                                                       np.ndarray]:
+        """``placements_for``'s keys that the swing from ``origin`` (NONE: an open stance, any swing
+        is clear) reaches clear of obstacles, the friction of each double support they make (the
+        lower sole's) and their (x, y, yaw) rows."""
         keys = self.placements_for(stance, side)
-        if self._has_obstacles and keys.size:
-            keys = keys[self._landing_free(stance, keys, side)]
+        if origin != NONE and keys.size:
+            keys = keys[self._sweeps_free(origin, keys)]
         fr = np.full(keys.size, self.blind_friction) if self.blind_friction is not None else self._friction[keys]
         fr = np.minimum(fr, self.friction(stance))
         return keys, fr, self._poses[keys]
@@ -241,23 +295,17 @@ class StanceGraph:
         """(next state, cost) pairs. Not kept: only about a tenth of the calls repeat a state (the
         anytime searches re-expand few), and keeping them took 40 % more memory on a 2 m search."""
         left, right = s
-        if left != NONE and right != NONE:  # lift either foot: the contacts of both stances are s's
+        if left >= 0 and right >= 0:  # lift either foot: the contacts of both stances are s's
             q = min(self.friction(left), self.friction(right))
             on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
-            if self._has_obstacles:  # the lifted sole's swing must clear the obstacles beside the stance
-                ends = np.array([left]), np.array([right])
-                if on_left != math.inf and not self._lifts_free(ends[0], ends[1], "r")[0]:
-                    on_left = math.inf
-                if on_right != math.inf and not self._lifts_free(ends[1], ends[0], "l")[0]:
-                    on_right = math.inf
             out = []
-            if on_left != math.inf:
-                out.append(((left, NONE), on_left))
+            if on_left != math.inf:  # the left sole swings beside the right one
+                out.append(((int(self._single_supports(np.array([right]), np.array([left]), "l")[0]), right), on_left))
             if on_right != math.inf:
-                out.append(((NONE, right), on_right))
+                out.append(((left, int(self._single_supports(np.array([left]), np.array([right]), "r")[0])), on_right))
             return out
-        stance, side = (left, "r") if left != NONE else (right, "l")
-        keys, fr, new = self._placements_with_friction(stance, side)
+        stance, side, origin = (left, "r", origin_of(right)) if left >= 0 else (right, "l", origin_of(left))
+        keys, fr, new = self._placements_with_friction(stance, side, origin)
         if keys.size == 0:
             return []
         costs = self.oracle.placement_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
@@ -270,54 +318,82 @@ class StanceGraph:
         free = self._trunks_free(np.array([t[0] for t, _ in out]), np.array([t[1] for t, _ in out])).tolist()
         return [e for e, ok in zip(out, free) if ok]
 
-    def step_successors(self, s: State, at_goal: tuple[np.ndarray, np.ndarray]) -> list[tuple[State, float]]:
+    def step_successors(self, s: State, at_goal: tuple[np.ndarray, np.ndarray],
+                        g: float | None = None) -> list[tuple[State, float]]:
         """``successors`` with the double supports between steps folded in (the search the planner runs).
 
         A double support reached by placing a sole has two successors: lift the sole just placed,
         which returns to the single support it came from at a positive cost (never on a shortest
         path), or lift the other one. So a single support's successors here are the single supports
         one whole step on (place, then lift the old stance sole: cost place + lift), and the double
-        supports where both soles are at their goals (``at_goal``: per side, a mask over all keys),
-        where the search ends. Every other double support (the start) keeps ``successors``. Shortest
-        paths are the same as ``successors``' (``unfold`` gives back their double supports), with ~20x
-        fewer expansions: the ones the search spent on a double support's two lifts, one at a time.
+        supports where both soles are at their goals (``at_goal``: per side, a mask over all keys;
+        the same arrays for every call on one graph), where the search ends. Every other double
+        support (the start) keeps ``successors``. Shortest paths are the same as ``successors``'
+        (``unfold`` gives back their double supports), with ~20x fewer expansions: the ones the
+        search spent on a double support's two lifts, one at a time.
+
+        Near obstacles the single supports of one stance sole differ only by where their swing
+        began, which rules out some landings: their successors and costs are the stance's, kept,
+        less those. Given the state's ``g`` (ara_star's ``successors_take_g``), a state is
+        dominated, and yields nothing, when a state of the same stance sole was expanded before at
+        no larger g with every landing it has: expanding it could lower no g.
         """
         left, right = s
-        if left != NONE and right != NONE:
+        if left >= 0 and right >= 0:
             return self.successors(s)
-        stance, side = (left, "r") if left != NONE else (right, "l")
-        keys, fr, new = self._placements_with_friction(stance, side)
+        stance, side, origin = (left, "r", origin_of(right)) if left >= 0 else (right, "l", origin_of(left))
+        if not self._has_obstacles:
+            return _pairs(*self._step_entries(stance, side, at_goal)[1:])
+        seen = self._expanded.get((stance, side)) if g is not None else None
+        if seen is not None and seen.full_g <= g:
+            return []  # dominated by a state here with every landing (known before the sweeps)
+        steps = self._steps.get((stance, side))
+        if steps is None:  # kept: the single supports on this sole, one per swing origin, expand it again
+            steps = self._steps[(stance, side)] = self._step_entries(stance, side, at_goal)
+        keys, left_keys, right_keys, cost = steps
+        clear = None if origin == NONE else self._sweeps_free(origin, keys)
+        if clear is not None and clear.all():
+            clear = None
+        if g is not None:
+            if seen is None:
+                seen = self._expanded[(stance, side)] = _Expanded(keys.size)
+            if seen.dominated(g, clear):
+                return []
+            seen.add(g, clear)
+        if clear is None:
+            return _pairs(left_keys, right_keys, cost)
+        return _pairs(left_keys[clear], right_keys[clear], cost[clear])
+
+    def _step_entries(self, stance: int, side: str, at_goal: tuple[np.ndarray, np.ndarray]
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The folded steps from the single support on ``stance`` with the ``side`` sole lifted,
+        for any swing origin (the sweeps are the caller's): the keys where the sole lands, and per
+        step the next state's left and right entries and the cost."""
+        keys, fr, new = self._placements_with_friction(stance, side, NONE)
         if keys.size == 0:
-            return []
+            return keys, keys, keys, np.zeros(0)
         place, lift = self.oracle.step_costs(self._pose[stance], "l" if side == "r" else "r", new, fr)
         new_side = 1 if side == "r" else 0
-        if not at_goal[1 - new_side][stance] and not self._has_obstacles:  # most expansions: one step on
-            keep = np.isfinite(place) & np.isfinite(lift)
-            keys, cost = keys[keep].tolist(), (place[keep] + lift[keep]).tolist()
-            return [((NONE, k), c) for k, c in zip(keys, cost)] if side == "r" else \
-                [((k, NONE), c) for k, c in zip(keys, cost)]
         goal = at_goal[new_side][keys] if at_goal[1 - new_side][stance] else np.zeros(keys.size, bool)
         keep = np.isfinite(place) & (goal | np.isfinite(lift))
         keys, place, lift, goal = keys[keep], place[keep], lift[keep], goal[keep]
+        # the old stance sole lifts next (unless the goal is reached), beside the one just placed
+        air = np.full(keys.size, NONE, np.int64)
         if self._has_obstacles and keys.size:
             stance_keys = np.full(keys.size, stance)
             free = self._trunks_free(stance_keys, keys) if side == "r" else self._trunks_free(keys, stance_keys)
-            # the old stance sole lifts next (unless the goal is reached): its swing's first half
-            free &= goal | self._lifts_free(keys, stance_keys, "l" if side == "r" else "r")
             keys, place, lift, goal = keys[free], place[free], lift[free], goal[free]
-        out = []
-        for k, p, c, g in zip(keys.tolist(), place.tolist(), lift.tolist(), goal.tolist()):
-            ds = (stance, k) if side == "r" else (k, stance)
-            if g:
-                out.append((ds, p))
-            else:
-                out.append((((NONE, k) if side == "r" else (k, NONE)), p + c))
-        return out
+            air = self._single_supports(keys, np.full(keys.size, stance), "l" if side == "r" else "r")
+        other = np.where(goal, stance, air)  # a goal double support, or the old stance sole in the air
+        cost = np.where(goal, place, place + lift)
+        return (keys, other, keys, cost) if side == "r" else (keys, keys, other, cost)
 
     @staticmethod
     def unfold(path: list[State]) -> list[State]:
         """A ``step_successors`` path with its folded double supports put back: between single
-        supports on the left sole a and the right sole b, the double support (a, b)."""
+        supports on the left sole a and the right sole b, the double support (a, b). A lifted
+        sole is NONE in the result, wherever the search kept its lift-off."""
+        path = [(max(a, NONE), max(b, NONE)) for a, b in path]
         out: list[State] = []
         for i, s in enumerate(path):
             out.append(s)
