@@ -343,3 +343,34 @@ def test_nodes_taken_as_zero_read_zero_at_every_yaw(oracle):
     on_water = np.flatnonzero(material == water)
     assert len(on_water) and np.isin(on_water, ruled_out).all()  # all of the water
     assert (material[ruled_out] == wood).any()  # and a band of wood along it, where a sole would touch it
+
+
+def test_the_folded_successors_cost_what_their_transitions_cost(oracle):
+    """Every edge of the folded graph the search runs (a lift from the start, a whole step, a goal
+    placement) costs the oracle's transitions it stands for, on a scene whose box splits single
+    supports: the lifted sole of each state is the one whose lift was paid for."""
+    data = _random_scenario(1)
+    data["start"] = {"left": [0.0, 0.1, 0.0], "right": [-0.08, -0.12, 0.0]}  # staggered: the two lifts differ
+    scenario = parse_scenario(data)
+    cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
+    planner = plan_on_cloud(ground_truth_cloud(scenario, cfg.cloud_spacing, cfg.eta), scenario, config=cfg,
+                            oracle=oracle).planner
+    graph = StanceGraph(planner.terrain, oracle, cfg.stance, planner.sole,
+                        [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right,
+                                                             scenario.goal.left, scenario.goal.right)])
+    goals = _Goals(graph, scenario.goal, cfg)
+    start = (graph.extra_keys[0], graph.extra_keys[1])
+    lifts = dict(graph.step_successors(start, goals.masks))
+    assert len(lifts) == 2 and len(set(lifts.values())) == 2
+    checked, frontier, seen = 0, [start], {start}
+    while frontier and checked < 400:
+        s = frontier.pop()
+        for t, c in graph.step_successors(s, goals.masks):
+            path = StanceGraph.unfold([s, t])
+            want = sum(graph.transition(a, b).cost for a, b in zip(path, path[1:]))
+            assert c == pytest.approx(want, rel=1e-9), (s, t)
+            checked += 1
+            if t not in seen:
+                seen.add(t)
+                frontier.append(t)
+    assert checked >= 400

@@ -299,10 +299,10 @@ class StanceGraph:
             q = min(self.friction(left), self.friction(right))
             on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
             out = []
-            if on_left != math.inf:  # the left sole swings beside the right one
-                out.append(((int(self._single_supports(np.array([right]), np.array([left]), "l")[0]), right), on_left))
+            if on_left != math.inf:  # on the left sole: the right one swings beside it
+                out.append(((left, int(self._single_supports(np.array([left]), np.array([right]), "r")[0])), on_left))
             if on_right != math.inf:
-                out.append(((left, int(self._single_supports(np.array([left]), np.array([right]), "r")[0])), on_right))
+                out.append(((int(self._single_supports(np.array([right]), np.array([left]), "l")[0]), right), on_right))
             return out
         stance, side, origin = (left, "r", origin_of(right)) if left >= 0 else (right, "l", origin_of(left))
         keys, fr, new = self._placements_with_friction(stance, side, origin)
