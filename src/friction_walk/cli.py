@@ -232,13 +232,21 @@ def _cmd_run_scenario(args: argparse.Namespace) -> int:
     """The whole pipeline on a scenario, executed in PyBullet: DIR/result.json and pictures."""
     from friction_walk.run_scenario import run_scenario
 
+    replan = None
+    if args.replan:
+        from friction_walk.receding_horizon import RecedingHorizonParams
+
+        replan = RecedingHorizonParams(horizon_steps=args.horizon)
     result = run_scenario(args.scenario, args.out, args.perception, args.planner, args.model,
-                          friction_memory=args.friction_memory, corrections=args.corrections)
+                          friction_memory=args.friction_memory, corrections=args.corrections, replan=replan)
     s = result.summary
     if not s["plan_found"]:
         print(f"{s['scenario']}: no plan: {s.get('reason', '')} -> {args.out}/result.json")
         return 1
-    print(f"{s['scenario']}: {s['n_stances']} stances, walked {s['trajectory_duration_s']:.1f} s: reached_goal="
+    replans = s.get("replanning")
+    again = (f", {replans['spliced']} of {len(replans['replans'])} replans taken ({replans['late_plans']} late)"
+             if replans else "")
+    print(f"{s['scenario']}: {s['n_stances']} stances, walked {s['trajectory_duration_s']:.1f} s{again}: reached_goal="
           f"{s['reached_goal']} fell={s['fell']} max_slip={1000 * s['max_slip_m']:.1f} mm -> {args.out}/result.json")
     return 0 if s["reached_goal"] else 1
 
@@ -278,6 +286,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--corrections", default=None, metavar="FILE.yaml",
                    help="an operator's corrections (YAML: regions of a polygon and a material, in the map "
                         "frame): the map takes those materials there for sure")
+    p.add_argument("--replan", action="store_true",
+                   help="replan while walking (receding horizon, ground-truth perception): every --horizon steps "
+                        "the chain plans again from where they end, on the world as it is then")
+    p.add_argument("--horizon", type=int, default=1, metavar="STEPS",
+                   help="with --replan: footsteps executed from each plan before the next takes over (default 1)")
     p.set_defaults(func=_cmd_run_scenario)
 
     p = sub.add_parser("plan", help="plan footsteps for a scenario (plan.json and a picture)",

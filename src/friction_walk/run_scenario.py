@@ -9,6 +9,7 @@ import json
 import math
 import time
 from dataclasses import dataclass
+from dataclasses import replace as dataclass_replace
 from pathlib import Path
 
 import cv2
@@ -24,9 +25,9 @@ from friction_walk.planning.config import load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import FrictionMap, FrictionMapParams
 from friction_walk.planning.ground_truth import ground_truth_cloud
-from friction_walk.planning.plan_plot import plot_cloud, plot_plan
+from friction_walk.planning.plan_plot import plot_cloud, plot_plan, plot_plans
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud, warm_up
-from friction_walk.scenario import Scenario, load_scenario
+from friction_walk.scenario import FootPose, Scenario, Stance, load_scenario
 from friction_walk.sim.execution import ExecutionReport, Executor
 from friction_walk.sim.snapshots import robot_snapshot
 from friction_walk.sim.world import SimWorld
@@ -205,20 +206,26 @@ def perceived_friction(cloud: FrictionCloud, scenario: Scenario) -> dict[str, di
 
 def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-truth", planner: str = "friction",
                  model: Path | str = DEFAULT_MODEL, frames: int = 4, materials: MaterialTable | None = None,
-                 friction_memory: Path | str | None = None, corrections: Path | str | None = None) -> RunResult:
+                 friction_memory: Path | str | None = None, corrections: Path | str | None = None,
+                 replan: "RecedingHorizonParams | None" = None) -> RunResult:
     """Run the whole pipeline; writes ``out``/result.json, cloud.png, plan.json, plan.png, zmp.png,
     walk_*.png (and memory.png with a friction memory). ``materials``: the friction p.d.f.s the planner believes (default
     config/materials.yaml; the ground-truth cloud is built from them; the floor's physics stays the
     scenario's). ``friction_memory``: a friction memory file (knowledge/friction_memory.py; a new
     one where it does not exist yet): the plan believes what it learned (per material, and the places
     where experience lowered friction cap it), and the run's executed contacts are added to it and
-    saved."""
+    saved. ``replan``: walk with receding-horizon replanning (receding_horizon.py): every few steps
+    the chain plans again from where they end, on the world as it is then (ground-truth perception);
+    result.json's ``replanning`` lists the replans, and plan.png overlays the plans."""
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
     from friction_walk.knowledge.corrections import apply_corrections, load_corrections
 
     scenario = load_scenario(path)
+    if replan is not None and perception != "ground-truth":
+        raise RunScenarioError("replanning while walking runs on ground-truth perception only for now: the "
+                               "head scan of the SegNet perception is made standing (issue 22)")
     regions = load_corrections(corrections, materials) if corrections is not None else []
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -274,18 +281,54 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             if len(taken) < frames and t_now >= shots[len(taken)]:
                 taken.append(robot_snapshot(world.client, world.body.base_pose()[:3, 3]))
         t = time.perf_counter()
-        report = Executor(world).run(wb.trajectory, settle=1.0, on_step=snapshot)
+        if replan is None:
+            report = Executor(world).run(wb.trajectory, settle=1.0, on_step=snapshot)
+            walked_plan, windows = plan, stance_windows(wb.waypoint_times, len(plan.stances), np.inf)
+            stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
+            duration = wb.duration
+        else:
+            from friction_walk.receding_horizon import walk
+
+            def replan_from(stance, q_seam, now: float):
+                current = world.scenario  # the world as it is now: the changes due by the sim clock applied
+                seen = scenario_cloud(current, perception, Path(model), world, materials)
+                if regions:
+                    seen = apply_corrections(seen, regions, config.eta, materials)
+                start = Stance(*(FootPose(f.x, f.y, f.yaw) for f in (stance.left, stance.right)))
+                again = plan_on_cloud(seen, dataclass_replace(current, start=start), planner, config, oracle,
+                                      materials=materials, caps=memory).plan
+                if not again.plan_found:
+                    return f"no footstep plan: {again.reason}"
+                body = WholeBodyPlanner(robot=world.robot, scenario=current).plan(again, q_start=q_seam)
+                if not body.sqp.converged:
+                    return f"the whole-body optimization did not converge ({body.sqp.status})"
+                return again, body
+            from friction_walk.model.leg_ik import LegIK
+
+            walked = walk(Executor(world), plan, wb, replan_from, LegIK(world.robot), replan, settle=1.0,
+                          on_step=snapshot)
+            report = walked.report
+            walked_plan, windows, stance_rcof = walked.executed()
+            duration = walked.trajectory.duration
+            summary["replanning"] = {"horizon_steps": replan.horizon_steps, "blend_s": replan.blend_s,
+                                     "replans": [r.as_dict() for r in walked.replans],
+                                     "spliced": sum(r.spliced for r in walked.replans),
+                                     "late_plans": walked.late_plans}
+            labels = ["plan at 0.0 s"] + [f"plan at {r.time_s:.1f} s, from {r.seam_s:.1f} s" for r in walked.replans
+                                           if r.spliced]
+            plot_plans(scenario_cloud(world.scenario, perception, Path(model), world, materials),
+                       [seg.plan for seg in walked.segments], scenario.start, scenario.goal, sole_size(),
+                       out / "replans.png", f"{scenario.name}: the plan at each replan over the world at the end "
+                       f"({planner} planner, {walked.late_plans} of {len(walked.replans)} replans late)", labels)
         timings["execution"] = time.perf_counter() - t
         for i, img in enumerate(taken):
             cv2.imwrite(str(out / f"walk_{i}.png"), img[:, :, ::-1])
         reached, errors = _reached(report, world, scenario)
         # each contact against the friction demand of its own stance (a fast step on carpet says
         # nothing about a slow one on grass)
-        stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
-        margins = [f.friction - stance_rcof[k] for k, s in enumerate(plan.stances) for f in s.contacts().values()
-                   if math.isfinite(f.friction)]
-        contacts = with_mixtures(executed_contacts(report, plan, stance_windows(wb.waypoint_times, len(plan.stances),
-                                                                               np.inf), stance_rcof, load_materials().names),
+        margins = [f.friction - stance_rcof[k] for k, s in enumerate(walked_plan.stances)
+                   for f in s.contacts().values() if math.isfinite(f.friction)]
+        contacts = with_mixtures(executed_contacts(report, walked_plan, windows, stance_rcof, load_materials().names),
                                  cloud, sole_size())
         table = load_materials()
         # a sole on a zero-friction class (cloth, water, ...), e.g. a towel dropped after the plan
@@ -299,9 +342,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             max_slip_per_material_m=_slip_per_material(report),
             max_measured_rcof=report.max_sustained_rcof, max_peak_rcof=report.max_rcof,
             **_friction_demand(report, scenario),
-            stances_per_material=stances_per_material(plan, scenario),
-            footsteps_per_material=footsteps_per_material(plan, scenario),
-            trajectory_duration_s=wb.duration, wholebody_cost=wb.cost, planned_rcof=wb.rcof,
+            stances_per_material=stances_per_material(walked_plan, scenario),
+            footsteps_per_material=footsteps_per_material(walked_plan, scenario),
+            trajectory_duration_s=duration, wholebody_cost=wb.cost, planned_rcof=wb.rcof,
             min_friction_margin=min(margins) if margins else None, timings_s=timings,
             wholebody=wb.summary(), contact_calibration=calibration(contacts),
             contacts=[c.as_dict() for c in contacts],

@@ -92,8 +92,8 @@ def _sole(ax, pose: FootPose, sole: tuple[float, float], **kw) -> None:
     ax.add_patch(Polygon(pose.corners(sole), closed=True, **kw))
 
 
-def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Stance, sole: tuple[float, float],
-              path: Path, title: str = "") -> None:
+def _map_axes(cloud: FrictionCloud, start: Stance, goal: Stance, sole: tuple[float, float]):
+    """A figure with the cloud's friction raster (obstacles in red) and the start and goal soles."""
     grid, extent = friction_raster(cloud)
     fig, ax = plt.subplots(figsize=(8, 7))
     im = ax.imshow(1.0 - np.clip(grid, 0, 1), origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
@@ -105,11 +105,6 @@ def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Sta
     high = c.xyz[:, 2] >= 0.05
     if high.any():
         ax.scatter(c.xyz[high, 0], c.xyz[high, 1], s=1, c="tab:red", label="obstacles")
-    cmap = plt.get_cmap("viridis")
-    for side, f in plan.footsteps():
-        color = cmap(min(1.0, f.friction) if np.isfinite(f.friction) else 1.0)
-        _sole(ax, FootPose(f.x, f.y, f.yaw), sole, facecolor=color, edgecolor="tab:blue" if side == "l" else "tab:orange",
-              alpha=0.85, linewidth=1.5)
     for stance, style in ((start, "--"), (goal, ":")):
         for foot in (stance.left, stance.right):
             _sole(ax, foot, sole, fill=False, edgecolor="tab:green", linestyle=style, linewidth=2)
@@ -118,6 +113,34 @@ def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Sta
     ax.set_aspect("equal")
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
+    return fig, ax
+
+
+def plot_plans(cloud: FrictionCloud, plans: list[FootstepPlan], start: Stance, goal: Stance,
+               sole: tuple[float, float], path: Path, title: str = "", labels: list[str] | None = None) -> None:
+    """Several plans over one map (the plan at each replan, issue 22): each plan's soles outlined in
+    its own colour, later plans drawn over earlier ones."""
+    fig, ax = _map_axes(cloud, start, goal, sole)
+    colors = plt.get_cmap("plasma")(np.linspace(0.0, 0.85, max(len(plans), 1)))
+    for i, plan in enumerate(plans):
+        for j, (_, f) in enumerate(plan.footsteps()):
+            _sole(ax, FootPose(f.x, f.y, f.yaw), sole, fill=False, edgecolor=colors[i], linewidth=1.3, alpha=0.9,
+                  label=(labels[i] if labels else f"plan {i}") if j == 0 else None)
+    ax.legend(loc="upper left", fontsize=7)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Stance, sole: tuple[float, float],
+              path: Path, title: str = "") -> None:
+    fig, ax = _map_axes(cloud, start, goal, sole)
+    cmap = plt.get_cmap("viridis")
+    for side, f in plan.footsteps():
+        color = cmap(min(1.0, f.friction) if np.isfinite(f.friction) else 1.0)
+        _sole(ax, FootPose(f.x, f.y, f.yaw), sole, facecolor=color, edgecolor="tab:blue" if side == "l" else "tab:orange",
+              alpha=0.85, linewidth=1.5)
     status = (f"{len(plan.stances)} stances, cost {plan.cost:.0f}, ε {plan.epsilon:.2f}, {plan.planning_time_s:.2f} s"
               if plan.plan_found else f"no plan: {plan.reason}")
     ax.set_title((title + "\n" if title else "") + status, fontsize=9)

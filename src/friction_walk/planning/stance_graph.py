@@ -266,10 +266,13 @@ class StanceGraph:
                                           p.swing_height)]
 
     def double_support_ok(self, left: int, right: int) -> bool:
-        """Is (left, right) a feasible double support (used to check the start and goal stances)?"""
+        """Is (left, right) a feasible double support (used to check the start and goal stances)?
+        Either sole may have been the one placed: the reach region is not its own inverse, and a
+        stance the search made by placing the right sole (a replan's start, mid-walk) has the right
+        sole in reach of the left one, not necessarily the other way round."""
         if not (self.contact_ok(left) and self.contact_ok(right)):
             return False
-        ok = self._step_ok(right, np.array([left]), "l")[0]
+        ok = self._step_ok(right, np.array([left]), "l")[0] or self._step_ok(left, np.array([right]), "r")[0]
         return bool(ok and self._trunk_free(left, right))
 
     # -- the graph ------------------------------------------------------------------------------

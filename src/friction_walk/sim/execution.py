@@ -203,6 +203,7 @@ class Executor:
         of the positions they sag to under load)."""
         self._idx = self._joint_indices(traj)
         self._traj, self._stop_on_fall, self._on_step = traj, stop_on_fall, on_step
+        self._settle = settle
         self._steps = int(np.ceil((traj.duration + settle) / self._dt))
         self._k = 0
         if not keep_targets:
@@ -210,6 +211,26 @@ class Executor:
         self._rec = {k: [] for k in ("t", "h", "tilt")}
         self._feet = {s: {k: [] for k in ("n", "f", "xy", "yaw", "mat", "mu")} for s in FEET}
         self._fall: tuple[str, float] | None = None
+
+    @property
+    def time(self) -> float:
+        """[s] on the running trajectory's clock: where the next physics step starts."""
+        return self._k * self._dt
+
+    def splice(self, traj: JointTrajectory, tolerance: float = 1e-6) -> None:
+        """Go on with ``traj`` instead of the running trajectory (a replanned walk): it must name the
+        same joints and agree with the running one up to now (wholebody/stitching.stitch joins them
+        so), so the joints see no jump; the settle time after it stays the one ``begin`` was given."""
+        if self._traj is None:
+            raise ExecutionError("no trajectory is running to splice onto")
+        if tuple(traj.joint_names) != tuple(self._traj.joint_names):
+            raise ExecutionError("the spliced trajectory moves other joints than the running one")
+        t = self.time
+        jump = float(np.max(np.abs(traj.sample(t) - self._traj.sample(t))))
+        if jump > tolerance:
+            raise ExecutionError(f"the spliced trajectory is {jump:.2e} rad off the running one at {t:.3f} s")
+        self._traj = traj
+        self._steps = int(np.ceil((traj.duration + self._settle) / self._dt))
 
     @property
     def finished(self) -> bool:
