@@ -146,3 +146,28 @@ def test_a_towel_dropped_after_the_plan_is_stepped_on_without_replanning(tmp_pat
     assert s["stepped_on_untraversable"] == ["cloth"] and not s["safe"]
     on_towel = [c for c in s["contacts"] if c["material"] == "cloth"]
     assert on_towel and max(c["measured_rcof"] for c in on_towel) == pytest.approx(0.15, abs=0.01)  # slid at its μ
+
+
+@pytest.mark.slow
+def test_a_towel_dropped_while_walking_is_walked_around_with_replanning(tmp_path):
+    """towel_dropped with --replan: each step the robot plans again on the world as it is then; the
+    replans after the towel fell take it in, and the robot reaches the goal around it, safe."""
+    s = _run("towel_dropped", tmp_path, "--replan")
+    assert s["reached_goal"] and not s["fell"] and s["max_slip_m"] < 0.01 and s["safe"], s
+    assert s["stepped_on_untraversable"] == [] and "cloth" not in s["footsteps_per_material"]
+    taken = [r for r in s["replanning"]["replans"] if r["spliced"]]
+    assert any(r["time_s"] >= 2.0 for r in taken)  # planned again after the towel fell (at 2 s)
+    assert all(r["found"] for r in s["replanning"]["replans"])
+    assert (tmp_path / "replans.png").stat().st_size > 5000
+
+
+@pytest.mark.slow
+def test_replanning_walks_lab_cloth_within_ten_percent_of_the_one_shot_time(tmp_path):
+    """The plans made while walking take over at double supports without stopping: the walk with a
+    replan every step lasts at most 10 % longer than the one planned once."""
+    once = _run("lab_cloth", tmp_path / "once")
+    again = _run("lab_cloth", tmp_path / "again", "--replan")
+    assert again["reached_goal"] and again["safe"] and again["stances_per_material"].get("cloth", 0) == 0
+    assert again["replanning"]["spliced"] >= 3
+    assert again["trajectory_duration_s"] <= 1.1 * once["trajectory_duration_s"], (again["trajectory_duration_s"],
+                                                                                  once["trajectory_duration_s"])

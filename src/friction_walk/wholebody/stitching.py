@@ -33,6 +33,25 @@ def smoothstep(u: np.ndarray) -> np.ndarray:
     return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
 
 
+def blend_configurations(q_old: np.ndarray, q_new: np.ndarray, w: np.ndarray, soles: dict[str, np.ndarray],
+                         ik) -> np.ndarray:
+    """(N, nq) configurations between ``q_old`` and ``q_new`` (N, nq) at weights ``w`` (N,): the
+    base position and every joint but the legs' interpolated, the base orientation normalized
+    along the shorter way, and the legs solved (``ik``, a LegIK) for ``soles`` ({'l', 'r'}: (N, 4, 4))."""
+    w = np.asarray(w, dtype=float)[:, None]
+    q = (1.0 - w) * q_old + w * q_new
+    flip = np.sum(q_old[:, 3:7] * q_new[:, 3:7], axis=1)[:, None] < 0
+    quat = (1.0 - w) * q_old[:, 3:7] + w * np.where(flip, -q_new[:, 3:7], q_new[:, 3:7])
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    pelvis = np.zeros((len(q), 4, 4))
+    pelvis[:, :3, :3] = quaternion_matrices(q[:, 3:7])
+    pelvis[:, :3, 3] = q[:, :3]
+    pelvis[:, 3, 3] = 1.0
+    for s in SIDES:
+        q[:, ik.robot.leg_q_indices(s)] = batch_leg_ik(ik.legs[s], pelvis, soles[s])
+    return q
+
+
 def stitch(executed: JointTrajectory, old, old_offset: float, new, seam: float, new_from: float, blend: float,
            ik, sole_tolerance: float = 0.01) -> JointTrajectory:
     """``executed`` up to time ``seam``, then the whole body ``new`` (a WholeBodyResult) from its time
@@ -62,17 +81,7 @@ def stitch(executed: JointTrajectory, old, old_offset: float, new, seam: float, 
     if apart > sole_tolerance:
         raise StitchError(f"the two trajectories put a sole {apart:.3f} m apart during the blend: the seam must be "
                           "a double support of both")
-    w = smoothstep(j / max(n_blend, 1))[:, None]
-    q = (1.0 - w) * q_old + w * q_new
-    quat = (1.0 - w) * q_old[:, 3:7] + w * np.where(np.sum(q_old[:, 3:7] * q_new[:, 3:7], axis=1)[:, None] < 0,
-                                                    -q_new[:, 3:7], q_new[:, 3:7])
-    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-    pelvis = np.zeros((len(j), 4, 4))
-    pelvis[:, :3, :3] = quaternion_matrices(q[:, 3:7])
-    pelvis[:, :3, 3] = q[:, :3]
-    pelvis[:, 3, 3] = 1.0
-    for s in SIDES:
-        q[:, ik.robot.leg_q_indices(s)] = batch_leg_ik(ik.legs[s], pelvis, soles[s])
+    q = blend_configurations(q_old, q_new, smoothstep(j / max(n_blend, 1)), soles, ik)
     keep = executed.times < seam - 1e-9
     after = new.trajectory.positions[i_new + n_blend + 1:]
     times = np.concatenate([executed.times[keep], seam + j * dt,
