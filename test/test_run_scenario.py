@@ -171,3 +171,28 @@ def test_replanning_walks_lab_cloth_within_ten_percent_of_the_one_shot_time(tmp_
     assert again["replanning"]["spliced"] >= 3
     assert again["trajectory_duration_s"] <= 1.1 * once["trajectory_duration_s"], (again["trajectory_duration_s"],
                                                                                   once["trajectory_duration_s"])
+
+
+@pytest.mark.slow
+def test_the_monitor_replans_from_the_next_double_support_after_a_slip(tmp_path):
+    """wet_ceramic with --replan: the right sole slides on the wet tiles (they look dry). The monitor
+    sees it while the step goes on, the footsteps so far go to the friction memory at once, and a
+    replan is made from the next double support (the first one after the slip) instead of the one
+    planned before. From there no route avoids the wet tiles (they span the right foot's way), so
+    that replan reports it and the running plan steps off; the walk stays safe."""
+    from friction_walk.knowledge.friction_memory import FrictionMemory
+
+    memory_file = tmp_path / "memory.npz"
+    s = _run("wet_ceramic", tmp_path / "run", "--replan", "--friction-memory", str(memory_file))
+    assert s["reached_goal"] and not s["fell"] and s["safe"], s
+    slid = [c for c in s["contacts"] if c["slip_m"] > 0.005]
+    assert slid and all(c["true_friction"] == pytest.approx(0.2) for c in slid)
+    on_slip = [r for r in s["replanning"]["replans"] if r["trigger"] == "slip"]
+    assert len(on_slip) == 1  # once per slipping contact
+    r = on_slip[0]
+    seams = [q["seam_s"] for q in s["replanning"]["replans"] if q["trigger"] == "seam"]
+    assert r["seam_s"] > r["time_s"] and r["seam_s"] <= min(t for t in seams if t > r["time_s"]) + 1e-9
+    assert not r["found"] and "more friction" in r["reason"]
+    memory = FrictionMemory.load(memory_file)
+    assert any(o.slipped for o in memory.observations)
+    assert s["friction_memory"]["added"] >= 6

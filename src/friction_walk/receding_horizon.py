@@ -36,12 +36,16 @@ class RecedingHorizonError(FrictionWalkError):
 class RecedingHorizonParams:
     horizon_steps: int = 1  # footsteps executed from a plan before the next plan takes over
     blend_s: float = 0.25  # [s] blend of the old into the new trajectory after the seam (capped to the seam's double support)
+    slip_limit: float = 0.005  # [m] a loaded sole drifting this far since touch-down triggers a replan (issue 22)
+    monitor_period_s: float = 0.01  # [s] how often the monitor looks
 
     def __post_init__(self) -> None:
         if self.horizon_steps < 1:
             raise RecedingHorizonError(f"the horizon must be at least one step, got {self.horizon_steps}")
         if not self.blend_s >= 0.0:
             raise RecedingHorizonError(f"blend_s must be >= 0 s, got {self.blend_s}")
+        if not self.slip_limit > 0.0 or not self.monitor_period_s > 0.0:
+            raise RecedingHorizonError("slip_limit and monitor_period_s must be > 0")
 
 
 @dataclass
@@ -53,6 +57,7 @@ class Segment:
     wholebody: object  # WholeBodyResult
     offset: float  # [s]
     handed_over: int | None = None  # the stance where the next plan took over (None: it ran to its end)
+    trajectory: object = None  # the executed trajectory once this plan was joined on (JointTrajectory)
 
     def stance_start(self, k: int) -> float:
         """[s] on the walk's clock: when stance ``k`` begins."""
@@ -77,9 +82,10 @@ class Replan:
     planning_wall_s: float  # [s] footsteps + whole body
     late: bool  # planning_wall_s exceeded seam_s - time_s
     plan: FootstepPlan | None = None
+    trigger: str = "seam"  # "seam": the robot reached the last seam; "slip": the monitor saw a sole slide
 
     def as_dict(self) -> dict:
-        return {"time_s": self.time_s, "seam_s": self.seam_s, "stance": self.stance, "found": self.found,
+        return {"trigger": self.trigger, "time_s": self.time_s, "seam_s": self.seam_s, "stance": self.stance, "found": self.found,
                 "spliced": self.spliced, "reason": self.reason, "n_stances": self.n_stances,
                 "planning_wall_s": self.planning_wall_s, "late": self.late}
 
@@ -121,6 +127,28 @@ class RecedingWalk:
 ReplanFn = Callable[[PlannedStance, np.ndarray, float], "tuple[FootstepPlan, object] | str"]
 
 
+class CapsBesides:
+    """A friction memory's caps (planning/terrain.FrictionCapSource) everywhere but under the soles
+    the robot stands on when it replans: it is there already and must step off. A slip it just
+    felt there caps that place below any step the tables hold, which would leave no plan at all;
+    every other placement, the slipped place included once the robot has left it, reads the caps."""
+
+    def __init__(self, source, soles: list[tuple[float, float, float]], sole: tuple[float, float],
+                 margin: float = 0.02) -> None:
+        self.source, self.soles, self.sole, self.margin = source, soles, sole, margin
+
+    def friction_caps(self, xy: np.ndarray, probabilities: np.ndarray | None, eta: float) -> np.ndarray:
+        caps = np.array(self.source.friction_caps(xy, probabilities, eta), dtype=float)
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        hl, hw = self.sole[0] / 2.0 + self.margin, self.sole[1] / 2.0 + self.margin
+        for x, y, yaw in self.soles:
+            c, s = np.cos(yaw), np.sin(yaw)
+            dx, dy = xy[:, 0] - x, xy[:, 1] - y
+            under = (np.abs(c * dx + s * dy) <= hl) & (np.abs(-s * dx + c * dy) <= hw)
+            caps[under] = np.inf
+        return caps
+
+
 def next_seam(segment: Segment, now: float, horizon_steps: int) -> int | None:
     """The stance where the next plan takes over: the double support ``horizon_steps`` footsteps
     after the stance running at ``now``, strictly after ``now`` and before the plan's last stance
@@ -140,56 +168,88 @@ def next_seam(segment: Segment, now: float, horizon_steps: int) -> int | None:
 
 def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik,
          params: RecedingHorizonParams = RecedingHorizonParams(), settle: float = 1.0,
-         on_step: Callable[[float], None] | None = None) -> RecedingWalk:
+         on_step: Callable[[float], None] | None = None,
+         on_slip: Callable[["RecedingWalk", ExecutionReport], None] | None = None) -> RecedingWalk:
     """Execute ``plan``'s ``wholebody`` trajectory, replanning at each seam (module docstring);
-    ``ik``: the robot's LegIK (the blends solve the legs)."""
-    segment = Segment(plan, wholebody, 0.0)
-    trajectory = wholebody.trajectory
-    executor.begin(trajectory, settle=settle, on_step=on_step)
-    out = RecedingWalk(report=None, segments=[segment])  # type: ignore[arg-type]
+    ``ik``: the robot's LegIK (the blends solve the legs).
+
+    The execution is monitored: when a loaded sole drifts more than ``params.slip_limit`` since it
+    touched down, ``on_slip(walk so far, execution report so far)`` is called (the caller feeds the
+    friction memory) and the robot plans again from the next double support, where the new plan
+    takes over instead of the one made before the slip."""
+    out = RecedingWalk(report=None, segments=[Segment(plan, wholebody, 0.0)])  # type: ignore[arg-type]
+    running = out.segments[0]
+    base = wholebody.trajectory  # the trajectory as it was when ``running`` took over
+    executor.begin(base, settle=settle, on_step=on_step)
     dt = executor.world.robot_config.simulation.time_step
-    first = next_seam(segment, 0.0, params.horizon_steps)
+    chunk = max(1, int(round(params.monitor_period_s / dt)))
+    first = next_seam(running, 0.0, params.horizon_steps)
     # the first plan was made from this very view: it serves up to the first seam, and the first
     # replan is made when the robot gets there, for the seam after; each later one when the robot
     # reaches the seam the previous replan was for
-    when = None if first is None else segment.stance_start(first)
-    while when is not None and not executor.finished:
-        executor.advance(max(0, int(np.ceil((when - executor.time) / dt - 1e-9))))
-        if executor.finished:
-            break
-        now = executor.time
-        k = next_seam(segment, now, params.horizon_steps)
-        if k is None:
-            break
-        local = segment.wholebody.times
-        i = int(np.argmin(np.abs(local - (segment.stance_start(k) - segment.offset))))
-        seam = segment.offset + float(local[i])
-        when = seam
+    when = None if first is None else running.stance_start(first)
+    pending: Segment | None = None  # takes over at ``when``
+    slipped: set[tuple[str, int]] = set()  # (foot, touch-down) that already triggered the monitor
+
+    def plan_at(k: int, now: float, trigger: str) -> None:
+        nonlocal pending, when
+        local = running.wholebody.times
+        i = int(np.argmin(np.abs(local - (running.stance_start(k) - running.offset))))
+        seam = running.offset + float(local[i])
         t0 = time.perf_counter()
-        made = replan(segment.plan.stances[k], segment.wholebody.waypoints[2 * k], now)
+        made = replan(running.plan.stances[k], running.wholebody.waypoints[2 * k], now)
         wall = time.perf_counter() - t0
         late = wall > seam - now
         if isinstance(made, str):
-            out.replans.append(Replan(now, seam, k, False, False, made, 0, wall, late))
-            continue
+            out.replans.append(Replan(now, seam, k, False, False, made, 0, wall, late, trigger=trigger))
+            return
         new_plan, new_wb = made
         start = float(new_wb.waypoint_times[0])
-        blend = min(params.blend_s, 0.8 * segment.stance_duration(k), 0.8 * _first_duration(new_wb))
+        blend = min(params.blend_s, 0.8 * running.stance_duration(k), 0.8 * _first_duration(new_wb))
         try:
-            trajectory = stitch(trajectory, segment.wholebody, segment.offset, new_wb, seam, start, blend, ik)
+            joined = stitch(base, running.wholebody, running.offset, new_wb, seam, start, blend, ik)
         except (StitchError, LegIKError) as exc:
             out.replans.append(Replan(now, seam, k, True, False, f"cannot join the new plan: {exc}",
-                                      len(new_plan.stances), wall, late))
-            continue
-        executor.splice(trajectory)
-        segment.handed_over = k
-        segment = Segment(new_plan, new_wb, seam - start)
-        out.segments.append(segment)
-        out.replans.append(Replan(now, seam, k, True, True, "", len(new_plan.stances), wall, late, new_plan))
+                                      len(new_plan.stances), wall, late, trigger=trigger))
+            return
+        executor.splice(joined)
+        pending, when = Segment(new_plan, new_wb, seam - start), seam
+        pending.trajectory = joined
+        running.handed_over = k
+        out.replans.append(Replan(now, seam, k, True, True, "", len(new_plan.stances), wall, late, new_plan,
+                                  trigger=trigger))
+
     while not executor.finished:
-        executor.advance(1000)
+        if when is not None and executor.time >= when - 1e-9:  # at a seam: its plan takes over
+            if pending is not None:
+                running, base, pending = pending, pending.trajectory, None
+                out.segments.append(running)
+            k = next_seam(running, executor.time, params.horizon_steps)
+            when = None
+            if k is not None:
+                plan_at(k, executor.time, "seam")
+                if pending is None:  # no new plan: the running one goes on to its next seam
+                    when = running.stance_start(k)
+            continue
+        steps = chunk if when is None else max(1, min(chunk, int(np.ceil((when - executor.time) / dt - 1e-9))))
+        executor.advance(steps)
+        slip = {(s, n) for s, (n, d) in executor.loaded_slip().items() if d > params.slip_limit} - slipped
+        if slip and not executor.finished:
+            slipped.update(slip)
+            if on_slip is not None:
+                on_slip(out, executor.report())
+            k = next_seam(running, executor.time, 0)  # the next double support
+            if k is not None and (when is None or running.stance_start(k) <= when + 1e-9):
+                # a new plan from there takes over instead of the one made before the slip (joined on
+                # ``base``, it replaces that one's splice); if none is found, that one stays
+                kept = pending, when
+                plan_at(k, executor.time, "slip")
+                if not out.replans[-1].spliced:
+                    pending, when = kept
+                    if when is None:
+                        when = running.stance_start(k)
     out.report = executor.report()
-    out.trajectory = trajectory
+    out.trajectory = base if pending is None else pending.trajectory
     return out
 
 

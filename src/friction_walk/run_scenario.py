@@ -18,6 +18,7 @@ import numpy as np
 from friction_walk.cloud import FrictionCloud
 from friction_walk.contact_records import calibration, executed_contacts, stance_windows, with_mixtures
 from friction_walk.errors import FrictionWalkError
+from friction_walk.knowledge.friction_memory import footstep_key
 from friction_walk.materials import MaterialTable, load_materials
 from friction_walk.model.dimensions import sole_size
 from friction_walk.paths import DEFAULT_MODEL
@@ -287,16 +288,26 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
             duration = wb.duration
         else:
-            from friction_walk.receding_horizon import walk
+            from friction_walk.receding_horizon import CapsBesides, walk
+
+            from friction_walk.knowledge.friction_memory import FrictionMemory
+
+            # what the monitor learns mid-walk: the run's own memory, saved only with --friction-memory
+            learning = memory if memory is not None else FrictionMemory(materials)
+            observed: set[tuple] = set()
 
             def replan_from(stance, q_seam, now: float):
                 current = world.scenario  # the world as it is now: the changes due by the sim clock applied
+                # what a slip taught mid-walk caps the places it happened (the memory's caps); the
+                # materials keep the belief the walk began with (one slip is about a place, not about
+                # every tile of its class; the material posteriors move between runs, with more evidence)
                 seen = scenario_cloud(current, perception, Path(model), world, materials)
                 if regions:
                     seen = apply_corrections(seen, regions, config.eta, materials)
                 start = Stance(*(FootPose(f.x, f.y, f.yaw) for f in (stance.left, stance.right)))
+                caps = CapsBesides(learning, [(f.x, f.y, f.yaw) for f in (stance.left, stance.right)], sole_size())
                 again = plan_on_cloud(seen, dataclass_replace(current, start=start), planner, config, oracle,
-                                      materials=materials, caps=memory).plan
+                                      materials=materials, caps=caps).plan
                 if not again.plan_found:
                     return f"no footstep plan: {again.reason}"
                 body = WholeBodyPlanner(robot=world.robot, scenario=current).plan(again, q_start=q_seam)
@@ -305,8 +316,15 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 return again, body
             from friction_walk.model.leg_ik import LegIK
 
+            def learn(so_far, executed) -> None:  # a sole slid: the footsteps so far go to the memory
+                contacts = with_mixtures(executed_contacts(executed, *so_far.executed(), load_materials().names),
+                                         cloud, sole_size())
+                fresh = [c.as_dict() for c in contacts if footstep_key(c.as_dict()) not in observed]
+                learning.observe_contacts(fresh, sole_size())
+                observed.update(footstep_key(c) for c in fresh)
+
             walked = walk(Executor(world), plan, wb, replan_from, LegIK(world.robot), replan, settle=1.0,
-                          on_step=snapshot)
+                          on_step=snapshot, on_slip=learn)
             report = walked.report
             walked_plan, windows, stance_rcof = walked.executed()
             duration = walked.trajectory.duration
@@ -350,7 +368,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             contacts=[c.as_dict() for c in contacts],
         )
         if memory is not None:
-            summary["friction_memory"]["added"] = memory.observe_contacts(summary["contacts"], sole_size())
+            seen_before = observed if replan is not None else set()  # learned mid-walk already
+            summary["friction_memory"]["added"] = len(seen_before) + memory.observe_contacts(
+                [c for c in summary["contacts"] if footstep_key(c) not in seen_before], sole_size())
             memory.save(friction_memory)
             from friction_walk.knowledge.memory_plot import plot_memory
 

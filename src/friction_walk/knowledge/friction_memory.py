@@ -71,6 +71,12 @@ GRID_SIZE = 801
 VERSION = 1
 
 
+def footstep_key(contact: dict) -> tuple:
+    """Which footstep an executed contact (a ``result.json`` contact) belongs to: the foot and its
+    planned pose. A sole that stays down through several stances is one footstep."""
+    return (contact["foot"], round(contact["x"], 4), round(contact["y"], 4), round(contact["yaw"], 4))
+
+
 class FrictionMemoryError(FrictionWalkError):
     """A memory file that cannot be read (missing, malformed, another version or material table)."""
 
@@ -359,7 +365,7 @@ class FrictionMemory:
         for c in contacts:
             if c.get("probabilities") is None or c.get("measured_rcof") is None:
                 continue
-            key = (c["foot"], round(c["x"], 4), round(c["y"], 4), round(c["yaw"], 4))
+            key = footstep_key(c)
             seen = steps.get(key)
             if seen is None:
                 steps[key] = dict(c)

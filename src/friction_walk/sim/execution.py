@@ -164,6 +164,8 @@ class Executor:
         self._dt = world.robot_config.simulation.time_step
         self._every = max(1, int(round(1.0 / (self._cfg.sample_rate * self._dt))))
         self._traj: JointTrajectory | None = None
+        self._slip_now = {s: 0.0 for s in FEET}
+        self._touchdowns = {s: 0 for s in FEET}
         self._target = world.body.joint_positions()
 
     def _joint_indices(self, traj: JointTrajectory) -> np.ndarray:
@@ -211,11 +213,20 @@ class Executor:
         self._rec = {k: [] for k in ("t", "h", "tilt")}
         self._feet = {s: {k: [] for k in ("n", "f", "xy", "yaw", "mat", "mu")} for s in FEET}
         self._fall: tuple[str, float] | None = None
+        self._anchor: dict[str, np.ndarray | None] = {s: None for s in FEET}
+        self._slip_now = {s: 0.0 for s in FEET}
+        self._touchdowns = {s: 0 for s in FEET}
 
     @property
     def time(self) -> float:
         """[s] on the running trajectory's clock: where the next physics step starts."""
         return self._k * self._dt
+
+    def loaded_slip(self) -> dict[str, tuple[int, float]]:
+        """Per foot, (which touch-down, counted from 1 since ``begin``; how far its sole has drifted
+        since then [m]) while it stays loaded ((n, 0) in the air), as of the last sample: what an
+        execution monitor watches."""
+        return {s: (self._touchdowns[s], self._slip_now[s]) for s in FEET}
 
     def splice(self, traj: JointTrajectory, tolerance: float = 1e-6) -> None:
         """Go on with ``traj`` instead of the running trajectory (a replanned walk): it must name the
@@ -274,6 +285,13 @@ class Executor:
             mat, mu = self._materials_under(sole)
             d["mat"].append(mat)
             d["mu"].append(mu)
+            if n > self._cfg.contact_normal_force:  # the drift of a loaded sole since it touched down
+                if self._anchor[s] is None:
+                    self._anchor[s] = sole[:2, 3].copy()
+                    self._touchdowns[s] += 1
+                self._slip_now[s] = float(np.linalg.norm(sole[:2, 3] - self._anchor[s]))
+            else:
+                self._anchor[s], self._slip_now[s] = None, 0.0
         if self._fall is None:
             why = ""
             if base[2, 3] < self._cfg.fall_pelvis_height:
