@@ -9,7 +9,7 @@ stop and wait there; the simulation does not, and the walk reports each late pla
 finds no plan, or no converged whole body, leaves the current plan running: the robot walks on
 and tries again at the next seam.
 
-The loop is independent of where the plans come from: ``replan(stance, q_seam)`` is the
+The loop is independent of where the plans come from: ``replan(stance, q_seam, now)`` is the
 caller's (run_scenario: the world's view at that moment, the footstep planner, the whole body).
 """
 
@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from friction_walk.errors import FrictionWalkError
+from friction_walk.model.leg_ik import LegIKError
 from friction_walk.planning.footsteps import FootstepPlan, PlannedStance
 from friction_walk.sim.execution import ExecutionReport, Executor
-from friction_walk.model.leg_ik import LegIKError
 from friction_walk.wholebody.stitching import StitchError, stitch
 
 
@@ -35,7 +35,7 @@ class RecedingHorizonError(FrictionWalkError):
 @dataclass(frozen=True)
 class RecedingHorizonParams:
     horizon_steps: int = 1  # footsteps executed from a plan before the next plan takes over
-    blend_s: float = 0.25  # [s] blend of the old into the new trajectory after the seam (capped to the seam's double support)
+    blend_s: float = 0.25  # [s] old-to-new blend after the seam (capped inside the seam's double support)
     slip_limit: float = 0.005  # [m] a loaded sole drifting this far since touch-down triggers a replan (issue 22)
     monitor_period_s: float = 0.01  # [s] how often the monitor looks
 
@@ -85,8 +85,8 @@ class Replan:
     trigger: str = "seam"  # "seam": the robot reached the last seam; "slip": the monitor saw a sole slide
 
     def as_dict(self) -> dict:
-        return {"trigger": self.trigger, "time_s": self.time_s, "seam_s": self.seam_s, "stance": self.stance, "found": self.found,
-                "spliced": self.spliced, "reason": self.reason, "n_stances": self.n_stances,
+        return {"trigger": self.trigger, "time_s": self.time_s, "seam_s": self.seam_s, "stance": self.stance,
+                "found": self.found, "spliced": self.spliced, "reason": self.reason, "n_stances": self.n_stances,
                 "planning_wall_s": self.planning_wall_s, "late": self.late}
 
 
@@ -107,7 +107,8 @@ class RecedingWalk:
     def executed(self) -> tuple[FootstepPlan, list[tuple[float, float]], list[float]]:
         """The stances walked, in order (each plan's from its seam up to where the next took over),
         as one plan, with each stance's window on the walk's clock and its whole body's f_RCOF
-        there: what the one-shot run judges its contacts by."""
+        there: what the one-shot run judges its contacts by. Cost and ε are the first plan's (the
+        later ones each priced only the walk from their seam)."""
         stances, windows, rcof = [], [], []
         for seg in self.segments:
             n = len(seg.plan.stances) if seg.handed_over is None else seg.handed_over
@@ -117,7 +118,7 @@ class RecedingWalk:
                 windows.append((seg.stance_start(k), end))
                 rcof.append(seg.wholebody.stance_rcof(k))
         first = self.segments[0].plan
-        plan = FootstepPlan(True, tuple(stances), sum(s.plan.cost for s in self.segments[-1:]), first.epsilon,
+        plan = FootstepPlan(True, tuple(stances), first.cost, first.epsilon,
                             sum(s.plan.expansions for s in self.segments),
                             sum(s.plan.planning_time_s for s in self.segments))
         return plan, windows, rcof

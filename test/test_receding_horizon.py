@@ -1,0 +1,34 @@
+"""The receding horizon's bookkeeping (receding_horizon.py): where the next plan takes over, and
+its parameters. The walks themselves are in test_run_scenario.py."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from friction_walk.receding_horizon import RecedingHorizonError, RecedingHorizonParams, Segment, next_seam
+from friction_walk.wholebody.plans import straight_plan
+
+
+def _segment(steps: int, offset: float = 0.0) -> Segment:
+    """A straight plan of ``steps`` steps whose stance k starts at k seconds (its whole body's clock)."""
+    plan = straight_plan(steps)
+    times = np.repeat(np.arange(len(plan.stances), dtype=float), 2) + np.tile([0.0, 0.5], len(plan.stances))
+    return Segment(plan, SimpleNamespace(waypoint_times=times), offset)
+
+
+def test_the_next_seam_is_the_double_support_a_horizon_of_steps_on():
+    seg = _segment(4)  # DS SS DS SS DS SS DS SS DS: stances 0..8, double supports at even indices
+    assert next_seam(seg, 0.0, 1) == 2 and next_seam(seg, 0.0, 2) == 4
+    assert next_seam(seg, 2.0, 1) == 4  # from a seam: one step further
+    assert next_seam(seg, 2.3, 1) == 4 and next_seam(seg, 2.3, 0) == 4  # the next double support
+    assert next_seam(seg, 6.0, 1) is None  # only the goal is left: nothing to replan
+    assert next_seam(_segment(4, offset=10.0), 12.0, 1) == 4  # on the walk's clock
+
+
+def test_bad_parameters_are_refused():
+    for bad in ({"horizon_steps": 0}, {"blend_s": -0.1}, {"slip_limit": 0.0}):
+        with pytest.raises(RecedingHorizonError):
+            RecedingHorizonParams(**bad)
