@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 from friction_walk.planning.array_heap import new_heap, pop, push
+from friction_walk.planning.lookup import float_table, int_table, unknown_floats
 from friction_walk.planning.movement_bound import MovementBound
 from friction_walk.planning.reachability import buckets as _buckets, rectangle_cells
 
@@ -173,22 +174,22 @@ class GoalBound:
             source = np.hypot(x - gx, y - gy) <= tolerance
             self.dist.append(cost_to_go(x, y, level, source, float(max_travel), bound.travel_step, bound.movement,
                                         int(target), 1.03, (float(gx), float(gy), float(tolerance))))
-        self._dist = [d.tolist() for d in self.dist]
+        self._dist = [float_table(d) for d in self.dist]
         self._buckets = _buckets(x, y, self.CELL)[2:] if len(x) else None
         self._place = bound.place
         self._reach = np.array(reach, dtype=np.float64)
         self._keys = keys
         n_keys = len(keys[0])
-        self._landing: tuple[list, list] = ([None] * n_keys, [None] * n_keys)  # by the lifted sole's side
-        #: the node of each placement key (a list: the search indexes it per state)
-        self.node_of_key = node_of_key(np.arange(n_keys)).tolist()
+        self._landing = (unknown_floats(n_keys), unknown_floats(n_keys))  # by the lifted sole's side
+        #: the node of each placement key (planning/lookup.py: the search indexes it per state)
+        self.node_of_key = int_table(node_of_key(np.arange(n_keys)))
         self._position_keys = position_keys
 
     def landing(self, key: int, lifted: int) -> float:
         """The landing bound of the ``lifted`` sole (0 left, 1 right) next to the stance sole at ``key``."""
         cache = self._landing[lifted]
         v = cache[key]
-        if v is None:
+        if v != v:  # not computed yet
             ks = self._position_keys(key)
             kx, ky, kyaw = (np.ascontiguousarray(a[ks]) for a in self._keys)
             m = landing_bound(kx, ky, kyaw, 1.0 if lifted == 0 else -1.0, self._reach, self.x, self.y, self.level,
@@ -205,6 +206,6 @@ class GoalBound:
             return d[0][node[left]] + d[1][node[right]]
         if left >= 0:
             m = self._landing[1][left]
-            return d[0][node[left]] + (m if m is not None else self.landing(left, 1))
+            return d[0][node[left]] + (m if m == m else self.landing(left, 1))
         m = self._landing[0][right]
-        return d[1][node[right]] + (m if m is not None else self.landing(right, 0))
+        return d[1][node[right]] + (m if m == m else self.landing(right, 0))

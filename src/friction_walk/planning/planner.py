@@ -23,6 +23,7 @@ from friction_walk.planning.ara_star import STOP_EXHAUSTED, AraStarParams, ara_s
 from friction_walk.planning.config import PlannerConfig
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
 from friction_walk.planning.goal_bound import GoalBound
+from friction_walk.planning.lookup import flag_table
 from friction_walk.planning.movement_bound import movement_bound
 from friction_walk.planning.oracle import Oracle
 from friction_walk.planning.reachability import connected_labels
@@ -158,7 +159,7 @@ class FootstepPlanner:
 
         at_goal = self.goal_masks(graph, goal)
         heuristic = self.heuristic(graph, start, goal, at_goal, nodes)
-        goal_l, goal_r = at_goal[0].tolist(), at_goal[1].tolist()
+        goal_l, goal_r = flag_table(at_goal[0]), flag_table(at_goal[1])
 
         def is_goal(s: State) -> bool:
             left, right = s

@@ -37,6 +37,7 @@ import numba as nb
 import numpy as np
 
 from friction_walk.planning.array_heap import new_heap, pop, push
+from friction_walk.planning.lookup import flag_table, float_table
 from friction_walk.planning.movement_bound import MovementBound
 from friction_walk.planning.reachability import buckets, rectangle_cells
 
@@ -335,8 +336,8 @@ class StanceBound:
                                    bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
                                    int(max_settled), toward)
-        self._H = self.H.tolist()
-        self._at_goal = (at_goal[0].tolist(), at_goal[1].tolist())
+        self._H = float_table(self.H)
+        self._at_goal = (flag_table(at_goal[0]), flag_table(at_goal[1]))
         self._lift_min = lift_min
 
     @staticmethod

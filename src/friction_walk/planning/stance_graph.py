@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from friction_walk.planning.config import StanceParams
+from friction_walk.planning.lookup import float_table
 from friction_walk.planning.obstacle_boxes import ObstacleBoxes, landing_region
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
@@ -57,6 +58,17 @@ class Placement:
 
 def _wrap(a):
     return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class _Poses:
+    """(x, y, yaw) of a placement key as Python floats, from tables made in one copy each
+    (planning/lookup.py: a list of tuples for every key cost more than the lab search)."""
+
+    def __init__(self, xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray) -> None:
+        self._x, self._y, self._yaw = float_table(xs), float_table(ys), float_table(yaws)
+
+    def __getitem__(self, key: int) -> tuple[float, float, float]:
+        return self._x[key], self._y[key], self._yaw[key]
 
 
 def _pairs(left: np.ndarray, right: np.ndarray, cost: np.ndarray) -> list[tuple[State, float]]:
@@ -119,7 +131,7 @@ class StanceGraph:
         zx0, zx1, zy0, zy1 = landing_region(reach, self._swept_half)
         self._landing_region = {"r": (zx0, zx1, zy0, zy1), "l": (zx0, zx1, -zy1, -zy0)}  # by the swing sole's side
         # Python mirrors for the per-expansion paths (numpy scalar indexing costs ~10x a list's)
-        self._pose = list(zip(xs.tolist(), ys.tolist(), yaws.tolist()))
+        self._pose = _Poses(xs, ys, yaws)
         self._cos, self._sin = np.cos(yaws), np.sin(yaws)
         self._poses = np.column_stack([xs, ys, yaws])  # (x, y, yaw) rows, as the oracle takes them
         hl, hw = sole[0] / 2.0, sole[1] / 2.0
