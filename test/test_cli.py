@@ -41,6 +41,11 @@ def test_bad_input_is_one_line_and_nonzero(tmp_path):
     res = _run("stand", "--config", str(bad), "--out", str(tmp_path))
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
     assert "is not valid YAML" in res.stderr
+    towel = str(ROOT / "scenarios" / "towel_dropped.yaml")
+    for args, words in ((("--replan", "--horizon", "0"), "at least one step"),
+                        (("--replan", "--perception", "segnet"), "ground-truth perception only")):
+        res = _run("run-scenario", towel, "--out", str(tmp_path / "run"), *args)
+        assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1 and words in res.stderr, res.stderr
 
 
 def test_urdf_is_up_to_date():
