@@ -92,8 +92,15 @@ def _sole(ax, pose: FootPose, sole: tuple[float, float], **kw) -> None:
     ax.add_patch(Polygon(pose.corners(sole), closed=True, **kw))
 
 
-def _map_axes(cloud: FrictionCloud, start: Stance, goal: Stance, sole: tuple[float, float]):
-    """A figure with the cloud's friction raster (obstacles in red) and the start and goal soles."""
+def _start_and_goal(ax, start: Stance, goal: Stance, sole: tuple[float, float]) -> None:
+    """The start (dashed) and goal (dotted) soles, drawn over the plan."""
+    for stance, style in ((start, "--"), (goal, ":")):
+        for foot in (stance.left, stance.right):
+            _sole(ax, foot, sole, fill=False, edgecolor="tab:green", linestyle=style, linewidth=2)
+
+
+def _map_axes(cloud: FrictionCloud):
+    """A figure with the cloud's friction raster (obstacles in red)."""
     grid, extent = friction_raster(cloud)
     fig, ax = plt.subplots(figsize=(8, 7))
     im = ax.imshow(1.0 - np.clip(grid, 0, 1), origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
@@ -105,9 +112,6 @@ def _map_axes(cloud: FrictionCloud, start: Stance, goal: Stance, sole: tuple[flo
     high = c.xyz[:, 2] >= 0.05
     if high.any():
         ax.scatter(c.xyz[high, 0], c.xyz[high, 1], s=1, c="tab:red", label="obstacles")
-    for stance, style in ((start, "--"), (goal, ":")):
-        for foot in (stance.left, stance.right):
-            _sole(ax, foot, sole, fill=False, edgecolor="tab:green", linestyle=style, linewidth=2)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
@@ -120,12 +124,13 @@ def plot_plans(cloud: FrictionCloud, plans: list[FootstepPlan], start: Stance, g
                sole: tuple[float, float], path: Path, title: str = "", labels: list[str] | None = None) -> None:
     """Several plans over one map (the plan at each replan, issue 22): each plan's soles outlined in
     its own colour, later plans drawn over earlier ones."""
-    fig, ax = _map_axes(cloud, start, goal, sole)
+    fig, ax = _map_axes(cloud)
     colors = plt.get_cmap("plasma")(np.linspace(0.0, 0.85, max(len(plans), 1)))
     for i, plan in enumerate(plans):
         for j, (_, f) in enumerate(plan.footsteps()):
             _sole(ax, FootPose(f.x, f.y, f.yaw), sole, fill=False, edgecolor=colors[i], linewidth=1.3, alpha=0.9,
                   label=(labels[i] if labels else f"plan {i}") if j == 0 else None)
+    _start_and_goal(ax, start, goal, sole)
     ax.legend(loc="upper left", fontsize=7)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
@@ -135,12 +140,13 @@ def plot_plans(cloud: FrictionCloud, plans: list[FootstepPlan], start: Stance, g
 
 def plot_plan(cloud: FrictionCloud, plan: FootstepPlan, start: Stance, goal: Stance, sole: tuple[float, float],
               path: Path, title: str = "") -> None:
-    fig, ax = _map_axes(cloud, start, goal, sole)
+    fig, ax = _map_axes(cloud)
     cmap = plt.get_cmap("viridis")
     for side, f in plan.footsteps():
         color = cmap(min(1.0, f.friction) if np.isfinite(f.friction) else 1.0)
         _sole(ax, FootPose(f.x, f.y, f.yaw), sole, facecolor=color, edgecolor="tab:blue" if side == "l" else "tab:orange",
               alpha=0.85, linewidth=1.5)
+    _start_and_goal(ax, start, goal, sole)
     status = (f"{len(plan.stances)} stances, cost {plan.cost:.0f}, ε {plan.epsilon:.2f}, {plan.planning_time_s:.2f} s"
               if plan.plan_found else f"no plan: {plan.reason}")
     ax.set_title((title + "\n" if title else "") + status, fontsize=9)
