@@ -32,3 +32,15 @@ def test_bad_parameters_are_refused():
     for bad in ({"horizon_steps": 0}, {"blend_s": -0.1}, {"slip_limit": 0.0}):
         with pytest.raises(RecedingHorizonError):
             RecedingHorizonParams(**bad)
+
+
+def test_a_plan_is_cut_at_the_double_support_a_number_of_steps_on():
+    from friction_walk.receding_horizon import truncated
+
+    plan = straight_plan(6)  # 13 stances
+    cut = truncated(plan, 4)
+    assert len(cut.stances) == 9 and cut.stances[-1].double_support and cut.extra["truncated_from"] == 13
+    assert cut.stances == plan.stances[:9]
+    assert truncated(plan, 6) is plan and truncated(plan, None) is plan  # nothing to cut
+    with pytest.raises(RecedingHorizonError):
+        RecedingHorizonParams(horizon_steps=2, wholebody_steps=2)

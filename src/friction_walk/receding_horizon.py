@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -38,6 +38,10 @@ class RecedingHorizonParams:
     blend_s: float = 0.25  # [s] old-to-new blend after the seam (capped inside the seam's double support)
     slip_limit: float = 0.005  # [m] a loaded sole drifting this far since touch-down triggers a replan (issue 22)
     monitor_period_s: float = 0.01  # [s] how often the monitor looks
+    #: footsteps of each replan's whole body (its footstep plan cut there, ``truncated``): the
+    #: next replan takes over long before the cut, and one that fails leaves the robot stopping
+    #: there instead of walking on a stale plan; None: the whole walk to the goal
+    wholebody_steps: int | None = 4
 
     def __post_init__(self) -> None:
         if self.horizon_steps < 1:
@@ -46,6 +50,9 @@ class RecedingHorizonParams:
             raise RecedingHorizonError(f"blend_s must be >= 0 s, got {self.blend_s}")
         if not self.slip_limit > 0.0 or not self.monitor_period_s > 0.0:
             raise RecedingHorizonError("slip_limit and monitor_period_s must be > 0")
+        if self.wholebody_steps is not None and self.wholebody_steps < self.horizon_steps + 1:
+            raise RecedingHorizonError(f"wholebody_steps must exceed the horizon ({self.horizon_steps} steps), "
+                                       f"got {self.wholebody_steps}")
 
 
 @dataclass
@@ -82,7 +89,9 @@ class Replan:
     planning_wall_s: float  # [s] footsteps + whole body
     late: bool  # planning_wall_s exceeded seam_s - time_s
     plan: FootstepPlan | None = None
-    trigger: str = "seam"  # "seam": the robot reached the last seam; "slip": the monitor saw a sole slide
+    #: "seam": the robot reached the last seam; "slip": the monitor saw a sole slide; "stop": the
+    #: running plan was cut short and ends with the robot standing (replans before it failed)
+    trigger: str = "seam"
 
     def as_dict(self) -> dict:
         return {"trigger": self.trigger, "time_s": self.time_s, "seam_s": self.seam_s, "stance": self.stance,
@@ -148,6 +157,21 @@ class CapsBesides:
             under = (np.abs(c * dx + s * dy) <= hl) & (np.abs(-s * dx + c * dy) <= hw)
             caps[under] = np.inf
         return caps
+
+
+def truncated(plan: FootstepPlan, steps: int | None) -> FootstepPlan:
+    """``plan`` up to the double support ``steps`` footsteps on (the robot stops there unless a
+    later plan takes over), marked ``extra["truncated_from"]``; the plan itself when it is no longer."""
+    if steps is None:
+        return plan
+    done = 0
+    for k in range(1, len(plan.stances) - 1):
+        was, this = plan.stances[k - 1], plan.stances[k]
+        done += this.double_support and not was.double_support
+        if done >= steps and this.double_support:
+            return replace(plan, stances=plan.stances[:k + 1],
+                           extra={**plan.extra, "truncated_from": len(plan.stances)})
+    return plan
 
 
 def next_seam(segment: Segment, now: float, horizon_steps: int) -> int | None:
@@ -226,9 +250,12 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
                 running, base, pending = pending, pending.trajectory, None
                 out.segments.append(running)
             k = next_seam(running, executor.time, params.horizon_steps)
+            trigger = "seam"
+            if k is None and "truncated_from" in running.plan.extra:  # the robot will stop at its end
+                k, trigger = len(running.plan.stances) - 1, "stop"
             when = None
             if k is not None:
-                plan_at(k, executor.time, "seam")
+                plan_at(k, executor.time, trigger)
                 if pending is None:  # no new plan: the running one goes on to its next seam
                     when = running.stance_start(k)
             continue

@@ -288,7 +288,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
             duration = wb.duration
         else:
-            from friction_walk.receding_horizon import CapsBesides, walk
+            from friction_walk.receding_horizon import CapsBesides, truncated, walk
 
             from friction_walk.knowledge.friction_memory import FrictionMemory
 
@@ -310,6 +310,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                                       materials=materials, caps=caps).plan
                 if not again.plan_found:
                     return f"no footstep plan: {again.reason}"
+                again = truncated(again, replan.wholebody_steps)
                 body = WholeBodyPlanner(robot=world.robot, scenario=current).plan(again, q_start=q_seam)
                 if not body.sqp.converged:
                     return f"the whole-body optimization did not converge ({body.sqp.status})"
