@@ -216,18 +216,21 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
     pending: Segment | None = None  # takes over at ``when``
     slipped: set[tuple[str, int]] = set()  # (foot, touch-down) that already triggered the monitor
 
-    def plan_at(k: int, now: float, trigger: str) -> None:
+    def plan_at(k: int, now: float, trigger: str) -> bool:
+        """Plan from stance ``k`` of the running plan; True when the new plan was joined on."""
         nonlocal pending, when
         local = running.wholebody.times
         i = int(np.argmin(np.abs(local - (running.stance_start(k) - running.offset))))
         seam = running.offset + float(local[i])
+        if seam <= now + 1e-9:  # the robot is there already: a plan can only take over ahead of it
+            return False
         t0 = time.perf_counter()
         made = replan(running.plan.stances[k], running.wholebody.waypoints[2 * k], now)
         wall = time.perf_counter() - t0
         late = wall > seam - now
         if isinstance(made, str):
             out.replans.append(Replan(now, seam, k, False, False, made, 0, wall, late, trigger=trigger))
-            return
+            return False
         new_plan, new_wb = made
         start = float(new_wb.waypoint_times[0])
         blend = min(params.blend_s, 0.8 * running.stance_duration(k), 0.8 * _first_duration(new_wb))
@@ -236,13 +239,14 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
         except (StitchError, LegIKError) as exc:
             out.replans.append(Replan(now, seam, k, True, False, f"cannot join the new plan: {exc}",
                                       len(new_plan.stances), wall, late, trigger=trigger))
-            return
+            return False
         executor.splice(joined)
         pending, when = Segment(new_plan, new_wb, seam - start), seam
         pending.trajectory = joined
         running.handed_over = k
         out.replans.append(Replan(now, seam, k, True, True, "", len(new_plan.stances), wall, late, new_plan,
                                   trigger=trigger))
+        return True
 
     while not executor.finished:
         if when is not None and executor.time >= when - 1e-9:  # at a seam: its plan takes over
@@ -251,13 +255,12 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
                 out.segments.append(running)
             k = next_seam(running, executor.time, params.horizon_steps)
             trigger = "seam"
-            if k is None and "truncated_from" in running.plan.extra:  # the robot will stop at its end
-                k, trigger = len(running.plan.stances) - 1, "stop"
+            last = len(running.plan.stances) - 1
+            if k is None and "truncated_from" in running.plan.extra and running.stance_start(last) > executor.time:
+                k, trigger = last, "stop"  # the robot will stop at the end of this cut plan: plan on from there
             when = None
-            if k is not None:
-                plan_at(k, executor.time, trigger)
-                if pending is None:  # no new plan: the running one goes on to its next seam
-                    when = running.stance_start(k)
+            if k is not None and not plan_at(k, executor.time, trigger):
+                when = running.stance_start(k)  # no new plan: the running one goes on to its next seam
             continue
         steps = chunk if when is None else max(1, min(chunk, int(np.ceil((when - executor.time) / dt - 1e-9))))
         executor.advance(steps)
@@ -271,8 +274,7 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
                 # a new plan from there takes over instead of the one made before the slip (joined on
                 # ``base``, it replaces that one's splice); if none is found, that one stays
                 kept = pending, when
-                plan_at(k, executor.time, "slip")
-                if not out.replans[-1].spliced:
+                if not plan_at(k, executor.time, "slip"):
                     pending, when = kept
                     if when is None:
                         when = running.stance_start(k)
