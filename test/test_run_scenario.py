@@ -196,3 +196,27 @@ def test_the_monitor_replans_from_the_next_double_support_after_a_slip(tmp_path)
     memory = FrictionMemory.load(memory_file)
     assert any(o.slipped for o in memory.observations)
     assert s["friction_memory"]["added"] >= 6
+
+
+@pytest.mark.slow
+def test_when_replans_keep_failing_the_robot_stops_at_the_end_of_the_cut_plan(tmp_path, monkeypatch):
+    """Fault injection: after the first replan every replan fails. The robot walks the cut plan
+    of that first replan (4 footsteps of whole body) to its end, tries once more from there
+    ('stop'), and stands: it does not fall, and it does not walk on into a plan made long ago."""
+    import friction_walk.receding_horizon as rh
+    from friction_walk.run_scenario import run_scenario
+
+    walk, made = rh.walk, []
+
+    def failing_after_one(executor, plan, wholebody, replan, *args, **kwargs):
+        def replan_once(stance, q, now):
+            made.append(now)
+            return replan(stance, q, now) if len(made) == 1 else "injected: the planner is down"
+        return walk(executor, plan, wholebody, replan_once, *args, **kwargs)
+
+    monkeypatch.setattr(rh, "walk", failing_after_one)
+    s = run_scenario(ROOT / "scenarios" / "lab_cloth.yaml", tmp_path, replan=rh.RecedingHorizonParams()).summary
+    replans = s["replanning"]["replans"]
+    assert replans[0]["spliced"] and not any(r["spliced"] for r in replans[1:])
+    assert replans[-1]["trigger"] == "stop" and replans[-1]["reason"].startswith("injected")
+    assert not s["fell"] and not s["reached_goal"] and s["max_slip_m"] < 0.01
