@@ -217,7 +217,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     where experience lowered friction cap it), and the run's executed contacts are added to it and
     saved. ``replan``: walk with receding-horizon replanning (receding_horizon.py): every few steps
     the chain plans again from where they end, on the world as it is then (ground-truth perception);
-    result.json's ``replanning`` lists the replans, and plan.png overlays the plans."""
+    result.json's ``replanning`` lists the replans, and replans.png overlays the plans (the
+    whole-body figures, ``wholebody_cost``, ``planned_rcof`` and ``wholebody``, stay the first plan's)."""
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
@@ -288,9 +289,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             stance_rcof = [wb.stance_rcof(k) for k in range(len(plan.stances))]
             duration = wb.duration
         else:
-            from friction_walk.receding_horizon import CapsBesides, truncated, walk
-
             from friction_walk.knowledge.friction_memory import FrictionMemory
+            from friction_walk.model.leg_ik import LegIK
+            from friction_walk.receding_horizon import CapsBesides, truncated, walk
 
             # what the monitor learns mid-walk: the run's own memory, saved only with --friction-memory
             learning = memory if memory is not None else FrictionMemory(materials)
@@ -315,7 +316,6 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 if not body.sqp.converged:
                     return f"the whole-body optimization did not converge ({body.sqp.status})"
                 return again, body
-            from friction_walk.model.leg_ik import LegIK
 
             def learn(so_far, executed) -> None:  # a sole slid: the footsteps so far go to the memory
                 contacts = with_mixtures(executed_contacts(executed, *so_far.executed(), load_materials().names),
