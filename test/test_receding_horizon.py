@@ -28,6 +28,18 @@ def test_the_next_seam_is_the_double_support_a_horizon_of_steps_on():
     assert next_seam(_segment(4, offset=10.0), 12.0, 1) == 4  # on the walk's clock
 
 
+def test_a_timetable_of_the_whole_body_timings_gives_the_same_seams():
+    """The ROS mission knows the running trajectory by its stances' (Δt, Δt') only."""
+    from friction_walk.receding_horizon import next_seam_in, stance_starts, timings_of
+
+    seg = _segment(4, offset=3.0)
+    starts = stance_starts(timings_of(seg.wholebody), t0=seg.stance_start(0))
+    assert starts == pytest.approx([seg.stance_start(k) for k in range(len(seg.plan.stances))])
+    for now in (0.0, 3.0, 5.0, 5.3, 9.5, 11.0):
+        for h in (0, 1, 2):
+            assert next_seam_in(seg.plan.stances, starts, now, h) == next_seam(seg, now, h)
+
+
 def test_bad_parameters_are_refused():
     for bad in ({"horizon_steps": 0}, {"blend_s": -0.1}, {"slip_limit": 0.0}):
         with pytest.raises(RecedingHorizonError):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from friction_walk.scenario import ScenarioError, load_scenario, parse_scenario
+from friction_walk.scenario import FootPose, ScenarioError, load_scenario, parse_scenario
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml"))
 BASE = {
@@ -111,3 +111,11 @@ def test_changes_are_parsed_in_time_order_and_applied_by_at():
                            ([{"at_s": 3}, {"at_s": 1}], "in the order"), ({"at_s": 1}, "must be a list")):
         with pytest.raises(ScenarioError, match=match):
             parse_scenario({**base, "changes": changes})
+
+
+def test_a_foot_pose_covers_the_points_of_its_sole_rectangle_grown_by_the_margin():
+    foot = FootPose(1.0, 2.0, np.pi / 2)  # the sole's length along world y
+    pts = np.array([[1.0, 2.0], [1.0, 2.0 + 0.09], [1.0 + 0.09, 2.0], [1.0 + 0.04, 2.0 + 0.09]])
+    assert foot.covers(pts, (0.2, 0.1)).tolist() == [True, True, False, True]
+    assert foot.covers(pts, (0.2, 0.1), margin=0.05).tolist() == [True, True, True, True]
+    assert foot.covers(np.zeros((0, 2)), (0.2, 0.1)).shape == (0,)

@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from friction_walk.planning.footsteps import FootstepPlan
+from friction_walk.scenario import FootPose
 from friction_walk.sim.execution import SUSTAINED_S, ExecutionReport, sustained_ratio
 
 #: [m] a sole that moves this far while loaded within one stance slipped (issue 21's line)
@@ -150,9 +151,7 @@ def sole_mixture(cloud, x: float, y: float, yaw: float, sole: tuple[float, float
     if cloud.probabilities is None:
         return None
     c = cloud.flat_valid() if cloud.organized else cloud
-    cs, sn = math.cos(yaw), math.sin(yaw)
-    dx, dy = c.xyz[:, 0] - x, c.xyz[:, 1] - y
-    under = (np.abs(cs * dx + sn * dy) <= sole[0] / 2) & (np.abs(-sn * dx + cs * dy) <= sole[1] / 2)
+    under = FootPose(x, y, yaw).covers(c.xyz[:, :2], sole)
     p = c.probabilities[under].astype(np.float64)
     z = c.xyz[under, 2]
     known = (p.sum(axis=1) > 0) & (np.abs(z - np.median(z)) < floor_band) if len(z) else np.zeros(0, bool)

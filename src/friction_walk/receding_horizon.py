@@ -24,6 +24,7 @@ import numpy as np
 from friction_walk.errors import FrictionWalkError
 from friction_walk.model.leg_ik import LegIKError
 from friction_walk.planning.footsteps import FootstepPlan, PlannedStance
+from friction_walk.scenario import FootPose
 from friction_walk.sim.execution import ExecutionReport, Executor
 from friction_walk.wholebody.stitching import StitchError, stitch
 
@@ -71,8 +72,14 @@ class Segment:
         return self.offset + float(self.wholebody.waypoint_times[2 * k])
 
     def stance_duration(self, k: int) -> float:
-        wt = self.wholebody.waypoint_times
-        return float(wt[2 * k + 2] - wt[2 * k]) if 2 * k + 2 < len(wt) else np.inf
+        return stance_duration(self.wholebody, k)
+
+
+def stance_duration(wholebody, k: int) -> float:
+    """[s] how long stance ``k`` of a whole-body plan lasts (the last one: to the plan's last waypoint)."""
+    wt = wholebody.waypoint_times
+    end = wt[2 * k + 2] if 2 * k + 2 < len(wt) else wt[-1]
+    return float(end - wt[2 * k]) if end > wt[2 * k] else np.inf
 
 
 @dataclass(frozen=True)
@@ -143,20 +150,25 @@ class CapsBesides:
     felt there caps that place below any step the tables hold, which would leave no plan at all;
     every other placement, the slipped place included once the robot has left it, reads the caps."""
 
-    def __init__(self, source, soles: list[tuple[float, float, float]], sole: tuple[float, float],
-                 margin: float = 0.02) -> None:
+    def __init__(self, source, soles: list[FootPose], sole: tuple[float, float], margin: float = 0.02) -> None:
         self.source, self.soles, self.sole, self.margin = source, soles, sole, margin
 
     def friction_caps(self, xy: np.ndarray, probabilities: np.ndarray | None, eta: float) -> np.ndarray:
         caps = np.array(self.source.friction_caps(xy, probabilities, eta), dtype=float)
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        hl, hw = self.sole[0] / 2.0 + self.margin, self.sole[1] / 2.0 + self.margin
-        for x, y, yaw in self.soles:
-            c, s = np.cos(yaw), np.sin(yaw)
-            dx, dy = xy[:, 0] - x, xy[:, 1] - y
-            under = (np.abs(c * dx + s * dy) <= hl) & (np.abs(-s * dx + c * dy) <= hw)
-            caps[under] = np.inf
+        for foot in self.soles:
+            caps[foot.covers(xy, self.sole, self.margin)] = np.inf
         return caps
+
+
+def _double_supports(stances, first: int = 1):
+    """(k, footsteps completed since stance ``first - 1``) for each double support k from ``first``
+    to the last but one: a footstep is completed where a double support follows a single one."""
+    steps = 0
+    for k in range(first, len(stances) - 1):
+        was, this = stances[k - 1], stances[k]
+        if this.double_support:
+            steps += not was.double_support
+            yield k, steps
 
 
 def truncated(plan: FootstepPlan, steps: int | None) -> FootstepPlan:
@@ -164,11 +176,8 @@ def truncated(plan: FootstepPlan, steps: int | None) -> FootstepPlan:
     later plan takes over), marked ``extra["truncated_from"]``; the plan itself when it is no longer."""
     if steps is None:
         return plan
-    done = 0
-    for k in range(1, len(plan.stances) - 1):
-        was, this = plan.stances[k - 1], plan.stances[k]
-        done += this.double_support and not was.double_support
-        if done >= steps and this.double_support:
+    for k, done in _double_supports(plan.stances):
+        if done >= steps:
             return replace(plan, stances=plan.stances[:k + 1],
                            extra={**plan.extra, "truncated_from": len(plan.stances)})
     return plan
@@ -179,16 +188,35 @@ def next_seam(segment: Segment, now: float, horizon_steps: int) -> int | None:
     after the stance running at ``now``, strictly after ``now`` and before the plan's last stance
     (there is nothing left to replan at the goal); None when there is none."""
     stances = segment.plan.stances
-    current = max(k for k in range(len(stances)) if segment.stance_start(k) <= now + 1e-9) \
-        if segment.stance_start(0) <= now + 1e-9 else 0
-    steps = 0
-    for k in range(current + 1, len(stances) - 1):
-        was, this = stances[k - 1], stances[k]
-        if this.double_support and not was.double_support:
-            steps += 1
-        if steps >= horizon_steps and this.double_support and segment.stance_start(k) > now + 1e-9:
+    return next_seam_in(stances, [segment.stance_start(k) for k in range(len(stances))], now, horizon_steps)
+
+
+def next_seam_in(stances, starts, now: float, horizon_steps: int) -> int | None:
+    """``next_seam`` for stances beginning at ``starts`` [s] (any clock ``now`` is on): what the
+    ROS mission, which knows the running trajectory only by its timetable, asks too."""
+    current = max((k for k in range(len(stances)) if starts[k] <= now + 1e-9), default=0)
+    for k, steps in _double_supports(stances, current + 1):
+        if steps >= horizon_steps and starts[k] > now + 1e-9:
             return k
     return None
+
+
+def stance_starts(timings, t0: float = 0.0) -> list[float]:
+    """[s] when each stance begins, for stances timed (Δt, Δt') back to back from ``t0``."""
+    out, t = [], float(t0)
+    for dt, dt2 in timings:
+        out.append(t)
+        t += float(dt) + float(dt2)
+    return out
+
+
+def timings_of(wholebody) -> list[tuple[float, float]]:
+    """Each stance's (Δt, Δt') as the whole-body trajectory executes it (its waypoint times: the
+    start and the midstance of each stance; the last one's Δt' is 0: the trajectory holds it)."""
+    wt = [float(t) for t in wholebody.waypoint_times]
+    n = len(wt) // 2  # two waypoints a stance
+    return [(wt[2 * k + 1] - wt[2 * k] if 2 * k + 1 < len(wt) else 0.0,
+             wt[2 * k + 2] - wt[2 * k + 1] if 2 * k + 2 < len(wt) else 0.0) for k in range(n)]
 
 
 def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik,
@@ -233,7 +261,7 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
             return False
         new_plan, new_wb = made
         start = float(new_wb.waypoint_times[0])
-        blend = min(params.blend_s, 0.8 * running.stance_duration(k), 0.8 * _first_duration(new_wb))
+        blend = min(params.blend_s, 0.8 * running.stance_duration(k), 0.8 * stance_duration(new_wb, 0))
         try:
             joined = stitch(base, running.wholebody, running.offset, new_wb, seam, start, blend, ik)
         except (StitchError, LegIKError) as exc:
@@ -282,7 +310,3 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
     out.trajectory = base if pending is None else pending.trajectory
     return out
 
-
-def _first_duration(wholebody) -> float:
-    wt = wholebody.waypoint_times
-    return float(wt[2] - wt[0]) if len(wt) > 2 else float(wt[-1] - wt[0])

@@ -296,6 +296,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             # what the monitor learns mid-walk: the run's own memory, saved only with --friction-memory
             learning = memory if memory is not None else FrictionMemory(materials)
             observed: set[tuple] = set()
+            bodies = [WholeBodyPlanner(robot=world.robot, scenario=scenario)]  # rebuilt when boxes appear
 
             def replan_from(stance, q_seam, now: float):
                 current = world.scenario  # the world as it is now: the changes due by the sim clock applied
@@ -306,13 +307,15 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 if regions:
                     seen = apply_corrections(seen, regions, config.eta, materials)
                 start = Stance(*(FootPose(f.x, f.y, f.yaw) for f in (stance.left, stance.right)))
-                caps = CapsBesides(learning, [(f.x, f.y, f.yaw) for f in (stance.left, stance.right)], sole_size())
+                caps = CapsBesides(learning, [start.left, start.right], sole_size())
                 again = plan_on_cloud(seen, dataclass_replace(current, start=start), planner, config, oracle,
                                       materials=materials, caps=caps).plan
                 if not again.plan_found:
                     return f"no footstep plan: {again.reason}"
                 again = truncated(again, replan.wholebody_steps)
-                body = WholeBodyPlanner(robot=world.robot, scenario=current).plan(again, q_start=q_seam)
+                if bodies[0].scenario.obstacles != current.obstacles:
+                    bodies[0] = WholeBodyPlanner(robot=world.robot, scenario=current)
+                body = bodies[0].plan(again, q_start=q_seam)
                 if not body.sqp.converged:
                     return f"the whole-body optimization did not converge ({body.sqp.status})"
                 return again, body

@@ -73,6 +73,14 @@ class FootPose:
     def as_tuple(self) -> tuple[float, float, float]:
         return (self.x, self.y, self.yaw)
 
+    def covers(self, xy: np.ndarray, sole: tuple[float, float] | None = None, margin: float = 0.0) -> np.ndarray:
+        """(N,) bool: which of the (N, 2) world points lie on the sole rectangle grown by ``margin`` [m]."""
+        length, width = sole or sole_size()
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        dx, dy = xy[:, 0] - self.x, xy[:, 1] - self.y
+        return (np.abs(c * dx + s * dy) <= length / 2.0 + margin) & (np.abs(-s * dx + c * dy) <= width / 2.0 + margin)
+
 
 @dataclass(frozen=True)
 class Stance:
