@@ -35,5 +35,5 @@
   <exec_depend>rosbag</exec_depend>
   <exec_depend>rviz</exec_depend>
   <test_depend>rostest</test_depend>
-  <test_depend>std_srvs</test_depend>
+  <exec_depend>std_srvs</exec_depend>
 </package>

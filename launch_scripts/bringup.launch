@@ -20,6 +20,9 @@
   <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
+  <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
+  <arg name="horizon_steps" default="1" doc="with replan: footsteps executed from a plan before the next takes over"/>
+  <arg name="use_mesh" default="true" doc="the whole-body planner's collision environment includes the mesh of the friction cloud (planning.launch)"/>
   <arg name="friction_memory" default="" doc="friction memory file the planner believes and the executed footsteps teach (planning.launch; '' = none)"/>
 
   <include file="$(find friction_walk)/launch_scripts/sim.launch">
@@ -46,9 +49,12 @@
     <arg name="sole_friction" value="$(arg sole_friction)"/>
     <arg name="friction_closing" value="$(arg friction_closing)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>
+    <arg name="use_mesh" value="$(arg use_mesh)"/>
   </include>
   <node pkg="friction_walk" type="mission_node" name="mission" output="screen">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="max_attempts" value="$(arg max_attempts)"/>
+    <param name="replan" value="$(arg replan)"/>
+    <param name="horizon_steps" value="$(arg horizon_steps)"/>
   </node>
 </launch>

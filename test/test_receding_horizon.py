@@ -3,6 +3,7 @@ its parameters. The walks themselves are in test_run_scenario.py."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -56,3 +57,56 @@ def test_a_plan_is_cut_at_the_double_support_a_number_of_steps_on():
     assert truncated(plan, 6) is plan and truncated(plan, None) is plan  # nothing to cut
     with pytest.raises(RecedingHorizonError):
         RecedingHorizonParams(horizon_steps=2, wholebody_steps=2)
+
+
+@pytest.fixture(scope="module")
+def straight_walk():
+    """A 4-step straight walk's whole body on the lab floor, and its world (PyBullet)."""
+    from friction_walk.scenario import load_scenario
+    from friction_walk.wholebody.pipeline import WholeBodyPlanner
+
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "lab_wood_ceramic.yaml")
+    planner = WholeBodyPlanner(scenario=scenario)
+    plan = straight_plan(4)
+    return scenario, planner, plan, planner.plan(plan)
+
+
+@pytest.mark.parametrize("into", [0.0, 0.15])
+def test_a_halt_stops_the_robot_in_the_double_support_it_is_in_without_a_fall(straight_walk, into):
+    """The robot is told to stop ``into`` s after it enters the double support after its first
+    step: it comes to rest there, both soles on that stance, continuous in position, and it
+    does not fall or slip (the real PyBullet robot executes it)."""
+    from friction_walk.model.leg_ik import LegIK
+    from friction_walk.receding_horizon import halt
+    from friction_walk.sim.execution import Executor
+    from friction_walk.sim.world import SimWorld
+
+    scenario, planner, plan, wb = straight_walk
+    seg = Segment(plan, wb, 0.0)
+    now = float(wb.waypoint_times[4]) + into - 0.1  # stance 2 begins at waypoint 4; the halt comes 0.1 s later
+    made = halt(wb.trajectory, seg, now, lambda held, q: planner.plan(held, q_start=q), LegIK(planner.robot))
+    assert not isinstance(made, str), made
+    assert made.offset == pytest.approx(now + 0.1, abs=0.006) and seg.handed_over == 2
+    assert made.plan.stances[0].left == plan.stances[2].left and made.plan.stances[0].right == plan.stances[2].right
+    traj = made.trajectory
+    before = traj.times < made.offset - 1e-9
+    assert np.allclose(traj.positions[before], [wb.trajectory.sample(t) for t in traj.times[before]], atol=1e-9)
+    step = np.abs(np.diff(traj.positions, axis=0)).max()
+    assert step < 0.02  # no jump anywhere (the fastest joint moves < 4 rad/s at 200 Hz)
+    assert np.abs(traj.positions[-1] - traj.positions[-40]).max() < 1e-3  # at rest at the end
+    world = SimWorld.build(scenario)
+    try:
+        report = Executor(world).run(traj, settle=1.0)
+    finally:
+        world.close()
+    assert not report.fell, report.fall_reason
+    assert report.max_slip < 0.005
+    assert halt(traj, made, made.offset + 0.5, None, None) == "the robot is halted already"
+
+
+def test_no_halt_is_left_once_the_last_double_support_is_past_its_midstance(straight_walk):
+    from friction_walk.receding_horizon import halt
+
+    _, planner, plan, wb = straight_walk
+    late = float(wb.times[-1])
+    assert halt(wb.trajectory, Segment(plan, wb, 0.0), late, None, None) == "no double support is left to stop in"

@@ -199,10 +199,11 @@ def test_the_monitor_replans_from_the_next_double_support_after_a_slip(tmp_path)
 
 
 @pytest.mark.slow
-def test_when_replans_keep_failing_the_robot_stops_at_the_end_of_the_cut_plan(tmp_path, monkeypatch):
-    """Fault injection: after the first replan every replan fails. The robot walks the cut plan
-    of that first replan (4 footsteps of whole body) to its end, tries once more from there
-    ('stop'), and stands: it does not fall, and it does not walk on into a plan made long ago."""
+def test_when_replans_keep_failing_the_robot_halts_in_the_double_support_it_is_in(tmp_path, monkeypatch):
+    """Fault injection: after the first replan every replan fails. At the first failure the robot
+    halts in the double support it stands in (it does not take the next step of a plan whose
+    continuation no longer exists), tries once more from there standing ('stop'), and stands: it
+    does not fall, and it does not walk on into a plan made long ago."""
     import friction_walk.receding_horizon as rh
     from friction_walk.run_scenario import run_scenario
 
@@ -218,5 +219,38 @@ def test_when_replans_keep_failing_the_robot_stops_at_the_end_of_the_cut_plan(tm
     s = run_scenario(ROOT / "scenarios" / "lab_cloth.yaml", tmp_path, replan=rh.RecedingHorizonParams()).summary
     replans = s["replanning"]["replans"]
     assert replans[0]["spliced"] and not any(r["spliced"] for r in replans[1:])
-    assert replans[-1]["trigger"] == "stop" and replans[-1]["reason"].startswith("injected")
+    assert [r["trigger"] for r in replans] == ["seam", "seam", "stop"]
+    assert replans[-1]["reason"].startswith("injected")
+    first_halt = s["replanning"]["halts"][0]
+    assert first_halt["reason"] == "" and first_halt["time_s"] == pytest.approx(replans[1]["time_s"])
+    assert first_halt["stops_at_s"] < replans[1]["seam_s"]  # before the step the failed replan was to start from
     assert not s["fell"] and not s["reached_goal"] and s["max_slip_m"] < 0.01
+
+
+@pytest.mark.slow
+def test_a_replan_that_fails_once_halts_the_robot_which_plans_on_standing_and_reaches_the_goal(tmp_path,
+                                                                                              monkeypatch):
+    """Fault injection: the first replan fails (the ground at its start might have become
+    unusable). The robot halts in the double support it stands in, before the step the failed
+    replan was to start from, plans again from there standing ('stop'), joins that plan on once it
+    stands still, and walks to the goal: no fall, no slip."""
+    import friction_walk.receding_horizon as rh
+    from friction_walk.run_scenario import run_scenario
+
+    walk, made = rh.walk, []
+
+    def failing_once(executor, plan, wholebody, replan, *args, **kwargs):
+        def replan_but_the_first(stance, q, now):
+            made.append(now)
+            return "injected: once" if len(made) == 1 else replan(stance, q, now)
+        return walk(executor, plan, wholebody, replan_but_the_first, *args, **kwargs)
+
+    monkeypatch.setattr(rh, "walk", failing_once)
+    s = run_scenario(ROOT / "test" / "scenarios" / "towel_dropped_ahead.yaml", tmp_path,
+                     replan=rh.RecedingHorizonParams()).summary
+    replans = s["replanning"]["replans"]
+    assert [r["trigger"] for r in replans[:2]] == ["seam", "stop"] and replans[1]["spliced"]
+    halt = s["replanning"]["halts"][0]
+    assert halt["reason"] == "" and halt["stops_at_s"] < replans[0]["seam_s"]
+    assert s["reached_goal"] and not s["fell"] and s["max_slip_m"] < 0.005, s
+    assert s["safe"]

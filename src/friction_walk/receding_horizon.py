@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -43,6 +44,14 @@ class RecedingHorizonParams:
     #: next replan takes over long before the cut, and one that fails leaves the robot stopping
     #: there instead of walking on a stale plan; None: the whole walk to the goal
     wholebody_steps: int | None = 4
+    #: a replan that finds no plan (or no whole body) stops the robot in the first double support
+    #: it can still stop in (``halt``), and it plans on from there standing; False (and always
+    #: after a slip: see ``walk``): the running plan goes on and the next seam tries again
+    halt_on_failure: bool = True
+    halt_hold_s: float = 3.0  # [s] how long a halted robot stands before its walk ends (replans may join on)
+    halt_lead_s: float = 0.1  # [s] a halt is joined this long after it is asked for (its planning)
+    min_blend_s: float = 0.05  # [s] the shortest blend a halt or a late join may have
+    halt_blend_s: float = 0.6  # [s] how long a halting robot takes to come to rest (both soles held down)
 
     def __post_init__(self) -> None:
         if self.horizon_steps < 1:
@@ -51,6 +60,8 @@ class RecedingHorizonParams:
             raise RecedingHorizonError(f"blend_s must be >= 0 s, got {self.blend_s}")
         if not self.slip_limit > 0.0 or not self.monitor_period_s > 0.0:
             raise RecedingHorizonError("slip_limit and monitor_period_s must be > 0")
+        if not (self.halt_hold_s > 0 and self.halt_lead_s >= 0 and self.min_blend_s > 0):
+            raise RecedingHorizonError("halt_hold_s and min_blend_s must be > 0 s, halt_lead_s >= 0 s")
         if self.wholebody_steps is not None and self.wholebody_steps < self.horizon_steps + 1:
             raise RecedingHorizonError(f"wholebody_steps must exceed the horizon ({self.horizon_steps} steps), "
                                        f"got {self.wholebody_steps}")
@@ -66,6 +77,31 @@ class Segment:
     offset: float  # [s]
     handed_over: int | None = None  # the stance where the next plan took over (None: it ran to its end)
     trajectory: object = None  # the executed trajectory once this plan was joined on (JointTrajectory)
+    #: (first sample of ``wholebody`` it covers, (n, nq) configurations): the blend it was joined on with
+    blend: tuple[int, np.ndarray] | None = None
+    joined_at: float | None = None  # [s] on the walk's clock: its seam (None: the walk's first plan)
+
+    def replan_from(self, k: int) -> tuple[np.ndarray, float]:
+        """(the configuration a replan from stance ``k`` starts from, the earliest walk time it
+        may take over): stance k's first optimizer waypoint at its start, as the whole body was
+        planned; for a halted robot (``hold_plan``), its posture once it stands still (the hold's
+        midstance: it has shifted its weight to the middle by then)."""
+        if "halt" not in self.plan.extra:
+            return self.wholebody.waypoints[2 * k], self.stance_start(k)
+        t = self.offset + float(self.wholebody.waypoint_times[min(1, len(self.wholebody.waypoint_times) - 1)])
+        body = self.executed_body()
+        i = int(np.argmin(np.abs(body.times - (t - self.offset))))
+        return body.q[i], t
+
+    def executed_body(self):
+        """The whole body as executed: ``wholebody`` with its first samples replaced by the blend
+        it was joined on with (what a later seam inside that blend must start from)."""
+        if self.blend is None:
+            return self.wholebody
+        i, q = self.blend
+        full = self.wholebody.q.copy()
+        full[i:i + len(q)] = q
+        return SimpleNamespace(times=self.wholebody.times, q=full, soles=self.wholebody.soles)
 
     def stance_start(self, k: int) -> float:
         """[s] on the walk's clock: when stance ``k`` begins."""
@@ -73,6 +109,16 @@ class Segment:
 
     def stance_duration(self, k: int) -> float:
         return stance_duration(self.wholebody, k)
+
+
+def both_soles_until(segment: "Segment", k: int) -> float:
+    """[s] on the walk's clock: until when double support ``k`` surely holds both soles still: its
+    midstance (after it the trajectory heads for the next stance's lift-off), or the trajectory's
+    end for the plan's last stance. Blends that must hold both soles end by then."""
+    wt = segment.wholebody.waypoint_times
+    if 2 * k + 2 < len(wt):
+        return segment.offset + float(wt[2 * k + 1])
+    return segment.offset + float(segment.wholebody.times[-1])
 
 
 def stance_duration(wholebody, k: int) -> float:
@@ -115,6 +161,8 @@ class RecedingWalk:
     segments: list[Segment]
     replans: list[Replan] = field(default_factory=list)
     trajectory: object = None  # JointTrajectory executed
+    #: (when asked [s], where the robot stops [s] or None, why not "") for each halt after a failed replan
+    halts: list[tuple[float, float | None, str]] = field(default_factory=list)
 
     @property
     def late_plans(self) -> int:
@@ -219,12 +267,109 @@ def timings_of(wholebody) -> list[tuple[float, float]]:
              wt[2 * k + 2] - wt[2 * k + 1] if 2 * k + 2 < len(wt) else 0.0) for k in range(n)]
 
 
+def seam_time(segment: Segment, k: int) -> float:
+    """[s] on the walk's clock: where a plan from stance ``k`` of ``segment`` takes over (the start
+    of stance k, on a sample of the running trajectory, where the stitch joins)."""
+    local = segment.wholebody.times
+    i = int(np.argmin(np.abs(local - (segment.replan_from(k)[1] - segment.offset))))
+    return segment.offset + float(local[i])
+
+
+def join(base, segment: Segment, k: int, plan: FootstepPlan, wholebody, blend_s: float, ik,
+         earliest: float | None = None, min_blend_s: float = 0.05) -> Segment:
+    """The segment of ``plan`` (its whole body planned from ``segment``'s waypoint at stance ``k``)
+    taking over at ``seam_time(segment, k)``, or at ``earliest`` if that is later but still inside
+    that double support with room for a ``min_blend_s`` blend (a replan ready late: the double
+    support lasts longer); its ``trajectory`` is the walk's so far (``base``) stitched to it, the
+    blend inside both plans' seam stances. Raises StitchError or LegIKError when they cannot be
+    joined."""
+    seam = seam_time(segment, k)
+    end = both_soles_until(segment, k)
+    if earliest is not None and earliest > seam:
+        dt = float(segment.wholebody.times[1] - segment.wholebody.times[0])
+        seam = segment.offset + np.ceil((earliest - segment.offset) / dt - 1e-9) * dt
+        if not segment.plan.stances[k].double_support or seam + min_blend_s > end:
+            raise StitchError(f"stance {k} is over by {seam - end + min_blend_s:.2f} s: the robot has walked on")
+    # a halted robot stands still: the new plan joins on from its own start at rest (its stabilizer
+    # prepares the first step while standing); a walking one from its first stance
+    start = 0.0 if "halt" in segment.plan.extra else float(wholebody.waypoint_times[0])
+    blend = min(blend_s, end - seam, 0.8 * stance_duration(wholebody, 0))
+    nxt = Segment(plan, wholebody, seam - start, joined_at=seam)
+    blended: list = []
+    nxt.trajectory = stitch(base, segment.executed_body(), segment.offset, wholebody, seam, start, blend, ik,
+                            blended=blended)
+    nxt.blend = tuple(blended)
+    return nxt
+
+
+def hold_plan(stance: PlannedStance, hold_s: float, was: FootstepPlan | None = None,
+              settle_s: float = 0.6) -> FootstepPlan:
+    """A plan of one double support where a halted robot stands: ``settle_s`` [s] to shift its
+    weight to the middle, then held to ``hold_s`` in all. It is marked ``extra["halt"]`` and cut
+    (``truncated_from``): the walk goes on only if a replan joins on."""
+    settle = min(settle_s, hold_s)
+    return FootstepPlan(True, (replace(stance, timing=(settle, hold_s - settle)),), 0.0, 1.0, 0, 0.0,
+                        extra={"halt": True, "truncated_from": len(was.stances) if was is not None else 1})
+
+
+def halt(base, segment: Segment, now: float, stand, ik, params: RecedingHorizonParams = RecedingHorizonParams()
+         ) -> Segment | str:
+    """The robot stopping in the first double support of ``segment`` it can still stop in (joined
+    ``params.halt_lead_s`` from ``now``, before that double support's midstance), or the reason it
+    cannot. ``stand(plan, q)``: the whole body of a ``hold_plan`` from configuration ``q`` (a
+    WholeBodyResult, or a reason). It is planned from the running trajectory's own (stabilized)
+    posture at the double support's midstance, and blended in over ``params.halt_blend_s`` with
+    both soles held down (``stitch(soles_from="new")``): the robot slows from the way it was
+    going to rest, then stands (``params.halt_hold_s``).
+
+    Measured on straight and lab walks, every other way tipped the robot over: planned from the
+    double support's first optimizer waypoint (what replans start from), it reversed its weight
+    shift within a quarter second; from the midstance optimizer waypoint, the waist swung sideways
+    to the optimizer's posture; blended only up to the midstance (where the old trajectory starts
+    to lift a sole), it had 0.15 s to stop the body's sideways motion.
+
+    Halting needs no footstep planning: it is quick enough to come before the next footstep,
+    which makes it the safe answer to a replan that failed because the ground ahead turned out
+    unusable."""
+    if "halt" in segment.plan.extra:
+        return "the robot is halted already"
+    earliest = now + params.halt_lead_s
+    dt = float(segment.wholebody.times[1] - segment.wholebody.times[0])
+    for j, st in enumerate(segment.plan.stances):
+        end = both_soles_until(segment, j) if st.double_support else -np.inf
+        if not st.double_support or end <= earliest + params.min_blend_s:
+            continue
+        seam = segment.offset + np.ceil((max(earliest, segment.stance_start(j)) - segment.offset) / dt - 1e-9) * dt
+        if seam + params.min_blend_s > end or seam > base.duration:
+            continue
+        held = hold_plan(st, params.halt_hold_s, segment.plan)
+        body = segment.executed_body()
+        mid = int(round((both_soles_until(segment, j) - segment.offset) / dt))
+        standing = stand(held, body.q[min(mid, len(body.q) - 1)])
+        if isinstance(standing, str):
+            return standing
+        nxt = Segment(held, standing, seam, joined_at=seam)
+        blended: list = []
+        try:
+            nxt.trajectory = stitch(base, body, segment.offset, standing, seam, 0.0, params.halt_blend_s, ik,
+                                    blended=blended, soles_from="new")
+            nxt.blend = tuple(blended)
+        except (StitchError, LegIKError) as exc:
+            return f"cannot stop in stance {j}: {exc}"
+        segment.handed_over = j
+        return nxt
+    return "no double support is left to stop in"
+
+
 def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik,
          params: RecedingHorizonParams = RecedingHorizonParams(), settle: float = 1.0,
          on_step: Callable[[float], None] | None = None,
-         on_slip: Callable[["RecedingWalk", ExecutionReport], None] | None = None) -> RecedingWalk:
+         on_slip: Callable[["RecedingWalk", ExecutionReport], None] | None = None,
+         stand: Callable[[FootstepPlan, np.ndarray], object] | None = None) -> RecedingWalk:
     """Execute ``plan``'s ``wholebody`` trajectory, replanning at each seam (module docstring);
-    ``ik``: the robot's LegIK (the blends solve the legs).
+    ``ik``: the robot's LegIK (the blends solve the legs). With ``stand`` (see ``halt``) and
+    ``params.halt_on_failure``, a replan that fails halts the robot in the first double support it
+    can still stop in, and the next replan is made from there at once (trigger "stop").
 
     The execution is monitored: when a loaded sole drifts more than ``params.slip_limit`` since it
     touched down, ``on_slip(walk so far, execution report so far)`` is called (the caller feeds the
@@ -244,33 +389,45 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
     pending: Segment | None = None  # takes over at ``when``
     slipped: set[tuple[str, int]] = set()  # (foot, touch-down) that already triggered the monitor
 
+    def stop(now: float, trigger: str) -> bool:
+        """After a failed replan: halt (``halt``) if asked to; True when the robot will stop. Not
+        after a slip: the next double support keeps the sole that slid, and standing there it slid
+        on (wet_ceramic: 26 mm, then a fall), while stepping on took it off that ground safely."""
+        nonlocal pending, when
+        if not params.halt_on_failure or stand is None or trigger == "slip":
+            return False
+        made = halt(base, running, now, stand, ik, params)
+        if isinstance(made, str):
+            out.halts.append((now, None, made))
+            return False
+        executor.splice(made.trajectory)
+        pending, when = made, made.offset
+        out.halts.append((now, made.offset, ""))
+        return True
+
     def plan_at(k: int, now: float, trigger: str) -> bool:
         """Plan from stance ``k`` of the running plan; True when the new plan was joined on."""
         nonlocal pending, when
-        local = running.wholebody.times
-        i = int(np.argmin(np.abs(local - (running.stance_start(k) - running.offset))))
-        seam = running.offset + float(local[i])
+        seam = seam_time(running, k)
         if seam <= now + 1e-9:  # the robot is there already: a plan can only take over ahead of it
             return False
         t0 = time.perf_counter()
-        made = replan(running.plan.stances[k], running.wholebody.waypoints[2 * k], now)
+        made = replan(running.plan.stances[k], running.replan_from(k)[0], now)
         wall = time.perf_counter() - t0
         late = wall > seam - now
         if isinstance(made, str):
             out.replans.append(Replan(now, seam, k, False, False, made, 0, wall, late, trigger=trigger))
-            return False
+            return stop(now, trigger)
         new_plan, new_wb = made
-        start = float(new_wb.waypoint_times[0])
-        blend = min(params.blend_s, 0.8 * running.stance_duration(k), 0.8 * stance_duration(new_wb, 0))
         try:
-            joined = stitch(base, running.wholebody, running.offset, new_wb, seam, start, blend, ik)
+            nxt = join(base, running, k, new_plan, new_wb, params.blend_s, ik)
         except (StitchError, LegIKError) as exc:
             out.replans.append(Replan(now, seam, k, True, False, f"cannot join the new plan: {exc}",
                                       len(new_plan.stances), wall, late, trigger=trigger))
-            return False
+            return stop(now, trigger)
+        joined = nxt.trajectory
         executor.splice(joined)
-        pending, when = Segment(new_plan, new_wb, seam - start), seam
-        pending.trajectory = joined
+        pending, when = nxt, seam
         running.handed_over = k
         out.replans.append(Replan(now, seam, k, True, True, "", len(new_plan.stances), wall, late, new_plan,
                                   trigger=trigger))
@@ -284,10 +441,12 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
             k = next_seam(running, executor.time, params.horizon_steps)
             trigger = "seam"
             last = len(running.plan.stances) - 1
-            if k is None and "truncated_from" in running.plan.extra and running.stance_start(last) > executor.time:
+            if (k is None and "truncated_from" in running.plan.extra
+                    and running.stance_start(last) > executor.time + 1e-9):
                 k, trigger = last, "stop"  # the robot will stop at the end of this cut plan: plan on from there
             when = None
-            if k is not None and not plan_at(k, executor.time, trigger):
+            if k is not None and not plan_at(k, executor.time, trigger) \
+                    and running.stance_start(k) > executor.time + 1e-9:
                 when = running.stance_start(k)  # no new plan: the running one goes on to its next seam
             continue
         steps = chunk if when is None else max(1, min(chunk, int(np.ceil((when - executor.time) / dt - 1e-9))))

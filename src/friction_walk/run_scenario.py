@@ -320,6 +320,10 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                     return f"the whole-body optimization did not converge ({body.sqp.status})"
                 return again, body
 
+            def stand(held, q):  # a halt after a failed replan: the robot stands where it is
+                body = bodies[0].plan(held, q_start=q)
+                return body if body.sqp.converged else f"cannot plan standing ({body.sqp.status})"
+
             def learn(so_far, executed) -> None:  # a sole slid: the footsteps so far go to the memory
                 contacts = with_mixtures(executed_contacts(executed, *so_far.executed(), load_materials().names),
                                          cloud, sole_size())
@@ -328,16 +332,20 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 observed.update(footstep_key(c) for c in fresh)
 
             walked = walk(Executor(world), plan, wb, replan_from, LegIK(world.robot), replan, settle=1.0,
-                          on_step=snapshot, on_slip=learn)
+                          on_step=snapshot, on_slip=learn, stand=stand)
             report = walked.report
             walked_plan, windows, stance_rcof = walked.executed()
             duration = walked.trajectory.duration
             summary["replanning"] = {"horizon_steps": replan.horizon_steps, "blend_s": replan.blend_s,
                                      "replans": [r.as_dict() for r in walked.replans],
                                      "spliced": sum(r.spliced for r in walked.replans),
-                                     "late_plans": walked.late_plans}
-            labels = ["plan at 0.0 s"] + [f"plan at {r.time_s:.1f} s, from {r.seam_s:.1f} s" for r in walked.replans
-                                           if r.spliced]
+                                     "late_plans": walked.late_plans,
+                                     "halts": [{"time_s": t, "stops_at_s": at, "reason": why}
+                                               for t, at, why in walked.halts]}
+            joined = iter(r for r in walked.replans if r.spliced)
+            labels = ["plan at 0.0 s"] + [f"halted at {seg.offset:.1f} s" if "halt" in seg.plan.extra else
+                                          (lambda r: f"plan at {r.time_s:.1f} s, from {r.seam_s:.1f} s")(next(joined))
+                                          for seg in walked.segments[1:]]
             plot_plans(scenario_cloud(world.scenario, perception, Path(model), world, materials),
                        [seg.plan for seg in walked.segments], scenario.start, scenario.goal, sole_size(),
                        out / "replans.png", f"{scenario.name}: the plan at each replan over the world at the end "

@@ -7,6 +7,11 @@ no planned sole has any part of its polygon on zero-friction ground (planning/so
 ``~expect`` = ``refuse``: where the perception cannot vouch for the ground the mission must not walk:
 it gives up after its attempts with the planner's reason, nothing is executed, and the robot stands
 where it started (what the shipped SegNet gets here today; bringup_lab_cloth_segnet_refuses.test).
+``~replanned`` (optional, default false): with ``walk``, the mission replanned while walking
+(bringup.launch replan:=true) and at least one replan was joined on; every *executed* footstep (the
+sim's /friction/contact_observations) is then checked against the world as it is at the end (the
+scenario's changes applied: a towel dropped mid-walk), since the plans made before it dropped
+held stances that were never walked.
 ``~reason_contains`` (optional, a list or comma-separated words, e.g. "goal,water"): with ``refuse``, each
 word must be in the mission's final "failed: ..." status or the last published plan's reason
 (bringup_goal_on_water_segnet_refuses.test: the right refusal, not one at the start)."""
@@ -24,7 +29,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from friction_walk.model.dimensions import sole_size
-from friction_walk.msg import ExecutionReport, FootstepPlan
+from friction_walk.msg import ContactObservations, ExecutionReport, FootstepPlan
 from friction_walk.planning.sole_polygon import zero_friction_materials, zero_friction_share
 from friction_walk.scenario import FootPose, load_scenario
 
@@ -44,6 +49,11 @@ class BringupTest(unittest.TestCase):
         rospy.Subscriber("/friction/cloud", PointCloud2, lambda m: clouds.append(m.width * m.height))
         status = []  # the mission's last word: "failed: ..." once it has given up (no report will come)
         rospy.Subscriber("/mission/status", String, lambda m: status.append(m.data))
+        self.replanned = bool(rospy.get_param("~replanned", False))
+        self.contacts, self.wholebody_status = [], []
+        rospy.Subscriber("/friction/contact_observations", ContactObservations, self.contacts.append)
+        rospy.Subscriber("/whole_body_status", String, lambda m: self.wholebody_status.append(m.data))
+        self.status = status
         buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(buffer)
         deadline = time.time() + 540.0  # wall time: the whole system shares two cores
@@ -58,11 +68,22 @@ class BringupTest(unittest.TestCase):
             self._refused_to_walk(scenario, plans, trajectories, reports, status, buffer)
 
     def _walked_around_the_cloth(self, scenario, plan, reports, buffer):
-        self.assertTrue(plan.plan_found, plan.reason)
         self.assertTrue(reports, "the robot never finished a trajectory")
         report = reports[-1]
+        if self.replanned:
+            deadline = time.time() + 30.0
+            while not self.contacts and time.time() < deadline:
+                time.sleep(0.2)
+            slid = [f"{c.foot} at ({c.sole.x:.2f}, {c.sole.y:.2f}) {1e3 * c.slip:.0f} mm"
+                    for c in (self.contacts[-1].contacts if self.contacts else []) if c.slipped]
+            self.assertFalse(report.fell, f"{report.fall_reason}; slipped: {slid}")
+            self.assertLess(report.max_slip, 0.01, f"slipped: {slid}; mission: {self.status[-4:]}")
         self.assertFalse(report.fell, report.fall_reason)
         self.assertLess(report.max_slip, 0.01)
+        if self.replanned:  # the last plan published may be a replan that found nothing: the walk went on
+            self._replanned_around(scenario.at(float("inf")), buffer)
+            return
+        self.assertTrue(plan.plan_found, plan.reason)
         for k, st in enumerate(plan.stances):
             for down, p in ((st.left_in_contact, st.left), (st.right_in_contact, st.right)):
                 if down:  # the whole sole polygon (1 cm grid), not its centre or corners
@@ -71,6 +92,21 @@ class BringupTest(unittest.TestCase):
                                      f"stance {k}: a sole at ({p.x:.3f}, {p.y:.3f}) on "
                                      f"{zero_friction_materials(scenario, foot, sole_size())}")
         self._soles_at(buffer, scenario.goal, 0.05, "the goal")
+
+    def _replanned_around(self, world, buffer):
+        joined = [s for s in self.wholebody_status if s.startswith("ok: replan")]
+        self.assertTrue(joined, f"no replan was joined on; whole-body status: {self.wholebody_status[-3:]}")
+        self.assertTrue(self.contacts and self.contacts[-1].contacts, "no executed footsteps were published")
+        for c in self.contacts[-1].contacts:
+            foot = FootPose(c.sole.x, c.sole.y, c.sole.theta)
+            self.assertEqual(zero_friction_share(world, foot, sole_size()), 0.0,
+                             f"the {c.foot} sole touched down at ({c.sole.x:.3f}, {c.sole.y:.3f}) on "
+                             f"{zero_friction_materials(world, foot, sole_size())}")
+        self._soles_at(buffer, world.goal, 0.05, "the goal")
+        deadline = time.time() + 10.0
+        while not self.status[-1].startswith("walk done") and time.time() < deadline:
+            time.sleep(0.2)
+        self.assertTrue(self.status[-1].startswith("walk done"), self.status[-1])
 
     def _refused_to_walk(self, scenario, plans, trajectories, reports, status, buffer):
         self.assertTrue(status and status[-1].startswith("failed: no plan after "), status[-1:] or "no status")

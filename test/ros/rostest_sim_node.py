@@ -64,6 +64,15 @@ class SimNodeTest(unittest.TestCase):
                 self.fail(f"timed out after {timeout} s waiting for {what}")
             rospy.sleep(0.1)
 
+    def _reports_and_state(self):
+        """(the execution reports from now on, how many came latched, the newest joint state)."""
+        self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")
+        reports = []
+        rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
+        rospy.sleep(1.0)  # the latched report of an earlier test arrives first
+        with self.lock:
+            return reports, len(reports), self.msgs["/joint_states"][-1]
+
     def test_1_topics_arrive_at_their_rates(self):
         self.wait_for(lambda: all(len(self.msgs[t]) >= 5 for t in CAMERA), 120.0, "5 frames on every camera topic")
         with self.lock:
@@ -150,13 +159,7 @@ class SimNodeTest(unittest.TestCase):
             self.assertEqual(len(c.probabilities), 0)  # the sim holds no map
 
     def test_3_moves_the_head_without_an_execution_report(self):
-        self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")
-        reports = []
-        rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
-        rospy.sleep(1.0)  # the latched report of test_2 arrives first
-        before = len(reports)
-        with self.lock:
-            js = self.msgs["/joint_states"][-1]
+        reports, before, js = self._reports_and_state()
         neck = js.name.index("neck_pitch")
         start = js.position[neck]
 
@@ -176,6 +179,45 @@ class SimNodeTest(unittest.TestCase):
         self.wait_for(lambda: neck_at(start - 0.4), 30.0, "the neck to pitch up by 0.4 rad")
         rospy.sleep(1.0)
         self.assertEqual(len(reports), before, "a head motion must not publish an execution report")
+
+    def test_4_a_trajectory_with_the_running_ones_stamp_is_spliced_in(self):
+        """The receding-horizon contract: a trajectory's time 0 is its stamp (one ahead is waited
+        for); one with the running trajectory's stamp replaces it from now on when it agrees up to
+        now, and one that does not is dropped while the running one goes on."""
+        reports, before, js = self._reports_and_state()
+        arm = js.name.index("l_shoulder_pitch")
+        base = list(js.position)
+
+        def trajectory(stamp, *keys):
+            """(time [s], left shoulder offset [rad]) key points of a 4 s trajectory."""
+            msg = JointTrajectory(joint_names=list(js.name))
+            msg.header.stamp = stamp
+            for t, d in keys:
+                q = list(base)
+                q[arm] += d
+                msg.points.append(JointTrajectoryPoint(positions=q, time_from_start=rospy.Duration.from_sec(t)))
+            return msg
+
+        stamp = rospy.Time.now() + rospy.Duration(1.0)  # ahead: the sim waits for it
+        pub = rospy.Publisher("/whole_body_trajectory", JointTrajectory, queue_size=5, latch=True)
+        rospy.sleep(0.5)
+        pub.publish(trajectory(stamp, (0.0, 0.0), (4.0, 0.0)))
+        rospy.sleep(0.6)
+
+        def arm_at(target):
+            with self.lock:
+                return abs(self.msgs["/joint_states"][-1].position[arm] - (base[arm] + target)) < 0.03
+        rospy.sleep(1.5)  # 1 s into the walk
+        # disagrees with the running one already (at 0.5 s): dropped, the running one goes on
+        pub.publish(trajectory(stamp, (0.0, 0.0), (0.5, -0.3), (4.0, -0.3)))
+        rospy.sleep(1.0)
+        self.assertTrue(arm_at(0.0), "a replan that disagrees with the past was spliced in")
+        # agrees up to 4 s (the walk is ~2.6 s in), then raises the arm: spliced in
+        pub.publish(trajectory(stamp, (0.0, 0.0), (4.0, 0.0), (5.0, -0.4), (6.0, -0.4)))
+        self.wait_for(lambda: len(reports) > before, 60.0, "the execution report of the spliced walk")
+        self.assertTrue(arm_at(-0.4), "the spliced trajectory did not take over")
+        self.assertGreaterEqual(reports[-1].duration, 6.5)  # the spliced one's 6 s (+ settling), not the first's 4 s
+        self.assertEqual(len(reports), before + 1, "a splice is one walk: one execution report")
 
 
 if __name__ == "__main__":

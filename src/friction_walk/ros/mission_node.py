@@ -21,6 +21,18 @@ Each attempt at a goal:
 A failed attempt (no plan, no answer, a view that never reached the map) is retried with a new
 head scan after ``~retry_period`` s, ``~max_attempts`` times in all. ``/mission/status``
 (std_msgs/String, latched) says what is happening in one line; failures start with "failed".
+
+3. **Walking with the eyes open** (``~replan``, default false; issue 22, receding_horizon.py).
+   While the robot walks, the camera keeps feeding the planner's map. The node follows the
+   running trajectory by its timetable (``/whole_body_segment``). It asks the planner for a plan
+   from the double support ``~horizon_steps`` footsteps further on (the newest map), and the
+   whole-body planner joins that plan on there. Each replan is asked for ``~replan_lead`` s before
+   the robot reaches the seam before it (where the plan before takes over), so that a replan that
+   fails is known while the robot can still stop before the step it was to start from. A replan
+   that fails leaves the running plan going on, and the next seam tries again. When the running
+   plan was cut short (the whole-body node plans replans ``~wholebody_steps`` footsteps ahead) and
+   every replan failed, one more is asked for from its last stance. The status then says how many
+   replans were made, joined and refused, and the walk ends with the sim's execution report.
 """
 
 from __future__ import annotations
@@ -33,10 +45,13 @@ import rospy
 import tf2_ros
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from friction_walk.msg import FootstepStance, FrictionMapInfo
+from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, WalkSegment
 from friction_walk.ros.params import ParameterError, get_param, run_node
+from friction_walk.receding_horizon import next_seam_in, stance_starts
+from friction_walk.planning.footsteps import FootPlacement, PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
 from friction_walk.srv import PlanFootsteps
@@ -76,6 +91,11 @@ class MissionNode:
         self.head_tolerance = get_param("~head_tolerance", 0.03, lambda v: v > 0, "> 0 rad")
         self.head_settle = get_param("~head_settle", 0.3, lambda v: v >= 0, ">= 0 s")
         self.scan_timeout = get_param("~scan_timeout", 60.0, lambda v: v > 0, "> 0 s")
+        self.replan = bool(get_param("~replan", False))
+        self.horizon_steps = get_param("~horizon_steps", 1, lambda v: v >= 1, ">= 1 footstep")
+        self.halt_on_failure = bool(get_param("~halt_on_failure", True))
+        self.replan_lead = get_param("~replan_lead", 0.5, lambda v: v >= 0, ">= 0 s")
+        self.goal_tolerance = get_param("~goal_tolerance", 0.05, lambda v: v > 0, "> 0 m")
         self.tf = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         self.pub_status = rospy.Publisher("/mission/status", String, queue_size=1, latch=True)
@@ -83,11 +103,18 @@ class MissionNode:
         self._state = threading.Condition()
         self._neck: tuple[float, float] | None = None  # (stamp, angle) of the newest joint state
         self._map_stamps: tuple[float, ...] = ()
+        self._segment: WalkSegment | None = None  # the newest timetable of the running trajectory
+        self._report_stamp = -1.0  # [s] the newest execution report's stamp
+        self._joined = self._refused = 0  # replans the whole-body planner joined on / refused
         self._new_goal = threading.Event()
         self._new_goal.set()
         rospy.Subscriber("/mission/goal", FootstepStance, self._on_goal, queue_size=1)
         rospy.Subscriber("/joint_states", JointState, self._on_joints, queue_size=1)
         rospy.Subscriber("/footstep_planner/map_info", FrictionMapInfo, self._on_map, queue_size=5)
+        if self.replan:
+            rospy.Subscriber("/whole_body_segment", WalkSegment, self._on_segment, queue_size=5)
+            rospy.Subscriber("/sim/execution_report", ExecutionReport, self._on_report, queue_size=5)
+            rospy.Subscriber("/whole_body_status", String, self._on_wholebody_status, queue_size=10)
 
     # -- inputs ------------------------------------------------------------------------------------
     def _on_goal(self, msg: FootstepStance) -> None:
@@ -108,6 +135,21 @@ class MissionNode:
         with self._state:
             self._map_stamps = tuple(s.to_sec() for s in msg.cloud_stamps)
             self._state.notify_all()
+
+    def _on_segment(self, msg: WalkSegment) -> None:
+        with self._state:
+            self._segment = msg
+            self._state.notify_all()
+
+    def _on_report(self, msg: ExecutionReport) -> None:
+        with self._state:
+            self._report_stamp = msg.header.stamp.to_sec()
+            self._state.notify_all()
+
+    def _on_wholebody_status(self, msg: String) -> None:
+        with self._state:
+            self._joined += msg.data.startswith("ok: replan")
+            self._refused += msg.data.startswith("failed: the replan")
 
     def _wait(self, ready, timeout: float) -> bool:
         """Wait (ROS time) until ``ready()`` holds (checked under the state lock)."""
@@ -219,6 +261,96 @@ class MissionNode:
                   f"{np.mean([goal.left.y, goal.right.y]):.2f})")
         return ""
 
+    # -- receding horizon --------------------------------------------------------------------------
+    def _follow(self, plan, goal: Stance, since: float) -> None:
+        """Replan at each seam of the walk that the plan asked for at ``since`` began, until it ends."""
+        if not self._wait(lambda: self._segment is not None and self._segment.trajectory_stamp.to_sec() >= since,
+                          self.scan_timeout):
+            self._say("failed: no whole-body trajectory came for the plan; not replanning")
+            return
+        with self._state:
+            self._joined = self._refused = 0
+            seg = self._segment
+        k, _ = self._seam(seg, rospy.get_time())
+        # the plan was made from this very view: it serves up to the first seam, and the first replan,
+        # for the seam after, is asked for ~replan_lead before the robot gets there (receding_horizon.walk
+        # asks at the seam: its planning takes no sim time); each later one likewise before the robot
+        # reaches the seam where the one before takes over
+        ref = -np.inf if k is None else _starts(seg)[k]  # the first replan is for the seam after this one
+        when = ref - self.replan_lead
+        made, last, seen = 0, "", seg
+
+        def ended() -> bool:
+            return self._report_stamp >= self._segment.trajectory_stamp.to_sec()
+
+        while not rospy.is_shutdown():
+            self._wait(lambda: ended() or self._new_goal.is_set() or self._segment is not seen or
+                       (when is not None and rospy.get_time() >= when - 1e-3), 1e9)
+            with self._state:
+                seg, over = self._segment, ended()
+            if over or self._new_goal.is_set():
+                break
+            now = rospy.get_time()
+            if seg is not seen:  # a replan (or a halt) was joined on: it takes over at its first stance
+                seen, ref = seg, _starts(seg)[0]
+                when = ref - self.replan_lead
+                if now < when - 1e-3:
+                    continue
+            k, trigger = self._seam(seg, max(now, ref))
+            when, ref = None, -np.inf
+            if k is None:
+                continue  # nothing left to replan: wait for the walk to end
+            st, when = seg.stances[k], _starts(seg)[k]
+            made += 1
+            self._say(f"replan {made} ({trigger}) from stance {k}, {when - now:.2f} s ahead")
+            try:
+                res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right)).plan
+                if not res.plan_found:
+                    last = res.reason
+                    if not self._halt(seg, f"replan {made} found no plan ({res.reason})"):
+                        self._say(f"replan {made} found no plan ({res.reason}); the running plan goes on")
+            except rospy.ServiceException as exc:
+                self._say(f"replan {made} got no answer from the planner ({exc}); the running plan goes on")
+        with self._state:
+            joined, refused = self._joined, self._refused
+        counts = f"{made} replans asked for, {joined} joined on, {refused} refused by the whole-body planner"
+        stance = self._stance()
+        off = max(np.hypot(a.x - b.x, a.y - b.y) for a, b in ((stance.left, goal.left), (stance.right, goal.right))) \
+            if stance is not None else np.inf
+        if off <= self.goal_tolerance:
+            self._say(f"walk done: reached the goal; {counts}")
+        else:
+            self._say(f"failed: the walk ended {off:.2f} m short of the goal ({last or 'the last plan ended there'}); "
+                      f"{counts}")
+
+    def _halt(self, seg: WalkSegment, why: str) -> bool:
+        """Halt the robot (the whole-body planner's ~halt) unless it is halted already; True when
+        it will stop, after the new timetable has come."""
+        if not self.halt_on_failure or seg.truncated and len(seg.stances) == 1:
+            return False
+        try:
+            res = rospy.ServiceProxy("/wholebody_planner/halt", Trigger)()
+        except rospy.ServiceException as exc:
+            self._say(f"{why}; cannot halt ({exc}); the running plan goes on")
+            return False
+        if not res.success:
+            self._say(f"{why}; cannot halt ({res.message}); the running plan goes on")
+            return False
+        self._say(f"{why}; {res.message}")
+        self._wait(lambda: self._segment is not seg, 2.0)  # the halt's timetable
+        return True
+
+    def _seam(self, seg: WalkSegment, now: float) -> tuple[int | None, str]:
+        """Where the next replan starts in ``seg`` (receding_horizon.next_seam_in) and why."""
+        stances = [PlannedStance(FootPlacement(s.left.x, s.left.y, s.left.theta) if s.left_in_contact else None,
+                                 FootPlacement(s.right.x, s.right.y, s.right.theta) if s.right_in_contact else None)
+                   for s in seg.stances]
+        starts = _starts(seg)
+        k = next_seam_in(stances, starts, now, self.horizon_steps)
+        if k is None and seg.truncated and starts[-1] >= now - 1e-6:
+            return len(stances) - 1, "stop"  # the cut plan ends with the robot standing: plan on from there
+        return k, "seam"
+
     def spin(self) -> None:
         rospy.wait_for_service("/footstep_planner/plan")
         plan = rospy.ServiceProxy("/footstep_planner/plan", PlanFootsteps)
@@ -228,7 +360,10 @@ class MissionNode:
             self._new_goal.clear()
             goal = self.goal
             for k in range(1, self.max_attempts + 1):
+                asked = rospy.get_time()
                 why = self._attempt(plan, goal, k)
+                if not why and self.replan:
+                    self._follow(plan, goal, asked)
                 if not why or rospy.is_shutdown():
                     break
                 if k == self.max_attempts:
@@ -239,6 +374,11 @@ class MissionNode:
                 rospy.sleep(self.retry)
                 if self._new_goal.is_set():
                     break  # a new goal replaces this one
+
+
+def _starts(seg: WalkSegment) -> list[float]:
+    """[s] ROS time at which each stance of ``seg`` begins."""
+    return stance_starts([(float(s.timing[0]), float(s.timing[1])) for s in seg.stances], seg.header.stamp.to_sec())
 
 
 def main() -> None:

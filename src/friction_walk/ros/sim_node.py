@@ -8,10 +8,19 @@ only while someone subscribes), plus the ground-truth ``/sim/material_labels`` (
 walk, ``/friction/contact_observations`` (friction_walk/ContactObservations: each footstep found from
 the contact forces alone, its touch-down pose in ``map``, the largest sustained force ratio and its
 slip; no class mixture: the sim holds no map). Executes
-trajectory_msgs/JointTrajectory from ``/whole_body_trajectory`` (the newest one wins; the
-execution report follows each) and, while no whole-body trajectory runs, head motions from
-``/head_trajectory`` (neck joints only; the other joints keep their targets; no execution report:
-a head scan is not a walk).
+trajectory_msgs/JointTrajectory from ``/whole_body_trajectory``: its time 0 is its header.stamp
+(0: on arrival; a stamp ahead is waited for, up to ``~max_start_wait`` s: one further ahead is on
+another clock and starts at once, with a warning, as does one behind). The
+newest one wins, and the execution report follows each walk. A trajectory with the *same* stamp
+as the one running is a replan of it (receding horizon, issue 22): it is spliced in, on the
+running trajectory's clock, when it agrees with the running one up to now (wholebody/stitching.py
+joins them so); otherwise it is dropped with an error and the running one goes on. While no
+whole-body trajectory runs, head motions from ``/head_trajectory`` are executed (neck joints
+only; the other joints keep their targets; no execution report: a head scan is not a walk).
+
+The scenario's ``changes`` (DESIGN.md section 6) count from the start of the first whole-body
+trajectory: that many seconds into the walk, the patches and boxes appear, in the physics and
+in the camera.
 
 Physics runs in this process, paced to the wall clock; the camera renders in a worker process at
 ``~camera_rate``, so rendering never blocks physics.
@@ -85,6 +94,9 @@ class SimNode:
         self.pub_contacts = rospy.Publisher("/friction/contact_observations", ContactObservations, queue_size=1,
                                             latch=True)
         self._started = 0.0  # sim time the running whole-body trajectory began [s]
+        self._stamp = -1.0  # header stamp of the running whole-body trajectory [s]; replans carry it too
+        self.max_start_wait = get_param("~max_start_wait", 5.0, lambda v: v >= 0, ">= 0 s")
+        self.world.changes_from = None  # the changes wait for the walk
         self._pending: JointTrajectoryMsg | None = None
         self._pending_head: JointTrajectoryMsg | None = None
         self._lock = threading.Lock()
@@ -108,14 +120,7 @@ class SimNode:
             msg, self._pending = self._pending, None
             head, self._pending_head = self._pending_head, None
         if msg is not None:
-            try:
-                self.executor.begin(trajectory_from_msg(msg), settle=1.0)
-                self._running = "whole_body"
-                self._started = sim_time
-                rospy.loginfo("sim: executing a %d-point trajectory of %.2f s at t = %.2f s", len(msg.points),
-                              msg.points[-1].time_from_start.to_sec(), sim_time)
-            except FrictionWalkError as exc:
-                rospy.logerr("sim: dropped /whole_body_trajectory: %s", exc)
+            self._start_trajectory(msg, sim_time)
         if head is None:
             return
         try:
@@ -130,6 +135,42 @@ class SimNode:
                           head.points[-1].time_from_start.to_sec(), sim_time)
         except FrictionWalkError as exc:
             rospy.logerr("sim: dropped /head_trajectory: %s", exc)
+
+    def _start_trajectory(self, msg: JointTrajectoryMsg, sim_time: float) -> None:
+        stamp = msg.header.stamp.to_sec()
+        replan = stamp > 0 and abs(stamp - self._stamp) < 1e-6
+        if not replan and sim_time + 1e-6 < stamp <= sim_time + self.max_start_wait:
+            with self._lock:  # it starts later: wait for it (unless a newer one comes)
+                self._pending = self._pending or msg
+            return
+        if stamp > sim_time + self.max_start_wait:
+            rospy.logwarn_throttle(10.0, f"sim: a /whole_body_trajectory stamped {stamp:.2f} s, {stamp - sim_time:.0f} s "
+                                         "ahead of the sim clock, starts now: are its stamps on another clock "
+                                         "(use_sim_time unset)?")
+        try:
+            if replan and self._running != "whole_body":
+                raise MessageError(f"it replans the walk stamped {stamp:.2f} s, which has ended")
+            traj = trajectory_from_msg(msg)
+            if replan:
+                self.executor.splice(traj)
+                rospy.loginfo("sim: joined a replanned trajectory (%.2f s in all) at %.2f s into the walk",
+                              traj.duration, self.executor.time)
+                return
+            self.executor.begin(traj, settle=1.0)
+        except FrictionWalkError as exc:
+            rospy.logerr("sim: dropped /whole_body_trajectory: %s", exc)
+            return
+        if stamp > 0 and sim_time - stamp > 0.1:
+            rospy.logwarn("sim: a /whole_body_trajectory stamped %.2f s came %.2f s late: it starts now, and "
+                          "replans of it are timed %.2f s early", stamp, sim_time - stamp, sim_time - stamp)
+        self._running, self._started, self._stamp = "whole_body", sim_time, stamp if stamp > 0 else sim_time
+        if self.world.changes_from is None:
+            self.world.changes_from = self.world.time
+            if self.scenario.changes:
+                rospy.loginfo("sim: the walk has begun; %d world change(s) due in %s s", len(self.scenario.changes),
+                              ", ".join(f"{c.at_s:g}" for c in self.scenario.changes))
+        rospy.loginfo("sim: executing a %d-point trajectory of %.2f s at t = %.2f s", len(msg.points),
+                      traj.duration, sim_time)
 
     # -- output ---------------------------------------------------------------------------------
     def _publish_state(self, stamp: rospy.Time) -> None:
@@ -180,7 +221,10 @@ class SimNode:
                     self._publish_state(stamp)
                     next_state += state_every
                 try:
-                    if sim_time >= next_frame and self.renderer.request(sim_time, self.world.body.configuration()):
+                    since = self.world.changes_from
+                    changes_clock = -1.0 if since is None else self.world.time - since
+                    if sim_time >= next_frame and self.renderer.request(sim_time, self.world.body.configuration(),
+                                                                        changes_clock):
                         next_frame = max(next_frame + frame_every, sim_time)
                     frame = self.renderer.poll()
                     if frame is not None:

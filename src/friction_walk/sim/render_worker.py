@@ -95,7 +95,8 @@ def _serve(scenario_path: str, camera: CameraModel, with_right: bool) -> None:
             break
         try:
             q = req["q"]
-            world.apply_changes(float(req["stamp"]))  # the scenario's changes, on the sim's clock
+            if float(req["changes_clock"]) >= 0.0:  # the scenario's changes, on their clock (SimWorld.changes_from)
+                world.apply_changes(float(req["changes_clock"]))
             world.body.reset(q)
             left = world.render_camera("left", camera, q)
             right = world.render_camera("right", camera, q) if with_right else None
@@ -137,12 +138,16 @@ class RenderWorker:
         except EOFError:
             raise RenderWorkerError(f"render process died (exit code {self._proc.wait()})") from None
 
-    def request(self, stamp: float, q: np.ndarray) -> bool:
-        """Ask for a frame of configuration ``q`` at ``stamp``; False (nothing sent) while busy."""
+    def request(self, stamp: float, q: np.ndarray, changes_clock: float | None = None) -> bool:
+        """Ask for a frame of configuration ``q`` at ``stamp``, the world as the scenario's changes
+        make it at ``changes_clock`` [s] (default ``stamp``; negative: none yet); False (nothing
+        sent) while busy."""
         if self.busy:
             return False
+        clock = float(stamp if changes_clock is None else changes_clock)
         try:
-            _write(self._proc.stdin, stamp=np.array(float(stamp)), q=np.asarray(q, dtype=float))
+            _write(self._proc.stdin, stamp=np.array(float(stamp)), q=np.asarray(q, dtype=float),
+                   changes_clock=np.array(clock))
         except (BrokenPipeError, OSError):
             raise RenderWorkerError("render process is gone") from None
         self.busy = True

@@ -155,8 +155,11 @@ class SimWorld:
     materials: MaterialTable | None = None
     #: changes applied so far (``apply_changes``); ``scenario`` is the world as it is now
     changes_applied: int = 0
-    #: [s] sim time: physics steps taken since the world was built (the clock ``changes`` run on)
+    #: [s] sim time: physics steps taken since the world was built
     time: float = 0.0
+    #: [s] the sim time ``changes`` count from (DESIGN.md section 6: the start of the first
+    #: trajectory); None: not yet, no change is made (the ROS sim sets it when the walk begins)
+    changes_from: float | None = 0.0
 
     @classmethod
     def build(cls, scenario: Scenario, config: WorldConfig | None = None, robot_config: RobotConfig | None = None,
@@ -220,7 +223,8 @@ class SimWorld:
         return body
 
     def apply_changes(self, t: float) -> int:
-        """Make the scenario's changes due by sim time ``t`` [s] (DESIGN.md section 6 ``changes``):
+        """Make the scenario's changes due by ``t`` [s] on their clock (``changes_from``; DESIGN.md
+        section 6 ``changes``):
         each new floor patch is a 2 mm slab on top of the floor (a towel, a wet mat: higher than
         every patch before it, so it is what a foot touches and what the camera sees), with its
         material's texture and its physics μ; each new box a box. ``scenario`` becomes the world
@@ -290,8 +294,9 @@ class SimWorld:
         for _ in range(n):
             pb.stepSimulation(physicsClientId=self.client)
             self.time += dt
-            if self.scenario.changes and self.scenario.changes[0].at_s <= self.time:
-                self.apply_changes(self.time)
+            if (self.scenario.changes and self.changes_from is not None
+                    and self.scenario.changes[0].at_s <= self.time - self.changes_from):
+                self.apply_changes(self.time - self.changes_from)
 
     def close(self) -> None:
         if pb.isConnected(self.client):

@@ -53,12 +53,19 @@ def blend_configurations(q_old: np.ndarray, q_new: np.ndarray, w: np.ndarray, so
 
 
 def stitch(executed: JointTrajectory, old, old_offset: float, new, seam: float, new_from: float, blend: float,
-           ik, sole_tolerance: float = 0.01) -> JointTrajectory:
+           ik, sole_tolerance: float = 0.01, blended: list | None = None, soles_from: str = "old") -> JointTrajectory:
     """``executed`` up to time ``seam``, then the whole body ``new`` (a WholeBodyResult) from its time
     ``new_from`` on (at ``seam`` on the executed clock), blended in over ``blend`` [s] from ``old``
     (the WholeBodyResult running at the seam, its time 0 at ``old_offset``); ``ik``: the robot's
     LegIK. Both must sample at the same rate; during the blend both must hold both soles on the
-    same placements (within ``sole_tolerance`` [m]): the seam is a double support of both."""
+    same placements (within ``sole_tolerance`` [m]): the seam is a double support of both.
+
+    ``old`` must be what was executed from the seam on (its ``q``: full configurations); a seam
+    inside an earlier blend needs that blend's configurations in it (``Segment.executed_body``).
+    ``blended``, if given, receives (the first sample index of ``new`` the blend covers, its
+    (n, nq) configurations). ``soles_from="new"``: the legs are solved for the new trajectory's
+    soles, and only at the seam must the two agree: a robot halting (receding_horizon.halt) keeps
+    both soles down for a blend longer than the old trajectory's double support."""
     if tuple(new.trajectory.joint_names) != tuple(executed.joint_names):
         raise StitchError("the new trajectory moves other joints than the running one")
     if not 0.0 <= seam <= executed.duration:
@@ -75,13 +82,18 @@ def stitch(executed: JointTrajectory, old, old_offset: float, new, seam: float, 
     n_blend = min(int(round(blend / dt)), len(new.times) - 1 - i_new, len(old.times) - 1 - i_old)
     j = np.arange(n_blend + 1)
     q_old, q_new = old.q[i_old + j], new.q[i_new + j]
-    soles = {s: old.soles[s][i_old + j] for s in SIDES}
-    apart = max(float(np.max(np.linalg.norm(soles[s][:, :3, 3] - new.soles[s][i_new + j, :3, 3], axis=1)))
-                for s in SIDES)
+    if soles_from not in ("old", "new"):
+        raise StitchError(f"soles_from must be 'old' or 'new', got {soles_from!r}")
+    checked = j if soles_from == "old" else j[:1]
+    soles = {s: (old.soles[s][i_old + j] if soles_from == "old" else new.soles[s][i_new + j]) for s in SIDES}
+    apart = max(float(np.max(np.linalg.norm(old.soles[s][i_old + checked, :3, 3]
+                                            - new.soles[s][i_new + checked, :3, 3], axis=1))) for s in SIDES)
     if apart > sole_tolerance:
         raise StitchError(f"the two trajectories put a sole {apart:.3f} m apart during the blend: the seam must be "
                           "a double support of both")
     q = blend_configurations(q_old, q_new, smoothstep(j / max(n_blend, 1)), soles, ik)
+    if blended is not None:
+        blended[:] = [i_new, q]
     keep = executed.times < seam - 1e-9
     after = new.trajectory.positions[i_new + n_blend + 1:]
     times = np.concatenate([executed.times[keep], seam + j * dt,
