@@ -37,7 +37,7 @@ class RecedingHorizonError(FrictionWalkError):
 @dataclass(frozen=True)
 class RecedingHorizonParams:
     horizon_steps: int = 1  # footsteps executed from a plan before the next plan takes over
-    blend_s: float = 0.25  # [s] old-to-new blend after the seam (capped inside the seam's double support)
+    blend_s: float = 0.6  # [s] old-to-new blend of the waist and upper body after the seam (``join``)
     slip_limit: float = 0.005  # [m] a loaded sole drifting this far since touch-down triggers a replan (issue 22)
     monitor_period_s: float = 0.01  # [s] how often the monitor looks
     #: footsteps of each replan's whole body (its footstep plan cut there, ``truncated``): the
@@ -279,10 +279,17 @@ def join(base, segment: Segment, k: int, plan: FootstepPlan, wholebody, blend_s:
          earliest: float | None = None, min_blend_s: float = 0.05) -> Segment:
     """The segment of ``plan`` (its whole body planned from ``segment``'s waypoint at stance ``k``)
     taking over at ``seam_time(segment, k)``, or at ``earliest`` if that is later but still inside
-    that double support with room for a ``min_blend_s`` blend (a replan ready late: the double
-    support lasts longer); its ``trajectory`` is the walk's so far (``base``) stitched to it, the
-    blend inside both plans' seam stances. Raises StitchError or LegIKError when they cannot be
-    joined."""
+    that double support, before its midstance, with ``min_blend_s`` to spare (a replan ready late:
+    the double support lasts longer). Its ``trajectory`` is the walk's so far (``base``) stitched
+    to it: over ``blend_s`` the waist and upper body go from the old trajectory to the new one, and
+    the legs follow the new plan's soles (both soles agree at the seam; after it the feet, swing
+    included, do what the new plan says).
+
+    Why a long blend with the new soles: the new whole body's stabilizer starts at rest, so after a
+    slow step its stabilized start lay 2-4 cm (waist) from where the old trajectory was at the
+    seam. A 0.25 s blend inside the double support (both trajectories' soles) made a recorded live
+    lab_cloth replan fall 4 s later; 0.6 s and 1.0 s with the new soles walked it with 0.3 mm.
+    Raises StitchError or LegIKError when they cannot be joined."""
     seam = seam_time(segment, k)
     end = both_soles_until(segment, k)
     if earliest is not None and earliest > seam:
@@ -293,11 +300,10 @@ def join(base, segment: Segment, k: int, plan: FootstepPlan, wholebody, blend_s:
     # a halted robot stands still: the new plan joins on from its own start at rest (its stabilizer
     # prepares the first step while standing); a walking one from its first stance
     start = 0.0 if "halt" in segment.plan.extra else float(wholebody.waypoint_times[0])
-    blend = min(blend_s, end - seam, 0.8 * stance_duration(wholebody, 0))
     nxt = Segment(plan, wholebody, seam - start, joined_at=seam)
     blended: list = []
-    nxt.trajectory = stitch(base, segment.executed_body(), segment.offset, wholebody, seam, start, blend, ik,
-                            blended=blended)
+    nxt.trajectory = stitch(base, segment.executed_body(), segment.offset, wholebody, seam, start, blend_s, ik,
+                            blended=blended, soles_from="new")
     nxt.blend = tuple(blended)
     return nxt
 

@@ -107,7 +107,7 @@ class WholeBodyNode:
         self.start_delay = get_param("~start_delay", 0.5, lambda v: v >= 0, ">= 0 s")
         steps = get_param("~wholebody_steps", 4, lambda v: v >= 0, ">= 0 (0: the whole plan)")
         self.wholebody_steps = steps or None
-        self.blend = get_param("~blend", 0.25, lambda v: v >= 0, ">= 0 s")
+        self.blend = get_param("~blend", 0.6, lambda v: v >= 0, ">= 0 s")
         self.seam_margin = get_param("~seam_margin", 0.25, lambda v: v >= 0, ">= 0 s")
         self.halting = RecedingHorizonParams(
             blend_s=self.blend, halt_hold_s=get_param("~halt_hold_s", 3.0, lambda v: v > 0, "> 0 s"),

@@ -3,13 +3,15 @@ issue 22), continuous in joint position and velocity at the seam.
 
 Why a blend: a new plan starts from the posture at the seam at rest (the optimizer holds its
 first waypoint, and its stabilizer anticipates from there), while the robot at the seam moves as
-the old plan's stabilizer made it. Over a window inside the seam's double support, where both
-trajectories keep both soles on the same placements, the waist pose and the upper body go from
+the old plan's stabilizer made it. Over the blend window the waist pose and the upper body go from
 the old to the new as w goes from 0 to 1, w the quintic smoothstep (w, w', w'' are 0 at the start,
-1, 0, 0 at the end), and the legs are solved for the soles at each blended waist pose. Blending
-the leg angles instead would pull the two soles apart (two chains closed through the floor), and
-the joint servos fought that in PyBullet: the robot slid and fell. So position and velocity match
-the old trajectory at the seam and the new one after the window, with the soles held.
+1, 0, 0 at the end), and the legs are solved for the soles at each blended waist pose: the old
+trajectory's (a window inside the seam's double support) or, with ``soles_from="new"``, the new
+one's (both agree at the seam; after it the feet do what the new plan says, so the window may run
+on into its next step: what receding_horizon.join and halt use). Blending the leg angles instead
+would pull the two soles apart (two chains closed through the floor), and the joint servos fought
+that in PyBullet: the robot slid and fell. So position and velocity match the old trajectory at
+the seam and the new one after the window, with the soles where a plan puts them.
 """
 
 from __future__ import annotations
