@@ -88,12 +88,16 @@ class _Walk:
 
     def continued_at(self, plan: FootstepPlan, margin: float) -> int | None:
         """The stance of the running segment that ``plan`` starts from, if it continues this walk:
-        a double support whose both soles are down for at least ``margin`` s more."""
+        a later double support (or a halted robot's stance) whose both soles are down for at least
+        ``margin`` s more."""
         now = self.clock()
         if not plan.stances or now > self.trajectory.duration:
             return None
         stances = self.segment.plan.stances
-        return next((k for k in range(len(stances)) if _same_stance(stances[k], plan.stances[0])
+        # stance 0 of a walking segment is where it took over (or the walk's start): a plan from there
+        # is a new walk; a halted robot stands on its stance 0, and replans start there
+        first = 0 if "halt" in self.segment.plan.extra else 1
+        return next((k for k in range(first, len(stances)) if _same_stance(stances[k], plan.stances[0])
                      and both_soles_until(self.segment, k) > now + margin), None)
 
 
