@@ -107,8 +107,6 @@ class Segment:
         """[s] on the walk's clock: when stance ``k`` begins."""
         return self.offset + float(self.wholebody.waypoint_times[2 * k])
 
-    def stance_duration(self, k: int) -> float:
-        return stance_duration(self.wholebody, k)
 
 
 def both_soles_until(segment: "Segment", k: int) -> float:
@@ -119,13 +117,6 @@ def both_soles_until(segment: "Segment", k: int) -> float:
     if 2 * k + 2 < len(wt):
         return segment.offset + float(wt[2 * k + 1])
     return segment.offset + float(segment.wholebody.times[-1])
-
-
-def stance_duration(wholebody, k: int) -> float:
-    """[s] how long stance ``k`` of a whole-body plan lasts (the last one: to the plan's last waypoint)."""
-    wt = wholebody.waypoint_times
-    end = wt[2 * k + 2] if 2 * k + 2 < len(wt) else wt[-1]
-    return float(end - wt[2 * k]) if end > wt[2 * k] else np.inf
 
 
 @dataclass(frozen=True)
@@ -267,6 +258,12 @@ def timings_of(wholebody) -> list[tuple[float, float]]:
              wt[2 * k + 2] - wt[2 * k + 1] if 2 * k + 2 < len(wt) else 0.0) for k in range(n)]
 
 
+def _sample_at_or_after(segment: Segment, t: float) -> float:
+    """[s] on the walk's clock: the first sample of ``segment``'s whole body at or after ``t``."""
+    dt = float(segment.wholebody.times[1] - segment.wholebody.times[0])
+    return segment.offset + np.ceil((t - segment.offset) / dt - 1e-9) * dt
+
+
 def seam_time(segment: Segment, k: int) -> float:
     """[s] on the walk's clock: where a plan from stance ``k`` of ``segment`` takes over (the start
     of stance k, on a sample of the running trajectory, where the stitch joins)."""
@@ -293,8 +290,7 @@ def join(base, segment: Segment, k: int, plan: FootstepPlan, wholebody, blend_s:
     seam = seam_time(segment, k)
     end = both_soles_until(segment, k)
     if earliest is not None and earliest > seam:
-        dt = float(segment.wholebody.times[1] - segment.wholebody.times[0])
-        seam = segment.offset + np.ceil((earliest - segment.offset) / dt - 1e-9) * dt
+        seam = _sample_at_or_after(segment, earliest)
         if not segment.plan.stances[k].double_support or seam + min_blend_s > end:
             raise StitchError(f"stance {k} is over by {seam - end + min_blend_s:.2f} s: the robot has walked on")
     # a halted robot stands still: the new plan joins on from its own start at rest (its stabilizer
@@ -345,7 +341,7 @@ def halt(base, segment: Segment, now: float, stand, ik, params: RecedingHorizonP
         end = both_soles_until(segment, j) if st.double_support else -np.inf
         if not st.double_support or end <= earliest + params.min_blend_s:
             continue
-        seam = segment.offset + np.ceil((max(earliest, segment.stance_start(j)) - segment.offset) / dt - 1e-9) * dt
+        seam = _sample_at_or_after(segment, max(earliest, segment.stance_start(j)))
         if seam + params.min_blend_s > end or seam > base.duration:
             continue
         held = hold_plan(st, params.halt_hold_s, segment.plan)
