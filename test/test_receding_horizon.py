@@ -59,6 +59,20 @@ def test_a_plan_is_cut_at_the_double_support_a_number_of_steps_on():
         RecedingHorizonParams(horizon_steps=2, wholebody_steps=2)
 
 
+def _walks_without_a_slip(scenario, trajectory) -> None:
+    """The real PyBullet robot executes ``trajectory``: no fall, no slip of 5 mm."""
+    from friction_walk.sim.execution import Executor
+    from friction_walk.sim.world import SimWorld
+
+    world = SimWorld.build(scenario)
+    try:
+        report = Executor(world).run(trajectory, settle=1.0)
+    finally:
+        world.close()
+    assert not report.fell, report.fall_reason
+    assert report.max_slip < 0.005
+
+
 @pytest.fixture(scope="module")
 def straight_walk():
     """A 4-step straight walk's whole body on the lab floor, and its world (PyBullet)."""
@@ -78,8 +92,6 @@ def test_a_halt_stops_the_robot_in_the_double_support_it_is_in_without_a_fall(st
     does not fall or slip (the real PyBullet robot executes it)."""
     from friction_walk.model.leg_ik import LegIK
     from friction_walk.receding_horizon import halt
-    from friction_walk.sim.execution import Executor
-    from friction_walk.sim.world import SimWorld
 
     scenario, planner, plan, wb = straight_walk
     seg = Segment(plan, wb, 0.0)
@@ -94,13 +106,7 @@ def test_a_halt_stops_the_robot_in_the_double_support_it_is_in_without_a_fall(st
     step = np.abs(np.diff(traj.positions, axis=0)).max()
     assert step < 0.02  # no jump anywhere (the fastest joint moves < 4 rad/s at 200 Hz)
     assert np.abs(traj.positions[-1] - traj.positions[-40]).max() < 1e-3  # at rest at the end
-    world = SimWorld.build(scenario)
-    try:
-        report = Executor(world).run(traj, settle=1.0)
-    finally:
-        world.close()
-    assert not report.fell, report.fall_reason
-    assert report.max_slip < 0.005
+    _walks_without_a_slip(scenario, traj)
     assert halt(traj, made, made.offset + 0.5, None, None) == "the robot is halted already"
 
 
@@ -110,3 +116,37 @@ def test_no_halt_is_left_once_the_last_double_support_is_past_its_midstance(stra
     _, planner, plan, wb = straight_walk
     late = float(wb.times[-1])
     assert halt(wb.trajectory, Segment(plan, wb, 0.0), late, None, None) == "no double support is left to stop in"
+
+
+def test_a_recorded_replan_that_fell_walks_when_its_stabilizer_continues_from_the_running_waist():
+    """A live lab_cloth replan that fell (recorded with rosbag, test/fixtures): after a slow step the
+    replan's stabilized start lay 2-3 cm and 7 cm/s from where the robot was at the seam. Its
+    stabilization continued from the running waist, the two meet there, and switching to the
+    replan at the seam with no blend at all walks on in PyBullet."""
+    import json
+
+    from friction_walk.model.leg_ik import LegIK
+    from friction_walk.planning.footsteps import FootstepPlan
+    from friction_walk.receding_horizon import seam_time
+    from friction_walk.scenario import load_scenario
+    from friction_walk.wholebody.pipeline import WholeBodyPlanner
+    from friction_walk.wholebody.stitching import stitch
+
+    root = Path(__file__).resolve().parents[1]
+    pair = json.loads((root / "test" / "fixtures" / "lab_cloth_replan_pair.json").read_text())
+    scenario = load_scenario(root / "scenarios" / f"{pair['scenario']}.yaml")
+    planner = WholeBodyPlanner(scenario=scenario)
+    plan, replan, k = FootstepPlan.from_json(pair["plan"]), FootstepPlan.from_json(pair["replan"]), pair["seam_stance"]
+    old = planner.plan(plan)
+    seg = Segment(plan, old, 0.0)
+    start, seam = seg.replan_from(k), seam_time(seg, k)
+    dt = float(old.times[1] - old.times[0])
+    i_old = int(round(seam / dt))
+    at_rest = planner.plan(replan, q_start=start.q)
+    new = planner.plan(replan, q_start=start.q, running=start.waist)
+    i_new = int(round(new.waypoint_times[0] / dt))
+    assert np.abs(at_rest.q[i_new, :2] - old.q[i_old, :2]).max() > 0.01  # the recorded case still shows it
+    np.testing.assert_allclose(new.q[i_new, :2], old.q[i_old, :2], atol=1e-6)
+    joined = stitch(old.trajectory, old, 0.0, new, seam, float(new.waypoint_times[0]), 0.0, LegIK(planner.robot),
+                    soles_from="new")
+    _walks_without_a_slip(scenario, joined)

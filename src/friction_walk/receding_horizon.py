@@ -9,8 +9,9 @@ stop and wait there; the simulation does not, and the walk reports each late pla
 finds no plan, or no converged whole body, leaves the current plan running: the robot walks on
 and tries again at the next seam.
 
-The loop is independent of where the plans come from: ``replan(stance, q_seam, now)`` is the
-caller's (run_scenario: the world's view at that moment, the footstep planner, the whole body).
+The loop is independent of where the plans come from: ``replan(stance, start, now)`` is the
+caller's (run_scenario: the world's view at that moment, the footstep planner, the whole body from
+``start.q``, its stabilization continued from ``start.waist``, the waist as it moves there).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from friction_walk.planning.footsteps import FootstepPlan, PlannedStance
 from friction_walk.scenario import FootPose
 from friction_walk.sim.execution import ExecutionReport, Executor
 from friction_walk.wholebody.stitching import StitchError, stitch
+from friction_walk.wholebody.zmp import RunningWaist
 
 
 class RecedingHorizonError(FrictionWalkError):
@@ -67,6 +69,17 @@ class RecedingHorizonParams:
                                        f"got {self.wholebody_steps}")
 
 
+@dataclass(frozen=True)
+class ReplanStart:
+    """Where a replan from a stance of a running segment starts."""
+
+    q: np.ndarray  # (nq,) the configuration its whole body starts from (its first waypoint)
+    at: float  # [s] on the walk's clock: the earliest it may take over
+    #: the waist as executed there, which the replan's stabilization continues from (None: the
+    #: robot stands still, and the replan starts at rest)
+    waist: RunningWaist | None
+
+
 @dataclass
 class Segment:
     """A plan in execution: its footsteps, its whole body, and when (on the walk's clock) the whole
@@ -81,17 +94,22 @@ class Segment:
     blend: tuple[int, np.ndarray] | None = None
     joined_at: float | None = None  # [s] on the walk's clock: its seam (None: the walk's first plan)
 
-    def replan_from(self, k: int) -> tuple[np.ndarray, float]:
-        """(the configuration a replan from stance ``k`` starts from, the earliest walk time it
-        may take over): stance k's first optimizer waypoint at its start, as the whole body was
-        planned; for a halted robot (``hold_plan``), its posture once it stands still (the hold's
-        midstance: it has shifted its weight to the middle by then)."""
-        if "halt" not in self.plan.extra:
-            return self.wholebody.waypoints[2 * k], self.stance_start(k)
-        t = self.offset + float(self.wholebody.waypoint_times[min(1, len(self.wholebody.waypoint_times) - 1)])
+    def replan_from(self, k: int) -> "ReplanStart":
+        """Where a replan from stance ``k`` starts: stance k's first optimizer waypoint at its start,
+        as the whole body was planned, with the waist as executed there (its stabilization moves
+        it); for a halted robot (``hold_plan``), its posture once it stands still (the hold's
+        midstance: it has shifted its weight to the middle by then), at rest."""
         body = self.executed_body()
+        if "halt" not in self.plan.extra:
+            t = self.stance_start(k)
+            i = int(np.argmin(np.abs(body.times - (t - self.offset))))
+            dt = float(body.times[1] - body.times[0])
+            lo, hi = max(i - 1, 0), min(i + 1, len(body.q) - 1)
+            velocity = (body.q[hi, :2] - body.q[lo, :2]) / ((hi - lo) * dt)
+            return ReplanStart(self.wholebody.waypoints[2 * k], t, RunningWaist(body.q[i, :2].copy(), velocity))
+        t = self.offset + float(self.wholebody.waypoint_times[min(1, len(self.wholebody.waypoint_times) - 1)])
         i = int(np.argmin(np.abs(body.times - (t - self.offset))))
-        return body.q[i], t
+        return ReplanStart(body.q[i], t, None)
 
     def executed_body(self):
         """The whole body as executed: ``wholebody`` with its first samples replaced by the blend
@@ -179,8 +197,8 @@ class RecedingWalk:
         return plan, windows, rcof
 
 
-#: replan(stance to start from, configuration there, walk time) -> (plan, whole body) or a reason
-ReplanFn = Callable[[PlannedStance, np.ndarray, float], "tuple[FootstepPlan, object] | str"]
+#: replan(stance to start from, where its whole body starts, walk time) -> (plan, whole body) or a reason
+ReplanFn = Callable[[PlannedStance, ReplanStart, float], "tuple[FootstepPlan, object] | str"]
 
 
 class CapsBesides:
@@ -268,7 +286,7 @@ def seam_time(segment: Segment, k: int) -> float:
     """[s] on the walk's clock: where a plan from stance ``k`` of ``segment`` takes over (the start
     of stance k, on a sample of the running trajectory, where the stitch joins)."""
     local = segment.wholebody.times
-    i = int(np.argmin(np.abs(local - (segment.replan_from(k)[1] - segment.offset))))
+    i = int(np.argmin(np.abs(local - (segment.replan_from(k).at - segment.offset))))
     return segment.offset + float(local[i])
 
 
@@ -414,7 +432,7 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
         if seam <= now + 1e-9:  # the robot is there already: a plan can only take over ahead of it
             return False
         t0 = time.perf_counter()
-        made = replan(running.plan.stances[k], running.replan_from(k)[0], now)
+        made = replan(running.plan.stances[k], running.replan_from(k), now)
         wall = time.perf_counter() - t0
         late = wall > seam - now
         if isinstance(made, str):

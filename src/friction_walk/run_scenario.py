@@ -298,7 +298,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             observed: set[tuple] = set()
             bodies = [WholeBodyPlanner(robot=world.robot, scenario=scenario)]  # rebuilt when boxes appear
 
-            def replan_from(stance, q_seam, now: float):
+            def replan_from(stance, origin, now: float):
                 current = world.scenario  # the world as it is now: the changes due by the sim clock applied
                 # what a slip taught mid-walk caps the places it happened (the memory's caps); the
                 # materials keep the belief the walk began with (one slip is about a place, not about
@@ -315,7 +315,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 again = truncated(again, replan.wholebody_steps)
                 if bodies[0].scenario.obstacles != current.obstacles:
                     bodies[0] = WholeBodyPlanner(robot=world.robot, scenario=current)
-                body = bodies[0].plan(again, q_start=q_seam)
+                body = bodies[0].plan(again, q_start=origin.q, running=origin.waist)
                 if not body.sqp.converged:
                     return f"the whole-body optimization did not converge ({body.sqp.status})"
                 return again, body

@@ -54,6 +54,26 @@ def test_the_stitched_joints_are_continuous_in_position_and_velocity(replanned, 
         np.abs(np.diff(tr.positions, axis=0)).max() for tr in (old.trajectory, new.trajectory))
 
 
+def test_a_replan_continued_from_the_running_waist_starts_where_and_as_fast_as_the_robot_goes(replanned, planner):
+    """Planned with the running trajectory's waist state at the seam (``Segment.replan_from``),
+    the replan's stabilized waist meets it there in position and velocity (without it, it starts
+    from rest), and the stabilization still converges after the seam."""
+    from friction_walk.receding_horizon import Segment
+
+    old, _, seam, dt = replanned
+    k = 4
+    start = Segment(straight_plan(4, 0.12), old, 0.0).replan_from(k)
+    assert start.at == pytest.approx(float(old.waypoint_times[2 * k]))
+    new = planner.plan(FootstepPlan(True, straight_plan(4, 0.12).stances[k:]), q_start=start.q, running=start.waist)
+    assert new.stabilized
+    i_old, i_new = int(round(seam / dt)), int(round(new.waypoint_times[0] / dt))
+    np.testing.assert_allclose(new.q[i_new, :2], old.q[i_old, :2], atol=1e-6)
+    v_new = (new.q[i_new + 1, :2] - new.q[i_new - 1, :2]) / (2 * dt)
+    v_old = (old.q[i_old + 1, :2] - old.q[i_old - 1, :2]) / (2 * dt)
+    np.testing.assert_allclose(v_new, v_old, atol=1e-4)  # central differences of the continuation: O(dt²)
+    np.testing.assert_allclose(start.waist.velocity, v_old, atol=1e-9)
+
+
 def test_the_blend_keeps_both_soles_on_their_placements(replanned, planner, robot):
     old, new, seam, dt = replanned
     i_old, i_new = int(round(seam / dt)), int(round(new.waypoint_times[0] / dt))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from friction_walk.model.leg_ik import solve_leg_ik
 from friction_walk.model.posture import planar_pose
@@ -14,7 +15,7 @@ from friction_walk.sim.physics import GRAVITY
 from friction_walk.wholebody.kinematics import BatchKinematics, batch_leg_ik, pinocchio_joint_poses
 from friction_walk.wholebody.plot import plot_zmp, support_polygons
 from friction_walk.wholebody.schedule import convex_polygon
-from friction_walk.wholebody.zmp import cart_table_correction, multibody_dynamics, rnea_zmp
+from friction_walk.wholebody.zmp import cart_table_correction, multibody_dynamics, rnea_zmp, seam_continuation
 
 
 def test_batch_kinematics_match_pinocchio(robot, rng):
@@ -88,6 +89,30 @@ def test_cart_table_correction_solves_the_ode():
     np.testing.assert_allclose(dx[1:-1] - zc / GRAVITY * ddx, e[1:-1], atol=1e-4)
     # no wrap-around: a pulse in the middle leaves both ends (far from it) untouched
     assert np.abs(dx[[0, -1], 0]).max() < 1e-6
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.tuples(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05)), st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
+       st.integers(350, 850))
+def test_a_seam_continuation_meets_the_running_state_and_moves_the_zmp_as_the_cart_table_says(offset, velocity, i):
+    """c(seam) = the offset, ċ(seam) = the velocity, c dies out both ways, and after the seam
+    c − T² c̈ is the transient it returns (the ZMP it costs), zero before the seam."""
+    dt, T, n = 0.005, 0.27, 1200
+    offset, velocity = np.array(offset), np.array(velocity)
+    c, moved = seam_continuation(n, i, offset, velocity, T, dt)
+    np.testing.assert_allclose(c[i], offset, atol=1e-12)
+    # C1 through the seam: both one-sided differences tend to the velocity (their error is O(dt c̈),
+    # c̈ ~ 2 (|v| + |Δ|/T) / T, and c̈ jumps at the seam)
+    slack = 2.0 * dt * (np.abs(velocity).max() + np.abs(offset).max() / T) / T + 1e-12
+    for side in ((c[i + 1] - c[i]) / dt, (c[i] - c[i - 1]) / dt):
+        np.testing.assert_allclose(side, velocity, atol=slack)
+    ddc = (c[2:] - 2 * c[1:-1] + c[:-2]) / dt ** 2
+    zmp = c[1:-1] - T ** 2 * ddc
+    after = np.arange(1, n - 1) > i
+    scale = 1e-3 + np.abs(offset).max() + T * np.abs(velocity).max()
+    np.testing.assert_allclose(zmp[after], moved[1:-1][after], atol=2e-3 * scale)
+    assert np.all(moved[:i] == 0.0)
+    assert np.abs(c[[0, -1]]).max() < 0.02 * scale + 1e-9  # dies out: 1.5 s on either side is ~6 T
 
 
 def test_stabilized_zmp_stays_in_the_support_polygon(five_stance_result, params):

@@ -223,9 +223,10 @@ class WholeBodyNode:
         running = walk.segment
         plan = truncated(plan, self.wholebody_steps)
         rospy.loginfo("wholebody: replanning %d stances from stance %d (%.2f s ahead); %s", len(plan.stances), k,
-                      running.replan_from(k)[1] - walk.clock(), where)
+                      running.replan_from(k).at - walk.clock(), where)
         try:
-            result = self.planner.plan(plan, q_start=running.replan_from(k)[0], environment=environment)
+            start = running.replan_from(k)
+            result = self.planner.plan(plan, q_start=start.q, environment=environment, running=start.waist)
             if not result.sqp.converged:
                 raise FrictionWalkError(f"the whole-body optimization did not converge ({result.sqp.status})")
             nxt = join(walk.trajectory, running, k, plan, result, self.blend, self.planner.ik,

@@ -176,15 +176,19 @@ class WholeBodyPlanner:
         zmp_ref = interpolate_values(np.array([self.robot.com(q)[:2] for q in waypoints]), samples)
         return DenseMotion(samples, Q, contacts, soles, zmp_ref)
 
-    def stabilize(self, motion: DenseMotion) -> StabilizationResult:
+    def stabilize(self, motion: DenseMotion, running: RunningWaist | None = None) -> StabilizationResult:
+        """``motion`` stabilized; with ``running``, continued from that waist state at its first
+        waypoint (a replan taking over from a walking robot), not from rest."""
         s = self.params.stabilization
+        seam = int(np.argmin(np.abs(motion.samples.times - motion.samples.waypoint_times[0])))
         return self.stabilizer.stabilize(motion.q, motion.soles, motion.zmp_reference, motion.samples.dt,
-                                         s.zmp_tolerance, s.max_iterations, s.gain)
+                                         s.zmp_tolerance, s.max_iterations, s.gain, running, seam)
 
     def plan(self, plan: FootstepPlan, q_start: np.ndarray | None = None,
-             environment: Environment | None = None) -> WholeBodyResult:
+             environment: Environment | None = None, running: RunningWaist | None = None) -> WholeBodyResult:
         """The stabilized trajectory of ``plan`` from ``q_start`` (default: standing on its first stance),
-        collision-free in ``environment`` (default: the planner's floor and obstacles).
+        collision-free in ``environment`` (default: the planner's floor and obstacles). ``running``: the
+        waist's state at ``q_start`` when the robot walks there (a replan; default at rest).
 
         Check ``result.sqp.converged`` and ``result.stabilized``: a result is returned either way, so
         that callers (the oracle) can record how far off it is."""
@@ -199,7 +203,7 @@ class WholeBodyPlanner:
         motion = self.interpolate(schedule, sqp.Q)
         timings["interpolation"] = time.perf_counter() - t1
         t2 = time.perf_counter()
-        stab = self.stabilize(motion)
+        stab = self.stabilize(motion, running)
         timings["stabilization"] = time.perf_counter() - t2
         t3 = time.perf_counter()
         kin = self.stabilizer.kin
@@ -210,7 +214,7 @@ class WholeBodyPlanner:
                          sole_torsion_lever(self.params.cost.sole_pressure))
         timings["evaluation"] = time.perf_counter() - t3
         traj = JointTrajectory(samples.times, tuple(self.robot.joint_names), stab.Q[:, 7:])
-        return WholeBodyResult(samples.times, stab.Q, traj, sqp.Q, samples.waypoint_times, motion.zmp_reference,
+        return WholeBodyResult(samples.times, stab.Q, traj, sqp.Q, samples.waypoint_times, stab.zmp_reference,
                                stab.dynamics.zmp, stab.dynamics.com, tuple(contacts), samples.segment, sole_poses,
                                sqp.report, stab.errors, stab.converged, costs.f_cost, costs.rcof, costs.rcof_per_side,
                                costs.torque_sq, costs.ratio, timings)

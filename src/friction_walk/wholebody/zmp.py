@@ -10,6 +10,15 @@ frequency domain, ΔX(ω) = E(ω) / (1 + (z_c/g) ω²); the waist moves horizont
 kept, so its roll stays zero) and the legs follow by analytic IK with the feet where they were;
 repeat until max ‖e‖ is below the tolerance. The error is zero-padded for the FFT (no wrap-around),
 and the motion's own padding at both ends (rest) holds the anticipation and the settling of Δx.
+
+A replan takes over from a running trajectory at a seam, where the waist already moves
+(``RunningWaist``). There the correction is continued from that state instead of from rest: the
+part of the mismatch that converges by itself (x − T ẋ, T = √(z_c/g)) is cancelled by a decaying
+homogeneous solution, which costs no ZMP error, and the divergent part (the capture point,
+x + T ẋ) by the shortest ZMP transient that moves it, 2 Δξ e^(−s/T) after the seam. Both are one
+term, (Δ + (Δv + Δ/T) s) e^(−s/T), and the transient becomes part of the reference the later
+iterations follow. Samples before the seam are not executed (the running trajectory is) and do
+not count in the error.
 """
 
 from __future__ import annotations
@@ -178,6 +187,36 @@ def cart_table_correction(error: np.ndarray, z_c: float, dt: float) -> np.ndarra
 
 
 @dataclass(frozen=True)
+class RunningWaist:
+    """The running trajectory's waist where a replanned motion takes over: the stabilized motion
+    must pass through it at this velocity (without it, a replan's stabilizer starts at rest, and
+    after a slow step its start lay 2-4 cm from where the robot was)."""
+
+    xy: np.ndarray  # (2,) [m] the running trajectory's waist there
+    velocity: np.ndarray  # (2,) [m/s]
+
+
+def seam_continuation(n: int, index: int, offset: np.ndarray, velocity: np.ndarray, T: float,
+                      dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(c, ZMP transient), each (n, 2): a waist correction with c = ``offset`` and ċ = ``velocity``
+    at sample ``index`` that dies out as e^(−|s|/T), and the ZMP it moves by after the seam by the
+    cart-table model (c − T² c̈ = 2 (Δv + Δ/T) T e^(−s/T); zero before the seam, where c mirrors
+    itself so that it is smooth through the seam)."""
+    s = (np.arange(n) - index)[:, None] * dt
+    after = s >= 0
+    rate_after = velocity + offset / T
+    rate_before = velocity - offset / T
+    c = np.where(after, (offset + rate_after * s) * np.exp(-s / T), (offset + rate_before * s) * np.exp(s / T))
+    transient = np.where(after, 2.0 * T * rate_after * np.exp(-np.abs(s) / T), 0.0)
+    return c, transient
+
+
+def _velocity_at(x: np.ndarray, i: int, dt: float) -> np.ndarray:
+    lo, hi = max(i - 1, 0), min(i + 1, len(x) - 1)
+    return (x[hi] - x[lo]) / ((hi - lo) * dt) if hi > lo else np.zeros(x.shape[1])
+
+
+@dataclass(frozen=True)
 class StabilizationResult:
     Q: np.ndarray  # (N, nq) stabilized configurations
     dynamics: Dynamics  # of the stabilized motion
@@ -222,8 +261,11 @@ class Stabilizer:
         return out
 
     def stabilize(self, Q: np.ndarray, soles: dict[str, np.ndarray], zmp_ref: np.ndarray, dt: float,
-                  tolerance: float, max_iterations: int, gain: float = 1.0) -> StabilizationResult:
-        """Shift the waist of the motion ``Q`` until its multibody ZMP follows ``zmp_ref``.
+                  tolerance: float, max_iterations: int, gain: float = 1.0,
+                  running: RunningWaist | None = None, seam: int = 0) -> StabilizationResult:
+        """Shift the waist of the motion ``Q`` until its multibody ZMP follows ``zmp_ref``; with
+        ``running``, from that waist state at sample ``seam`` on (module docstring), the ZMP
+        before it not counted.
 
         Only the legs change between iterations: the rest of the body translates rigidly with the
         waist, so its part of the dynamics is updated in closed form and only the legs are redone."""
@@ -241,13 +283,23 @@ class Stabilizer:
         zeros = np.zeros((len(Q), 3))
         dyn = dynamics(poses0, zeros)
         z_c = float(dyn.com[:, 2].mean())
+        T = float(np.sqrt(z_c / GRAVITY))
+        counted = np.ones(len(Q), bool)
+        reference = np.array(zmp_ref, dtype=float)
+        if running is not None:
+            if not 0 <= seam < len(Q):
+                raise StabilizationError(f"the seam sample {seam} is outside the motion's {len(Q)}")
+            counted[:seam] = False
         poses = poses0.copy()  # one buffer: each iteration moves the base and redoes the legs in it
         for _ in range(max_iterations):
-            e = zmp_ref - dyn.zmp
+            e = np.where(counted[:, None], reference - dyn.zmp, 0.0)
             errors.append(float(np.linalg.norm(e, axis=1).max()))
             if errors[-1] < tolerance:
                 break
             shift = shift + gain * cart_table_correction(e, z_c, dt)
+            if running is not None:
+                shift, moved = self._continued(shift, running, seam, Q, T, dt)
+                reference = reference + moved
             current = self.with_waist(Q, shift, soles)
             shift3 = np.hstack([shift, np.zeros((len(Q), 1))])
             poses[:, 1] = poses0[:, 1]
@@ -255,5 +307,15 @@ class Stabilizer:
             poses = kin.joint_poses(current, list(legs), poses)
             dyn = dynamics(poses, shift3)
         else:
-            errors.append(float(np.linalg.norm(zmp_ref - dyn.zmp, axis=1).max()))
-        return StabilizationResult(current, dyn, zmp_ref, shift, tuple(errors), errors[-1] < tolerance)
+            e = np.where(counted[:, None], reference - dyn.zmp, 0.0)
+            errors.append(float(np.linalg.norm(e, axis=1).max()))
+        return StabilizationResult(current, dyn, reference, shift, tuple(errors), errors[-1] < tolerance)
+
+    @staticmethod
+    def _continued(shift: np.ndarray, running: RunningWaist, i: int, Q: np.ndarray, T: float, dt: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """``shift`` corrected to meet ``running`` at sample ``i``, and the ZMP transient that costs."""
+        offset = running.xy - (Q[i, :2] + shift[i])
+        velocity = running.velocity - (_velocity_at(Q[:, :2], i, dt) + _velocity_at(shift, i, dt))
+        c, moved = seam_continuation(len(Q), i, offset, velocity, T, dt)
+        return shift + c, moved
