@@ -69,11 +69,11 @@ class WholeBodyNodeTest(unittest.TestCase):
         cls.tf.sendTransform(transform_msg(CAMERA_POSE, rospy.Time.now(), "map", CAMERA))
         cls.robot = RobotModel()
 
-    def plan(self, plan, timeout=120):
+    def plan(self, plan, timeout=120, refused=False):
         n_traj, n_status = len(self.trajs), len(self.status)
         self.plans.publish(plan_to_msg(plan, "map"))
         self.assertTrue(wait(lambda: len(self.status) > n_status, timeout), "no status")
-        if plan.plan_found:
+        if plan.plan_found and not refused:
             self.assertTrue(wait(lambda: len(self.trajs) > n_traj, 10), f"no trajectory; status {self.status[-1]}")
         return self.status[-1]
 
@@ -99,6 +99,18 @@ class WholeBodyNodeTest(unittest.TestCase):
         self.assertGreaterEqual(times[-1], plan.duration)
         self.assertTrue(status.startswith("ok") and "collision environment: the floor" in status, status)
         self.assertLess(left_sole_height(self.robot, traj), 0.05)  # over a bare floor: d_safe and a little
+        # while that walk runs, a plan that does not continue it is no new walk: refused, nothing published
+        n = len(self.trajs)
+        status = self.plan(straight_plan(2, 0.1, first="r"), refused=True)
+        self.assertTrue(status.startswith("failed: the robot is walking"), status)
+        self.assertEqual(len(self.trajs), n)
+
+    def walk_over(self):
+        """Wait until the last trajectory's timetable has run out (no robot here tells the node)."""
+        if self.trajs:
+            last = self.trajs[-1]
+            end = last.header.stamp.to_sec() + last.points[-1].time_from_start.to_sec()
+            rospy.sleep(max(0.0, end - rospy.get_time() + 0.1))
 
     def test_plans_use_the_mesh(self):
         self.assertTrue(wait(lambda: self.meshes.get_num_connections() > 0, 60), "the node did not subscribe the mesh")
@@ -122,6 +134,7 @@ class WholeBodyNodeTest(unittest.TestCase):
         used = self.log_line(mark, "collision environment: mesh of")
         self.assertIn(f"mesh of {mesh.n_triangles} triangles (age", used.msg)
         plan = straight_plan(3, 0.17, first="r")  # the left foot steps over the box
+        self.walk_over()
         status = self.plan(plan)
         self.assertTrue(status.startswith("ok"), status)
         self.assertIn(f"collision environment: mesh of {mesh.n_triangles} triangles (age", status)

@@ -279,6 +279,7 @@ class MissionNode:
         ref = -np.inf if k is None else _starts(seg)[k]  # the first replan is for the seam after this one
         when = ref - self.replan_lead
         made, last, seen = 0, "", seg
+        asked: set[tuple[float, float]] = set()  # (trajectory stamp, when the stance begins): one replan a seam
 
         def ended() -> bool:
             return self._report_stamp >= self._segment.trajectory_stamp.to_sec()
@@ -300,6 +301,10 @@ class MissionNode:
             when, ref = None, -np.inf
             if k is None:
                 continue  # nothing left to replan: wait for the walk to end
+            seam = (seg.trajectory_stamp.to_sec(), round(_starts(seg)[k], 3))
+            if seam in asked:
+                continue  # asked already (a halt's stop replan whose timetable came late): wait for it
+            asked.add(seam)
             st, when = seg.stances[k], _starts(seg)[k]
             made += 1
             self._say(f"replan {made} ({trigger}) from stance {k}, {when - now:.2f} s ahead")

@@ -15,7 +15,10 @@ that walk. Its whole body is planned from the running one's waypoint at that sta
 ``~blend`` s of blend) and published with the running trajectory's stamp, which the sim splices in.
 A replan ready late is joined on later in its seam's double support, at least ``~seam_margin``
 s ahead and before its midstance; one that is later still is refused ("failed: the replan ...
-is not joined on"): the running plan goes on.
+is not joined on"): the running plan goes on. While a walk runs, a plan that does not continue it
+is refused too ("failed: the robot is walking ..."): a new walk is planned from standing on its
+first stance, and started mid-step it threw the robot over (a second replan from a seam already
+passed did, live).
 
 **Halting** (``~halt``, std_srvs/Trigger; receding_horizon.halt): the running walk stops in the
 first double support it can still stop in and stands (``~halt_hold_s``) there; replans from that
@@ -204,6 +207,11 @@ class WholeBodyNode:
         k = walk.continued_at(plan, self.seam_margin) if walk is not None else None
         if k is not None:
             self._replan(msg.header.frame_id, walk, k, plan, environment, where)
+            return
+        left = walk.trajectory.duration - walk.clock() if walk is not None else 0.0
+        if left > 0.0:
+            self._status(f"failed: the robot is walking ({left:.1f} s of its trajectory left) and this plan does not "
+                         f"start from a double support of it ahead; plan again from where it will stand; {where}")
             return
         rospy.loginfo("wholebody: planning %d stances; %s", len(msg.stances), where)
         try:
