@@ -83,3 +83,11 @@ stabilization:
   max_iterations: 20
   gain: 1.1                 # waist shift = gain · ΔX of the cart-table solution (the COM moves ~10 % less
                             # than the waist: the legs stay behind): 3 corrections instead of 4
+
+gaze:                       # where the head looks while walking (wholebody/gaze.py)
+  enabled: false            # on for walks that replan (run-scenario --replan, bringup replan:=true): only they
+                            # use what the camera sees while walking; a one-shot walk keeps the head still
+  lookahead_m: 0.8          # [m] at the first stance to come this far from the pelvis (none: the standing view)
+  time_constant_s: 0.4      # [s] critically damped neck filter
+  max_rate: 0.15            # [rad/s] neck speed cap: the live footstep planner drops views above 0.2 rad/s
+  iterations: 6             # pointing corrections per sample

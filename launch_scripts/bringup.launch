@@ -50,6 +50,7 @@
     <arg name="friction_closing" value="$(arg friction_closing)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>
     <arg name="use_mesh" value="$(arg use_mesh)"/>
+    <arg name="look_ahead" value="$(arg replan)"/>
   </include>
   <node pkg="friction_walk" type="mission_node" name="mission" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

@@ -6,6 +6,7 @@
   <arg name="time_budget" default="60.0" doc="footstep planning time budget [s]"/>
   <arg name="frame_id" default="map" doc="frame the footsteps are planned in"/>
   <arg name="scenario" default="" doc="scenario YAML whose obstacles join the whole-body collision environment ('' = floor only)"/>
+  <arg name="look_ahead" default="false" doc="the head looks at the steps ahead while walking (wholebody/gaze.py; bringup sets it with replan)"/>
   <arg name="use_mesh" default="true" doc="the whole-body collision environment includes the newest /friction/mesh (tf into frame_id)"/>
   <arg name="map_max_clouds" default="20" doc="clouds the friction map keeps (the oldest goes first)"/>
   <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
@@ -32,6 +33,7 @@
   </node>
   <node pkg="friction_walk" type="wholebody_node" name="wholebody_planner" output="screen">
     <param name="scenario" value="$(arg scenario)"/>
+    <param name="look_ahead" value="$(arg look_ahead)"/>
     <param name="use_mesh" value="$(arg use_mesh)"/>
     <param name="frame_id" value="$(arg frame_id)"/>
   </node>

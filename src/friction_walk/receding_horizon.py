@@ -28,6 +28,7 @@ from friction_walk.model.leg_ik import LegIKError
 from friction_walk.planning.footsteps import FootstepPlan, PlannedStance
 from friction_walk.scenario import FootPose
 from friction_walk.sim.execution import ExecutionReport, Executor
+from friction_walk.wholebody.gaze import NECK_JOINTS
 from friction_walk.wholebody.stitching import StitchError, stitch
 from friction_walk.wholebody.zmp import RunningWaist
 
@@ -97,8 +98,9 @@ class Segment:
     def replan_from(self, k: int) -> "ReplanStart":
         """Where a replan from stance ``k`` starts: stance k's first optimizer waypoint at its start,
         as the whole body was planned, with the waist as executed there (its stabilization moves
-        it); for a halted robot (``hold_plan``), its posture once it stands still (the hold's
-        midstance: it has shifted its weight to the middle by then), at rest."""
+        it) and the neck too (the gaze moves it); for a halted robot (``hold_plan``), its posture
+        once it stands still (the hold's midstance: it has shifted its weight to the middle by
+        then), at rest."""
         body = self.executed_body()
         if "halt" not in self.plan.extra:
             t = self.stance_start(k)
@@ -106,7 +108,11 @@ class Segment:
             dt = float(body.times[1] - body.times[0])
             lo, hi = max(i - 1, 0), min(i + 1, len(body.q) - 1)
             velocity = (body.q[hi, :2] - body.q[lo, :2]) / ((hi - lo) * dt)
-            return ReplanStart(self.wholebody.waypoints[2 * k], t, RunningWaist(body.q[i, :2].copy(), velocity))
+            q = self.wholebody.waypoints[2 * k].copy()
+            names = self.wholebody.trajectory.joint_names  # q = base (7) + these
+            head = [7 + names.index(j) for j in NECK_JOINTS if j in names]
+            q[head] = body.q[i, head]  # the head as it looks there (wholebody/gaze.py)
+            return ReplanStart(q, t, RunningWaist(body.q[i, :2].copy(), velocity))
         t = self.offset + float(self.wholebody.waypoint_times[min(1, len(self.wholebody.waypoint_times) - 1)])
         i = int(np.argmin(np.abs(body.times - (t - self.offset))))
         return ReplanStart(body.q[i], t, None)

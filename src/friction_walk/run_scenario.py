@@ -219,6 +219,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
     the chain plans again from where they end, on the world as it is then (ground-truth perception);
     result.json's ``replanning`` lists the replans, and replans.png overlays the plans (the
     whole-body figures, ``wholebody_cost``, ``planned_rcof`` and ``wholebody``, stay the first plan's)."""
+    from friction_walk.wholebody.params import load_wholebody_params
     from friction_walk.wholebody.pipeline import WholeBodyPlanner
     from friction_walk.wholebody.plot import plot_zmp
 
@@ -273,7 +274,9 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                            safe=False, timings_s=timings)
             (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
             return RunResult(summary, plan, None)
-        wb = WholeBodyPlanner(robot=world.robot, scenario=scenario).plan(plan, q_start=world.q_start)
+        # a walk that replans looks at the steps ahead (wholebody/gaze.py): its replans use what it sees
+        wb_params = load_wholebody_params().looking_ahead(replan is not None)
+        wb = WholeBodyPlanner(robot=world.robot, params=wb_params, scenario=scenario).plan(plan, q_start=world.q_start)
         timings.update({f"wholebody_{k}": v for k, v in wb.timings_s.items()})
         plot_zmp(wb, out / "zmp.png", f"{scenario.name}: multibody ZMP after stabilization")
         shots = np.linspace(0.0, wb.duration, frames)
@@ -296,7 +299,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
             # what the monitor learns mid-walk: the run's own memory, saved only with --friction-memory
             learning = memory if memory is not None else FrictionMemory(materials)
             observed: set[tuple] = set()
-            bodies = [WholeBodyPlanner(robot=world.robot, scenario=scenario)]  # rebuilt when boxes appear
+            bodies = [WholeBodyPlanner(robot=world.robot, params=wb_params, scenario=scenario)]  # rebuilt when boxes appear
 
             def replan_from(stance, origin, now: float):
                 current = world.scenario  # the world as it is now: the changes due by the sim clock applied
@@ -314,7 +317,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                     return f"no footstep plan: {again.reason}"
                 again = truncated(again, replan.wholebody_steps)
                 if bodies[0].scenario.obstacles != current.obstacles:
-                    bodies[0] = WholeBodyPlanner(robot=world.robot, scenario=current)
+                    bodies[0] = WholeBodyPlanner(robot=world.robot, params=wb_params, scenario=current)
                 body = bodies[0].plan(again, q_start=origin.q, running=origin.waist)
                 if not body.sqp.converged:
                     return f"the whole-body optimization did not converge ({body.sqp.status})"

@@ -25,6 +25,9 @@ first double support it can still stop in and stands (``~halt_hold_s``) there; r
 stance join on while it stands. The mission calls it when a replan finds no plan: the ground
 ahead may have become unusable, and the next step of the running plan may lead there.
 
+With ``~look_ahead`` (default false; bringup sets it with ``replan``) the head looks at the steps
+ahead while walking (wholebody/gaze.py), so that the map the replans plan on keeps improving.
+
 The collision environment is the floor, the obstacles of ``~scenario`` if one is given, and, with
 ``~use_mesh`` (default true), the newest ``/friction/mesh`` (pcl_msgs/PolygonMesh from the mesh
 node) transformed by tf into ``~frame_id`` (default ``map``, the frame the footstep planner plans
@@ -106,6 +109,7 @@ class _Walk:
 
 class WholeBodyNode:
     def __init__(self) -> None:
+        from friction_walk.wholebody.params import load_wholebody_params
         from friction_walk.wholebody.pipeline import WholeBodyPlanner
 
         path = get_param("~scenario", "")
@@ -122,7 +126,8 @@ class WholeBodyNode:
         self._walk: _Walk | None = None
         self._planner_lock = threading.Lock()  # plans and halts take turns with the planner
         scenario = load_scenario(path) if path else None
-        self.planner = WholeBodyPlanner(scenario=scenario)
+        look = get_param("~look_ahead", False)
+        self.planner = WholeBodyPlanner(params=load_wholebody_params().looking_ahead(look), scenario=scenario)
         n = len(self.planner.environment.boxes) - 1
         self._obstacles = f" and {n} obstacles of {path}" if n else ""
         self._boxes = "the floor" + self._obstacles

@@ -106,6 +106,22 @@ class StabilizationParams:
 
 
 @dataclass(frozen=True)
+class GazeParams:
+    """Where the head looks while walking (wholebody/gaze.py): on for walks that replan, which use
+    what the camera sees while walking; a one-shot walk keeps the head still."""
+
+    enabled: bool = False
+    lookahead_m: float = 0.8  # [m] look at the first stance to come whose centre is this far from the pelvis
+    time_constant_s: float = 0.4  # [s] of the critically damped neck filter
+    max_rate: float = 0.15  # [rad/s] neck speed cap (the live head-speed check drops views above 0.2)
+    iterations: int = 6  # pointing corrections per sample
+
+    def __post_init__(self) -> None:
+        if self.time_constant_s <= 0 or self.max_rate <= 0 or self.iterations < 1:
+            raise ConfigError("gaze: iterations must be >= 1, time_constant_s and max_rate > 0")
+
+
+@dataclass(frozen=True)
 class WholeBodyParams:
     cost: CostParams = field(default_factory=CostParams)
     collision: CollisionParams = field(default_factory=CollisionParams)
@@ -113,10 +129,15 @@ class WholeBodyParams:
     sqp: SQPParams = field(default_factory=SQPParams)
     initial_guess: InitialGuessParams = field(default_factory=InitialGuessParams)
     stabilization: StabilizationParams = field(default_factory=StabilizationParams)
+    gaze: GazeParams = field(default_factory=GazeParams)
 
     def replace(self, **sections: object) -> "WholeBodyParams":
         """A copy with some sections replaced, e.g. ``params.replace(sqp=SQPParams(max_iterations=5))``."""
         return dataclasses.replace(self, **sections)
+
+    def looking_ahead(self, on: bool = True) -> "WholeBodyParams":
+        """A copy with the gaze on (a walk that replans) or off."""
+        return self.replace(gaze=dataclasses.replace(self.gaze, enabled=on))
 
 
 def _build(cls, raw: object, name: str, path: Path):
@@ -159,5 +180,6 @@ def load_wholebody_params(path: Path | str = WHOLEBODY_YAML) -> WholeBodyParams:
     if unknown:
         raise ConfigError(f"{path}: unknown sections {unknown}; known: {sorted(sections)}")
     classes = {"cost": CostParams, "collision": CollisionParams, "constraints": ConstraintParams,
-               "sqp": SQPParams, "initial_guess": InitialGuessParams, "stabilization": StabilizationParams}
+               "sqp": SQPParams, "initial_guess": InitialGuessParams, "stabilization": StabilizationParams,
+               "gaze": GazeParams}
     return WholeBodyParams(**{k: _build(cls, data.get(k), k, path) for k, cls in classes.items()})

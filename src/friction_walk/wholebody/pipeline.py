@@ -38,7 +38,8 @@ from friction_walk.wholebody.params import WholeBodyParams, load_wholebody_param
 from friction_walk.wholebody.problem import WholeBodyProblem
 from friction_walk.wholebody.schedule import Schedule, build_schedule
 from friction_walk.wholebody.sqp import SQPReport, solve_sqp
-from friction_walk.wholebody.zmp import StabilizationResult, Stabilizer
+from friction_walk.wholebody.gaze import Gaze
+from friction_walk.wholebody.zmp import RunningWaist, StabilizationResult, Stabilizer
 
 SIDES = ("l", "r")
 #: [m] how far q_start's soles may be from the plan's first stance
@@ -132,6 +133,7 @@ class WholeBodyPlanner:
         self.environment = Environment.from_scenario(scenario, self.params.collision.floor_thickness)
         self.ik = LegIK(self.robot)
         self.stabilizer = Stabilizer(self.robot, self.ik)
+        self.gaze = Gaze(self.robot, self.params.gaze) if self.params.gaze.enabled else None
         self.standing = load_robot_config().standing
         self._collision = collision
         self._collision_model: CollisionModel | None = None
@@ -166,13 +168,19 @@ class WholeBodyPlanner:
         Q0 = initial_guess(self.robot, self.ik, schedule, q_start, p.cost.pelvis_height, p.initial_guess)
         return problem, solve_sqp(problem, Q0, p.sqp)
 
-    def interpolate(self, schedule: Schedule, waypoints: np.ndarray) -> DenseMotion:
-        """The waypoints sampled densely (Hermite), with the feet's targets and the reference ZMP."""
+    def interpolate(self, schedule: Schedule, waypoints: np.ndarray, replan: bool = False) -> DenseMotion:
+        """The waypoints sampled densely (Hermite), with the feet's targets, the head looking at the
+        steps ahead (wholebody/gaze.py; for a ``replan``, from its first waypoint on: what comes
+        before it is not executed) and the reference ZMP."""
         s = self.params.stabilization
         samples = sample_times(schedule, s.sample_rate, s.pad_start, s.pad_end)
         Q = interpolate(waypoints, samples)
         contacts = contact_sides(schedule, samples)
         soles = self._sole_targets(schedule, samples, Q, waypoints, contacts)
+        if self.gaze is not None:
+            Q[:, self.gaze.q_index] = self.gaze.neck_trajectory(
+                Q, samples.times, contacts, soles, start=waypoints[0][self.gaze.q_index],
+                hold_until=float(samples.waypoint_times[0]) if replan else -np.inf)
         zmp_ref = interpolate_values(np.array([self.robot.com(q)[:2] for q in waypoints]), samples)
         return DenseMotion(samples, Q, contacts, soles, zmp_ref)
 
@@ -200,7 +208,7 @@ class WholeBodyPlanner:
         _, sqp = self.optimize(schedule, q_start, environment)
         timings["optimization"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        motion = self.interpolate(schedule, sqp.Q)
+        motion = self.interpolate(schedule, sqp.Q, replan=running is not None)
         timings["interpolation"] = time.perf_counter() - t1
         t2 = time.perf_counter()
         stab = self.stabilize(motion, running)
