@@ -94,3 +94,18 @@ def test_a_seam_where_a_sole_is_in_the_air_is_refused(replanned, planner):
     one_step_later = float(old.waypoint_times[2 * 5])  # stance 5: a single support of the old plan
     with pytest.raises(StitchError, match="double support"):
         stitch(old.trajectory, old, 0.0, new, one_step_later, float(new.waypoint_times[0]), 0.25, planner.ik)
+
+
+def test_a_seam_is_met_even_when_the_motion_needs_no_correction(planner, five_stance_plan):
+    """The seam condition is not an afterthought of the ZMP iterations: with a tolerance every
+    motion meets at once, the stabilized waist still passes through the running one."""
+    from friction_walk.wholebody.schedule import build_schedule
+    from friction_walk.wholebody.zmp import RunningWaist
+
+    schedule = build_schedule(five_stance_plan)
+    motion = planner.interpolate(schedule, planner.optimize(schedule, planner.standing_start(five_stance_plan))[1].Q)
+    i = int(np.argmin(np.abs(motion.samples.times - motion.samples.waypoint_times[0])))
+    waist = RunningWaist(motion.q[i, :2] + np.array([0.01, -0.02]), np.array([0.05, 0.0]))
+    out = planner.stabilizer.stabilize(motion.q, motion.soles, motion.zmp_reference, motion.samples.dt, 10.0, 20,
+                                       running=waist, seam=i)
+    np.testing.assert_allclose(out.Q[i, :2], waist.xy, atol=1e-9)

@@ -291,10 +291,10 @@ class Stabilizer:
                 raise StabilizationError(f"the seam sample {seam} is outside the motion's {len(Q)}")
             counted[:seam] = False
         poses = poses0.copy()  # one buffer: each iteration moves the base and redoes the legs in it
-        for _ in range(max_iterations):
+        for it in range(max(max_iterations, 1 if running is not None else 0)):
             e = np.where(counted[:, None], reference - dyn.zmp, 0.0)
             errors.append(float(np.linalg.norm(e, axis=1).max()))
-            if errors[-1] < tolerance:
+            if errors[-1] < tolerance and (running is None or it > 0):  # a seam is met at least once
                 break
             shift = shift + gain * cart_table_correction(e, z_c, dt)
             if running is not None:
