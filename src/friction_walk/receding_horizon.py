@@ -79,6 +79,9 @@ class ReplanStart:
     #: the waist as executed there, which the replan's stabilization continues from (None: the
     #: robot stands still, and the replan starts at rest)
     waist: RunningWaist | None
+    #: the sole the running plan lifts next ("l"/"r"), which the replan must lift first: the weight
+    #: is shifting off it (None: the robot stands still, either may lift)
+    lift_first: str | None = None
 
 
 @dataclass
@@ -112,7 +115,7 @@ class Segment:
             names = self.wholebody.trajectory.joint_names  # q = base (7) + these
             head = [7 + names.index(j) for j in NECK_JOINTS if j in names]
             q[head] = body.q[i, head]  # the head as it looks there (wholebody/gaze.py)
-            return ReplanStart(q, t, RunningWaist(body.q[i, :2].copy(), velocity))
+            return ReplanStart(q, t, RunningWaist(body.q[i, :2].copy(), velocity), next_lift(self.plan.stances, k))
         t = self.offset + float(self.wholebody.waypoint_times[min(1, len(self.wholebody.waypoint_times) - 1)])
         i = int(np.argmin(np.abs(body.times - (t - self.offset))))
         return ReplanStart(body.q[i], t, None)
@@ -131,6 +134,15 @@ class Segment:
         """[s] on the walk's clock: when stance ``k`` begins."""
         return self.offset + float(self.wholebody.waypoint_times[2 * k])
 
+
+
+def next_lift(stances, k: int) -> str | None:
+    """The sole that lifts after double support ``k`` of ``stances`` ("l"/"r"), None if none does
+    (the plan ends there, standing)."""
+    if k + 1 >= len(stances) or not stances[k].double_support:
+        return None
+    nxt = stances[k + 1]
+    return "l" if nxt.left is None else "r" if nxt.right is None else None
 
 
 def both_soles_until(segment: "Segment", k: int) -> float:

@@ -312,7 +312,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 start = Stance(*(FootPose(f.x, f.y, f.yaw) for f in (stance.left, stance.right)))
                 caps = CapsBesides(learning, [start.left, start.right], sole_size())
                 again = plan_on_cloud(seen, dataclass_replace(current, start=start), planner, config, oracle,
-                                      materials=materials, caps=caps).plan
+                                      materials=materials, caps=caps, lift_first=origin.lift_first).plan
                 if not again.plan_found:
                     return f"no footstep plan: {again.reason}"
                 again = truncated(again, replan.wholebody_steps)

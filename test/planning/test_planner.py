@@ -173,3 +173,22 @@ def test_a_box_just_ahead_is_walked_around_with_every_swing_clear(oracle):
         last[side] = FootPose(f.x, f.y, f.yaw)
     assert max(abs(s.left.y) for s in plan.stances if s.left) > 0.25 or \
         max(abs(s.right.y) for s in plan.stances if s.right) > 0.25  # it went around
+
+
+@pytest.mark.parametrize("side", ["l", "r"])
+def test_a_replan_lifts_first_the_sole_the_running_walk_lifts_next(oracle, lab_plans, side):
+    """``lift_first``: the first step lifts that sole (a walking robot's weight is already leaving
+    it), the plan is still optimal under that constraint and costs no less than the free one."""
+    from friction_walk.receding_horizon import next_lift
+
+    scenario = load_scenario(SCENARIOS / "lab_wood_ceramic.yaml")
+    cloud = ground_truth_cloud(scenario, CONFIG.cloud_spacing, CONFIG.eta)
+    free = lab_plans["lab_wood_ceramic"].plan
+    plan = plan_on_cloud(cloud, scenario, config=CONFIG, oracle=oracle, lift_first=side).plan
+    _check_plan_shape(plan, scenario)
+    assert next_lift(plan.stances, 0) == side
+    assert plan.cost >= free.cost - 1e-6 * abs(free.cost)
+    if next_lift(free.stances, 0) == side:
+        assert plan.cost == pytest.approx(free.cost, rel=1e-9)
+    with pytest.raises(ValueError):
+        plan_on_cloud(cloud, scenario, config=CONFIG, oracle=oracle, lift_first="x")

@@ -97,7 +97,13 @@ class FootstepPlanner:
         m = int(flat.material[i])
         return "no known material" if m == NO_LABEL else self.materials[m].name
 
-    def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None) -> FootstepPlan:
+    def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None,
+             lift_first: str | None = None) -> FootstepPlan:
+        """The footstep plan from ``start`` to ``goal``. ``lift_first`` ("l" or "r"): the sole the
+        first step lifts (a replan of a walking robot: its weight is already shifting off that
+        sole; reversing that within one double support threw the robot over); None: either."""
+        if lift_first not in (None, "l", "r"):
+            raise ValueError(f"lift_first must be 'l', 'r' or None, got {lift_first!r}")
         t0 = time.perf_counter()
         cfg = self.config
         # the heuristic is admissible but not consistent (a lift can lower it by more than the lift
@@ -165,8 +171,13 @@ class FootstepPlanner:
             left, right = s
             return left >= 0 and right >= 0 and goal_l[left] and goal_r[right]
 
+        lifted = None if lift_first is None else (0 if lift_first == "l" else 1)
+
         def successors(s: State, g: float):
-            return graph.step_successors(s, at_goal, g)
+            out = graph.step_successors(s, at_goal, g)
+            if lifted is not None and s == start_state:  # the first step lifts that sole
+                out = [(t, c) for t, c in out if t[lifted] < 0]
+            return out
 
         result = ara_star(start_state, successors, heuristic, is_goal, search, successors_take_g=True)
         figures = {"iterations": [{"epsilon": it.epsilon, "bound": it.bound, "cost": it.cost, "time_s": it.time,

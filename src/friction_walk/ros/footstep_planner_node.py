@@ -330,10 +330,13 @@ class FootstepPlannerNode:
                            FootPose(req.start_right.x, req.start_right.y, req.start_right.theta))
             goal = Stance(FootPose(req.goal_left.x, req.goal_left.y, req.goal_left.theta),
                           FootPose(req.goal_right.x, req.goal_right.y, req.goal_right.theta))
+            lift = getattr(req, "lift_first", "") or None
             try:
+                if lift not in (None, "l", "r"):
+                    raise FrictionWalkError(f"lift_first must be 'l', 'r' or empty, got {lift!r}")
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
                                           fill_start=self.from_camera, materials=materials, caps=memory)
-                plan = planner.plan(start, goal)
+                plan = planner.plan(start, goal, lift_first=lift)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))
         msg = plan_to_msg(plan, self.frame_id)

@@ -50,7 +50,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, WalkSegment
 from friction_walk.ros.params import ParameterError, get_param, run_node
-from friction_walk.receding_horizon import next_seam_in, stance_starts
+from friction_walk.receding_horizon import next_lift, next_seam_in, stance_starts
 from friction_walk.planning.footsteps import FootPlacement, PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
@@ -252,7 +252,7 @@ class MissionNode:
         if views:
             self._say(f"head scan done: {len(views)} views in the map; planning (attempt {k}/{self.max_attempts})")
         try:
-            res = plan(_pose2d(start.left), _pose2d(start.right), _pose2d(goal.left), _pose2d(goal.right)).plan
+            res = plan(_pose2d(start.left), _pose2d(start.right), _pose2d(goal.left), _pose2d(goal.right), "").plan
         except rospy.ServiceException as exc:
             return f"the planner did not answer ({exc})"
         if not res.plan_found:
@@ -309,7 +309,8 @@ class MissionNode:
             made += 1
             self._say(f"replan {made} ({trigger}) from stance {k}, {when - now:.2f} s ahead")
             try:
-                res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right)).plan
+                lift = next_lift(seg.stances if not (seg.truncated and len(seg.stances) == 1) else [], k) or ""
+                res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift).plan
                 if not res.plan_found:
                     last = res.reason
                     if not self._halt(seg, f"replan {made} found no plan ({res.reason})"):
