@@ -309,7 +309,8 @@ class MissionNode:
             made += 1
             self._say(f"replan {made} ({trigger}) from stance {k}, {when - now:.2f} s ahead")
             try:
-                lift = next_lift(seg.stances if not (seg.truncated and len(seg.stances) == 1) else [], k) or ""
+                halted = seg.truncated and len(seg.stances) == 1  # a halted robot stands still: either sole
+                lift = "" if halted else next_lift(_planned(seg), k) or ""
                 res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift).plan
                 if not res.plan_found:
                     last = res.reason
@@ -348,9 +349,7 @@ class MissionNode:
 
     def _seam(self, seg: WalkSegment, now: float) -> tuple[int | None, str]:
         """Where the next replan starts in ``seg`` (receding_horizon.next_seam_in) and why."""
-        stances = [PlannedStance(FootPlacement(s.left.x, s.left.y, s.left.theta) if s.left_in_contact else None,
-                                 FootPlacement(s.right.x, s.right.y, s.right.theta) if s.right_in_contact else None)
-                   for s in seg.stances]
+        stances = _planned(seg)
         starts = _starts(seg)
         k = next_seam_in(stances, starts, now, self.horizon_steps)
         if k is None and seg.truncated and starts[-1] >= now - 1e-6:
@@ -380,6 +379,13 @@ class MissionNode:
                 rospy.sleep(self.retry)
                 if self._new_goal.is_set():
                     break  # a new goal replaces this one
+
+
+def _planned(seg: WalkSegment) -> list[PlannedStance]:
+    """``seg``'s stances as the library's (the feet down; timings are ``_starts``')."""
+    return [PlannedStance(FootPlacement(s.left.x, s.left.y, s.left.theta) if s.left_in_contact else None,
+                          FootPlacement(s.right.x, s.right.y, s.right.theta) if s.right_in_contact else None)
+            for s in seg.stances]
 
 
 def _starts(seg: WalkSegment) -> list[float]:
