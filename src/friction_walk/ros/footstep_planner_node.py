@@ -1,8 +1,9 @@
 """The footstep planner as a ROS node.
 
 Fuses every ``/friction/cloud`` into a friction map in ``~frame_id`` (default ``map``;
-planning/friction_map.py), answers ``~plan`` (friction_walk/PlanFootsteps: start and goal stances
--> plan with status and reason), and publishes every plan on ``/footstep_plan`` and as sole
+planning/friction_map.py), answers ``~plan`` (friction_walk/PlanFootsteps: start and goal stances,
+and optionally the sole the first step must lift, ``lift_first``: a walking robot's replan -> plan
+with status and reason), and publishes every plan on ``/footstep_plan`` and as sole
 polygons on ``/footstep_markers`` (visualization_msgs/MarkerArray, coloured by the friction under
 each sole). A plan uses the map as it was when the request arrived (also published, latched, on
 ``~map_cloud``), even if clouds come in while it plans.
