@@ -23,6 +23,7 @@ downward-looking axis less).
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from friction_walk.model.robot import RobotModel
@@ -103,12 +104,22 @@ class Gaze:
         return self._filtered(goal, rest, float(times[1] - times[0]) if n > 1 else 1.0)
 
     def _filtered(self, goal: np.ndarray, start: np.ndarray, dt: float) -> np.ndarray:
-        w = 1.0 / self.params.time_constant_s
-        cap = self.params.max_rate
-        out = np.empty_like(goal)
-        angle, rate = np.array(start, dtype=float), np.zeros(goal.shape[1])
-        for i in range(len(goal)):
-            out[i] = angle
-            rate = np.clip(rate + dt * (w * w * (goal[i] - angle) - 2.0 * w * rate), -cap, cap)
-            angle = angle + dt * rate
-        return out
+        return _damped_capped(np.ascontiguousarray(goal, dtype=float), np.asarray(start, dtype=float), float(dt),
+                              1.0 / self.params.time_constant_s, float(self.params.max_rate))
+
+
+@nb.njit(cache=True)
+def _damped_capped(goal, start, dt, w, cap):
+    """The critically damped second-order filter (natural frequency ``w``) of ``goal`` (N, k) from
+    ``start`` at rest, its rate clipped to ±``cap``: one sample each step (the loop was 25 ms a
+    plan in Python)."""
+    out = np.empty_like(goal)
+    angle = start.copy()
+    rate = np.zeros(goal.shape[1])
+    for i in range(goal.shape[0]):
+        for j in range(goal.shape[1]):
+            out[i, j] = angle[j]
+            r = rate[j] + dt * (w * w * (goal[i, j] - angle[j]) - 2.0 * w * rate[j])
+            rate[j] = min(max(r, -cap), cap)
+            angle[j] += dt * rate[j]
+    return out
