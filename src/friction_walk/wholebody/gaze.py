@@ -84,10 +84,11 @@ class Gaze:
                         soles: dict[str, np.ndarray], start: np.ndarray | None = None,
                         hold_until: float = -np.inf) -> np.ndarray:
         """(N, 2) neck angles over the dense motion ``Q`` (sampled at ``times``, feet down per sample
-        ``contacts``, sole targets ``soles``): the filtered gaze at the steps ahead, from ``start``
-        (default ``Q[0]``'s neck), and back to it after the last touch-down; held at ``start`` until
-        ``hold_until`` (a replan: the samples before its seam are not executed). Without footsteps
-        (a robot that stands), the neck holds ``start``."""
+        ``contacts``, sole targets ``soles``): the filtered gaze at the stances ahead (module
+        docstring), from ``start`` (default ``Q[0]``'s neck), and back to it once every stance to
+        come is nearer than ``lookahead_m``; held at ``start`` until ``hold_until`` (a replan: the
+        samples before its seam are not executed). Without footsteps (a robot that stands), the
+        neck holds ``start``."""
         p = self.params
         rest = Q[0, self.q_index] if start is None else np.asarray(start, dtype=float)
         when, where = landings(times, contacts, soles)
