@@ -30,7 +30,7 @@ from friction_walk.scenario import FootPose
 from friction_walk.sim.execution import ExecutionReport, Executor
 from friction_walk.wholebody.gaze import NECK_JOINTS
 from friction_walk.wholebody.stitching import StitchError, stitch
-from friction_walk.wholebody.zmp import RunningWaist
+from friction_walk.wholebody.zmp import RunningWaist, velocity_at
 
 
 class RecedingHorizonError(FrictionWalkError):
@@ -108,9 +108,7 @@ class Segment:
         if "halt" not in self.plan.extra:
             t = self.stance_start(k)
             i = int(np.argmin(np.abs(body.times - (t - self.offset))))
-            dt = float(body.times[1] - body.times[0])
-            lo, hi = max(i - 1, 0), min(i + 1, len(body.q) - 1)
-            velocity = (body.q[hi, :2] - body.q[lo, :2]) / ((hi - lo) * dt)
+            velocity = velocity_at(body.q[:, :2], i, float(body.times[1] - body.times[0]))
             q = self.wholebody.waypoints[2 * k].copy()
             names = self.wholebody.trajectory.joint_names  # q = base (7) + these
             head = [7 + names.index(j) for j in NECK_JOINTS if j in names]
@@ -318,10 +316,10 @@ def join(base, segment: Segment, k: int, plan: FootstepPlan, wholebody, blend_s:
     the legs follow the new plan's soles (both soles agree at the seam; after it the feet, swing
     included, do what the new plan says).
 
-    Why a long blend with the new soles: the new whole body's stabilizer starts at rest, so after a
-    slow step its stabilized start lay 2-4 cm (waist) from where the old trajectory was at the
-    seam. A 0.25 s blend inside the double support (both trajectories' soles) made a recorded live
-    lab_cloth replan fall 4 s later; 0.6 s and 1.0 s with the new soles walked it with 0.3 mm.
+    The new whole body's stabilization continues the running waist (``Segment.replan_from``), so
+    both meet at the seam in position and velocity; the blend smooths what else differs (posture,
+    a late join). Started at rest instead, after a slow step the new waist lay 2-4 cm off, and a
+    0.25 s blend with both trajectories' soles made a recorded live lab_cloth replan fall 4 s later.
     Raises StitchError or LegIKError when they cannot be joined."""
     seam = seam_time(segment, k)
     end = both_soles_until(segment, k)

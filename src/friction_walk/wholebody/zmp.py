@@ -211,7 +211,8 @@ def seam_continuation(n: int, index: int, offset: np.ndarray, velocity: np.ndarr
     return c, transient
 
 
-def _velocity_at(x: np.ndarray, i: int, dt: float) -> np.ndarray:
+def velocity_at(x: np.ndarray, i: int, dt: float) -> np.ndarray:
+    """The rate of ``x`` (N, k) at sample ``i``: central differences (one-sided at the ends)."""
     lo, hi = max(i - 1, 0), min(i + 1, len(x) - 1)
     return (x[hi] - x[lo]) / ((hi - lo) * dt) if hi > lo else np.zeros(x.shape[1])
 
@@ -316,6 +317,6 @@ class Stabilizer:
                    ) -> tuple[np.ndarray, np.ndarray]:
         """``shift`` corrected to meet ``running`` at sample ``i``, and the ZMP transient that costs."""
         offset = running.xy - (Q[i, :2] + shift[i])
-        velocity = running.velocity - (_velocity_at(Q[:, :2], i, dt) + _velocity_at(shift, i, dt))
+        velocity = running.velocity - (velocity_at(Q[:, :2], i, dt) + velocity_at(shift, i, dt))
         c, moved = seam_continuation(len(Q), i, offset, velocity, T, dt)
         return shift + c, moved
