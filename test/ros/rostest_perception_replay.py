@@ -28,6 +28,7 @@ import unittest
 
 import numpy as np
 import rosbag
+import rosgraph
 import rospy
 import rostest
 import tf2_ros
@@ -71,6 +72,12 @@ def floor_agreement(cloud, scenario) -> dict:
     best = p[ok].argmax(axis=1)
     return {int(m): (float(np.mean(best[truth == m] == m)), int(np.sum(truth == m))) for m in np.unique(truth)
             if m >= 0}
+
+
+def subscribers_of(topic) -> set:
+    """Names of the nodes the master lists as subscribers of ``topic``."""
+    _, subscribers, _ = rosgraph.Master(rospy.get_name()).getSystemState()
+    return next((set(nodes) for t, nodes in subscribers if t == topic), set())
 
 
 def pose(f):
@@ -130,6 +137,17 @@ class PerceptionReplayTest(unittest.TestCase):
             time.sleep(0.3)
         info.publish(CameraInfo(width=30, height=20))  # no intrinsics
         time.sleep(1.0)
+        # every consumer of the clouds is subscribed before the bag plays: the planner node starts
+        # seconds after perception on a slow machine, and a cloud sent before it listens is lost
+        consumers = {"/friction_mesh", "/footstep_planner", rospy.get_name()}
+        deadline = time.time() + 120.0
+        while time.time() < deadline and not consumers <= subscribers_of("/friction/cloud"):
+            time.sleep(0.2)
+        self.assertLessEqual(consumers, subscribers_of("/friction/cloud"), "a node never subscribed /friction/cloud")
+        deadline = time.time() + 30.0
+        while time.time() < deadline and min(s.get_num_connections() for s in subs) == 0:
+            time.sleep(0.2)
+        self.assertGreater(min(s.get_num_connections() for s in subs), 0, "the test never connected to an output")
         rospy.wait_for_service("/player/pause_playback", 30.0)
         self.assertTrue(rospy.ServiceProxy("/player/pause_playback", SetBool)(False).success, "bag did not resume")
         deadline = time.time() + 60.0
