@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from friction_walk.contact_records import calibration, executed_contacts, stance_windows
 from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
-from friction_walk.sim.execution import ExecutionReport, FootTrace, sustained_ratio
+from friction_walk.sim.execution import ExecutionReport, FootTrace, held_ratio, sustained_ratio
 
 DT = 0.005  # the execution's 200 Hz samples
 
@@ -28,6 +30,24 @@ def test_a_run_shorter_than_the_window_falls_back_to_its_samples_and_unloaded_sa
     loaded = n > 60.0
     assert sustained_ratio(n, f, loaded, 4) == pytest.approx(0.3)
     assert np.isnan(sustained_ratio(n, f, np.zeros(5, bool), 4))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 800.0), st.floats(0.0, 400.0)), min_size=0, max_size=30),
+       st.integers(1, 8), st.floats(0.0, 700.0))
+def test_held_ratio_is_the_largest_ratio_of_window_averages_over_fully_loaded_windows(samples, window, load):
+    """What the execution monitor compares with Q (Executor.loaded_ratio): brute force over every
+    window of ``window`` samples that are all loaded; NaN when there is none."""
+    n = np.array([a for a, _ in samples], float)
+    f = np.array([b for _, b in samples], float)
+    loaded = n >= max(load, 1e-3)
+    expect = [f[i:i + window].sum() / n[i:i + window].sum() for i in range(len(n) - window + 1)
+              if loaded[i:i + window].all()]
+    got = held_ratio(n, f, loaded, window)
+    if expect:
+        assert got == pytest.approx(max(expect), rel=1e-9, abs=1e-12)
+    else:
+        assert np.isnan(got)
 
 
 def _trace(normal, tangential, slip, material, limit):

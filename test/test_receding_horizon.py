@@ -42,7 +42,8 @@ def test_a_timetable_of_the_whole_body_timings_gives_the_same_seams():
 
 
 def test_bad_parameters_are_refused():
-    for bad in ({"horizon_steps": 0}, {"blend_s": -0.1}, {"slip_limit": 0.0}):
+    for bad in ({"horizon_steps": 0}, {"blend_s": -0.1}, {"slip_limit": 0.0}, {"force_ratio_share": -0.1},
+                {"force_load_share": 0.0}, {"force_load_share": 1.5}, {"force_window_s": 0.0}):
         with pytest.raises(RecedingHorizonError):
             RecedingHorizonParams(**bad)
 

@@ -236,7 +236,7 @@ def _cmd_run_scenario(args: argparse.Namespace) -> int:
     if args.replan:
         from friction_walk.receding_horizon import RecedingHorizonParams
 
-        replan = RecedingHorizonParams(horizon_steps=args.horizon)
+        replan = RecedingHorizonParams(horizon_steps=args.horizon, force_ratio_share=args.force_alarm)
     result = run_scenario(args.scenario, args.out, args.perception, args.planner, args.model,
                           friction_memory=args.friction_memory, corrections=args.corrections, replan=replan)
     s = result.summary
@@ -244,8 +244,8 @@ def _cmd_run_scenario(args: argparse.Namespace) -> int:
         print(f"{s['scenario']}: no plan: {s.get('reason', '')} -> {args.out}/result.json")
         return 1
     replans = s.get("replanning")
-    again = (f", {replans['spliced']} of {len(replans['replans'])} replans taken ({replans['late_plans']} late)"
-             if replans else "")
+    again = (f", {replans['spliced']} of {len(replans['replans'])} replans taken ({replans['late_plans']} late), "
+             f"{len(replans['alarms'])} monitor alarms, {len(replans['halts'])} halts" if replans else "")
     print(f"{s['scenario']}: {s['n_stances']} stances, walked {s['trajectory_duration_s']:.1f} s{again}: reached_goal="
           f"{s['reached_goal']} fell={s['fell']} max_slip={1000 * s['max_slip_m']:.1f} mm -> {args.out}/result.json")
     return 0 if s["reached_goal"] else 1
@@ -291,6 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "the chain plans again from where they end, on the world as it is then")
     p.add_argument("--horizon", type=int, default=1, metavar="STEPS",
                    help="with --replan: footsteps executed from each plan before the next takes over (default 1)")
+    p.add_argument("--force-alarm", type=float, default=0.95, metavar="SHARE",
+                   help="with --replan: a loaded sole whose held force ratio reaches SHARE x the quantile Q its plan "
+                        "counted on halts the robot, which plans on standing (default 0.95; 0: off)")
     p.set_defaults(func=_cmd_run_scenario)
 
     p = sub.add_parser("plan", help="plan footsteps for a scenario (plan.json and a picture)",

@@ -16,6 +16,7 @@ caller's (run_scenario: the world's view at that moment, the footstep planner, t
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -43,6 +44,13 @@ class RecedingHorizonParams:
     blend_s: float = 0.6  # [s] old-to-new blend of the waist and upper body after the seam (``join``)
     slip_limit: float = 0.005  # [m] a loaded sole drifting this far since touch-down triggers a replan (issue 22)
     monitor_period_s: float = 0.01  # [s] how often the monitor looks
+    #: a loaded sole whose held friction demand (``Executor.loaded_ratio``) reaches this share of
+    #: the quantile Q its plan counted on halts the robot (``halt``), which then plans on standing;
+    #: 0 turns the check off. The planned demand may go up to Q; at 0.95 Q the robot is using
+    #: friction that the ground holds with little more than the chance constraint's 1 - η.
+    force_ratio_share: float = 0.95
+    force_load_share: float = 0.3  # the force ratio counts while the sole carries this share of the weight
+    force_window_s: float = 0.05  # [s] ... on forces averaged this long (held, not touch-down impulses)
     #: footsteps of each replan's whole body (its footstep plan cut there, ``truncated``): the
     #: next replan takes over long before the cut, and one that fails leaves the robot stopping
     #: there instead of walking on a stale plan; None: the whole walk to the goal
@@ -63,6 +71,9 @@ class RecedingHorizonParams:
             raise RecedingHorizonError(f"blend_s must be >= 0 s, got {self.blend_s}")
         if not self.slip_limit > 0.0 or not self.monitor_period_s > 0.0:
             raise RecedingHorizonError("slip_limit and monitor_period_s must be > 0")
+        if not (self.force_ratio_share >= 0.0 and 0.0 < self.force_load_share <= 1.0 and self.force_window_s > 0):
+            raise RecedingHorizonError("force_ratio_share must be >= 0, force_load_share in (0, 1], "
+                                       "force_window_s > 0 s")
         if not (self.halt_hold_s > 0 and self.halt_lead_s >= 0 and self.min_blend_s > 0):
             raise RecedingHorizonError("halt_hold_s and min_blend_s must be > 0 s, halt_lead_s >= 0 s")
         if self.wholebody_steps is not None and self.wholebody_steps < self.horizon_steps + 1:
@@ -132,6 +143,15 @@ class Segment:
         """[s] on the walk's clock: when stance ``k`` begins."""
         return self.offset + float(self.wholebody.waypoint_times[2 * k])
 
+    def quantile_under(self, foot: str, now: float) -> float:
+        """The quantile Q the plan counted on under ``foot`` ("l"/"r") in the stance running at
+        ``now`` [s] on the walk's clock; inf where that stance has the foot in the air or Q was
+        not evaluated."""
+        starts = [self.stance_start(k) for k in range(len(self.plan.stances))]
+        k = max((k for k, t in enumerate(starts) if t <= now + 1e-9), default=0)
+        placement = self.plan.stances[k].contacts().get(foot)
+        return math.inf if placement is None else float(placement.friction)
+
 
 
 def next_lift(stances, k: int) -> str | None:
@@ -167,7 +187,8 @@ class Replan:
     planning_wall_s: float  # [s] footsteps + whole body
     late: bool  # planning_wall_s exceeded seam_s - time_s
     plan: FootstepPlan | None = None
-    #: "seam": the robot reached the last seam; "slip": the monitor saw a sole slide; "stop": the
+    #: "seam": the robot reached the last seam; "slip": the monitor saw a sole slide; "force": it saw
+    #: a force ratio near Q and the robot could not halt; "stop": the
     #: running plan was cut short and ends with the robot standing (replans before it failed)
     trigger: str = "seam"
 
@@ -175,6 +196,22 @@ class Replan:
         return {"trigger": self.trigger, "time_s": self.time_s, "seam_s": self.seam_s, "stance": self.stance,
                 "found": self.found, "spliced": self.spliced, "reason": self.reason, "n_stances": self.n_stances,
                 "planning_wall_s": self.planning_wall_s, "late": self.late}
+
+
+@dataclass(frozen=True)
+class Alarm:
+    """What the execution monitor saw: a sole that slid, or one whose friction demand neared Q."""
+
+    time_s: float  # [s] walk clock
+    kind: str  # "slip" | "force"
+    foot: str  # "l" | "r"
+    touchdown: int  # which touch-down of that foot (from 1)
+    value: float  # the slip [m], or the held force ratio
+    limit: float  # what it crossed: slip_limit [m], or force_ratio_share * Q
+
+    def as_dict(self) -> dict:
+        return {"time_s": self.time_s, "kind": self.kind, "foot": self.foot, "touchdown": self.touchdown,
+                "value": self.value, "limit": self.limit}
 
 
 @dataclass
@@ -186,8 +223,10 @@ class RecedingWalk:
     segments: list[Segment]
     replans: list[Replan] = field(default_factory=list)
     trajectory: object = None  # JointTrajectory executed
-    #: (when asked [s], where the robot stops [s] or None, why not "") for each halt after a failed replan
+    #: (when asked [s], where the robot stops [s] or None, why not "") for each halt (a failed
+    #: replan, or a force alarm)
     halts: list[tuple[float, float | None, str]] = field(default_factory=list)
+    alarms: list[Alarm] = field(default_factory=list)  # what the execution monitor saw, in order
 
     @property
     def late_plans(self) -> int:
@@ -397,20 +436,40 @@ def halt(base, segment: Segment, now: float, stand, ik, params: RecedingHorizonP
     return "no double support is left to stop in"
 
 
+def _alarms(executor: Executor, running: Segment, params: RecedingHorizonParams) -> list[Alarm]:
+    """What the monitor sees now: each loaded sole that slid past ``params.slip_limit`` since its
+    touch-down, and each whose held force ratio reached ``params.force_ratio_share`` of the Q that
+    ``running`` counted on under it."""
+    now = executor.time
+    out = [Alarm(now, "slip", s, n, d, params.slip_limit) for s, (n, d) in executor.loaded_slip().items()
+           if d > params.slip_limit]
+    if params.force_ratio_share > 0.0:
+        for s, (n, ratio) in executor.loaded_ratio(params.force_load_share, params.force_window_s).items():
+            limit = params.force_ratio_share * running.quantile_under(s, now)
+            if np.isfinite(ratio) and ratio >= limit:
+                out.append(Alarm(now, "force", s, n, ratio, limit))
+    return out
+
+
 def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik,
          params: RecedingHorizonParams = RecedingHorizonParams(), settle: float = 1.0,
          on_step: Callable[[float], None] | None = None,
-         on_slip: Callable[["RecedingWalk", ExecutionReport], None] | None = None,
+         on_alarm: Callable[["RecedingWalk", ExecutionReport], None] | None = None,
          stand: Callable[[FootstepPlan, np.ndarray], object] | None = None) -> RecedingWalk:
     """Execute ``plan``'s ``wholebody`` trajectory, replanning at each seam (module docstring);
     ``ik``: the robot's LegIK (the blends solve the legs). With ``stand`` (see ``halt``) and
     ``params.halt_on_failure``, a replan that fails halts the robot in the first double support it
     can still stop in, and the next replan is made from there at once (trigger "stop").
 
-    The execution is monitored: when a loaded sole drifts more than ``params.slip_limit`` since it
-    touched down, ``on_slip(walk so far, execution report so far)`` is called (the caller feeds the
-    friction memory) and the robot plans again from the next double support, where the new plan
-    takes over instead of the one made before the slip."""
+    The execution is monitored (``RecedingWalk.alarms``), and each alarm first calls
+    ``on_alarm(walk so far, execution report so far)`` (the caller feeds the friction memory):
+    - a loaded sole drifting more than ``params.slip_limit`` since it touched down: the robot plans
+      again from the next double support, where the new plan takes over instead of the one made
+      before the slip (it does not halt: standing on the sole that slid, it slid on);
+    - a loaded sole whose held force ratio reaches ``params.force_ratio_share`` of the Q its plan
+      counted on there: the robot halts in the next double support it can stop in (with
+      ``stand``; else it replans as after a slip) and plans on from there standing.
+    Once per touch-down and kind."""
     out = RecedingWalk(report=None, segments=[Segment(plan, wholebody, 0.0)])  # type: ignore[arg-type]
     running = out.segments[0]
     base = wholebody.trajectory  # the trajectory as it was when ``running`` took over
@@ -423,14 +482,14 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
     # reaches the seam the previous replan was for
     when = None if first is None else running.stance_start(first)
     pending: Segment | None = None  # takes over at ``when``
-    slipped: set[tuple[str, int]] = set()  # (foot, touch-down) that already triggered the monitor
+    alarmed: set[tuple[str, str, int]] = set()  # (kind, foot, touch-down) that already raised an alarm
 
     def stop(now: float, trigger: str) -> bool:
         """After a failed replan: halt (``halt``) if asked to; True when the robot will stop. Not
         after a slip: the next double support keeps the sole that slid, and standing there it slid
         on (wet_ceramic: 26 mm, then a fall), while stepping on took it off that ground safely."""
         nonlocal pending, when
-        if not params.halt_on_failure or stand is None or trigger == "slip":
+        if stand is None or trigger == "slip" or (trigger != "force" and not params.halt_on_failure):
             return False
         made = halt(base, running, now, stand, ik, params)
         if isinstance(made, str):
@@ -487,20 +546,27 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
             continue
         steps = chunk if when is None else max(1, min(chunk, int(np.ceil((when - executor.time) / dt - 1e-9))))
         executor.advance(steps)
-        slip = {(s, n) for s, (n, d) in executor.loaded_slip().items() if d > params.slip_limit} - slipped
-        if slip and not executor.finished:
-            slipped.update(slip)
-            if on_slip is not None:
-                on_slip(out, executor.report())
-            k = next_seam(running, executor.time, 0)  # the next double support
-            if k is not None and (when is None or running.stance_start(k) <= when + 1e-9):
-                # a new plan from there takes over instead of the one made before the slip (joined on
-                # ``base``, it replaces that one's splice); if none is found, that one stays
-                kept = pending, when
-                if not plan_at(k, executor.time, "slip"):
-                    pending, when = kept
-                    if when is None:
-                        when = running.stance_start(k)
+        if executor.finished:
+            continue
+        alarms = [a for a in _alarms(executor, running, params) if (a.kind, a.foot, a.touchdown) not in alarmed]
+        if not alarms:
+            continue
+        alarmed.update((a.kind, a.foot, a.touchdown) for a in alarms)
+        out.alarms.extend(alarms)
+        if on_alarm is not None:
+            on_alarm(out, executor.report())
+        trigger = "slip" if any(a.kind == "slip" for a in alarms) else "force"
+        if trigger == "force" and stop(executor.time, "force"):
+            continue  # halting: the robot plans on once it stands
+        k = next_seam(running, executor.time, 0)  # the next double support
+        if k is not None and (when is None or running.stance_start(k) <= when + 1e-9):
+            # a new plan from there takes over instead of the one made before the alarm (joined on
+            # ``base``, it replaces that one's splice); if none is found, that one stays
+            kept = pending, when
+            if not plan_at(k, executor.time, trigger):
+                pending, when = kept
+                if when is None:
+                    when = running.stance_start(k)
     out.report = executor.report()
     out.trajectory = base if pending is None else pending.trajectory
     return out

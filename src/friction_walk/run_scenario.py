@@ -327,7 +327,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 body = bodies[0].plan(held, q_start=q)
                 return body if body.sqp.converged else f"cannot plan standing ({body.sqp.status})"
 
-            def learn(so_far, executed) -> None:  # a sole slid: the footsteps so far go to the memory
+            def learn(so_far, executed) -> None:  # an alarm: the footsteps so far go to the memory
                 contacts = with_mixtures(executed_contacts(executed, *so_far.executed(), load_materials().names),
                                          cloud, sole_size())
                 fresh = [c.as_dict() for c in contacts if footstep_key(c.as_dict()) not in observed]
@@ -335,7 +335,7 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                 observed.update(footstep_key(c) for c in fresh)
 
             walked = walk(Executor(world), plan, wb, replan_from, LegIK(world.robot), replan, settle=1.0,
-                          on_step=snapshot, on_slip=learn, stand=stand)
+                          on_step=snapshot, on_alarm=learn, stand=stand)
             report = walked.report
             walked_plan, windows, stance_rcof = walked.executed()
             duration = walked.trajectory.duration
@@ -344,7 +344,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
                                      "spliced": sum(r.spliced for r in walked.replans),
                                      "late_plans": walked.late_plans,
                                      "halts": [{"time_s": t, "stops_at_s": at, "reason": why}
-                                               for t, at, why in walked.halts]}
+                                               for t, at, why in walked.halts],
+                                     "alarms": [a.as_dict() for a in walked.alarms]}
             joined = iter(r for r in walked.replans if r.spliced)
             labels = ["plan at 0.0 s"] + [f"halted at {seg.offset:.1f} s" if "halt" in seg.plan.extra else
                                           (lambda r: f"plan at {r.time_s:.1f} s, from {r.seam_s:.1f} s")(next(joined))

@@ -18,6 +18,7 @@ import numpy as np
 from friction_walk.errors import FrictionWalkError
 from friction_walk.scenario import FootPose
 from friction_walk.sim.bullet import pb
+from friction_walk.sim.physics import GRAVITY
 from friction_walk.sim.world import SimWorld
 
 FEET = {"l": "l_foot", "r": "r_foot"}
@@ -66,22 +67,30 @@ class JointTrajectory:
         return (1 - a) * self.positions[i - 1] + a * self.positions[i]
 
 
-def sustained_ratio(normal: np.ndarray, tangential: np.ndarray, loaded: np.ndarray, window: int) -> float:
+def held_ratio(normal: np.ndarray, tangential: np.ndarray, loaded: np.ndarray, window: int) -> float:
     """The largest ratio of the tangential to the normal force, both averaged over ``window``
-    consecutive samples that are all loaded (the largest single-sample ratio where no such run
-    exists: a contact loaded for less than the window)."""
+    consecutive samples that are all loaded; NaN where no such run exists."""
+    loaded = np.asarray(loaded, dtype=bool)
+    window = max(1, int(window))
+    if len(loaded) < window:
+        return float("nan")
+    kernel = np.ones(window)
+    full = np.convolve(loaded.astype(float), kernel, "valid") >= window - 0.5
+    if not full.any():
+        return float("nan")
+    n = np.convolve(np.where(loaded, normal, 0.0), kernel, "valid")
+    f = np.convolve(np.where(loaded, tangential, 0.0), kernel, "valid")
+    return float(np.max(f[full] / n[full]))
+
+
+def sustained_ratio(normal: np.ndarray, tangential: np.ndarray, loaded: np.ndarray, window: int) -> float:
+    """``held_ratio``, or the largest single-sample ratio where no loaded run of ``window``
+    samples exists (a contact loaded for less than the window)."""
     loaded = np.asarray(loaded, dtype=bool)
     if not loaded.any():
         return float("nan")
-    window = max(1, int(window))
-    if window > 1 and len(loaded) >= window:
-        kernel = np.ones(window)
-        full = np.convolve(loaded.astype(float), kernel, "valid") >= window - 0.5
-        if full.any():
-            n = np.convolve(np.where(loaded, normal, 0.0), kernel, "valid")
-            f = np.convolve(np.where(loaded, tangential, 0.0), kernel, "valid")
-            return float(np.max(f[full] / n[full]))
-    return float(np.max(tangential[loaded] / normal[loaded]))
+    held = held_ratio(normal, tangential, loaded, window)
+    return held if np.isfinite(held) else float(np.max(tangential[loaded] / normal[loaded]))
 
 
 @dataclass(frozen=True)
@@ -166,7 +175,9 @@ class Executor:
         self._traj: JointTrajectory | None = None
         self._slip_now = {s: 0.0 for s in FEET}
         self._touchdowns = {s: 0 for s in FEET}
+        self._touched_at = {s: 0 for s in FEET}  # report sample of each foot's last touch-down
         self._target = world.body.joint_positions()
+        self.weight = float(world.body.mass_and_com()[0]) * GRAVITY  # [N]
 
     def _joint_indices(self, traj: JointTrajectory) -> np.ndarray:
         """Indices of the trajectory's joints in the robot's joint order."""
@@ -216,6 +227,7 @@ class Executor:
         self._anchor: dict[str, np.ndarray | None] = {s: None for s in FEET}
         self._slip_now = {s: 0.0 for s in FEET}
         self._touchdowns = {s: 0 for s in FEET}
+        self._touched_at = {s: 0 for s in FEET}
 
     @property
     def time(self) -> float:
@@ -227,6 +239,22 @@ class Executor:
         since then [m]) while it stays loaded ((n, 0) in the air), as of the last sample: what an
         execution monitor watches."""
         return {s: (self._touchdowns[s], self._slip_now[s]) for s in FEET}
+
+    def loaded_ratio(self, load_share: float, window_s: float) -> dict[str, tuple[int, float]]:
+        """Per foot, (which touch-down, the largest ‖f_t‖/f_n since then on forces averaged over
+        ``window_s`` while the foot carried at least ``load_share`` of the robot's weight); the
+        ratio is NaN in the air or before such a window: the friction demand a monitor compares
+        with the plan's quantile. Held forces, not the impulses of a touch-down."""
+        window = max(1, int(round(window_s * self._cfg.sample_rate)))
+        out = {}
+        for s in FEET:
+            if self._anchor[s] is None:
+                out[s] = (self._touchdowns[s], float("nan"))
+                continue
+            d, i = self._feet[s], self._touched_at[s]
+            n, f = np.asarray(d["n"][i:]), np.asarray(d["f"][i:])
+            out[s] = (self._touchdowns[s], held_ratio(n, f, n >= load_share * self.weight, window))
+        return out
 
     def splice(self, traj: JointTrajectory, tolerance: float = 1e-6) -> None:
         """Go on with ``traj`` instead of the running trajectory (a replanned walk): it must name the
@@ -289,6 +317,7 @@ class Executor:
                 if self._anchor[s] is None:
                     self._anchor[s] = sole[:2, 3].copy()
                     self._touchdowns[s] += 1
+                    self._touched_at[s] = len(d["n"]) - 1
                 self._slip_now[s] = float(np.linalg.norm(sole[:2, 3] - self._anchor[s]))
             else:
                 self._anchor[s], self._slip_now[s] = None, 0.0
