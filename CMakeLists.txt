@@ -11,7 +11,7 @@ find_package(GTest REQUIRED)
 catkin_python_setup()
 
 add_message_files(DIRECTORY msg FILES FootstepStance.msg FootstepPlan.msg ExecutionReport.msg FrictionMapInfo.msg
-  ContactObservation.msg ContactObservations.msg WalkSegment.msg)
+  ContactObservation.msg ContactObservations.msg WalkSegment.msg SoleState.msg SoleStates.msg)
 add_service_files(DIRECTORY srv FILES PlanFootsteps.srv SetRegionMaterial.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 

@@ -22,6 +22,8 @@
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
   <arg name="horizon_steps" default="1" doc="with replan: footsteps executed from a plan before the next takes over"/>
+  <arg name="force_alarm" default="0.95" doc="with replan: a loaded sole whose held force ratio reaches this share of the Q its plan counted on halts the robot (0: off)"/>
+  <arg name="slip_limit" default="0.005" doc="[m] with replan: a loaded sole sliding this far since its touch-down makes the mission replan from the next double support"/>
   <arg name="use_mesh" default="true" doc="the whole-body planner's collision environment includes the mesh of the friction cloud (planning.launch)"/>
   <arg name="friction_memory" default="" doc="friction memory file the planner believes and the executed footsteps teach (planning.launch; '' = none)"/>
 
@@ -57,5 +59,7 @@
     <param name="max_attempts" value="$(arg max_attempts)"/>
     <param name="replan" value="$(arg replan)"/>
     <param name="horizon_steps" value="$(arg horizon_steps)"/>
+    <param name="force_alarm" value="$(arg force_alarm)"/>
+    <param name="slip_limit" value="$(arg slip_limit)"/>
   </node>
 </launch>

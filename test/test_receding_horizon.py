@@ -151,3 +151,38 @@ def test_a_recorded_replan_that_fell_walks_when_its_stabilizer_continues_from_th
     joined = stitch(old.trajectory, old, 0.0, new, seam, float(new.waypoint_times[0]), 0.0, LegIK(planner.robot),
                     soles_from="new")
     _walks_without_a_slip(scenario, joined)
+
+
+def test_the_monitor_alarms_on_a_slip_past_the_limit_and_a_held_ratio_near_q():
+    """monitor_alarms, what both the library walk and the ROS mission act on: a slip past the
+    limit; a held force ratio at or above force_ratio_share x Q; nothing where Q is unknown
+    (inf), the ratio not yet held (NaN) or the force check is off."""
+    from friction_walk.receding_horizon import monitor_alarms
+
+    params = RecedingHorizonParams(slip_limit=0.005, force_ratio_share=0.9)
+    q = {"l": 0.5, "r": np.inf}.__getitem__
+    soles = {"l": (3, 0.001, 0.44), "r": (2, 0.006, 5.0)}
+    got = monitor_alarms(soles, q, 1.5, params)
+    assert [(a.kind, a.foot, a.touchdown) for a in got] == [("slip", "r", 2)]
+    assert got[0].value == 0.006 and got[0].limit == 0.005 and got[0].time_s == 1.5
+    soles["l"] = (3, 0.001, 0.45)  # 0.9 x 0.5
+    got = monitor_alarms(soles, q, 1.6, params)
+    assert [(a.kind, a.foot) for a in got] == [("slip", "r"), ("force", "l")]
+    assert got[1].limit == pytest.approx(0.45) and got[1].value == 0.45
+    assert [a.kind for a in monitor_alarms({"l": (3, 0.0, np.nan)}, q, 0.0, params)] == []
+    off = RecedingHorizonParams(force_ratio_share=0.0)
+    assert monitor_alarms({"l": (3, 0.0, 10.0)}, q, 0.0, off) == []
+
+
+def test_the_quantile_under_a_foot_is_that_of_the_stance_running_then():
+    from friction_walk.planning.footsteps import FootPlacement, PlannedStance
+    from friction_walk.receding_horizon import quantile_under
+
+    a, b = FootPlacement(0.0, 0.1, 0.0, friction=0.4), FootPlacement(0.0, -0.1, 0.0, friction=0.8)
+    c = FootPlacement(0.1, 0.1, 0.0, friction=0.3)
+    stances = [PlannedStance(a, b), PlannedStance(None, b), PlannedStance(c, b)]
+    starts = [1.0, 2.0, 3.0]
+    assert quantile_under(stances, starts, "l", 0.5) == 0.4  # before the first: the first
+    assert quantile_under(stances, starts, "l", 2.5) == np.inf  # in the air
+    assert quantile_under(stances, starts, "r", 2.5) == 0.8
+    assert quantile_under(stances, starts, "l", 9.0) == 0.3

@@ -144,13 +144,35 @@ class Segment:
         return self.offset + float(self.wholebody.waypoint_times[2 * k])
 
     def quantile_under(self, foot: str, now: float) -> float:
-        """The quantile Q the plan counted on under ``foot`` ("l"/"r") in the stance running at
-        ``now`` [s] on the walk's clock; inf where that stance has the foot in the air or Q was
-        not evaluated."""
-        starts = [self.stance_start(k) for k in range(len(self.plan.stances))]
-        k = max((k for k, t in enumerate(starts) if t <= now + 1e-9), default=0)
-        placement = self.plan.stances[k].contacts().get(foot)
-        return math.inf if placement is None else float(placement.friction)
+        """``quantile_under`` in this segment at ``now`` [s] on the walk's clock."""
+        return quantile_under(self.plan.stances, [self.stance_start(k) for k in range(len(self.plan.stances))],
+                              foot, now)
+
+
+def quantile_under(stances, starts, foot: str, now: float) -> float:
+    """The quantile Q a plan counted on under ``foot`` ("l"/"r") in the one of ``stances`` (beginning
+    at ``starts`` [s]) that runs at ``now``; inf where that stance has the foot in the air or Q was
+    not evaluated."""
+    k = max((k for k, t in enumerate(starts) if t <= now + 1e-9), default=0)
+    placement = stances[k].contacts().get(foot)
+    return math.inf if placement is None else float(placement.friction)
+
+
+def monitor_alarms(soles: dict[str, tuple[int, float, float]], quantile: Callable[[str], float], now: float,
+                   params: RecedingHorizonParams) -> list["Alarm"]:
+    """What the execution monitor sees in ``soles`` ({foot: (touch-down, slip [m], held force
+    ratio or NaN)}, as ``Executor`` or a robot's contact estimator reports them): each loaded sole
+    that slid past ``params.slip_limit`` since its touch-down, and each whose held force ratio
+    reached ``params.force_ratio_share`` of the Q the running plan counted on under it
+    (``quantile(foot)``)."""
+    out = [Alarm(now, "slip", s, n, d, params.slip_limit) for s, (n, d, _) in soles.items() if d > params.slip_limit]
+    if params.force_ratio_share > 0.0:
+        for s, (n, _, ratio) in soles.items():
+            if np.isfinite(ratio):
+                limit = params.force_ratio_share * quantile(s)
+                if ratio >= limit:
+                    out.append(Alarm(now, "force", s, n, ratio, limit))
+    return out
 
 
 
@@ -441,14 +463,15 @@ def _alarms(executor: Executor, running: Segment, params: RecedingHorizonParams)
     touch-down, and each whose held force ratio reached ``params.force_ratio_share`` of the Q that
     ``running`` counted on under it."""
     now = executor.time
-    out = [Alarm(now, "slip", s, n, d, params.slip_limit) for s, (n, d) in executor.loaded_slip().items()
-           if d > params.slip_limit]
-    if params.force_ratio_share > 0.0:
-        for s, (n, ratio) in executor.loaded_ratio(params.force_load_share, params.force_window_s).items():
-            limit = params.force_ratio_share * running.quantile_under(s, now)
-            if np.isfinite(ratio) and ratio >= limit:
-                out.append(Alarm(now, "force", s, n, ratio, limit))
-    return out
+    return monitor_alarms(sole_states(executor, params), lambda foot: running.quantile_under(foot, now), now, params)
+
+
+def sole_states(executor: Executor, params: RecedingHorizonParams) -> dict[str, tuple[int, float, float]]:
+    """{foot: (touch-down, slip [m], held force ratio or NaN)} as the executor measures them now
+    (``monitor_alarms``' input; the sim node publishes them)."""
+    slips = executor.loaded_slip()
+    ratios = executor.loaded_ratio(params.force_load_share, params.force_window_s)
+    return {s: (n, d, ratios[s][1]) for s, (n, d) in slips.items()}
 
 
 def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik,

@@ -12,6 +12,9 @@ where it started (what the shipped SegNet gets here today; bringup_lab_cloth_seg
 sim's /friction/contact_observations) is then checked against the world as it is at the end (the
 scenario's changes applied: a towel dropped mid-walk), since the plans made before it dropped
 held stances that were never walked.
+``~alarm`` (optional, "slip" or "force"): with ``replanned``, the mission's execution monitor saw
+that alarm live (the sim's /sim/sole_states) and acted on it: after a slip, a replan from the next
+double support was asked for at once (``~slip_limit``, as the mission's); after a force alarm, the robot halted and planned on standing.
 ``~reason_contains`` (optional, a list or comma-separated words, e.g. "goal,water"): with ``refuse``, each
 word must be in the mission's final "failed: ..." status or the last published plan's reason
 (bringup_goal_on_water_segnet_refuses.test: the right refusal, not one at the start)."""
@@ -71,11 +74,11 @@ class BringupTest(unittest.TestCase):
         self.assertTrue(reports, "the robot never finished a trajectory")
         report = reports[-1]
         if self.replanned:
-            deadline = time.time() + 30.0
-            while not self.contacts and time.time() < deadline:
+            deadline = time.time() + 30.0  # the walk's footsteps follow its report, with its stamp
+            while not any(c.header.stamp >= report.header.stamp for c in self.contacts) and time.time() < deadline:
                 time.sleep(0.2)
             slid = [f"{c.foot} at ({c.sole.x:.2f}, {c.sole.y:.2f}) {1e3 * c.slip:.0f} mm"
-                    for c in (self.contacts[-1].contacts if self.contacts else []) if c.slipped]
+                    for c in self._executed() if c.slipped]
             self.assertFalse(report.fell, f"{report.fall_reason}; slipped: {slid}")
             self.assertLess(report.max_slip, 0.01, f"slipped: {slid}; mission: {self.status[-4:]}")
         self.assertFalse(report.fell, report.fall_reason)
@@ -96,8 +99,8 @@ class BringupTest(unittest.TestCase):
     def _replanned_around(self, world, buffer):
         joined = [s for s in self.wholebody_status if s.startswith("ok: replan")]
         self.assertTrue(joined, f"no replan was joined on; whole-body status: {self.wholebody_status[-3:]}")
-        self.assertTrue(self.contacts and self.contacts[-1].contacts, "no executed footsteps were published")
-        for c in self.contacts[-1].contacts:
+        self.assertTrue(self._executed(), "no executed footsteps were published")
+        for c in self._executed():
             foot = FootPose(c.sole.x, c.sole.y, c.sole.theta)
             self.assertEqual(zero_friction_share(world, foot, sole_size()), 0.0,
                              f"the {c.foot} sole touched down at ({c.sole.x:.3f}, {c.sole.y:.3f}) on "
@@ -107,6 +110,23 @@ class BringupTest(unittest.TestCase):
         while not self.status[-1].startswith("walk done") and time.time() < deadline:
             time.sleep(0.2)
         self.assertTrue(self.status[-1].startswith("walk done"), self.status[-1])
+        alarm = rospy.get_param("~alarm", "")
+        if alarm:
+            seen = [s for s in self.status if s.startswith("monitor: ")]
+            self.assertTrue(seen, f"the monitor raised no alarm; mission: {self.status[-6:]}")
+            if alarm == "slip":
+                self.assertTrue(any("slid" in s and "(slip)" in s for s in seen), seen)
+                limit = float(rospy.get_param("~slip_limit", 0.005))
+                self.assertTrue(any(c.slip > limit for c in self._executed()), "no executed footstep slid")
+            else:
+                self.assertTrue(any("held force ratio" in s and "halting" in s for s in seen), seen)
+                self.assertTrue(any("(stop)" in s for s in self.status), "no stop replan after the halt")
+            self.assertNotIn("; 0 monitor alarms", self.status[-1])
+
+    def _executed(self):
+        """Every executed footstep the sim published for the walk (a slipping one at once, the others
+        after the walk)."""
+        return [c for m in self.contacts for c in m.contacts]
 
     def _refused_to_walk(self, scenario, plans, trajectories, reports, status, buffer):
         self.assertTrue(status and status[-1].startswith("failed: no plan after "), status[-1:] or "no status")

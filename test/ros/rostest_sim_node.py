@@ -14,7 +14,7 @@ from stereo_msgs.msg import DisparityImage
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from friction_walk.msg import ContactObservations, ExecutionReport
+from friction_walk.msg import ContactObservations, SoleStates, ExecutionReport
 from friction_walk.paths import SCENARIO_DIR
 from friction_walk.scenario import load_scenario
 from friction_walk.perception.depth_sources import color_array, depth_meters
@@ -121,9 +121,10 @@ class SimNodeTest(unittest.TestCase):
 
     def test_2_executes_a_trajectory(self):
         self.wait_for(lambda: len(self.msgs["/joint_states"]) > 0, 60.0, "/joint_states")
-        reports, contacts = [], []
+        reports, contacts, soles = [], [], []
         rospy.Subscriber("/sim/execution_report", ExecutionReport, reports.append)
         rospy.Subscriber("/friction/contact_observations", ContactObservations, contacts.append)
+        rospy.Subscriber("/sim/sole_states", SoleStates, soles.append, queue_size=500)
         with self.lock:
             js = self.msgs["/joint_states"][-1]
         pub = rospy.Publisher("/whole_body_trajectory", JointTrajectory, queue_size=1, latch=True)
@@ -157,6 +158,18 @@ class SimNodeTest(unittest.TestCase):
             self.assertGreaterEqual(c.liftoff.to_sec() - c.touchdown.to_sec(), 1.9)
             self.assertLess(c.measured_rcof, 0.3)
             self.assertEqual(len(c.probabilities), 0)  # the sim holds no map
+        # while it ran, the contact estimator's view at ~100 Hz: both soles loaded since their first
+        # touch-down, still, and with a held force ratio once the 50 ms window is full
+        during = [m for m in soles if m.header.stamp <= reports[-1].header.stamp]
+        self.assertGreater(len(during), 100, "too few /sim/sole_states while the trajectory ran")
+        last = during[-1]
+        self.assertEqual(sorted(s.foot for s in last.soles), ["l", "r"])
+        self.assertAlmostEqual(last.load_share, 0.3)
+        for s in last.soles:
+            self.assertTrue(s.loaded)
+            self.assertGreaterEqual(s.touchdown, 1)
+            self.assertLess(s.slip, 1e-3)
+            self.assertTrue(0.0 <= s.held_ratio < 0.3, s.held_ratio)
 
     def test_3_moves_the_head_without_an_execution_report(self):
         reports, before, js = self._reports_and_state()

@@ -140,3 +140,34 @@ def trajectory_to_msg(traj, stamp: rospy.Time):
     msg.points = [JointTrajectoryPoint(positions=list(map(float, q)), time_from_start=rospy.Duration.from_sec(float(t)))
                   for t, q in zip(traj.times, traj.positions)]
     return msg
+
+
+def stance_to_msg(stance, timing=None):
+    """A plan's stance (planning/footsteps.PlannedStance) as a friction_walk/FootstepStance: the feet
+    down, the Q under each (0 where the plan did not evaluate one) and ``timing`` (default the
+    stance's own (Δt, Δt'))."""
+    from friction_walk.msg import FootstepStance
+
+    out = FootstepStance(left_in_contact=stance.left is not None, right_in_contact=stance.right is not None,
+                         timing=[float(t) for t in (stance.timing if timing is None else timing)])
+    for side, foot in (("left", stance.left), ("right", stance.right)):
+        if foot is not None:
+            pose = getattr(out, side)
+            pose.x, pose.y, pose.theta = foot.x, foot.y, foot.yaw
+            setattr(out, f"{side}_friction", float(foot.friction) if np.isfinite(foot.friction) else 0.0)
+    return out
+
+
+def stance_from_msg(msg):
+    """A friction_walk/FootstepStance as the library's PlannedStance (a Q of 0 or less, or not
+    finite, reads as not evaluated)."""
+    from friction_walk.planning.footsteps import FootPlacement, PlannedStance
+
+    def foot(down: bool, pose, q: float):
+        if not down:
+            return None
+        return FootPlacement(pose.x, pose.y, pose.theta, friction=float(q) if np.isfinite(q) and q > 0 else np.inf)
+
+    return PlannedStance(foot(msg.left_in_contact, msg.left, msg.left_friction),
+                         foot(msg.right_in_contact, msg.right, msg.right_friction),
+                         (float(msg.timing[0]), float(msg.timing[1])))

@@ -82,7 +82,7 @@ from friction_walk.knowledge.corrections import apply_corrections
 from friction_walk.model.dimensions import sole_size
 from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
-from friction_walk.msg import ContactObservations, FootstepStance, FrictionMapInfo
+from friction_walk.msg import ContactObservations, FrictionMapInfo
 from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING
 from friction_walk.planning.config import ORACLE_KINDS, load_planner_config, package_path
 from friction_walk.planning.footsteps import FootstepPlan
@@ -91,10 +91,11 @@ from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle, warm_up
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.ros.contact_messages import footsteps_from_msg
-from friction_walk.ros.conversions import MessageError
+from friction_walk.ros.conversions import MessageError, stance_to_msg
 from friction_walk.ros.correction_markers import correction_markers
 from friction_walk.ros.memory_markers import memory_markers
 from friction_walk.planning.terrain import SOLE_FRICTION_RULES
+from friction_walk.receding_horizon import CapsBesides
 from friction_walk.ros.live_cloud import MAX_HEAD_SPEED, HeadMoving, LiveCloud
 from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import FootPose, Stance
@@ -106,14 +107,7 @@ def plan_to_msg(plan: FootstepPlan, frame_id: str) -> FootstepPlanMsg:
                           epsilon=plan.epsilon if plan.plan_found else -1.0, expansions=plan.expansions,
                           planning_time=plan.planning_time_s)
     msg.header.stamp, msg.header.frame_id = rospy.Time.now(), frame_id
-    for s in plan.stances:
-        st = FootstepStance(left_in_contact=s.left is not None, right_in_contact=s.right is not None,
-                            timing=list(s.timing))
-        if s.left:
-            st.left.x, st.left.y, st.left.theta = s.left.x, s.left.y, s.left.yaw
-        if s.right:
-            st.right.x, st.right.y, st.right.theta = s.right.x, s.right.y, s.right.yaw
-        msg.stances.append(st)
+    msg.stances = [stance_to_msg(s) for s in plan.stances]
     return msg
 
 
@@ -335,8 +329,11 @@ class FootstepPlannerNode:
             try:
                 if lift not in (None, "l", "r"):
                     raise FrictionWalkError(f"lift_first must be 'l', 'r' or empty, got {lift!r}")
+                # the memory's caps, but not under the soles the robot stands on: it must step off them
+                # (a slip it just felt there would leave no plan at all; receding_horizon.CapsBesides)
+                caps = CapsBesides(memory, [start.left, start.right], self.sole) if memory is not None else None
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
-                                          fill_start=self.from_camera, materials=materials, caps=memory)
+                                          fill_start=self.from_camera, materials=materials, caps=caps)
                 plan = planner.plan(start, goal, lift_first=lift)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))

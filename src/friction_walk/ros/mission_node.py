@@ -33,6 +33,14 @@ head scan after ``~retry_period`` s, ``~max_attempts`` times in all. ``/mission/
    plan was cut short (the whole-body node plans replans ``~wholebody_steps`` footsteps ahead) and
    every replan failed, one more is asked for from its last stance. The status then says how many
    replans were made, joined and refused, and the walk ends with the sim's execution report.
+4. **Execution monitoring** (with ``~replan``; receding_horizon.monitor_alarms). The node watches
+   the soles as the robot's contact estimator reports them (``~sole_states``, default the sim's
+   ``/sim/sole_states``, friction_walk/SoleStates). A loaded sole that slid more than
+   ``~slip_limit`` (5 mm) since its touch-down makes it ask a replan from the next double support
+   at once (the sim sends that footstep to the friction memory first); a loaded sole whose held
+   force ratio reaches ``~force_alarm`` (0.95) of the Q its plan counted on there halts the robot
+   (the whole-body planner's ``~halt``), which then plans on standing. Each alarm once per
+   touch-down; ``/mission/status`` says what the monitor saw.
 """
 
 from __future__ import annotations
@@ -48,10 +56,12 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, WalkSegment
+from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, SoleStates, WalkSegment
+from friction_walk.ros.conversions import stance_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
-from friction_walk.receding_horizon import next_lift, next_seam_in, stance_starts
-from friction_walk.planning.footsteps import FootPlacement, PlannedStance
+from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, monitor_alarms, next_lift, next_seam_in,
+                                            quantile_under, stance_starts)
+from friction_walk.planning.footsteps import PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
 from friction_walk.srv import PlanFootsteps
@@ -96,6 +106,9 @@ class MissionNode:
         self.halt_on_failure = bool(get_param("~halt_on_failure", True))
         self.replan_lead = get_param("~replan_lead", 0.5, lambda v: v >= 0, ">= 0 s")
         self.goal_tolerance = get_param("~goal_tolerance", 0.05, lambda v: v > 0, "> 0 m")
+        self.monitor = RecedingHorizonParams(
+            slip_limit=get_param("~slip_limit", 0.005, lambda v: v > 0, "> 0 m"),
+            force_ratio_share=get_param("~force_alarm", 0.95, lambda v: v >= 0, ">= 0 (0: off)"))
         self.tf = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         self.pub_status = rospy.Publisher("/mission/status", String, queue_size=1, latch=True)
@@ -106,6 +119,9 @@ class MissionNode:
         self._segment: WalkSegment | None = None  # the newest timetable of the running trajectory
         self._report_stamp = -1.0  # [s] the newest execution report's stamp
         self._joined = self._refused = 0  # replans the whole-body planner joined on / refused
+        self._alarms: list[Alarm] = []  # the monitor's, not yet acted on
+        self._alarmed: set[tuple[str, str, int]] = set()  # (kind, foot, touch-down) seen this walk
+        self._watching = False  # a walk is being followed
         self._new_goal = threading.Event()
         self._new_goal.set()
         rospy.Subscriber("/mission/goal", FootstepStance, self._on_goal, queue_size=1)
@@ -115,6 +131,7 @@ class MissionNode:
             rospy.Subscriber("/whole_body_segment", WalkSegment, self._on_segment, queue_size=5)
             rospy.Subscriber("/sim/execution_report", ExecutionReport, self._on_report, queue_size=5)
             rospy.Subscriber("/whole_body_status", String, self._on_wholebody_status, queue_size=10)
+            rospy.Subscriber(get_param("~sole_states", "/sim/sole_states"), SoleStates, self._on_soles, queue_size=20)
 
     # -- inputs ------------------------------------------------------------------------------------
     def _on_goal(self, msg: FootstepStance) -> None:
@@ -140,6 +157,23 @@ class MissionNode:
         with self._state:
             self._segment = msg
             self._state.notify_all()
+
+    def _on_soles(self, msg: SoleStates) -> None:
+        """The execution monitor: new alarms against the running timetable's Q (``_follow`` acts)."""
+        with self._state:
+            seg = self._segment
+            if not self._watching or seg is None:
+                return
+            now = msg.header.stamp.to_sec()
+            stances, starts = _planned(seg), _starts(seg)
+            soles = {s.foot: (int(s.touchdown), float(s.slip) if s.loaded else 0.0, float(s.held_ratio))
+                     for s in msg.soles}
+            new = [a for a in monitor_alarms(soles, lambda f: quantile_under(stances, starts, f, now), now,
+                                             self.monitor) if (a.kind, a.foot, a.touchdown) not in self._alarmed]
+            if new:
+                self._alarmed.update((a.kind, a.foot, a.touchdown) for a in new)
+                self._alarms.extend(new)
+                self._state.notify_all()
 
     def _on_report(self, msg: ExecutionReport) -> None:
         with self._state:
@@ -270,6 +304,7 @@ class MissionNode:
             return
         with self._state:
             self._joined = self._refused = 0
+            self._alarms, self._alarmed, self._watching = [], set(), True
             seg = self._segment
         k, _ = self._seam(seg, rospy.get_time())
         # the plan was made from this very view: it serves up to the first seam, and the first replan,
@@ -284,14 +319,20 @@ class MissionNode:
         def ended() -> bool:
             return self._report_stamp >= self._segment.trajectory_stamp.to_sec()
 
+        alarms_seen = 0
         while not rospy.is_shutdown():
-            self._wait(lambda: ended() or self._new_goal.is_set() or self._segment is not seen or
+            self._wait(lambda: ended() or self._new_goal.is_set() or self._segment is not seen or bool(self._alarms) or
                        (when is not None and rospy.get_time() >= when - 1e-3), 1e9)
             with self._state:
                 seg, over = self._segment, ended()
+                alarms, self._alarms = self._alarms, []
             if over or self._new_goal.is_set():
                 break
             now = rospy.get_time()
+            if alarms:
+                alarms_seen += len(alarms)
+                made, last = self._on_alarms(alarms, seg, plan, goal, asked, made, last)
+                continue
             if seg is not seen:  # a replan (or a halt) was joined on: it takes over at its first stance
                 seen, ref = seg, _starts(seg)[0]
                 when = ref - self.replan_lead
@@ -319,8 +360,9 @@ class MissionNode:
             except rospy.ServiceException as exc:
                 self._say(f"replan {made} got no answer from the planner ({exc}); the running plan goes on")
         with self._state:
-            joined, refused = self._joined, self._refused
-        counts = f"{made} replans asked for, {joined} joined on, {refused} refused by the whole-body planner"
+            joined, refused, self._watching = self._joined, self._refused, False
+        counts = (f"{made} replans asked for, {joined} joined on, {refused} refused by the whole-body planner; "
+                  f"{alarms_seen} monitor alarms")
         stance = self._stance()
         off = max(np.hypot(a.x - b.x, a.y - b.y) for a, b in ((stance.left, goal.left), (stance.right, goal.right))) \
             if stance is not None else np.inf
@@ -330,10 +372,51 @@ class MissionNode:
             self._say(f"failed: the walk ended {off:.2f} m short of the goal ({last or 'the last plan ended there'}); "
                       f"{counts}")
 
-    def _halt(self, seg: WalkSegment, why: str) -> bool:
-        """Halt the robot (the whole-body planner's ~halt) unless it is halted already; True when
-        it will stop, after the new timetable has come."""
-        if not self.halt_on_failure or seg.truncated and len(seg.stances) == 1:
+    def _on_alarms(self, alarms: list[Alarm], seg: WalkSegment, plan, goal: Stance, asked: set, made: int,
+                   last: str) -> tuple[int, str]:
+        """Act on the monitor's alarms (module docstring, 4): after a slip, replan from the next
+        double support (not halting: standing on the sole that slid, it slid on); after a force
+        alarm, halt and plan on standing (or, if the robot cannot halt, replan as after a slip).
+        Returns the replans made so far and the last failure's reason."""
+        words = []
+        for a in alarms:
+            side = "left" if a.foot == "l" else "right"
+            words.append(f"the {side} sole slid {1e3 * a.value:.1f} mm" if a.kind == "slip" else
+                         f"the {side} sole's held force ratio {a.value:.2f} reached {a.limit:.2f} "
+                         f"({self.monitor.force_ratio_share:g} Q)")
+        why = "monitor: " + "; ".join(words)
+        if all(a.kind == "force" for a in alarms):
+            if seg.truncated and len(seg.stances) == 1:
+                self._say(f"{why}; the robot is halted already")
+                return made, last
+            if self._halt(seg, why, force=True):
+                return made, last
+        stances, starts, now = _planned(seg), _starts(seg), rospy.get_time()
+        k = next_seam_in(stances, starts, now, 0)
+        if k is None:
+            self._say(f"{why}; no double support is left to replan from; the running plan goes on")
+            return made, last
+        key = (seg.trajectory_stamp.to_sec(), round(starts[k], 3), "alarm")
+        if key in asked:
+            return made, last
+        asked.add(key)
+        made += 1
+        self._say(f"{why}; replan {made} (slip) from stance {k}, {starts[k] - now:.2f} s ahead")
+        st = seg.stances[k]
+        try:
+            res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), next_lift(stances, k) or "").plan
+            if not res.plan_found:
+                last = res.reason
+                self._say(f"replan {made} found no plan ({res.reason}); the running plan goes on")
+        except rospy.ServiceException as exc:
+            self._say(f"replan {made} got no answer from the planner ({exc}); the running plan goes on")
+        return made, last
+
+    def _halt(self, seg: WalkSegment, why: str, force: bool = False) -> bool:
+        """Halt the robot (the whole-body planner's ~halt) unless it is halted already (or, unless
+        ``force``, halting on failure is off); True when it will stop, after the new timetable has
+        come."""
+        if (not self.halt_on_failure and not force) or seg.truncated and len(seg.stances) == 1:
             return False
         try:
             res = rospy.ServiceProxy("/wholebody_planner/halt", Trigger)()
@@ -382,10 +465,8 @@ class MissionNode:
 
 
 def _planned(seg: WalkSegment) -> list[PlannedStance]:
-    """``seg``'s stances as the library's (the feet down; timings are ``_starts``')."""
-    return [PlannedStance(FootPlacement(s.left.x, s.left.y, s.left.theta) if s.left_in_contact else None,
-                          FootPlacement(s.right.x, s.right.y, s.right.theta) if s.right_in_contact else None)
-            for s in seg.stances]
+    """``seg``'s stances as the library's (the feet down and the Q under them; ``_starts`` times them)."""
+    return [stance_from_msg(s) for s in seg.stances]
 
 
 def _starts(seg: WalkSegment) -> list[float]:

@@ -7,7 +7,11 @@ openni 16UC1 mm, mono16 disparity and stereo_msgs/DisparityImage; the optional o
 only while someone subscribes), plus the ground-truth ``/sim/material_labels`` (mono8), ``/sim/execution_report`` and, after each
 walk, ``/friction/contact_observations`` (friction_walk/ContactObservations: each footstep found from
 the contact forces alone, its touch-down pose in ``map``, the largest sustained force ratio and its
-slip; no class mixture: the sim holds no map). Executes
+slip; no class mixture: the sim holds no map; a footstep that slips is sent at once, so a friction
+memory learns it before the replan it triggers, and not again after the walk). While a walk runs,
+``/sim/sole_states`` (friction_walk/SoleStates, at ``~monitor_rate``) says per sole what a contact
+estimator would: its touch-down count, whether it is loaded, its slip since touch-down and its
+held force ratio (the mission's execution monitor watches them). Executes
 trajectory_msgs/JointTrajectory from ``/whole_body_trajectory``: its time 0 is its header.stamp
 (0: on arrival; a stamp ahead is waited for, up to ``~max_start_wait`` s: one further ahead is on
 another clock and starts at once, with a warning, as does one behind). The
@@ -42,14 +46,15 @@ from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from friction_walk.errors import FrictionWalkError
-from friction_walk.contact_records import executed_footsteps
-from friction_walk.msg import ContactObservations
+from friction_walk.contact_records import CONTACT_SLIP, executed_footsteps
+from friction_walk.msg import ContactObservations, SoleState, SoleStates
 from friction_walk.msg import ExecutionReport as ExecutionReportMsg
 from friction_walk.ros.contact_messages import footsteps_to_msg
 from friction_walk.ros.multisense_layout import TOPICS as CAMERA_TOPICS
 from friction_walk.ros.multisense_layout import frame_messages
 from friction_walk.ros.conversions import MessageError, image_to_msg, robot_transforms, trajectory_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
+from friction_walk.receding_horizon import RecedingHorizonParams, sole_states
 from friction_walk.scenario import load_scenario
 from friction_walk.sim.execution import Executor, ExecutionReport
 from friction_walk.sim.render_worker import RenderWorker, RenderWorkerError, StereoFrame
@@ -91,8 +96,13 @@ class SimNode:
                                               queue_size=IMAGE_QUEUE) for t in CAMERA_TOPICS}
         self.pub_labels = rospy.Publisher("/sim/material_labels", Image, queue_size=IMAGE_QUEUE)
         self.pub_report = rospy.Publisher("/sim/execution_report", ExecutionReportMsg, queue_size=1, latch=True)
-        self.pub_contacts = rospy.Publisher("/friction/contact_observations", ContactObservations, queue_size=1,
+        self.pub_contacts = rospy.Publisher("/friction/contact_observations", ContactObservations, queue_size=5,
                                             latch=True)
+        self.pub_soles = rospy.Publisher("/sim/sole_states", SoleStates, queue_size=20)
+        self.monitor_rate = get_param("~monitor_rate", 100.0, lambda r: 0.0 < r <= 200.0, "in (0, 200] Hz")
+        self.monitor = RecedingHorizonParams()  # its load share and window for the held force ratio
+        self._sent: list[tuple[str, float]] = []  # (foot, touch-down [s]) of footsteps sent while walking
+        self._slipped: set[tuple[str, int]] = set()  # (foot, touch-down count) already sent as slipping
         self._started = 0.0  # sim time the running whole-body trajectory began [s]
         self._stamp = -1.0  # header stamp of the running whole-body trajectory [s]; replans carry it too
         self.max_start_wait = get_param("~max_start_wait", 5.0, lambda v: v >= 0, ">= 0 s")
@@ -164,6 +174,7 @@ class SimNode:
             rospy.logwarn("sim: a /whole_body_trajectory stamped %.2f s came %.2f s late: it starts now, and "
                           "replans of it are timed %.2f s early", stamp, sim_time - stamp, sim_time - stamp)
         self._running, self._started, self._stamp = "whole_body", sim_time, stamp if stamp > 0 else sim_time
+        self._sent, self._slipped = [], set()
         if self.world.changes_from is None:
             self.world.changes_from = self.world.time
             if self.scenario.changes:
@@ -199,15 +210,36 @@ class SimNode:
         msg.header.stamp = stamp
         self.pub_report.publish(msg)
         steps = executed_footsteps(report)
-        self.pub_contacts.publish(footsteps_to_msg(steps, self._started, "map", stamp))
+        unsent = [f for f in steps if not any(f.foot == foot and abs(f.touchdown - t) < 0.06 for foot, t in self._sent)]
+        self.pub_contacts.publish(footsteps_to_msg(unsent, self._started, "map", stamp))
         log = rospy.logwarn if report.fell else rospy.loginfo
         log("sim: execution done: fell=%s %s max slip %.4f m, max RCOF %.3f, %d footsteps (%d slipped)", report.fell,
             report.fall_reason, report.max_slip, report.max_sustained_rcof, len(steps), sum(s.slipped for s in steps))
+
+    def _publish_soles(self, stamp: rospy.Time) -> None:
+        """The soles as the contact estimator sees them; a sole that just slipped past 5 mm sends
+        its footstep so far to /friction/contact_observations at once."""
+        soles = sole_states(self.executor, self.monitor)
+        msg = SoleStates(header=Header(stamp=stamp), load_share=self.monitor.force_load_share,
+                         window=self.monitor.force_window_s)
+        msg.soles = [SoleState(foot=s, touchdown=n, loaded=self.executor.loaded(s), slip=d,
+                               held_ratio=r) for s, (n, d, r) in soles.items()]
+        self.pub_soles.publish(msg)
+        for s, (n, d, _) in soles.items():
+            if d > CONTACT_SLIP and (s, n) not in self._slipped:
+                self._slipped.add((s, n))
+                mine = [f for f in executed_footsteps(self.executor.report()) if f.foot == s]
+                if mine:  # the footstep under way (shorter than a footstep yet: it goes out after the walk)
+                    self._sent.append((s, mine[-1].touchdown))
+                    self.pub_contacts.publish(footsteps_to_msg(mine[-1:], self._started, "map", stamp))
+                    rospy.logwarn("sim: the %s sole slips (%.1f mm since its touch-down); its footstep sent",
+                                  "left" if s == "l" else "right", 1e3 * d)
 
     # -- main loop ------------------------------------------------------------------------------
     def spin(self) -> None:
         chunk = max(1, int(round(0.005 / self.dt)))  # 5 ms of physics between checks
         state_every = 1.0 / self.state_rate
+        monitor_every, next_monitor = 1.0 / self.monitor_rate, 0.0
         frame_every = 1.0 / self.camera_rate
         # nothing is stamped 0: to tf, time 0 means "the latest transform" (ros/live_cloud.py)
         sim_time, next_state, next_frame = 0.0, chunk * self.dt, chunk * self.dt
@@ -238,6 +270,9 @@ class SimNode:
                     self.renderer = RenderWorker(path, camera, with_right=right)
                 self.executor.advance(chunk)
                 sim_time += chunk * self.dt
+                if self._running == "whole_body" and not self.executor.finished and sim_time >= next_monitor:
+                    self._publish_soles(rospy.Time.from_sec(sim_time))
+                    next_monitor = sim_time + monitor_every
                 if self._running and self.executor.finished:
                     if self._running == "whole_body":
                         self._publish_report(self.executor.report(), rospy.Time.from_sec(sim_time))

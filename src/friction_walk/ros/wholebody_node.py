@@ -51,9 +51,9 @@ from trajectory_msgs.msg import JointTrajectory
 from friction_walk.errors import FrictionWalkError
 from friction_walk.model.leg_ik import LegIKError
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
-from friction_walk.msg import FootstepStance, WalkSegment
-from friction_walk.planning.footsteps import FootPlacement, FootstepPlan, PlannedStance
-from friction_walk.ros.conversions import MessageError, pose_at_stamp, trajectory_to_msg
+from friction_walk.msg import WalkSegment
+from friction_walk.planning.footsteps import FootstepPlan, PlannedStance
+from friction_walk.ros.conversions import MessageError, pose_at_stamp, stance_from_msg, stance_to_msg, trajectory_to_msg
 from friction_walk.ros.mesh_conversions import MESH_TYPE, mesh_from_serialized
 from friction_walk.ros.params import get_param, run_node
 from friction_walk.receding_horizon import (RecedingHorizonParams, Segment, both_soles_until, halt, join,
@@ -64,13 +64,8 @@ from friction_walk.wholebody.stitching import StitchError
 
 
 def plan_from_msg(msg: FootstepPlanMsg) -> FootstepPlan:
-    stances = []
-    for s in msg.stances:
-        left = FootPlacement(s.left.x, s.left.y, s.left.theta) if s.left_in_contact else None
-        right = FootPlacement(s.right.x, s.right.y, s.right.theta) if s.right_in_contact else None
-        stances.append(PlannedStance(left, right, (float(s.timing[0]), float(s.timing[1]))))
-    return FootstepPlan(msg.plan_found, tuple(stances), msg.cost, msg.epsilon, msg.expansions, msg.planning_time,
-                        msg.reason)
+    return FootstepPlan(msg.plan_found, tuple(stance_from_msg(s) for s in msg.stances), msg.cost, msg.epsilon,
+                        msg.expansions, msg.planning_time, msg.reason)
 
 
 def _same_stance(a: PlannedStance, b: PlannedStance) -> bool:
@@ -283,14 +278,7 @@ class WholeBodyNode:
         msg = WalkSegment(trajectory_stamp=walk.stamp, truncated="truncated_from" in seg.plan.extra)
         msg.header.stamp = walk.stamp + rospy.Duration.from_sec(seg.stance_start(0))
         msg.header.frame_id = frame or self.frame_id
-        for st, timing in zip(seg.plan.stances, timings_of(seg.wholebody)):
-            out = FootstepStance(left_in_contact=st.left is not None, right_in_contact=st.right is not None,
-                                 timing=list(timing))
-            for side, foot in (("left", st.left), ("right", st.right)):
-                if foot is not None:
-                    pose = getattr(out, side)
-                    pose.x, pose.y, pose.theta = foot.x, foot.y, foot.yaw
-            msg.stances.append(out)
+        msg.stances = [stance_to_msg(st, timing) for st, timing in zip(seg.plan.stances, timings_of(seg.wholebody))]
         self.pub_segment.publish(msg)
 
     def _status(self, text: str) -> None:

@@ -176,6 +176,7 @@ class Executor:
         self._slip_now = {s: 0.0 for s in FEET}
         self._touchdowns = {s: 0 for s in FEET}
         self._touched_at = {s: 0 for s in FEET}  # report sample of each foot's last touch-down
+        self._anchor: dict[str, np.ndarray | None] = {s: None for s in FEET}  # sole position at touch-down
         self._target = world.body.joint_positions()
         self.weight = float(world.body.mass_and_com()[0]) * GRAVITY  # [N]
 
@@ -239,6 +240,10 @@ class Executor:
         since then [m]) while it stays loaded ((n, 0) in the air), as of the last sample: what an
         execution monitor watches."""
         return {s: (self._touchdowns[s], self._slip_now[s]) for s in FEET}
+
+    def loaded(self, foot: str) -> bool:
+        """Does ``foot`` carry more than the contact force, as of the last sample?"""
+        return self._anchor[foot] is not None
 
     def loaded_ratio(self, load_share: float, window_s: float) -> dict[str, tuple[int, float]]:
         """Per foot, (which touch-down, the largest ‖f_t‖/f_n since then on forces averaged over
