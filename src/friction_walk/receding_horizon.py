@@ -30,6 +30,7 @@ from friction_walk.planning.footsteps import FootstepPlan, PlannedStance
 from friction_walk.scenario import FootPose
 from friction_walk.sim.execution import ExecutionReport, Executor
 from friction_walk.wholebody.gaze import NECK_JOINTS
+from friction_walk.wholebody.interpolation import nearest_sample
 from friction_walk.wholebody.stitching import StitchError, stitch
 from friction_walk.wholebody.zmp import RunningWaist, velocity_at
 
@@ -118,7 +119,7 @@ class Segment:
         body = self.executed_body()
         if "halt" not in self.plan.extra:
             t = self.stance_start(k)
-            i = int(np.argmin(np.abs(body.times - (t - self.offset))))
+            i = nearest_sample(body.times, t - self.offset)
             velocity = velocity_at(body.q[:, :2], i, float(body.times[1] - body.times[0]))
             q = self.wholebody.waypoints[2 * k].copy()
             names = self.wholebody.trajectory.joint_names  # q = base (7) + these
@@ -126,7 +127,7 @@ class Segment:
             q[head] = body.q[i, head]  # the head as it looks there (wholebody/gaze.py)
             return ReplanStart(q, t, RunningWaist(body.q[i, :2].copy(), velocity), next_lift(self.plan.stances, k))
         t = self.offset + float(self.wholebody.waypoint_times[min(1, len(self.wholebody.waypoint_times) - 1)])
-        i = int(np.argmin(np.abs(body.times - (t - self.offset))))
+        i = nearest_sample(body.times, t - self.offset)
         return ReplanStart(body.q[i], t, None)
 
     def executed_body(self):
@@ -363,7 +364,7 @@ def seam_time(segment: Segment, k: int) -> float:
     """[s] on the walk's clock: where a plan from stance ``k`` of ``segment`` takes over (the start
     of stance k, on a sample of the running trajectory, where the stitch joins)."""
     local = segment.wholebody.times
-    i = int(np.argmin(np.abs(local - (segment.replan_from(k).at - segment.offset))))
+    i = nearest_sample(local, segment.replan_from(k).at - segment.offset)
     return segment.offset + float(local[i])
 
 

@@ -55,6 +55,12 @@ class Samples:
         return len(self.times)
 
 
+def nearest_sample(times: np.ndarray, t: float) -> int:
+    """The index of the sample of ``times`` [s] nearest to ``t``: where a seam, a replan's start or
+    a stabilizer's continuation lands on a sampled trajectory."""
+    return int(np.argmin(np.abs(np.asarray(times) - t)))
+
+
 def sample_times(schedule: Schedule, rate: float, pad_start: float, pad_end: float) -> Samples:
     """Samples at ``rate`` [Hz] over pad + motion + the last stance's Δt' + pad."""
     if rate <= 0:

@@ -31,8 +31,8 @@ from friction_walk.wholebody.collision import CollisionModel
 from friction_walk.wholebody.environment import Environment, Region
 from friction_walk.wholebody.evaluation import evaluate
 from friction_walk.wholebody.initial_guess import initial_guess
-from friction_walk.wholebody.interpolation import (Samples, contact_sides, interpolate, interpolate_values, sample_times,
-                                                   slerp)
+from friction_walk.wholebody.interpolation import (Samples, contact_sides, interpolate, interpolate_values,
+                                                   nearest_sample, sample_times, slerp)
 from friction_walk.wholebody.kinematics import quaternion_matrices, rotation_quaternions
 from friction_walk.wholebody.params import WholeBodyParams, load_wholebody_params
 from friction_walk.wholebody.problem import WholeBodyProblem
@@ -188,7 +188,7 @@ class WholeBodyPlanner:
         """``motion`` stabilized; with ``running``, continued from that waist state at its first
         waypoint (a replan taking over from a walking robot), not from rest."""
         s = self.params.stabilization
-        seam = int(np.argmin(np.abs(motion.samples.times - motion.samples.waypoint_times[0])))
+        seam = nearest_sample(motion.samples.times, motion.samples.waypoint_times[0])
         return self.stabilizer.stabilize(motion.q, motion.soles, motion.zmp_reference, motion.samples.dt,
                                          s.zmp_tolerance, s.max_iterations, s.gain, running, seam)
 
