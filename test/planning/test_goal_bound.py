@@ -149,7 +149,8 @@ def test_cost_to_go_is_a_plain_dijkstra():
 
 def _random_scenario(seed: int) -> dict:
     """A 0.85 m × 0.9 m wood floor with a random patch of another material between start and goal,
-    and for odd seeds a low box beside the walk."""
+    for odd seeds a low box beside the walk, and from seed 5 on a tall one beside it instead (the
+    trunk box must keep off it: planning/node_heights.py)."""
     rng = np.random.default_rng(seed)
     material = ["grass", "water", "cloth", "ceramic", "carpet"][seed % 5]
     x0, y0 = rng.uniform(0.14, 0.17), rng.uniform(-0.3, 0.05)
@@ -159,7 +160,11 @@ def _random_scenario(seed: int) -> dict:
                        "y": [y0, y0 + rng.uniform(0.05, 0.15)]}],
             "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
             "goal": {"left": [0.45, 0.1, 0.0], "right": [0.45, -0.1, 0.0]}}
-    if seed % 2:
+    if seed >= 5:
+        height = rng.uniform(0.3, 0.5)
+        data["obstacles"] = [{"center": [rng.uniform(0.15, 0.3), rng.uniform(-0.33, -0.3), height / 2.0],
+                              "size": [rng.uniform(0.1, 0.2), 0.12, height]}]
+    elif seed % 2:
         # beside the walk, where right-foot swings pass: the graph keeps their origins (lifted entries)
         data["obstacles"] = [{"center": [rng.uniform(0.1, 0.3), -0.29, 0.05], "size": [0.08, 0.05, 0.1]}]
     return data
@@ -228,7 +233,7 @@ def _small_scene(oracle, seed: int):
     return graph, goals, stance_bound
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5, 6, 7])
 def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     scenario = parse_scenario(_random_scenario(seed))
     cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
@@ -247,8 +252,16 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
                                len(graph.px))
     checked = list(ctg)
     assert start in ctg and len(checked) > 100  # the scene can be walked, the check covers many states
-    if seed % 2:  # the box splits single supports by where their swing began
+    if seed in (1, 3):  # the box splits single supports by where their swing began
         assert any(min(s) < NONE for s in checked)
+    if seed >= 5:  # the tall box: keeping the trunk off it raises the bound on some states (admissibly: above)
+        xy = np.column_stack([per_sole.x, per_sole.y])
+        levels, trunk = planner._obstacle_relaxation(graph, xy, per_sole.level)
+        args = (graph, xy)
+        rest = (np.asarray(per_sole.node_of_key, dtype=np.int64), goals.masks, planner.movement_bound, REACH,
+                planner.lift_cost)
+        kept, blind = StanceBound(*args, levels, *rest, trunk=trunk), StanceBound(*args, per_sole.level, *rest)
+        assert trunk is not None and (kept.H > blind.H + 1e-6).any()
     over = [s for s in checked if h(s) > ctg[s] + 1e-6]
     assert not over, f"{len(over)} states where h exceeds the cost to go, e.g. {over[0]}: {h(over[0])} > {ctg[over[0]]}"
     assert all(h(s) >= per_sole(s) - 1e-6 for s in checked)

@@ -28,6 +28,7 @@ from friction_walk.planning.movement_bound import movement_bound
 from friction_walk.planning.oracle import Oracle
 from friction_walk.planning.reachability import connected_labels
 from friction_walk.planning.stance_graph import NONE, Placement, StanceGraph, State
+from friction_walk.planning.node_heights import NodeHeights, TrunkClearance
 from friction_walk.planning.stance_bound import StanceBound
 from friction_walk.planning.start_region import fill_start_region
 from friction_walk.planning.terrain import FrictionCapSource, Terrain
@@ -209,14 +210,43 @@ class FootstepPlanner:
         never below eq. (5)'s step count) and the relaxed stance graph's cost to go
         (planning/stance_bound.py); both are admissible, 0 on goal states."""
         per_sole = self.goal_bound(graph, start, goal, nodes)
-        stance = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
-                             np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal, self.movement_bound,
-                             self.config.stance.reach, self.lift_cost)
+        xy = np.column_stack([per_sole.x, per_sole.y])
+        levels, trunk = self._obstacle_relaxation(graph, xy, per_sole.level)
+        stance = StanceBound(graph, xy, levels, np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal,
+                             self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk)
 
         def h(s: State) -> float:
             a, b = per_sole(s), stance(s)
             return a if a > b else b
         return h
+
+    def _obstacle_relaxation(self, graph: StanceGraph, xy: np.ndarray, level: np.ndarray):
+        """Per-side node levels ((2, N), -1 where that side's sole cannot get to) and the trunk
+        clearance the relaxed stance graph keeps to near obstacles (planning/node_heights.py), or
+        ``level`` and None on a map without obstacles. ``xy``: the nodes (grid, then the start and
+        goal soles, which keep their own heights)."""
+        boxes = graph.obstacle_boxes
+        if not len(boxes):
+            return level, None
+        p = graph.params
+        heights = NodeHeights.of(xy, graph.terrain, self.sole, p.obstacle_height, graph)
+        n = len(xy)
+        for i, key in zip(range(n - 4, n), graph.extra_keys):  # checked in full: their own heights
+            h = graph.height(key)
+            heights.low[i] = heights.high[i] = h
+            heights.feasible[i] = True
+        levels = np.vstack([level, level]).astype(np.int64)
+        levels[:, ~heights.feasible] = -1
+        reached = np.zeros(n, bool)
+        for side in range(2):
+            mine = heights.reachable(xy, level >= 0, n - 4 + side, self.max_step, p.obstacle_height, p.swing_height)
+            levels[side, ~mine] = -1
+            reached |= mine
+        if not reached.any():
+            return levels, None
+        trunk = TrunkClearance.of(boxes.points, float(heights.low[reached].min()), float(heights.high[reached].max()),
+                                  p.trunk_box)
+        return levels, trunk
 
     @staticmethod
     def _sole_goal_distances(graph: StanceGraph, goal: Stance) -> tuple[np.ndarray, np.ndarray]:

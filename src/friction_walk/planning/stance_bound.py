@@ -39,6 +39,7 @@ import numpy as np
 from friction_walk.planning.array_heap import new_heap, pop, push
 from friction_walk.planning.lookup import flag_table, float_table
 from friction_walk.planning.movement_bound import MovementBound
+from friction_walk.planning.node_heights import TrunkClearance
 from friction_walk.planning.reachability import buckets, rectangle_cells
 
 TWO_PI = 2.0 * math.pi
@@ -128,14 +129,55 @@ def _grow(a):
 
 
 @nb.njit(cache=True)
+def _clear_at(x, y, clearance, cgrid):
+    """``clearance`` at (x, y) (inf off the grid: no obstacle point of the band near)."""
+    nxc, nyc = clearance.shape
+    i = int(math.floor((x - cgrid[0]) / cgrid[2]))
+    j = int(math.floor((y - cgrid[1]) / cgrid[2]))
+    if i < 0 or j < 0 or i >= nxc or j >= nyc:
+        return np.inf
+    return clearance[i, j]
+
+
+@nb.njit(cache=True)
+def _trunk_blocked(ax, ay, ca, sa, bx, by, cb, sb, clearance, cgrid):
+    """Whether the double support with soles at (ax, ay) and (bx, by), headings of cosine and sine
+    (ca, sa), (cb, sb), surely has an obstacle in its trunk box: one of the discs the box holds
+    (radius its half smaller side, centres on its longer axis through the soles' midpoint, up to
+    ``cgrid[4]`` from it; the axis across the mean heading when ``cgrid[5]``) holds an obstacle
+    point of the trunk's height band. ``clearance``: distance to the nearest such point on the grid
+    ``cgrid`` = x0, y0, cell, threshold (the radius less a cell diagonal), offset, across; an empty
+    grid: never."""
+    if clearance.shape[0] == 0:
+        return False
+    mx, my = (ax + bx) / 2.0, (ay + by) / 2.0
+    if _clear_at(mx, my, clearance, cgrid) < cgrid[3]:
+        return True
+    hx, hy = ca + cb, sa + sb  # the mean heading
+    norm = math.hypot(hx, hy)
+    if norm < 1e-9 or cgrid[4] <= 0.0:
+        return False
+    ux, uy = (-hy / norm, hx / norm) if cgrid[5] > 0.5 else (hx / norm, hy / norm)
+    for k in range(1, 5):  # discs along the axis, 1/4 of the offset apart
+        t = cgrid[4] * k / 4.0
+        if (_clear_at(mx + t * ux, my + t * uy, clearance, cgrid) < cgrid[3]
+                or _clear_at(mx - t * ux, my - t * uy, clearance, cgrid) < cgrid[3]):
+            return True
+    return False
+
+
+@nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
-                      stop_states, stop_factor, max_settled, toward):
+                      stop_states, stop_factor, max_settled, toward, clearance, cgrid):
     """H[2·key + side]: least relaxed cost from a single support on ``key`` (side 0: the left sole
     stands there, 1: the right) to a goal double support; inf if none. Grid keys are node·n_yaw +
     yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes (positions ``node_x``,
-    ``node_y``, levels ``node_level``: the keys' own at node·n_yaw + j) bucketed by ``buckets`` (cell
-    ``cell``); keys ≥ n_grid (start and goal soles) are checked at every step.
+    ``node_y``, levels ``node_level[side]``: the keys' own at node·n_yaw + j, -1 where that side's
+    sole cannot stand) bucketed by ``buckets`` (cell ``cell``); ``key_level[side]`` likewise per key;
+    keys ≥ n_grid (start and goal soles) are checked at every step. A step whose double support
+    surely has an obstacle in its trunk box (``_trunk_blocked`` on ``clearance``, ``cgrid``) is
+    left out.
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
     ``stop_states`` is settled and the frontier's f passes ``stop_factor`` × the largest of their
     costs, or after ``max_settled`` states (a large open map). ``toward`` (rate, centre offset,
@@ -154,17 +196,17 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     for side in range(2):
         mine, other = (gl, gr) if side == 0 else (gr, gl)
         for a in mine:
-            if key_level[a] < 0:
+            if key_level[side, a] < 0:
                 continue
             best = np.inf
             for b in other:
-                if key_level[b] < 0 or b == a:
+                if key_level[1 - side, b] < 0 or b == a:
                     continue
                 x, y, ang, ok = _relative_in_reach(kx[a], ky[a], kyaw[a], kx[b], ky[b], kyaw[b], side == 0, reach)
                 if not ok:
                     continue
                 ix, iy, ia = _box_index(x, y, ang, grid, shape)
-                c = step_place[ix, iy, ia, levels_min[key_level[a], key_level[b]]]
+                c = step_place[ix, iy, ia, levels_min[key_level[side, a], key_level[1 - side, b]]]
                 best = min(best, c)
             if best < H[2 * a + side]:
                 H[2 * a + side] = best
@@ -197,7 +239,9 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 stop_at = d if settled == 1 else max(stop_at, d)
         b, side_b = st // 2, st % 2
         side_a = 1 - side_b  # the predecessor stands on the other sole and puts b down
-        bx, by, byaw, lb = kx[b], ky[b], kyaw[b], key_level[b]
+        bx, by, byaw, lb = kx[b], ky[b], kyaw[b], key_level[side_b, b]
+        cb, sb = math.cos(byaw), math.sin(byaw)
+        levels_a = node_level[side_a]
         j_lo = int(math.ceil((byaw - yaw_reach - 1e-9) / yaw_step))
         j_hi = int(math.floor((byaw + yaw_reach + 1e-9) / yaw_step))
         for jj in range(j_lo, j_hi + 1):
@@ -214,7 +258,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             # the predecessors at this yaw: where the sole a can stand to put b down (not kept: a list
             # per grid node, yaw and side was read by ~1.1 of b's states, A* settles few yaws a node)
             while True:
-                end = _predecessors(bx, by, c, sn, side_a, reach, node_x, node_y, node_level, order, start, nx, ny,
+                end = _predecessors(bx, by, c, sn, side_a, reach, node_x, node_y, levels_a, order, start, nx, ny,
                                     x0, y0, cell, grid, shape, pool_node, pool_i, pool_j)
                 if end >= 0:
                     break
@@ -222,17 +266,18 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             for t in range(end):
                 node = pool_node[t]
                 a = node * n_yaw + j
-                if a == b:
+                if a == b or _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by, cb, sb, clearance, cgrid):
                     continue
-                nd = d + step[pool_i[t], pool_j[t], bk, levels_min[node_level[node], lb]]
+                nd = d + step[pool_i[t], pool_j[t], bk, levels_min[levels_a[node], lb]]
                 if nd < H[2 * a + side_a]:
                     H[2 * a + side_a] = nd
                     nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
                     hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
-            la = key_level[a]
-            if la < 0 or a == b:
+            la = key_level[side_a, a]
+            if la < 0 or a == b or _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), bx, by, cb, sb,
+                                                  clearance, cgrid):
                 continue
             nd = _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d)
             if nd < H[2 * a + side_a]:
@@ -301,9 +346,12 @@ class StanceBound:
 
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
-                 stop_factor: float = 1.03, max_settled: int = 600_000, to_start: bool = True) -> None:
+                 stop_factor: float = 1.03, max_settled: int = 600_000, to_start: bool = True,
+                 trunk: TrunkClearance | None = None) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
-        (-1: unusable), ``node_of_key`` (n_keys,); ``at_goal`` the planner's per-side goal masks over
+        (-1: unusable), or (2, N) per side (-1 where that side's sole cannot be: planning/node_heights.py),
+        ``node_of_key`` (n_keys,); ``trunk``: the steps whose double support surely has an
+        obstacle in its trunk box are left out (None: none); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
@@ -321,21 +369,26 @@ class StanceBound:
             _, _, order, start, nx, ny, x0, y0 = buckets(x, y, cell)
         else:
             order, start, nx, ny, x0, y0 = np.zeros(0, np.int64), np.zeros(1, np.int64), 0, 0, 0.0, 0.0
-        key_level = np.ascontiguousarray(node_level[node_of_key], dtype=np.int64)
+        node_level = np.asarray(node_level)
+        if node_level.ndim == 1:
+            node_level = np.vstack([node_level, node_level])
+        key_level = np.ascontiguousarray(node_level[:, node_of_key], dtype=np.int64)
         n_l = len(bound.thresholds)
         levels_min = np.minimum.outer(np.arange(n_l), np.arange(n_l)).astype(np.int64)
         reach_arr = np.array([*reach.x, *reach.y, *reach.yaw], dtype=np.float64)
         n_yaw = graph.params.yaw_count
         angles = np.arange(n_yaw) * (2.0 * math.pi / n_yaw)
         s_l, s_r = graph.extra_keys[0], graph.extra_keys[1]
-        grid_level = np.ascontiguousarray(node_level[:n_cand], dtype=np.int64)
+        grid_level = np.ascontiguousarray(node_level[:, :n_cand], dtype=np.int64)
+        clearance, cgrid = (trunk.distance, trunk.grid()) if trunk is not None else (np.zeros((0, 0)), np.zeros(6))
         toward = self._toward(graph, s_l, s_r, bound) if to_start else np.zeros(5)
         self.H = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
-                                   int(max_settled), toward)
+                                   int(max_settled), toward, np.ascontiguousarray(clearance, dtype=np.float64),
+                                   cgrid)
         self._H = float_table(self.H)
         self._at_goal = (flag_table(at_goal[0]), flag_table(at_goal[1]))
         self._lift_min = lift_min

@@ -215,7 +215,32 @@ class StanceGraph:
         self._evaluate(np.array([key]))
         return float(self._height[key])
 
+    def placement_heights(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per grid node (candidate index): whether a sole can be placed there at some yaw of the
+        set (the terrain test, and its swing foot's box free of obstacles), and the least and the
+        greatest height of those placements (inf / -inf where none). Every yaw is evaluated (and
+        kept for the search, which evaluates the keys it meets)."""
+        n_yaw = self.params.yaw_count
+        keys = (np.asarray(nodes, dtype=np.int64)[:, None] * n_yaw + np.arange(n_yaw)).ravel()
+        self._evaluate(keys)
+        ok = self._valid[keys] == 1
+        if self._has_obstacles and ok.any():
+            clear, p = self.params.foot_clearance, self.params
+            at = np.flatnonzero(ok)
+            free = self._boxes.feet_free(keys[at], self._foot_free, self.px, self.py, self.pyaw, self._height,
+                                         self.sole[0] + 2 * clear, self.sole[1] + 2 * clear, p.obstacle_height,
+                                         p.swing_height)
+            ok[at[~free]] = False
+        h = self._height[keys].reshape(-1, n_yaw)
+        ok = ok.reshape(-1, n_yaw)
+        return ok.any(axis=1), np.where(ok, h, np.inf).min(axis=1), np.where(ok, h, -np.inf).max(axis=1)
+
     # -- obstacle boxes -----------------------------------------------------------------------
+    @property
+    def obstacle_boxes(self) -> ObstacleBoxes:
+        """The terrain's obstacle points (above ``obstacle_height``), ready for box tests."""
+        return self._boxes
+
     def _trunk_free(self, left: int, right: int) -> bool:
         return bool(self._trunks_free(np.array([left]), np.array([right]))[0])
 
