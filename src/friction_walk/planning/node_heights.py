@@ -111,13 +111,14 @@ class NodeHeights:
 
     @classmethod
     def of(cls, xy: np.ndarray, terrain, sole: tuple[float, float], obstacle_above: float, graph=None,
-           near: float = NEAR) -> "NodeHeights":
+           near: float = NEAR, usable: np.ndarray | None = None) -> "NodeHeights":
         """At the positions ``xy`` (N, 2) on ``terrain`` (its points and roughness / slope limits),
         for a sole of ``sole`` (length, width) [m]; obstacles: points above ``obstacle_above`` [m]
         (stance_graph: ``obstacle_height``). With ``graph`` (the StanceGraph whose first nodes are
         ``xy``'s), the grid nodes within ``near`` [m] of an obstacle point are judged exactly
         instead (``StanceGraph.placement_heights``: every yaw, the terrain test and the swing foot's
-        box), where only that tells a sole on the floor beside an obstacle from one over it."""
+        box), where only that tells a sole on the floor beside an obstacle from one over it; only
+        those of ``usable`` (a mask; default all), the others being out already."""
         p = terrain.params
         r = min(sole) / 2.0
         delta = p.max_roughness / math.cos(p.max_slope) + math.tan(p.max_slope) * r
@@ -133,7 +134,9 @@ class NodeHeights:
         obstacles = terrain.points[terrain.points[:, 2] > obstacle_above]
         if graph is not None and len(obstacles):
             n_grid = graph.n_grid // graph.params.yaw_count
-            close = np.flatnonzero(_any_within(xy[:n_grid], float(near), obstacles, _point_grid(obstacles[:, :2])))
+            todo = feasible[:n_grid] if usable is None else feasible[:n_grid] & np.asarray(usable, bool)[:n_grid]
+            close = np.flatnonzero(todo)
+            close = close[_any_within(xy[close], float(near), obstacles, _point_grid(obstacles[:, :2]))]
             if len(close):
                 ok, lo, hi = graph.placement_heights(close)
                 feasible[close] = ok

@@ -229,7 +229,7 @@ class FootstepPlanner:
         if not len(boxes):
             return level, None
         p = graph.params
-        heights = NodeHeights.of(xy, graph.terrain, self.sole, p.obstacle_height, graph)
+        heights = NodeHeights.of(xy, graph.terrain, self.sole, p.obstacle_height, graph, usable=level >= 0)
         n = len(xy)
         for i, key in zip(range(n - 4, n), graph.extra_keys):  # checked in full: their own heights
             h = graph.height(key)
