@@ -212,6 +212,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 H[2 * a + side] = best
                 f = best + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side, toward)
                 hk, hv, size = push(hk, hv, size, f, 2 * a + side)
+    trunks = clearance.shape[0] > 0
     yaw_step = TWO_PI / n_yaw
     yaw_reach = max(abs(reach[4]), abs(reach[5]))
     n_extra = n_keys - n_grid
@@ -266,7 +267,8 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             for t in range(end):
                 node = pool_node[t]
                 a = node * n_yaw + j
-                if a == b or _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by, cb, sb, clearance, cgrid):
+                if a == b or (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by, cb, sb, clearance,
+                                                        cgrid)):
                     continue
                 nd = d + step[pool_i[t], pool_j[t], bk, levels_min[levels_a[node], lb]]
                 if nd < H[2 * a + side_a]:
@@ -276,8 +278,8 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
             la = key_level[side_a, a]
-            if la < 0 or a == b or _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), bx, by, cb, sb,
-                                                  clearance, cgrid):
+            if la < 0 or a == b or (trunks and _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), bx,
+                                                              by, cb, sb, clearance, cgrid)):
                 continue
             nd = _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d)
             if nd < H[2 * a + side_a]:
