@@ -228,8 +228,11 @@ class SimNode:
         for s, (n, d, _) in soles.items():
             if d > CONTACT_SLIP and (s, n) not in self._slipped:
                 self._slipped.add((s, n))
-                mine = [f for f in executed_footsteps(self.executor.report()) if f.foot == s]
-                if mine:  # the footstep under way (shorter than a footstep yet: it goes out after the walk)
+                report = self.executor.report()
+                mine = [f for f in executed_footsteps(report) if f.foot == s]
+                # the footstep under way: loaded to the end of the record (one shorter than a
+                # footstep yet is not listed, and the last one listed has lifted: it goes out after the walk)
+                if mine and len(report.times) and abs(mine[-1].liftoff - float(report.times[-1])) < 1e-9:
                     self._sent.append((s, mine[-1].touchdown))
                     self.pub_contacts.publish(footsteps_to_msg(mine[-1:], self._started, "map", stamp))
                     rospy.logwarn("sim: the %s sole slips (%.1f mm since its touch-down); its footstep sent",
