@@ -194,13 +194,22 @@ class Terrain:
         self.caps = cap if self.sole_friction == "mixture" else np.full(len(self.points), np.inf)
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
-        down = pcd.voxel_down_sample(params.voxel_size)
-        down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=params.normal_radius,
-                                                                    max_nn=params.normal_max_nn))
-        down.orient_normals_to_align_with_direction(np.array([0.0, 0.0, 1.0]))
-        self.candidates = np.asarray(down.points).copy()  # (M, 3) candidate contact positions [m]
-        self.candidate_normals = np.asarray(down.normals).copy()  # (M, 3) unit, z ≥ 0 where defined
+        self._down = pcd.voxel_down_sample(params.voxel_size)
+        self.candidates = np.asarray(self._down.points).copy()  # (M, 3) candidate contact positions [m]
+        self._candidate_normals: np.ndarray | None = None
         self._candidate_tree = cKDTree(self.candidates[:, :2])
+
+    @property
+    def candidate_normals(self) -> np.ndarray:
+        """(M, 3) unit normals of the candidates, z ≥ 0 where defined: estimated when first asked
+        for (the planner judges each sole on its own plane fit, so a plan needs none; 4 ms a lab plan)."""
+        if self._candidate_normals is None:
+            p = self.params
+            self._down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=p.normal_radius,
+                                                                          max_nn=p.normal_max_nn))
+            self._down.orient_normals_to_align_with_direction(np.array([0.0, 0.0, 1.0]))
+            self._candidate_normals = np.asarray(self._down.normals).copy()
+        return self._candidate_normals
 
     def candidates_near(self, x: float, y: float, radius: float, z: float | None = None) -> np.ndarray:
         """Indices into ``candidates`` within ``radius`` [m] of (x, y) horizontally (and the vertical
