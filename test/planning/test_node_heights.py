@@ -69,7 +69,8 @@ def test_every_valid_placement_lies_within_its_nodes_heights(oracle, seed):
     for bounds, accepted in ((disc, valid), (exact, valid & free)):
         for i, j in zip(*np.nonzero(accepted)):
             assert bounds.feasible[i], (i, j, h[i, j], bounds.low[i], bounds.high[i])
-            assert bounds.low[i] - 1e-9 <= h[i, j] <= bounds.high[i] + 1e-9, (i, j, h[i, j], bounds.low[i], bounds.high[i])
+            assert bounds.low[i] - 1e-9 <= h[i, j] <= bounds.high[i] + 1e-9, (i, j, h[i, j], bounds.low[i],
+                                                                              bounds.high[i])
     # judged exactly, a node is feasible where some yaw is valid with its swing foot's box free
     near = exact.low != disc.low
     assert near.any()

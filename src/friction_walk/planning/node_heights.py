@@ -21,6 +21,11 @@ when δ < ``top``; the sweep is then free only if the point lies below the lower
 higher than z − ``above``: a sole on the floor never gets onto a box's top. Each sole's placements
 start at its start sole, and consecutive ones lie within a step's travel: the nodes it can reach
 are a flood fill from there (``reachable``).
+
+Near obstacles, where the disc bound cannot tell a sole on the floor beside a box from one over
+its edge, the nodes are judged exactly instead (every yaw: the terrain test and the swing foot's
+box). **Trunk boxes** (``TrunkClearance``): a double support whose trunk box surely holds an
+obstacle point of its height band is left out of the relaxed graph too.
 """
 
 from __future__ import annotations
@@ -81,8 +86,10 @@ def _flood(x, y, usable, ceiling, obst, above, source, travel, order, start, nx,
     while top > 0:
         top -= 1
         i = stack[top]
-        ix0, ix1 = max(int(math.floor((x[i] - travel - x0) / cell)), 0), min(int(math.floor((x[i] + travel - x0) / cell)), nx - 1)
-        iy0, iy1 = max(int(math.floor((y[i] - travel - y0) / cell)), 0), min(int(math.floor((y[i] + travel - y0) / cell)), ny - 1)
+        ix0 = max(int(math.floor((x[i] - travel - x0) / cell)), 0)
+        ix1 = min(int(math.floor((x[i] + travel - x0) / cell)), nx - 1)
+        iy0 = max(int(math.floor((y[i] - travel - y0) / cell)), 0)
+        iy1 = min(int(math.floor((y[i] + travel - y0) / cell)), ny - 1)
         for cx in range(ix0, ix1 + 1):
             for cy in range(iy0, iy1 + 1):
                 b = cx * ny + cy
