@@ -31,28 +31,39 @@ def oracle():
     return default_oracle(config=CONFIG)
 
 
-def _scene(seed: int, oracle):
-    """A wood floor with one box of random size and height (some a sole fits on top of), and the
-    stance graph over it."""
-    rng = np.random.default_rng(seed)
-    size = [rng.uniform(0.1, 0.5), rng.uniform(0.1, 0.5), rng.uniform(0.05, 0.5)]
-    centre = [rng.uniform(0.2, 0.6), rng.uniform(-0.3, 0.3), size[2] / 2.0]
-    data = {"name": f"box_{seed}", "floor": [{"material": "wood", "x": [-0.3, 1.1], "y": [-0.7, 0.7]}],
+def _box_graph(oracle, centre, size, name: str, hide_floor_under: bool = False):
+    """A wood floor with one box, its planner and stance graph; ``hide_floor_under``: the cloud
+    without the floor under the box (as a camera sees it; the ground-truth cloud keeps it)."""
+    data = {"name": name, "floor": [{"material": "wood", "x": [-0.3, 1.1], "y": [-0.7, 0.7]}],
             "obstacles": [{"center": centre, "size": size}],
             "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
             "goal": {"left": [0.9, 0.1, 0.0], "right": [0.9, -0.1, 0.0]}}
     scenario = parse_scenario(data)
     cloud = ground_truth_cloud(scenario, CONFIG.cloud_spacing, CONFIG.eta)
+    if hide_floor_under:
+        xyz = cloud.xyz.reshape(-1, 3)
+        under = ((np.abs(xyz[:, 0] - centre[0]) < size[0] / 2) & (np.abs(xyz[:, 1] - centre[1]) < size[1] / 2)
+                 & (xyz[:, 2] < size[2] - 0.01))
+        cloud = cloud.select(np.flatnonzero(~under))
     planner = FootstepPlanner(cloud, oracle, CONFIG, sole_size())
     extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
                                                 scenario.goal.right)]
-    graph = StanceGraph(planner.terrain, oracle, CONFIG.stance, planner.sole, extra)
-    return scenario, planner, graph, (centre, size)
+    return planner, StanceGraph(planner.terrain, oracle, CONFIG.stance, planner.sole, extra), extra
+
+
+def _scene(seed: int, oracle):
+    """A box of random size and height (some a sole fits on top of): the planner, the stance graph
+    and the box."""
+    rng = np.random.default_rng(seed)
+    size = [rng.uniform(0.1, 0.5), rng.uniform(0.1, 0.5), rng.uniform(0.05, 0.5)]
+    centre = [rng.uniform(0.2, 0.6), rng.uniform(-0.3, 0.3), size[2] / 2.0]
+    planner, graph, _ = _box_graph(oracle, centre, size, f"box_{seed}")
+    return planner, graph, (centre, size)
 
 
 @pytest.mark.parametrize("seed", range(6))
 def test_every_valid_placement_lies_within_its_nodes_heights(oracle, seed):
-    _, planner, graph, _ = _scene(seed, oracle)
+    planner, graph, _ = _scene(seed, oracle)
     n_yaw = graph.params.yaw_count
     nodes = graph.terrain.candidates[:, :2]
     p = graph.params
@@ -80,7 +91,7 @@ def test_every_valid_placement_lies_within_its_nodes_heights(oracle, seed):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_a_trunk_the_relaxation_calls_blocked_is_blocked_for_the_stance_graph(oracle, seed):
-    _, planner, graph, (centre, size) = _scene(seed, oracle)
+    planner, graph, (centre, size) = _scene(seed, oracle)
     p = graph.params
     nodes = graph.terrain.candidates[:, :2]
     heights = NodeHeights.of(nodes, graph.terrain, planner.sole, p.obstacle_height, graph)
@@ -108,26 +119,11 @@ def test_a_trunk_the_relaxation_calls_blocked_is_blocked_for_the_stance_graph(or
 def test_a_sole_on_the_floor_never_gets_onto_a_box_top(oracle):
     """A 0.3 m tall box with room for a sole on top: the top's nodes are feasible placements (a
     sole could stand there), but no sole starting on the floor can land there."""
-    data = {"name": "box_top", "floor": [{"material": "wood", "x": [-0.3, 1.1], "y": [-0.7, 0.7]}],
-            "obstacles": [{"center": [0.5, 0.0, 0.15], "size": [0.5, 0.5, 0.3]}],
-            "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
-            "goal": {"left": [0.9, 0.1, 0.0], "right": [0.9, -0.1, 0.0]}}
-    scenario = parse_scenario(data)
-    cloud = ground_truth_cloud(scenario, CONFIG.cloud_spacing, CONFIG.eta)
-    xyz = cloud.xyz.reshape(-1, 3)
-    under = (np.abs(xyz[:, 0] - 0.5) < 0.25) & (np.abs(xyz[:, 1]) < 0.25) & (xyz[:, 2] < 0.29)
-    cloud = cloud.select(np.flatnonzero(~under))  # as a camera sees it: no floor under the box
-    planner = FootstepPlanner(cloud, oracle, CONFIG, sole_size())
-    extra = [Placement(*f.as_tuple()) for f in (scenario.start.left, scenario.start.right, scenario.goal.left,
-                                                scenario.goal.right)]
-    graph = StanceGraph(planner.terrain, oracle, CONFIG.stance, planner.sole, extra)
+    planner, graph, extra = _box_graph(oracle, [0.5, 0.0, 0.15], [0.5, 0.5, 0.3], "box_top", hide_floor_under=True)
     xy = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in extra]])
     p = graph.params
     heights = NodeHeights.of(xy, graph.terrain, planner.sole, p.obstacle_height, graph)
     n = len(xy)
-    for i, key in zip(range(n - 4, n), graph.extra_keys):
-        heights.low[i] = heights.high[i] = graph.height(key)
-        heights.feasible[i] = True
     top = (np.abs(xy[:, 0] - 0.5) < 0.1) & (np.abs(xy[:, 1]) < 0.1)
     assert top.any() and heights.feasible[top].all() and (heights.low[top] > 0.25).all()
     for side in range(2):

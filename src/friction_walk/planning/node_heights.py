@@ -115,17 +115,19 @@ class NodeHeights:
     high: np.ndarray
     feasible: np.ndarray
     obstacle: np.ndarray
+    delta: float = 0.0  # [m] the largest distance of a valid sole's centre height from a point of its disc
 
     @classmethod
     def of(cls, xy: np.ndarray, terrain, sole: tuple[float, float], obstacle_above: float, graph=None,
            near: float = NEAR, usable: np.ndarray | None = None) -> "NodeHeights":
         """At the positions ``xy`` (N, 2) on ``terrain`` (its points and roughness / slope limits),
         for a sole of ``sole`` (length, width) [m]; obstacles: points above ``obstacle_above`` [m]
-        (stance_graph: ``obstacle_height``). With ``graph`` (the StanceGraph whose first nodes are
-        ``xy``'s), the grid nodes within ``near`` [m] of an obstacle point are judged exactly
-        instead (``StanceGraph.placement_heights``: every yaw, the terrain test and the swing foot's
-        box), where only that tells a sole on the floor beside an obstacle from one over it; only
-        those of ``usable`` (a mask; default all), the others being out already."""
+        (stance_graph: ``obstacle_height``). With ``graph`` (the StanceGraph whose grid nodes, then
+        its start and goal soles if ``xy`` goes on past them, are ``xy``), the grid nodes within ``near`` [m] of an obstacle
+        point are judged exactly instead (``StanceGraph.placement_heights``: every yaw, the terrain
+        test and the swing foot's box), where only that tells a sole on the floor beside an
+        obstacle from one over it, only those of ``usable`` (a mask; default all), the others being
+        out already; and the start and goal soles, checked in full, keep their own heights."""
         p = terrain.params
         r = min(sole) / 2.0
         delta = p.max_roughness / math.cos(p.max_slope) + math.tan(p.max_slope) * r
@@ -138,9 +140,14 @@ class NodeHeights:
         empty = ~np.isfinite(zmin)  # no point in the disc: nothing to bound by (the node's count says 0)
         low[empty], high[empty] = -np.inf, np.inf
         feasible = low <= high
-        obstacles = terrain.points[terrain.points[:, 2] > obstacle_above]
-        if graph is not None and len(obstacles):
-            n_grid = graph.n_grid // graph.params.yaw_count
+        if graph is None:
+            return cls(low, high, feasible, obst, delta)
+        n_grid = graph.n_grid // graph.params.yaw_count
+        for i, key in enumerate(graph.extra_keys[:max(len(xy) - n_grid, 0)], start=n_grid):
+            low[i] = high[i] = graph.height(key)
+            feasible[i] = True
+        obstacles = graph.obstacle_boxes.points
+        if len(obstacles):
             todo = feasible[:n_grid] if usable is None else feasible[:n_grid] & np.asarray(usable, bool)[:n_grid]
             close = np.flatnonzero(todo)
             close = close[_any_within(xy[close], float(near), obstacles, _point_grid(obstacles[:, :2]))]
@@ -150,7 +157,6 @@ class NodeHeights:
                 low[close], high[close] = np.where(ok, lo, np.inf), np.where(ok, hi, -np.inf)
         return cls(low, high, feasible, obst, delta)
 
-    delta: float = 0.0  # [m] the largest distance of a valid sole's centre height from a point of its disc
 
     def reachable(self, xy: np.ndarray, usable: np.ndarray, source: int, travel: float, above: float,
                   top: float) -> np.ndarray:

@@ -231,10 +231,6 @@ class FootstepPlanner:
         p = graph.params
         heights = NodeHeights.of(xy, graph.terrain, self.sole, p.obstacle_height, graph, usable=level >= 0)
         n = len(xy)
-        for i, key in zip(range(n - 4, n), graph.extra_keys):  # checked in full: their own heights
-            h = graph.height(key)
-            heights.low[i] = heights.high[i] = h
-            heights.feasible[i] = True
         levels = np.vstack([level, level]).astype(np.int64)
         levels[:, ~heights.feasible] = -1
         reached = np.zeros(n, bool)
