@@ -117,6 +117,7 @@ class MissionNode:
         self._neck: tuple[float, float] | None = None  # (stamp, angle) of the newest joint state
         self._map_stamps: tuple[float, ...] = ()
         self._segment: WalkSegment | None = None  # the newest timetable of the running trajectory
+        self._timetable: tuple[list[PlannedStance], list[float]] = ([], [])  # its stances and their starts
         self._report_stamp = -1.0  # [s] the newest execution report's stamp
         self._joined = self._refused = 0  # replans the whole-body planner joined on / refused
         self._alarms: list[Alarm] = []  # the monitor's, not yet acted on
@@ -156,16 +157,16 @@ class MissionNode:
     def _on_segment(self, msg: WalkSegment) -> None:
         with self._state:
             self._segment = msg
+            self._timetable = (_planned(msg), _starts(msg))  # what the monitor reads at every sole state
             self._state.notify_all()
 
     def _on_soles(self, msg: SoleStates) -> None:
         """The execution monitor: new alarms against the running timetable's Q (``_follow`` acts)."""
         with self._state:
-            seg = self._segment
-            if not self._watching or seg is None:
+            if not self._watching or self._segment is None:
                 return
             now = msg.header.stamp.to_sec()
-            stances, starts = _planned(seg), _starts(seg)
+            stances, starts = self._timetable
             soles = {s.foot: (int(s.touchdown), float(s.slip) if s.loaded else 0.0, float(s.held_ratio))
                      for s in msg.soles}
             new = [a for a in monitor_alarms(soles, lambda f: quantile_under(stances, starts, f, now), now,
