@@ -11,7 +11,7 @@ import pytest
 from friction_walk.config import load_robot_config
 from friction_walk.model.posture import planar_pose, standing_configuration
 from friction_walk.scenario import Obstacle
-from friction_walk.wholebody.collision import CollisionModel
+from friction_walk.wholebody.collision import CollisionModel, _pair_gaps, _tf
 from friction_walk.wholebody.environment import Environment, TriangleMesh
 from friction_walk.wholebody.meshes import box_on_floor_mesh, grid_patch
 from friction_walk.wholebody.params import CollisionParams
@@ -163,3 +163,27 @@ def test_feet_standing_on_a_mesh_floor_are_not_in_collision(robot, model, q_stan
     state = floor_only.state(q_stand)
     assert [x for x in floor_only.discrete(state, {"l_foot", "r_foot"}, 0.05) if x.other in ("mesh", "floor")] == []
     assert {x.link for x in floor_only.discrete(state, set(), 0.05) if x.other != "mesh"} >= {"l_foot", "r_foot"}
+
+
+def test_the_broad_phase_bounds_never_exceed_the_distances(robot, leg_ik, q_stand, model, rng):
+    """The axis gaps that cull link-object and link-link checks before coal runs are lower bounds of
+    coal's signed distances, so culling at the threshold drops no term (random postures near the
+    floor and the box, both feet lifted in turn)."""
+    checked = 0
+    for trial in range(12):
+        q = _lifted(robot, leg_ik, q_stand, rng.uniform(0.05, 0.3), rng.uniform(0.02, 0.04), rng.uniform(-0.1, 0.1), rng)
+        q = pin.integrate(robot.model, q, rng.normal(0.0, 0.2, robot.nv) * (np.arange(robot.nv) >= 6))
+        st = model.state(q)
+        for g in range(len(model.geoms)):
+            envs = np.arange(len(model.env_geoms))
+            bounds = model._axis_gaps(st.vertices[g, :model._nvert[g]], envs)
+            for e, bound in zip(envs, bounds):
+                d, *_ = model._distance(model.geoms[g], _tf(st.poses[g]), model.env_geoms[e], model.env_tfs[e])
+                assert bound <= d + 1e-9, (model.names[g], model.env_names[e], bound, d)
+                checked += bound > 0
+        pi, pk = model._pair_index
+        for i, k, bound in zip(pi, pk, _pair_gaps(st, pi, pk)):
+            d, *_ = model._distance(model.geoms[i], _tf(st.poses[i]), model.geoms[k], _tf(st.poses[k]))
+            assert bound <= d + 1e-9, (model.names[i], model.names[k], bound, d)
+            checked += bound > 0
+    assert checked > 100  # the bounds are informative, not all negative

@@ -10,8 +10,10 @@ from the Pinocchio model, so IK and the URDF cannot drift apart.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -109,52 +111,91 @@ def leg_fk(leg: LegGeometry, q: np.ndarray) -> np.ndarray:
     return t
 
 
+@nb.njit(cache=True)
+def _leg_angles(pelvis, sole, ankle_height, hip_offset, l1, l2, branches):
+    """Per sample: the six leg angles (hip yaw, roll, pitch, knee, ankle pitch, roll) of each
+    ankle-roll branch (the hip above the foot plane first, then below it), the squared hip-ankle
+    distance and the knee's cosine (out of [-1, 1]: out of reach; the angles then take the clipped
+    value). The sole's pose in the pelvis frame by transposition (rigid transforms). Compiled: the
+    optimizer's projection and initial guess solve thousands of legs, ~50 µs each in numpy."""
+    n = pelvis.shape[0]
+    q = np.empty((n, branches, 6))
+    c2_out, cos_out = np.empty(n), np.empty(n)
+    rs, m = np.empty((3, 3)), np.empty((3, 3))
+    ps, r = np.empty(3), np.empty(3)
+    for t in range(n):
+        for a in range(3):
+            for b in range(3):
+                v = 0.0
+                for k in range(3):
+                    v += pelvis[t, k, a] * sole[t, k, b]
+                rs[a, b] = v
+            v = 0.0
+            for k in range(3):
+                v += pelvis[t, k, a] * (sole[t, k, 3] - pelvis[t, k, 3])
+            ps[a] = v
+        for a in range(3):  # r = rsᵀ (hip - ankle), ankle = ps + rs[:, 2]·ankle_height
+            v = 0.0
+            for b in range(3):
+                v += rs[b, a] * (hip_offset[b] - (ps[b] + rs[b, 2] * ankle_height))
+            r[a] = v
+        c2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+        cos_knee = (c2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        c2_out[t], cos_out[t] = c2, cos_knee
+        knee = math.acos(min(max(cos_knee, -1.0), 1.0))
+        roll0 = math.atan2(r[1], r[2])
+        for branch in range(branches):
+            roll = roll0 if branch == 0 else roll0 - math.copysign(math.pi, roll0)
+            c = r[1] * math.sin(roll) + r[2] * math.cos(roll)
+            pitch = -math.atan2(r[0], c) - math.atan2(l1 * math.sin(knee), l1 * math.cos(knee) + l2)
+            # m = rs · Rx(-roll) · Ry(-(knee + pitch)) = Rz(hip yaw) Rx(hip roll) Ry(hip pitch)
+            cr, sr = math.cos(-roll), math.sin(-roll)
+            cp, sp = math.cos(-(knee + pitch)), math.sin(-(knee + pitch))
+            for a in range(3):
+                x0, x1, x2 = rs[a, 0], rs[a, 1] * cr + rs[a, 2] * sr, -rs[a, 1] * sr + rs[a, 2] * cr
+                m[a, 0], m[a, 1], m[a, 2] = x0 * cp - x2 * sp, x1, x0 * sp + x2 * cp
+            q[t, branch, 0] = math.atan2(-m[0, 1], m[1, 1])
+            q[t, branch, 1] = math.atan2(m[2, 1], math.hypot(m[0, 1], m[1, 1]))
+            q[t, branch, 2] = math.atan2(-m[2, 0], m[2, 2])
+            q[t, branch, 3], q[t, branch, 4], q[t, branch, 5] = knee, pitch, roll
+    return q, c2_out, cos_out
+
+
+def leg_angles(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray, branches: int = 2):
+    """(N, branches, 6) leg angles, (N,) squared hip-ankle distances and (N,) knee cosines for
+    (N, 4, 4) pelvis and sole world poses (see ``_leg_angles``); no reach or limit check."""
+    pelvis, sole = (np.ascontiguousarray(a, dtype=np.float64) for a in (pelvis, sole))
+    return _leg_angles(pelvis, sole, float(leg.ankle_height), np.asarray(leg.hip_offset, dtype=np.float64),
+                       float(leg.thigh), float(leg.shank), branches)
+
+
 def solve_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray, check_limits: bool = True) -> np.ndarray:
     """The 6 leg angles (hip yaw first) that put the sole frame at ``sole`` for the given pelvis.
 
     ``pelvis`` and ``sole`` are 4x4 world poses. Raises ``LegIKError`` naming the reason when the
-    pose is out of reach (too far, too close, or outside a joint's limits).
+    pose is out of reach (too far, too close, or outside a joint's limits). Of the two ankle-roll
+    branches (the hip above or below the foot plane) it keeps the first within the limits.
     """
-    rel = np.linalg.solve(pelvis, sole)  # sole in the pelvis frame
-    r_s, p_s = rel[:3, :3], rel[:3, 3]
-    ankle = p_s + r_s[:, 2] * leg.ankle_height
-    r = r_s.T @ (leg.hip_offset - ankle)  # hip centre seen from the foot
-    c2 = float(r @ r)
-    dist = np.sqrt(c2)
+    q, c2, cos_knee = leg_angles(leg, np.asarray(pelvis)[None], np.asarray(sole)[None], 2 if check_limits else 1)
+    dist, cos_knee = float(np.sqrt(c2[0])), float(cos_knee[0])
     l1, l2 = leg.thigh, leg.shank
-    cos_knee = (c2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     if cos_knee > 1.0 + 1e-12:
         msg = f"{leg.side} sole out of reach: hip-ankle distance {dist:.3f} m > leg length {l1 + l2:.3f} m"
         raise LegIKError(msg)
     if cos_knee < -1.0 - 1e-12:
         msg = f"{leg.side} sole too close to the hip: {dist:.3f} m < {abs(l1 - l2):.3f} m"
         raise LegIKError(msg)
-    knee = float(np.arccos(np.clip(cos_knee, -1.0, 1.0)))
-    # Two ankle-roll branches (the hip above or below the foot plane); keep the one within limits.
-    roll0 = float(np.arctan2(r[1], r[2]))
-    candidates = [_leg_angles(leg, r_s, r, knee, roll) for roll in (roll0, roll0 - np.copysign(np.pi, roll0))]
+    candidates = q[0]
     if not check_limits:
         return candidates[0]
-    for q in candidates:
-        if np.all((q >= leg.lower - LIMIT_TOLERANCE) & (q <= leg.upper + LIMIT_TOLERANCE)):
-            return q
+    within = ((candidates >= leg.lower - LIMIT_TOLERANCE) & (candidates <= leg.upper + LIMIT_TOLERANCE)).all(axis=1)
+    if within.any():
+        return candidates[int(np.argmax(within))]
     q = candidates[0]
     i = int(np.flatnonzero((q < leg.lower - LIMIT_TOLERANCE) | (q > leg.upper + LIMIT_TOLERANCE))[0])
     msg = (f"{leg.side} sole pose needs {leg.side}_{LEG_JOINTS[i]} = {q[i]:.3f} rad, outside its "
            f"limits [{leg.lower[i]:.3f}, {leg.upper[i]:.3f}]")
     raise LegIKError(msg)
-
-
-def _leg_angles(leg: LegGeometry, r_s: np.ndarray, r: np.ndarray, knee: float, ankle_roll: float) -> np.ndarray:
-    """Ankle pitch and hip angles for a knee angle and an ankle-roll branch."""
-    l1, l2 = leg.thigh, leg.shank
-    c = float(r[1] * np.sin(ankle_roll) + r[2] * np.cos(ankle_roll))
-    ankle_pitch = float(-np.arctan2(r[0], c) - np.arctan2(l1 * np.sin(knee), l1 * np.cos(knee) + l2))
-    m = r_s @ _rx(-ankle_roll) @ _ry(-(knee + ankle_pitch))  # = Rz(yaw) Rx(roll) Ry(pitch)
-    hip_yaw = float(np.arctan2(-m[0, 1], m[1, 1]))
-    hip_roll = float(np.arctan2(m[2, 1], np.hypot(m[0, 1], m[1, 1])))
-    hip_pitch = float(np.arctan2(-m[2, 0], m[2, 2]))
-    return np.array([hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll])
 
 
 class LegIK:

@@ -57,6 +57,8 @@ class LinkState:
     poses: list[np.ndarray]  # 4x4 per geometry
     centers: np.ndarray  # (n, 3) bounding-sphere centres
     jacobian: np.ndarray  # all joints' columns: mask with the supporting joints of a geometry
+    vertices: np.ndarray  # (n, V, 3) world vertices of each geometry's polytope (padded by repeating one)
+    extents: np.ndarray  # (2, n, 3n): min and max of geometry i's vertices along geometry j's box axes
 
 
 def _tf(pose: np.ndarray) -> coal.Transform3s:
@@ -95,6 +97,8 @@ class CollisionModel:
         # returns garbage in penetration (even DBL_MAX); on polytopes it is smooth and as fast
         self.geoms = [g.geometry if isinstance(g.geometry, coal.Box) else _convex(v) for g, v in zip(objs, verts)]
         self.vertices = [(p[:3, :3] @ v.T).T + p[:3, 3] for p, v in zip(self.placements, verts)]  # joint frame
+        self._nvert = [len(v) for v in verts]
+        self._padded = np.array([np.vstack([v, np.repeat(v[-1:], max(self._nvert) - len(v), axis=0)]) for v in verts])
         self.radii = np.array([np.linalg.norm(v - v.mean(axis=0), axis=1).max() for v in self.vertices])
         self.sphere_local = [v.mean(axis=0) for v in self.vertices]
         self._support = np.zeros((self.model.njoints, self.model.nv))
@@ -188,7 +192,11 @@ class CollisionModel:
         oMi = self.data.oMi
         poses = [oMi[j].homogeneous @ p for j, p in zip(self.joints, self.placements)]
         centers = np.array([oMi[j].act(c) for j, c in zip(self.joints, self.sphere_local)])
-        return LinkState(np.array(q), poses, centers, np.array(jac))
+        pose = np.array(poses)
+        vertices = np.einsum("nij,nvj->nvi", pose[:, :3, :3], self._padded) + pose[:, None, :3, 3]
+        along = vertices @ pose[:, :3, :3].transpose(1, 0, 2).reshape(3, -1)  # (n, V, 3n)
+        return LinkState(np.array(q), poses, centers, np.array(jac), vertices,
+                         np.stack([along.min(axis=1), along.max(axis=1)]))
 
     def _row(self, state: LinkState, g: int, point: np.ndarray, n: np.ndarray) -> np.ndarray:
         """nᵀ J_p: the rate of n·p for the point ``p`` fixed to geometry g (an (nv,) row)."""
@@ -227,15 +235,16 @@ class CollisionModel:
         out: list[DistanceTerm] = []
         nearest: dict[tuple[str, str], DistanceTerm] = {}
         gaps = self._env_gaps(state.centers, self.radii, floor_exempt)
-        for g, e in zip(*np.nonzero(gaps < threshold)):
-            d, p1, _, n = self._distance(self.geoms[g], _tf(state.poses[g]), self.env_geoms[e], self.env_tfs[e])
-            if d < threshold:
-                grad = -self._row(state, g, p1, n) if gradients else np.zeros(self.model.nv)
-                self._add(out, nearest, e, DistanceTerm(d, self.names[g], self.env_names[e], (waypoint,), (grad,)))
+        for g in np.flatnonzero((gaps < threshold).any(axis=1)):
+            envs = np.flatnonzero(gaps[g] < threshold)
+            envs = envs[self._axis_gaps(state.vertices[g, :self._nvert[g]], envs) < threshold]
+            for e in envs:
+                self._discrete_env(out, nearest, state, g, e, threshold, waypoint, gradients)
         out += nearest.values()
         c = state.centers
         pi, pk = self._pair_index
-        near = np.linalg.norm(c[pi] - c[pk], axis=1) - self.radii[pi] - self.radii[pk] < threshold
+        near = np.flatnonzero(np.linalg.norm(c[pi] - c[pk], axis=1) - self.radii[pi] - self.radii[pk] < threshold)
+        near = near[_pair_gaps(state, pi[near], pk[near]) < threshold]
         for i, k in zip(pi[near], pk[near]):
             d, p1, p2, n = self._distance(self.geoms[i], _tf(state.poses[i]), self.geoms[k], _tf(state.poses[k]))
             if d < threshold:
@@ -243,6 +252,25 @@ class CollisionModel:
                         if gradients else np.zeros(self.model.nv))
                 out.append(DistanceTerm(d, self.names[i], self.names[k], (waypoint,), (grad,)))
         return out
+
+    def _discrete_env(self, out: list[DistanceTerm], nearest: dict, state: LinkState, g: int, e: int, threshold: float,
+                      waypoint: int, gradients: bool) -> None:
+        d, p1, _, n = self._distance(self.geoms[g], _tf(state.poses[g]), self.env_geoms[e], self.env_tfs[e])
+        if d < threshold:
+            grad = -self._row(state, g, p1, n) if gradients else np.zeros(self.model.nv)
+            self._add(out, nearest, e, DistanceTerm(d, self.names[g], self.env_names[e], (waypoint,), (grad,)))
+
+    def _axis_gaps(self, points: np.ndarray, envs: np.ndarray) -> np.ndarray:
+        """Lower bounds of the distances between conv(``points``) and the objects ``envs``: the
+        widest gap along one of each object's box axes (a projection on a unit axis never
+        lengthens a distance; a mesh piece lies in its box). Far tighter than the bounding spheres
+        for long links over the floor (a shank's sphere reaches it, its lowest vertex does not), and
+        a pair it culls lies beyond the threshold, so the terms are the same."""
+        pose = self._env_pose[envs]
+        local = np.einsum("pj,kji->kpi", points, pose[:, :3, :3]) - np.einsum("kj,kji->ki", pose[:, :3, 3],
+                                                                               pose[:, :3, :3])[:, None]
+        half = self._env_half[envs]
+        return np.maximum(local.min(axis=1) - half, -half - local.max(axis=1)).max(axis=1)
 
     def swept(self, a: LinkState, b: LinkState, floor_exempt: set[str], threshold: float,
               waypoints: tuple[int, int] = (0, 1), gradients: bool = True) -> list[DistanceTerm]:
@@ -255,8 +283,11 @@ class CollisionModel:
         for g in np.flatnonzero((gaps < threshold).any(axis=1)):
             name = self.names[g]
             envs = np.flatnonzero(gaps[g] < threshold)
-            local = self.vertices[g]
-            pts = np.vstack([_world(a, self, g, local), _world(b, self, g, local)])
+            m = self._nvert[g]
+            pts = np.vstack([a.vertices[g, :m], b.vertices[g, :m]])
+            envs = envs[self._axis_gaps(pts, envs) < threshold]
+            if not len(envs):
+                continue
             hull = _convex(pts)
             for e in envs:
                 d, p1, _, n = self._distance(hull, coal.Transform3s(), self.env_geoms[e], self.env_tfs[e])
@@ -267,7 +298,6 @@ class CollisionModel:
                     self._add(out, nearest, e, DistanceTerm(d, name, self.env_names[e], waypoints, (z, z)))
                     continue
                 lam = _support_weights(pts, p1, n)
-                m = len(local)
                 grads = []
                 for part, st in ((slice(0, m), a), (slice(m, 2 * m), b)):
                     grad = np.zeros(self.model.nv)
@@ -285,10 +315,15 @@ def _convex(points: np.ndarray) -> coal.ConvexBase:
     return coal.Convex.convexHull(vec, False, "")
 
 
-def _world(state: LinkState, model: CollisionModel, g: int, local: np.ndarray) -> np.ndarray:
-    """Vertices (joint frame) of geometry g in the world at ``state``."""
-    pose = state.poses[g] @ np.linalg.inv(model.placements[g])  # the joint's pose
-    return local @ pose[:3, :3].T + pose[:3, 3]
+def _pair_gaps(state: LinkState, i: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Lower bounds of the distances between the polytopes of geometries ``i`` and ``k`` (pairwise):
+    the widest gap between their projections on one of the six box axes of the two geometries
+    (1-Lipschitz projections; padded vertices repeat real ones). A pair it puts beyond the
+    threshold would have been dropped after coal's distance, so the terms are the same."""
+    axes = np.concatenate([3 * i[:, None] + np.arange(3), 3 * k[:, None] + np.arange(3)], axis=1)  # (P, 6)
+    lo, hi = state.extents
+    gaps = np.maximum(lo[k[:, None], axes] - hi[i[:, None], axes], lo[i[:, None], axes] - hi[k[:, None], axes])
+    return gaps.max(axis=1, initial=-np.inf)
 
 
 def _support_weights(pts: np.ndarray, witness: np.ndarray, normal: np.ndarray, tol: float = 1e-6) -> np.ndarray:

@@ -9,13 +9,11 @@ functions against Pinocchio and ``LegIK`` sample by sample.
 
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from friction_walk.model.leg_ik import LIMIT_TOLERANCE, LegGeometry, LegIKError
+from friction_walk.model.leg_ik import LIMIT_TOLERANCE, LegGeometry, LegIKError, leg_angles
 from friction_walk.model.robot import LEG_JOINTS, RobotModel
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -133,60 +131,14 @@ class BatchKinematics:
         return np.tensordot(self.link_coms(poses), self.mass, axes=([1], [0])) / self.mass.sum()
 
 
-@nb.njit(cache=True)
-def _leg_angles(pelvis, sole, ankle_height, hip_offset, l1, l2):
-    """Per sample: the six leg angles (hip yaw, roll, pitch, knee, ankle pitch, roll), the squared
-    hip-ankle distance and the knee's cosine (out of [-1, 1]: out of reach; the angles then take
-    the clipped value). The sole's pose in the pelvis frame by transposition (rigid transforms)."""
-    n = pelvis.shape[0]
-    q = np.empty((n, 6))
-    c2_out, cos_out = np.empty(n), np.empty(n)
-    rs, m = np.empty((3, 3)), np.empty((3, 3))
-    ps, r = np.empty(3), np.empty(3)
-    for t in range(n):
-        for a in range(3):
-            for b in range(3):
-                v = 0.0
-                for k in range(3):
-                    v += pelvis[t, k, a] * sole[t, k, b]
-                rs[a, b] = v
-            v = 0.0
-            for k in range(3):
-                v += pelvis[t, k, a] * (sole[t, k, 3] - pelvis[t, k, 3])
-            ps[a] = v
-        for a in range(3):  # r = rsᵀ (hip - ankle), ankle = ps + rs[:, 2]·ankle_height
-            v = 0.0
-            for b in range(3):
-                v += rs[b, a] * (hip_offset[b] - (ps[b] + rs[b, 2] * ankle_height))
-            r[a] = v
-        c2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
-        cos_knee = (c2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        c2_out[t], cos_out[t] = c2, cos_knee
-        knee = math.acos(min(max(cos_knee, -1.0), 1.0))
-        roll = math.atan2(r[1], r[2])
-        c = r[1] * math.sin(roll) + r[2] * math.cos(roll)
-        pitch = -math.atan2(r[0], c) - math.atan2(l1 * math.sin(knee), l1 * math.cos(knee) + l2)
-        # m = rs · Rx(-roll) · Ry(-(knee + pitch))
-        cr, sr = math.cos(-roll), math.sin(-roll)
-        cp, sp = math.cos(-(knee + pitch)), math.sin(-(knee + pitch))
-        for a in range(3):
-            x0, x1, x2 = rs[a, 0], rs[a, 1] * cr + rs[a, 2] * sr, -rs[a, 1] * sr + rs[a, 2] * cr
-            m[a, 0], m[a, 1], m[a, 2] = x0 * cp - x2 * sp, x1, x0 * sp + x2 * cp
-        q[t, 0] = math.atan2(-m[0, 1], m[1, 1])
-        q[t, 1] = math.atan2(m[2, 1], math.hypot(m[0, 1], m[1, 1]))
-        q[t, 2] = math.atan2(-m[2, 0], m[2, 2])
-        q[t, 3], q[t, 4], q[t, 5] = knee, pitch, roll
-    return q, c2_out, cos_out
-
-
 def batch_leg_ik(leg: LegGeometry, pelvis: np.ndarray, sole: np.ndarray, strict: bool = True):
     """(N, 6) leg angles for (N, 4, 4) pelvis and sole world poses — ``solve_leg_ik`` vectorized
     (the branch with the hip above the foot); ``LegIKError`` names the first bad sample. With
     ``strict=False`` nothing is raised: (angles, reachable), the (N,) mask of the samples in reach
     and within the joint limits (the others' angles mean nothing)."""
     pelvis, sole = (np.ascontiguousarray(a, dtype=np.float64) for a in (pelvis, sole))
-    q, c2, cos_knee = _leg_angles(pelvis, sole, float(leg.ankle_height), np.asarray(leg.hip_offset, dtype=np.float64),
-                                  float(leg.thigh), float(leg.shank))
+    q, c2, cos_knee = leg_angles(leg, pelvis, sole, 1)
+    q = q[:, 0]
     out_of_reach = (cos_knee > 1.0 + 1e-12) | (cos_knee < -1.0 - 1e-12)
     bad = np.flatnonzero(out_of_reach)
     if strict and len(bad):
