@@ -97,33 +97,31 @@ class _QP:
         self.n, self.mh, self.mg, self.lower, self.upper, self.elastic = n, mh, mg, lower, upper, elastic
         # slacks: hinges (cost α s), soft bounds (cost s²), and in elastic mode the constraints (cost μ s)
         ns = ma + mu + (mh + mg if elastic else 0)
-        p = 2.0 * (lin.R.T @ lin.R) + params.proximal_weight * sp.eye(n)
+        p = (2.0 * (lin.R.T @ lin.R) + params.proximal_weight * sp.eye(n)).tocoo()
         ps = np.zeros(ns)
         ps[ma:ma + mu] = 2.0
-        P = sp.block_diag([p, sp.diags(ps)], format="csc")
-        z = lambda rows, cols: sp.csr_matrix((rows, cols))  # noqa: E731
+        P = _assemble((n + ns, n + ns), [(0, 0, p), (n, n, _identity(ns, ps))]).tocsc()
         inf = np.inf
         grad = 2.0 * (lin.R.T @ lin.r)
-        hinge = [sp.hstack([A_hinge, -sp.eye(ma), z(ma, ns - ma)]),
-                 sp.hstack([lin.U, z(mu, ma), -sp.eye(mu), z(mu, ns - ma - mu)])]
+        # rows: hinges (A δ - s ≤ -a), soft bounds (U δ - s ≤ -u), then the constraints
+        parts = [(0, 0, A_hinge), (0, n, _identity(ma, -1.0)), (ma, 0, lin.U), (ma, n + ma, _identity(mu, -1.0))]
+        r0 = ma + mu
         if elastic:
-            ih, ig = sp.eye(mh), sp.eye(mg)
             q = np.concatenate([grad, np.full(ma, lin.alpha), np.zeros(mu), np.full(mh + mg, penalty)])
-            zc = z(mh, ma + mu)
-            blocks = hinge + [
-                sp.hstack([H, zc, -ih, z(mh, mg)]),
-                sp.hstack([H, zc, ih, z(mh, mg)]),
-                sp.hstack([G, z(mg, ma + mu), z(mg, mh), -ig]),
-            ]
+            c0 = n + ma + mu
+            parts += [(r0, 0, H), (r0, c0, _identity(mh, -1.0)), (r0 + mh, 0, H), (r0 + mh, c0, _identity(mh, 1.0)),
+                      (r0 + 2 * mh, 0, G), (r0 + 2 * mh, c0 + mh, _identity(mg, -1.0))]
             lo = [np.full(ma + mu + mh, -inf), -h, np.full(mg, -inf)]
             hi = [-a_hinge, -lin.u, -h, np.full(mh, inf), -g]
+            rows = r0 + 2 * mh + mg
         else:
             q = np.concatenate([grad, np.full(ma, lin.alpha), np.zeros(mu)])
-            blocks = hinge + [sp.hstack([H, z(mh, ns)]), sp.hstack([G, z(mg, ns)])]
+            parts += [(r0, 0, H), (r0 + mh, 0, G)]
             lo = [np.full(ma + mu, -inf), -h, np.full(mg, -inf)]
             hi = [-a_hinge, -lin.u, -h, -g]
+            rows = r0 + mh + mg
         self.constraint_rows = slice(ma + mu, ma + mu + mh + mg)
-        C = sp.vstack(blocks, format="csr")
+        C = _assemble((rows, n + ns), parts)
         lo, hi = np.concatenate(lo), np.concatenate(hi)
         self.slack_lower, self.slack_upper = np.zeros(ns), np.full(ns, inf)
         backend = _PiqpQP if params.qp_solver == "piqp" else _OsqpQP
@@ -147,6 +145,24 @@ class _QP:
             return None, 0.0
         mult = 0.0 if self.elastic else float(np.abs(y[self.constraint_rows]).max(initial=0.0))
         return np.clip(x[:self.n], lower[:self.n], upper[:self.n]), mult
+
+
+def _identity(m: int, value: float | np.ndarray) -> sp.coo_matrix:
+    """An m × m diagonal of ``value`` (scalar or per row)."""
+    return sp.coo_matrix((np.broadcast_to(np.asarray(value, dtype=float), (m,)), (np.arange(m), np.arange(m))),
+                         shape=(m, m))
+
+
+def _assemble(shape: tuple[int, int], parts: list[tuple[int, int, sp.spmatrix]]) -> sp.csr_matrix:
+    """The CSR matrix of ``shape`` made of sparse blocks placed at (row, column) offsets: one COO
+    concatenation instead of scipy's block stacking (a QP was 7 nested hstack/vstack calls), in
+    canonical form (sorted, no duplicates) as stacking gives it."""
+    coo = [(r0, c0, b.tocoo()) for r0, c0, b in parts]
+    out = sp.csr_matrix((np.concatenate([b.data for *_, b in coo] + [np.zeros(0)]),
+                         (np.concatenate([b.row + r0 for r0, _, b in coo] + [np.zeros(0, int)]),
+                          np.concatenate([b.col + c0 for _, c0, b in coo] + [np.zeros(0, int)]))), shape=shape)
+    out.sum_duplicates()
+    return out
 
 
 class _PiqpQP:
