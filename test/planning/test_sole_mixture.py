@@ -265,3 +265,28 @@ def test_caps_lower_the_minimum_rule_too_and_bad_caps_are_clear_errors():
             return np.full(len(xy) - 1, 0.5)
     with pytest.raises(TerrainError, match="one number per point"):
         Terrain(cloud, caps=Broken())
+
+
+def test_point_weights_and_quantiles_match_the_row_by_row_rule():
+    """The terrain's per-point rows (normalized, one-class rows solved once per class, bad rows as
+    unknown ground) equal normalizing each row and solving its own quantile."""
+    from friction_walk.perception.friction import FrictionMixture
+    from friction_walk.planning.terrain import _mixture_weights, _with_unknown
+
+    rng = np.random.default_rng(3)
+    materials = load_materials()
+    k = len(materials)
+    p = rng.dirichlet(np.full(k, 0.3), 3000)
+    p[:1000] = np.eye(k)[rng.integers(0, k, 1000)]  # one class: ground truth, saturated pixels
+    p = np.round(p * 255) / 255  # quantized as clouds carry them
+    p[5], p[6, 2], p[7, 1], p[8, 0] = 0.0, np.nan, -0.1, np.inf  # no distribution: unknown ground
+    w, q = _mixture_weights(p.astype(np.float32), 0.95, materials)
+    bad = np.zeros(len(p), bool)
+    bad[5:9] = True
+    expected = np.zeros((len(p), k + 1))
+    expected[~bad, :k] = p[~bad].astype(np.float32) / p[~bad].astype(np.float32).astype(np.float64).sum(axis=1)[:, None]
+    expected[bad, k] = 1.0
+    np.testing.assert_allclose(w, expected, rtol=1e-12, atol=0)
+    rows = pixel_friction(w, 0.95, _with_unknown(FrictionMixture.from_materials(materials))).quantile
+    np.testing.assert_allclose(q, rows, rtol=1e-12, atol=0)
+    assert np.all(q[bad] == 0.0)

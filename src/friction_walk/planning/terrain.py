@@ -411,17 +411,47 @@ def _mixture_weights(probabilities: np.ndarray, eta: float,
     """(N, K + 1) float64 rows: the (N, K) probabilities normalized to sum 1 (clouds carry them
     quantized), and a last column holding the whole mass of rows that are no distribution (non-finite,
     negative, or all 0: unknown ground); and each row's own (1-η)-quantile (float64)."""
-    p = np.asarray(probabilities, dtype=np.float64).reshape(-1, probabilities.shape[-1])
+    p = np.ascontiguousarray(probabilities).reshape(-1, probabilities.shape[-1])
     if p.shape[1] != len(materials):
         raise TerrainError(f"the cloud's points carry {p.shape[1]} class probabilities; config/materials.yaml "
                            f"has {len(materials)} materials")
-    total = p.sum(axis=1)
-    known = np.isfinite(p).all(axis=1) & (p >= 0).all(axis=1) & (total > 0)
-    w = np.zeros((len(p), p.shape[1] + 1), np.float64)
-    w[known, :-1] = p[known] / total[known, None]
-    w[~known, -1] = 1.0
-    q = pixel_friction(w, eta, _with_unknown(FrictionMixture.from_materials(materials))).quantile
-    return w, np.asarray(q, np.float64)
+    w, single = _normalized_rows(p.astype(np.float64, copy=False))
+    # rows of one class (every ground-truth point, saturated SegNet pixels, unknown ground) take
+    # their class's quantile, solved once per class by the same kernel: identical values, and a
+    # ground-truth cloud's 44 k rows cost 15 solves instead of 44 k (25 ms of a 0.13 s lab plan)
+    mixture = _with_unknown(FrictionMixture.from_materials(materials))
+    one = single >= 0
+    q = np.empty(len(w), np.float64)
+    q[one] = pixel_friction(np.eye(w.shape[1]), eta, mixture).quantile[single[one]]
+    if not one.all():
+        q[~one] = pixel_friction(w[~one], eta, mixture).quantile
+    return w, q
+
+
+@nb.njit(cache=True)
+def _normalized_rows(p):
+    """``_mixture_weights``'s rows in one pass, and per row the one class holding all its mass
+    (-1 when several do; K, the unknown column, for rows that are no distribution)."""
+    n, k = p.shape
+    w = np.zeros((n, k + 1))
+    single = np.empty(n, np.int64)
+    for i in range(n):
+        total, ok, last, count = 0.0, True, -1, 0
+        for j in range(k):
+            v = p[i, j]
+            if not 0.0 <= v < math.inf:  # NaN, negative or infinite
+                ok = False
+            total += v
+            if v > 0.0:
+                last, count = j, count + 1
+        if ok and total > 0.0 and total < math.inf:
+            for j in range(k):
+                w[i, j] = p[i, j] / total
+            single[i] = last if count == 1 else -1
+        else:
+            w[i, k] = 1.0
+            single[i] = k
+    return w, single
 
 
 _EMPTY = np.zeros(0, np.int64)
