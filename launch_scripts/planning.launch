@@ -10,6 +10,7 @@
   <arg name="use_mesh" default="true" doc="the whole-body collision environment includes the newest /friction/mesh (tf into frame_id)"/>
   <arg name="map_max_clouds" default="20" doc="clouds the friction map keeps (the oldest goes first)"/>
   <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
+  <arg name="map_recency" default="2.0" doc="[s] under map_policy fuse, a cloud weighs exp(-age / map_recency) behind the newest: newer views outweigh older ones where the world changed (0 = every view alike)"/>
   <arg name="map_policy" default="" doc="how a map voxel seen by several clouds is fused: fuse (the class probabilities of every view; the default when empty), or one observation wins: nearest (to the camera), newest or lowest (friction)"/>
   <arg name="sole_friction" default="" doc="the friction under a sole: mixture (the quantile of the sole's mean class probabilities) or minimum (the lowest point quantile); empty = config/planner.yaml terrain.sole_friction"/>
   <arg name="friction_closing" default="" doc="[m] (empty = config/planner.yaml terrain.friction_closing) sole_friction minimum only: radius of the closing of the friction quantiles before the minimum under a sole: low-friction specks thinner than twice this are ignored (0 = none, DESIGN.md's plain minimum)"/>
@@ -23,6 +24,7 @@
     <param name="frame_id" value="$(arg frame_id)"/>
     <param name="map_max_clouds" value="$(arg map_max_clouds)"/>
     <param name="map_max_age" value="$(arg map_max_age)"/>
+    <param name="map_recency" value="$(arg map_recency)"/>
     <param if="$(eval map_policy != '')" name="map_policy" value="$(arg map_policy)"/>
     <param name="self_filter" value="$(arg self_filter)"/>
     <param name="max_head_speed" value="$(arg max_head_speed)"/>

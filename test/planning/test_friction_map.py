@@ -82,7 +82,7 @@ def test_views_of_different_ground_are_merged():
 
 
 def test_two_views_of_a_voxel_fuse_to_their_range_weighted_mean():
-    m = _map()
+    m = _map(recency=0.0)  # the range rule alone (stamps differ)
     pa, pb = _row(wood=0.9, paper=0.06), _row(ceramic=0.7, snow=0.2)
     oa, ob = np.array([0.05, 0.05, 1.0]), np.array([0.05, -2.95, 4.0])  # 1 m and 5 m from the point
     m.add(_cloud([[0.05, 0.05, 0.0]], 0.0, 1.0, probs=pa), oa)
@@ -100,7 +100,7 @@ def test_two_views_of_a_voxel_fuse_to_their_range_weighted_mean():
 def test_a_far_view_does_not_override_a_near_view():
     near, far = np.array([0.0, 0.0, 1.0]), np.array([-8.0, 0.0, 6.0])  # ~1 m and ~10 m away
     wood, paper = _row(wood=0.98), _row(paper=0.9)
-    m = _map()
+    m = _map(recency=0.0)  # the range rule alone (stamps differ)
     m.add(_floor(0.0, 1.0, 0.0, 1.0, probs=wood), near)
     m.add(_floor(0.0, 1.0, 0.0, 2.0, probs=paper), far)  # newer but far: outweighed ~100:1
     c = m.cloud()
@@ -114,7 +114,7 @@ def test_a_far_view_does_not_override_a_near_view():
 
 
 def test_a_cloud_weight_scales_its_observations():
-    m = _map()
+    m = _map(recency=0.0)  # the range rule alone (stamps differ)
     pa, pb = _row(wood=0.95), _row(cloth=0.95)
     o = np.array([0.05, 0.05, 1.0])  # the same range for both
     m.add(_cloud([[0.05, 0.05, 0.0]], 0.0, 1.0, probs=pa), o, weight=1.0)
@@ -127,7 +127,7 @@ def test_a_cloud_weight_scales_its_observations():
 
 
 def test_ranges_below_the_floor_weigh_as_the_floor():
-    m = _map()
+    m = _map(recency=0.0)  # the range rule alone (stamps differ)
     pa, pb = _row(wood=0.95), _row(cloth=0.95)
     m.add(_cloud([[0.05, 0.05, 0.0]], 0.0, 1.0, probs=pa), np.array([0.05, 0.05, 0.01]))  # 1 cm away
     m.add(_cloud([[0.05, 0.05, 0.0]], 0.0, 2.0, probs=pb), np.array([0.05, 0.05, MIN_RANGE]))
@@ -174,7 +174,7 @@ def test_fused_quantile_is_exact_and_between_the_views(rng=np.random.default_rng
         rows[:, MAT.stds == 0] *= rng.uniform(0, 0.3)  # keep some views above 0
         rows /= rows.sum(1, keepdims=True)
         origins = rng.uniform(-3, 3, (n, 3)) + np.array([0, 0, 3.5])
-        m = _map(eta=eta)
+        m = _map(eta=eta, recency=0.0)  # the range rule alone
         for i in range(n):
             m.add(_cloud([[0.05, 0.05, 0.0]], 0.0, float(i), probs=rows[i]), origins[i])
         c = m.cloud()
@@ -291,7 +291,7 @@ def test_memory_is_bounded_by_cloud_count_and_age():
 
 
 def test_an_evicted_cloud_no_longer_counts_in_the_pool():
-    m = _map(max_clouds=2)
+    m = _map(max_clouds=2, recency=0.0)  # eviction alone
     o = np.array([0.0, 0.0, 1.0])
     m.add(_floor(0.0, 0.2, 0.0, 1.0, probs=_row(cloth=0.99)), o)
     m.add(_floor(0.0, 0.2, 0.0, 2.0, probs=_row(wood=0.99)), o)
@@ -323,7 +323,8 @@ def test_empty_map_and_wrong_frame():
 
 
 @pytest.mark.parametrize("bad", [dict(voxel_size=0.0), dict(max_clouds=0), dict(max_age=-1.0),
-                                 dict(policy="mean"), dict(eta=1.0)])
+                                 dict(policy="mean"), dict(eta=1.0), dict(recency=-1.0),
+                                 dict(recency=float("nan")), dict(recency=float("inf"))])
 def test_bad_parameters_are_named(bad):
     with pytest.raises(FrictionMapError, match=next(iter(bad))):
         FrictionMapParams(**bad)
@@ -345,3 +346,25 @@ def test_the_compiled_voxel_grouping_uses_voxel_keys():
                                                 0.01, fm._BITS, False)
     assert sorted(keys.tolist()) == sorted(set(expected[expected >= 0].tolist()))
     assert (voxel_keys(pts[rep].astype(np.float64), 0.01) == keys).all()
+
+
+def test_newer_views_outweigh_older_ones_where_the_world_changed():
+    """``recency``: a cloud weighs exp(-age / recency) behind the newest, so a towel dropped on
+    tiles that ten earlier views saw shows in the pool after two views of it, instead of being
+    averaged away with every view equal (1/6: a sole half on the towel would read 8 %, near
+    1 - η)."""
+    cloth, ceramic = _row(cloth=1.0), _row(ceramic=1.0)
+
+    def share(**kw):
+        m = _map(**kw)
+        for t in range(10):  # tiles seen at 2 Hz, all from the same range
+            m.add(_floor(0.0, 0.1, 0.5, 0.5 * t, probs=ceramic), np.array([0.0, 0.0, 1.0]))
+        for t in (5.0, 5.5):  # the towel, seen twice
+            m.add(_floor(0.0, 0.1, 0.0, t, probs=cloth), np.array([0.0, 0.0, 1.0]))
+        return float(m.cloud().probabilities[:, CLOTH].mean())
+
+    assert share(recency=0.0) == pytest.approx(2 / 12)
+    ages = np.array([5.5 - 0.5 * t for t in range(10)] + [0.5, 0.0])
+    w = np.exp(-ages / 3.0)
+    assert share(recency=3.0) == pytest.approx(w[10:].sum() / w.sum(), rel=1e-5)
+    assert share() > 2.0 * share(recency=0.0)  # the default (2 s): 0.41 against 1/6

@@ -36,3 +36,26 @@ def test_fills_only_the_unseen_ground_around_the_feet_with_the_nearest_friction(
 def test_adds_nothing_where_the_camera_sees_the_ground():
     _, added = fill_start_region(_floor(-0.6), START, (0.24, 0.13), margin=0.2)
     assert added == 0
+
+
+def test_with_probabilities_a_sole_with_no_floor_seen_near_it_takes_the_nearest_seen_floor():
+    """A walking camera looks ahead, and the map lets the views under a halted robot go: with no
+    floor seen within the radius, the hidden ground takes the mixture of the floor seen nearest
+    (as the minimum rule takes the nearest point's), not "unknown" (friction 0, no plan)."""
+    from friction_walk.materials import load_materials
+
+    materials = load_materials()
+    k, wood, ceramic = len(materials), materials.by_name("wood").id, materials.by_name("ceramic").id
+    cloud = _floor(0.6)  # nothing within 0.25 m of the soles at x = 0
+    probs = np.zeros((len(cloud.xyz), k), np.float32)
+    probs[:, wood] = np.where(cloud.xyz[:, 1] > 0, 1.0, 0.0)
+    probs[:, ceramic] = 1.0 - probs[:, wood]
+    cloud = FrictionCloud(cloud.xyz, cloud.rgb, cloud.material, cloud.friction_mean, cloud.friction_quantile,
+                          probabilities=probs)
+    filled, added = fill_start_region(cloud, START, (0.24, 0.13), margin=0.05, radius=0.25, materials=materials)
+    new = slice(len(cloud.xyz), None)
+    assert added > 0
+    y = filled.xyz[new][:, 1]
+    assert np.all(filled.probabilities[new][y > 0.02, wood] > 0.5)  # the left sole's nearest seen floor: wood
+    assert np.all(filled.probabilities[new][y < -0.02, ceramic] > 0.5)
+    assert np.all(filled.friction_quantile[new] > 0.5)

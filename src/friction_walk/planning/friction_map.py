@@ -14,9 +14,10 @@ it (DESIGN.md section 4, "Fusing views"):
   does under a sole anyway (the sole mixture, planning/terrain.py).
 - **Across clouds** (``policy`` ``fuse``, the default) the voxel's class probabilities are the
   weighted average of its observations' (a *linear opinion pool*), with weight
-  ``w / max(range, 0.3 m)²`` per observation: ``w`` the cloud's weight (``add(..., weight=)``,
-  1 by default; the node can down-weight a cloud it trusts less) and range the distance from
-  the camera to the observation. Why this rule:
+  ``w / max(range, 0.3 m)² · exp(-age / recency)`` per observation: ``w`` the cloud's weight
+  (``add(..., weight=)``, 1 by default; the node can down-weight a cloud it trusts less), range
+  the distance from the camera to the observation, and age how long before the newest cloud held
+  it was taken (``recency`` 2 s by default, 0: off). Why this rule:
 
   * *Calibration survives it.* The pool's cdf is the weighted mean of the views' cdfs, so its
     (1-η)-quantile lies between the lowest and the highest of the views' own quantiles: fusion
@@ -33,6 +34,11 @@ it (DESIGN.md section 4, "Fusing views"):
     matters (0, 1, 2, 4, 8 measured: the fused Q <= true μ on 0.9825-0.9826 of the ground, Q = 0 on
     0.127-0.128 of the traversable ground, the shipped model): the two views of a standing scan
     overlap where their ranges are alike. 2 is kept for the reason above (``RANGE_POWER``).
+  * *The world changes.* A towel dropped on tiles that ten earlier views saw would, with every
+    view alike, hold a sixth of the pool after two views of it: the plan would still step there.
+    Weighing views by their age lets the new ones outweigh the old where they disagree, and
+    changes nothing where a voxel has one view. A standing head scan's views are ~2 s apart,
+    so its range weighting still counts (the calibration figures above hold).
   * *Unknown is no evidence.* A row of zeros (no class probabilities: an obstacle surface of a
     ground-truth cloud) is left out of the pool; a voxel no observation knows stays unknown.
 
@@ -93,6 +99,7 @@ class FrictionMapParams:
     max_age: float = 60.0  # [s] clouds stamped longer than this before the newest are dropped
     policy: str = "fuse"  # fuse | nearest | newest | lowest (see the module docstring)
     eta: float = DEFAULT_ETA  # chance-constraint level of the fused voxels' friction quantile
+    recency: float = 2.0  # [s] under ``fuse``, a cloud weighs exp(-age / recency), age behind the newest; 0: off
 
     def __post_init__(self) -> None:
         if not self.voxel_size > 0.0:
@@ -109,6 +116,9 @@ class FrictionMapParams:
             raise FrictionMapError(msg)
         if not 0.0 < self.eta < 1.0:
             msg = f"friction map eta must lie in (0, 1), got {self.eta}"
+            raise FrictionMapError(msg)
+        if not (np.isfinite(self.recency) and self.recency >= 0.0):
+            msg = f"friction map recency must be >= 0 s (0: off), got {self.recency}"
             raise FrictionMapError(msg)
 
 
@@ -288,7 +298,7 @@ class FrictionMap:
         stamp = obs[-1].stamp
         if not with_p:
             return self._one_wins(obs, "lowest")
-        keys, xyz, rgb, probs = _pool(with_p)
+        keys, xyz, rgb, probs = _pool(with_p, self._recency_factors(with_p))
         material, mean, q = _friction(probs, self.params.eta)
         if not without:
             return FrictionCloud(xyz, rgb, material, mean, q, self.frame_id, stamp, probs)
@@ -298,6 +308,14 @@ class FrictionMap:
         pick = _first_per_key(all_keys, _quantile_score(np.concatenate([p[4] for p in parts])))
         return FrictionCloud(*(np.concatenate([p[k] for p in parts])[pick] for k in range(5)),
                              frame_id=self.frame_id, stamp=stamp)
+
+    def _recency_factors(self, obs: list[_Observation]) -> np.ndarray:
+        """Per observation exp(-age / recency), age [s] behind the newest cloud held (1 when off)."""
+        tau = self.params.recency
+        if tau == 0.0:
+            return np.ones(len(obs))
+        newest = max(o.stamp for o in self._obs)
+        return np.exp(-np.array([newest - o.stamp for o in obs]) / tau)
 
     def _one_wins(self, obs: list[_Observation], policy: str) -> FrictionCloud:
         """Policies ``nearest``, ``newest``, ``lowest``: one observation per voxel, with its probabilities."""
@@ -329,16 +347,17 @@ class FrictionMap:
         return FrictionCloud(xyz, rgb, material, mean, q, self.frame_id, obs[-1].stamp, probs)
 
 
-def _pool(obs: list[_Observation]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(keys, xyz, rgb, probabilities) of the weighted average of the observations per voxel."""
+def _pool(obs: list[_Observation], factors: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(keys, xyz, rgb, probabilities) of the weighted average of the observations per voxel, each
+    observation's weights scaled by its ``factors`` entry."""
     merged = np.sort(np.concatenate([o.keys for o in obs]), kind="stable")  # merges the sorted runs
     keys = merged[_group_starts(merged)]
     n, k = len(keys), obs[0].probabilities.shape[1]
     w_all, w_known = np.zeros(n), np.zeros(n)
     xyz_sum, p_sum = np.zeros((n, 3)), np.zeros((n, k))
     best, rgb = np.full(n, -1.0), np.zeros((n, 3), np.uint8)
-    for o in obs:
-        _pool_kernel(np.searchsorted(keys, o.keys), o.weight, o.known, o.xyz, o.probabilities, o.rgb,
+    for o, f in zip(obs, factors):
+        _pool_kernel(np.searchsorted(keys, o.keys), o.weight * f, o.known, o.xyz, o.probabilities, o.rgb,
                      w_all, w_known, xyz_sum, p_sum, best, rgb)
     xyz, probs = _pool_finish(w_all, w_known, xyz_sum, p_sum)
     return keys, xyz, rgb, probs

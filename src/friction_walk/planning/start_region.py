@@ -9,7 +9,8 @@ soles, the ground is the soles' plane. What it is made of:
   of the ground seen within ``radius`` of that start sole, i.e. the mean class probabilities of
   those floor points (with their mean friction and the quantile of that mean). One pixel's noise
   is not copied over the whole hidden region, and a sole on it reads what the sole rule would
-  read over the ground around it;
+  read over the ground around it. Where no floor is seen within ``radius`` of the sole, the
+  floor seen within ``radius`` of the seen floor point nearest to it;
 - without probabilities (the minimum rule): the material and friction of the nearest point the
   camera did see.
 
@@ -70,13 +71,18 @@ def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, fl
 def _region_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.ndarray, tree: cKDTree, feet,
                     radius: float, eta: float, materials: MaterialTable | None = None) -> FrictionCloud:
     """``assumed``'s points given, per nearest start sole, the mean class probabilities of the seen
-    floor within ``radius`` of that sole (unknown, all 0, where nothing is seen there)."""
+    floor within ``radius`` of that sole; where none is seen there (a walking camera looks ahead,
+    and the map has let the views of the ground under a halted robot go), within ``radius`` of the
+    seen floor nearest to the sole, as the minimum rule takes the nearest point's friction."""
     xy = assumed.xyz[:, :2].astype(np.float64)
     near_foot = np.argmin([np.hypot(xy[:, 0] - f.x, xy[:, 1] - f.y) for f in feet], axis=0)
     k = seen.probabilities.shape[-1]
     probs = np.zeros((len(xy), k), np.float32)
     for i, foot in enumerate(feet):
-        around = floor_idx[np.asarray(tree.query_ball_point((foot.x, foot.y), radius), dtype=np.intp)]
+        centre = (foot.x, foot.y)
+        if not tree.query_ball_point(centre, radius):
+            centre = tree.data[tree.query(centre, k=1)[1]]
+        around = floor_idx[np.asarray(tree.query_ball_point(centre, radius), dtype=np.intp)]
         if len(around):
             probs[near_foot == i] = seen.probabilities[around].astype(np.float64).mean(axis=0)
     known = probs.sum(axis=1) > 0

@@ -27,7 +27,9 @@ Each cloud, on arrival:
    clouds no older than ``~map_max_age`` (default 60 s, by stamps) before the newest, per voxel of
    ``~map_voxel_size`` (default the planner's ``cloud_spacing``, 0.01 m) by ``~map_policy``:
    ``fuse`` (default) fuses the class probabilities of every view that saw the voxel (at the
-   planner's ``eta``, config/planner.yaml), so one view's noise does not decide a voxel alone;
+   planner's ``eta``, config/planner.yaml), so one view's noise does not decide a voxel alone,
+   each view weighing exp(-age / ``~map_recency``) behind the newest (default 2 s; 0 = all alike),
+   so that where the world changed (a towel dropped) the new views outweigh the old ones;
    ``nearest`` (to the camera), ``newest`` or ``lowest`` (friction) let one observation win. The
    defaults hold a standing head scan (config/world.yaml ``head_scan``) with room to spare at the
    camera's 2 Hz.
@@ -163,6 +165,7 @@ class FootstepPlannerNode:
             max_clouds=get_param("~map_max_clouds", defaults.max_clouds, lambda n: n >= 1, ">= 1"),
             max_age=get_param("~map_max_age", defaults.max_age, lambda t: t > 0, "> 0 s"),
             policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
+            recency=get_param("~map_recency", defaults.recency, lambda r: 0 <= r < float("inf"), ">= 0 s (0 = off)"),
             **eta,
         ), self.frame_id)
         self_filter = get_param("~self_filter", True)
@@ -209,9 +212,10 @@ class FootstepPlannerNode:
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
         p = self.map.params
         rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of the last "
-                      "%d clouds (%.0f s), %.3f m voxels, policy %s; self filter %s; clouds dropped above %s",
+                      "%d clouds (%.0f s), %.3f m voxels, policy %s (recency %.1f s); self filter %s; clouds "
+                      "dropped above %s",
                       planner, self.frame_id, budget, sole_rule, f" (closing {closing:.3f} m)" if closing > 0 else "",
-                      p.max_clouds, p.max_age, p.voxel_size, p.policy, "on" if self_filter else "off",
+                      p.max_clouds, p.max_age, p.voxel_size, p.policy, p.recency, "on" if self_filter else "off",
                       f"{max_head_speed:.2f} rad/s of the neck" if watch_head else "no head speed (check off)")
 
     def _on_joints(self, msg: JointState) -> None:

@@ -7,6 +7,13 @@ the camera's optical frame, as the perception node does, with each pixel's frict
 true material (``planning/ground_truth.label_friction_tables``; no material, e.g. the robot's own body,
 is friction 0). Everything downstream (self filter, map fusion, planning) runs unchanged;
 ``bringup.launch perception:=ground-truth`` starts this node instead of SegNet.
+
+``~probabilities`` (default false): also publish one-hot class probabilities (none where no
+material), so that the map fuses them and the planner reads soles by the mixture rule, as from
+SegNet (and a friction memory can learn from the footsteps). Off by default: on the live
+towel_dropped_ahead walk that path brushed the towel's border (its voxels mix the cloth with the
+tiles seen before it fell, so the sole mixture averages a thin strip that the minimum rule, on
+quantiles alone, keeps a margin from) and passed 1 run of 2, where quantiles alone pass 10 of 10.
 """
 
 from __future__ import annotations
@@ -33,6 +40,9 @@ class GroundTruthPerceptionNode:
         self.materials = load_materials()
         self.mean_lut, self.quantile_lut = label_friction_tables(self.eta, self.materials)
         self.colors = np.vstack([self.materials.colors, np.full((256 - len(self.materials), 3), 128)]).astype(np.uint8)
+        k = len(self.materials)
+        self.one_hot = np.vstack([np.eye(k), np.zeros((256 - k, k))]).astype(np.float32) \
+            if get_param("~probabilities", False) else None
         self.pub_cloud = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1)
         subs = [message_filters.Subscriber("/sim/material_labels", Image, queue_size=2, buff_size=BUFF),
                 message_filters.Subscriber("/multisense/depth", Image, queue_size=2, buff_size=BUFF),
@@ -51,7 +61,8 @@ class GroundTruthPerceptionNode:
             rgb = self.colors[labels]
             cloud = organized_cloud(depth, camera, rgb, labels.astype(np.uint8), mean, quantile,
                                     labels_msg.header.frame_id or info.header.frame_id,
-                                    labels_msg.header.stamp.to_sec())
+                                    labels_msg.header.stamp.to_sec(),
+                                    None if self.one_hot is None else self.one_hot[labels])
         except FrictionWalkError as exc:
             rospy.logerr_throttle(5.0, f"ground_truth_perception: dropped a frame: {exc}")
             return
