@@ -200,22 +200,25 @@ def test_the_monitor_replans_from_the_next_double_support_after_a_slip(tmp_path)
 
 @pytest.mark.slow
 def test_a_force_ratio_near_the_planned_quantile_halts_the_robot_which_plans_on_standing(tmp_path):
-    """lab_wood_ceramic with --replan and the force alarm set to 40 % of Q (wood's Q is 0.68; the
-    walk's held demand reaches ~0.3 there, under 0.95 Q at the default, which raises no alarm on
-    the lab walks). The first force alarm halts the robot in the next double support it can stop
-    in, the footsteps so far go to the friction memory, the robot plans on from there standing
-    ('stop') and reaches the goal: no fall, no slip."""
+    """lab_wood_ceramic with --replan and the force alarm set to 22 % of Q (wood's Q is 0.68: a
+    limit of 0.15; the default 0.95 raises no alarm on the lab walks). The first step's held demand
+    on the wood is 0.172 whatever the trajectory's last digits; later touch-downs range over
+    0.14-0.37 from run to run when the waypoints change by 1e-12 (contact transients are chaotic),
+    so a limit among those (40 % of Q, this test's first setting) passes or fails by chance. The
+    first force alarm halts the robot in the next double support it can stop in, the footsteps so
+    far go to the friction memory, the robot plans on from there standing ('stop') and reaches the
+    goal: no fall, no slip."""
     import friction_walk.receding_horizon as rh
     from friction_walk.run_scenario import run_scenario
 
     s = run_scenario(ROOT / "scenarios" / "lab_wood_ceramic.yaml", tmp_path, friction_memory=tmp_path / "memory.npz",
-                     replan=rh.RecedingHorizonParams(force_ratio_share=0.4)).summary
+                     replan=rh.RecedingHorizonParams(force_ratio_share=0.22)).summary
     r = s["replanning"]
     force = [a for a in r["alarms"] if a["kind"] == "force"]
     assert force and all(a["value"] >= a["limit"] for a in force), r["alarms"]
     first = force[0]
-    # 0.4 Q of a sole of that foot the plan counted on
-    assert any(first["limit"] == pytest.approx(0.4 * c["quantile"]) for c in s["contacts"] if c["foot"] == first["foot"])
+    # 0.22 Q of a sole of that foot the plan counted on
+    assert any(first["limit"] == pytest.approx(0.22 * c["quantile"]) for c in s["contacts"] if c["foot"] == first["foot"])
     halt = r["halts"][0]
     assert halt["reason"] == "" and halt["time_s"] == pytest.approx(first["time_s"])
     assert halt["stops_at_s"] > first["time_s"]
