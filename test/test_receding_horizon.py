@@ -174,6 +174,35 @@ def test_the_monitor_alarms_on_a_slip_past_the_limit_and_a_held_ratio_near_q():
     assert monitor_alarms({"l": (3, 0.0, 10.0)}, q, 0.0, off) == []
 
 
+def test_after_a_halt_the_soles_alarm_only_on_more_than_they_held_standing():
+    """The CI livelock of the live force-alarm test: standing on ceramic after a halt, the right
+    sole held 0.18 against a limit of 0.178, and every walk planned on from there alarmed in its
+    first double support and halted again. StoodSoles drops those alarms, still alarms on a
+    stance sole whose demand grows past the standing one, and forgets a sole once it lifts."""
+    from friction_walk.receding_horizon import StoodSoles, monitor_alarms
+
+    params = RecedingHorizonParams(force_ratio_share=0.2)
+    q = {"l": 0.888, "r": 0.888}.__getitem__  # limit 0.1776
+    stood = StoodSoles()
+
+    def seen(soles):  # {foot: (loaded, ratio)} -> the alarms that count
+        stood.observe({f: v for f, v in soles.items()})
+        return stood.keep(monitor_alarms({f: (1, 0.0, r) for f, (_, r) in soles.items()}, q, 0.0, params))
+
+    assert [a.foot for a in seen({"l": (True, 0.18), "r": (True, 0.10)})] == ["l"]  # walking: counts
+    stood.stand()  # a halt's hold began
+    assert seen({"l": (True, 0.18), "r": (True, 0.10)}) == []
+    assert seen({"l": (True, 0.185), "r": (True, np.nan)}) == []  # standing still: what it holds standing
+    stood.stand()  # a second call while standing keeps what was held
+    assert stood.held["l"] == pytest.approx(0.185)
+    assert seen({"l": (True, 0.18), "r": (False, np.nan)}) == []  # the right lifts: the left stands on
+    assert stood.standing is False and "r" not in stood.held
+    got = seen({"l": (True, 0.25), "r": (False, np.nan)})  # the step asks more of the left: alarm
+    assert [(a.foot, a.value) for a in got] == [("l", 0.25)]
+    assert [a.foot for a in seen({"l": (True, 0.10), "r": (True, 0.19)})] == ["r"]  # landed anew: watched
+    assert [a.kind for a in stood.keep(monitor_alarms({"l": (1, 0.01, np.nan)}, q, 0.0, params))] == ["slip"]
+
+
 def test_the_quantile_under_a_foot_is_that_of_the_stance_running_then():
     from friction_walk.planning.footsteps import FootPlacement, PlannedStance
     from friction_walk.receding_horizon import quantile_under

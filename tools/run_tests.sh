@@ -24,7 +24,10 @@ for suite in "${suites[@]}"; do
       ;;
     pytest)
       echo "== pytest"
-      tools/confined.sh python -m pytest -q test || failed+=("pytest")
+      # on up to 4 cores (pytest-xdist; PYTEST_WORKERS overrides, 0: in this process): the scenario walks are
+      # single-threaded, and on the 2-core CI machine two workers take pytest from ~990 s to ~610 s
+      workers=${PYTEST_WORKERS:-$(( $(nproc) < 4 ? $(nproc) : 4 ))}
+      tools/confined.sh python -m pytest -q -n "$workers" --dist worksteal test || failed+=("pytest")
       ;;
     rostest)
       for t in test/ros/*.test; do

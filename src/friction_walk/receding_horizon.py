@@ -176,6 +176,44 @@ def monitor_alarms(soles: dict[str, tuple[int, float, float]], quantile: Callabl
     return out
 
 
+@dataclass
+class StoodSoles:
+    """The friction demand each sole held while the robot stood after a halt, kept until that sole
+    lifts: a force alarm on it counts only above that demand.
+
+    A halt is the answer to a force alarm, and once the robot stands it can do nothing more
+    about the soles it stands on: alarming on what they hold standing only halts it again where it
+    stands. A sole's held ratio counts from its touch-down (on a robot, from the walk that started
+    there), so the walk planned on from a halt started with the standing demand in it; when that
+    reached the limit (a CI run: 0.18 against 0.178 on ceramic), each restarted walk alarmed in
+    its first double support and halted again, 106 times. The demand a walk adds to a sole that
+    has not lifted yet (the first step's stance sole carrying the whole weight) is still watched:
+    it counts once it exceeds the standing one."""
+
+    held: dict[str, float] = field(default_factory=dict)  # {foot: largest held ratio while standing}
+    standing: bool = False  # no sole has lifted since the robot stood
+
+    def stand(self) -> None:
+        """The robot stands (a halt's hold has begun); repeated calls while it stands change nothing."""
+        if not self.standing:
+            self.standing, self.held = True, {"l": 0.0, "r": 0.0}
+
+    def observe(self, soles: dict[str, tuple[bool, float]]) -> None:
+        """``soles``: {foot: (loaded, held force ratio or NaN)} now. A sole that is not loaded has
+        lifted: it is watched like any other from its next touch-down on."""
+        for foot, (loaded, ratio) in soles.items():
+            if foot not in self.held:
+                continue
+            if not loaded:
+                del self.held[foot]
+                self.standing = False
+            elif self.standing and np.isfinite(ratio):
+                self.held[foot] = max(self.held[foot], float(ratio))
+
+    def keep(self, alarms: list["Alarm"]) -> list["Alarm"]:
+        """``alarms`` without the force alarms on what a sole held standing."""
+        return [a for a in alarms if a.kind != "force" or a.value > self.held.get(a.foot, -math.inf)]
+
 
 def next_lift(stances, k: int) -> str | None:
     """The sole that lifts after double support ``k`` of ``stances`` ("l"/"r"), None if none does
@@ -459,12 +497,13 @@ def halt(base, segment: Segment, now: float, stand, ik, params: RecedingHorizonP
     return "no double support is left to stop in"
 
 
-def _alarms(executor: Executor, running: Segment, params: RecedingHorizonParams) -> list[Alarm]:
+def _alarms(executor: Executor, running: Segment, params: RecedingHorizonParams, stood: StoodSoles) -> list[Alarm]:
     """What the monitor sees now: each loaded sole that slid past ``params.slip_limit`` since its
     touch-down, and each whose held force ratio reached ``params.force_ratio_share`` of the Q that
-    ``running`` counted on under it."""
-    now = executor.time
-    return monitor_alarms(sole_states(executor, params), lambda foot: running.quantile_under(foot, now), now, params)
+    ``running`` counted on under it (beyond what it held standing after a halt: ``stood``)."""
+    now, soles = executor.time, sole_states(executor, params)
+    stood.observe({s: (executor.loaded(s), ratio) for s, (_, _, ratio) in soles.items()})
+    return stood.keep(monitor_alarms(soles, lambda foot: running.quantile_under(foot, now), now, params))
 
 
 def sole_states(executor: Executor, params: RecedingHorizonParams) -> dict[str, tuple[int, float, float]]:
@@ -493,7 +532,8 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
     - a loaded sole whose held force ratio reaches ``params.force_ratio_share`` of the Q its plan
       counted on there: the robot halts in the next double support it can stop in (with
       ``stand``; else it replans as after a slip) and plans on from there standing.
-    Once per touch-down and kind."""
+    Once per touch-down and kind; after a halt, a sole that has not lifted since the robot stood
+    alarms only on more than it held standing (``StoodSoles``)."""
     out = RecedingWalk(report=None, segments=[Segment(plan, wholebody, 0.0)])  # type: ignore[arg-type]
     running = out.segments[0]
     base = wholebody.trajectory  # the trajectory as it was when ``running`` took over
@@ -507,12 +547,14 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
     when = None if first is None else running.stance_start(first)
     pending: Segment | None = None  # takes over at ``when``
     alarmed: set[tuple[str, str, int]] = set()  # (kind, foot, touch-down) that already raised an alarm
+    stood = StoodSoles()  # what the soles held standing after the last halt (``StoodSoles``)
+    stand_at: float | None = None  # [s] when the robot will stand in the halt it is coming to
 
     def stop(now: float, trigger: str) -> bool:
         """After a failed replan: halt (``halt``) if asked to; True when the robot will stop. Not
         after a slip: the next double support keeps the sole that slid, and standing there it slid
         on (wet_ceramic: 26 mm, then a fall), while stepping on took it off that ground safely."""
-        nonlocal pending, when
+        nonlocal pending, when, stand_at
         if stand is None or trigger == "slip" or (trigger != "force" and not params.halt_on_failure):
             return False
         made = halt(base, running, now, stand, ik, params)
@@ -520,7 +562,7 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
             out.halts.append((now, None, made))
             return False
         executor.splice(made.trajectory)
-        pending, when = made, made.offset
+        pending, when, stand_at = made, made.offset, made.stance_start(0)
         out.halts.append((now, made.offset, ""))
         return True
 
@@ -572,7 +614,10 @@ def walk(executor: Executor, plan: FootstepPlan, wholebody, replan: ReplanFn, ik
         executor.advance(steps)
         if executor.finished:
             continue
-        alarms = [a for a in _alarms(executor, running, params) if (a.kind, a.foot, a.touchdown) not in alarmed]
+        if stand_at is not None and executor.time >= stand_at - 1e-9:
+            stood.stand()
+            stand_at = None
+        alarms = [a for a in _alarms(executor, running, params, stood) if (a.kind, a.foot, a.touchdown) not in alarmed]
         if not alarms:
             continue
         alarmed.update((a.kind, a.foot, a.touchdown) for a in alarms)

@@ -40,7 +40,9 @@ head scan after ``~retry_period`` s, ``~max_attempts`` times in all. ``/mission/
    at once (the sim sends that footstep to the friction memory first); a loaded sole whose held
    force ratio reaches ``~force_alarm`` (0.95) of the Q its plan counted on there halts the robot
    (the whole-body planner's ``~halt``), which then plans on standing. Each alarm once per
-   touch-down; ``/mission/status`` says what the monitor saw.
+   touch-down; after a halt, a sole that has not lifted since the robot stood alarms only on more
+   than it held standing (receding_horizon.StoodSoles: halting again where it stands would change
+   nothing). ``/mission/status`` says what the monitor saw.
 """
 
 from __future__ import annotations
@@ -59,8 +61,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, SoleStates, WalkSegment
 from friction_walk.ros.conversions import stance_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
-from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, monitor_alarms, next_lift, next_seam_in,
-                                            quantile_under, stance_starts)
+from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodSoles, monitor_alarms, next_lift,
+                                            next_seam_in, quantile_under, stance_starts)
 from friction_walk.planning.footsteps import PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
@@ -122,6 +124,9 @@ class MissionNode:
         self._joined = self._refused = 0  # replans the whole-body planner joined on / refused
         self._alarms: list[Alarm] = []  # the monitor's, not yet acted on
         self._alarmed: set[tuple[str, str, int]] = set()  # (kind, foot, touch-down) seen this walk
+        # what the soles held standing after the last halt, kept across walks until each lifts: the
+        # walk planned on from a halt starts its soles' held ratios afresh, standing demand included
+        self._stood = StoodSoles()
         self._watching = False  # a walk is being followed
         self._new_goal = threading.Event()
         self._new_goal.set()
@@ -169,8 +174,11 @@ class MissionNode:
             stances, starts = self._timetable
             soles = {s.foot: (int(s.touchdown), float(s.slip) if s.loaded else 0.0, float(s.held_ratio))
                      for s in msg.soles}
-            new = [a for a in monitor_alarms(soles, lambda f: quantile_under(stances, starts, f, now), now,
-                                             self.monitor) if (a.kind, a.foot, a.touchdown) not in self._alarmed]
+            if _halted(self._segment) and starts and now >= starts[0] - 1e-6:
+                self._stood.stand()
+            self._stood.observe({s.foot: (bool(s.loaded), float(s.held_ratio)) for s in msg.soles})
+            seen = monitor_alarms(soles, lambda f: quantile_under(stances, starts, f, now), now, self.monitor)
+            new = [a for a in self._stood.keep(seen) if (a.kind, a.foot, a.touchdown) not in self._alarmed]
             if new:
                 self._alarmed.update((a.kind, a.foot, a.touchdown) for a in new)
                 self._alarms.extend(new)
@@ -351,7 +359,7 @@ class MissionNode:
             made += 1
             self._say(f"replan {made} ({trigger}) from stance {k}, {when - now:.2f} s ahead")
             try:
-                halted = seg.truncated and len(seg.stances) == 1  # a halted robot stands still: either sole
+                halted = _halted(seg)  # a halted robot stands still: either sole
                 lift = "" if halted else next_lift(_planned(seg), k) or ""
                 res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift).plan
                 if not res.plan_found:
@@ -387,7 +395,7 @@ class MissionNode:
                          f"({self.monitor.force_ratio_share:g} Q)")
         why = "monitor: " + "; ".join(words)
         if all(a.kind == "force" for a in alarms):
-            if seg.truncated and len(seg.stances) == 1:
+            if _halted(seg):
                 self._say(f"{why}; the robot is halted already")
                 return made, last
             if self._halt(seg, why, force=True):
@@ -417,7 +425,7 @@ class MissionNode:
         """Halt the robot (the whole-body planner's ~halt) unless it is halted already (or, unless
         ``force``, halting on failure is off); True when it will stop, after the new timetable has
         come."""
-        if (not self.halt_on_failure and not force) or seg.truncated and len(seg.stances) == 1:
+        if (not self.halt_on_failure and not force) or _halted(seg):
             return False
         try:
             res = rospy.ServiceProxy("/wholebody_planner/halt", Trigger)()
@@ -463,6 +471,11 @@ class MissionNode:
                 rospy.sleep(self.retry)
                 if self._new_goal.is_set():
                     break  # a new goal replaces this one
+
+
+def _halted(seg: WalkSegment) -> bool:
+    """Is ``seg`` the timetable of a halt (the whole-body planner's ~halt): the robot standing?"""
+    return bool(seg.truncated) and len(seg.stances) == 1
 
 
 def _planned(seg: WalkSegment) -> list[PlannedStance]:
