@@ -3,7 +3,7 @@ scenarios (the paper: 20 s, 10 s with the cloth; DESIGN.md section 7's target â‰
 expansions (of the folded stance graph: one per single support, StanceGraph.step_successors) per
 second, two detours (1 m around a 0.4 m box, 2 m around a 1 m water patch), and how time grows with
 goal distance (1, 2, 4, 8 m on a larger floor), with the peer's figures (humanoid_navigation's SBPL
-footstep planner) beside them. Medians of repeats (one run for the long cases).
+footstep planner) beside them. Medians of repeats (one run for the 4 m and 8 m walks).
 
 ``--sole-friction minimum`` measures the stricter rule (default: config/planner.yaml's, the sole
 mixture); ``--segnet`` also plans the lab scenes on the robot's own SegNet head scan (the fused map
@@ -109,7 +109,7 @@ def main() -> None:
           "start": start, "goal": {"left": [2.0, 0.1, 0.0], "right": [2.0, -0.1, 0.0]}}, ""),
     ]
     for data, peer in detours:
-        f, t, e, eps, n, ok, _ = _run(parse_scenario(data), long_config, oracle, 1)
+        f, t, e, eps, n, ok, _ = _run(parse_scenario(data), long_config, oracle, args.repeats)
         print(f"{data['name']:28s} {f:9.3f} {t:9.3f} {eps:6.2f} {n:7d} {e:10.0f} {e / t:8.0f}"
               + ("" if ok else "  (no plan within 60 s)") + (f"  [{peer}]" if peer else ""))
     peers = {1: "peer 0.25 s (Xeon)", 2: "peer 0.70 s (EPYC)", 4: "peer 10 s (Xeon) / 39.6 s (EPYC)",

@@ -104,16 +104,21 @@ def test_a_trunk_the_relaxation_calls_blocked_is_blocked_for_the_stance_graph(or
     keys = (near[:, None] * n_yaw + np.arange(n_yaw)).ravel()
     graph._evaluate(keys)
     keys = keys[graph._valid[keys] == 1]
-    blocked = 0
+    discs = trunk.grid()
+    discs[6] = -1.0  # the discs alone, without the exact box test
+    blocked = by_discs = 0
     for _ in range(3000):
         a, b = rng.choice(keys, 2)
         ca, sa, cb, sb = (f(graph.pyaw[k]) for k in (a, b) for f in (math.cos, math.sin))
-        if _trunk_blocked(graph.px[a], graph.py[a], ca, sa, graph.px[b], graph.py[b], cb, sb, trunk.distance,
-                          trunk.grid()):
+        args = (graph.px[a], graph.py[a], ca, sa, graph.px[b], graph.py[b], cb, sb, trunk.distance)
+        if _trunk_blocked(*args, trunk.grid(), trunk.prefix):
             blocked += 1
             assert not graph._trunks_free(np.array([a]), np.array([b]))[0], (a, b)
-    if size[2] > p.trunk_box[3] + 0.1:  # a box tall enough to meet a trunk
-        assert blocked > 0
+        if _trunk_blocked(*args, discs, trunk.prefix):
+            by_discs += 1
+            assert _trunk_blocked(*args, trunk.grid(), trunk.prefix)  # the box holds its discs
+    if size[2] > p.trunk_box[3] + 0.1:  # a box tall enough to meet a trunk: the box test sees more
+        assert blocked > by_discs > 0
 
 
 def test_a_sole_on_the_floor_never_gets_onto_a_box_top(oracle):

@@ -31,7 +31,7 @@ obstacle point of its height band is left out of the relaxed graph too.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -188,7 +188,14 @@ class TrunkClearance:
     have (``NodeHeights``: between the highest ``high`` + bottom and the lowest ``low`` + bottom +
     height over the nodes the soles can reach) blocks the double support for sure. On a grid of
     ``cell`` the distances are between cell centres, so a midpoint counts as blocked when its cell
-    lies nearer than the disc's radius less a cell diagonal (``threshold``)."""
+    lies nearer than the disc's radius less a cell diagonal (``threshold``).
+
+    Where the discs leave a double support open but a point of the band lies within the box's
+    half diagonal of the midpoint, the box itself (the search's, obstacle_boxes._trunks_free) is
+    tested on the grid: it is blocked when a cell wholly inside it holds a point (``prefix``: the
+    occupied cells counted up each column, so a column's span costs one subtraction). The discs
+    alone miss the box's corners: around a 0.4 m box the bound stayed 13 % under the cost
+    (h(start)/C* = 0.87, 17 k expansions); with the box test on 5 mm cells 0.92 (1.5 k; issue 18)."""
 
     distance: np.ndarray  # (nx, ny) [m] from each cell centre to the nearest such point's cell; (0, 0): none
     x0: float
@@ -197,10 +204,15 @@ class TrunkClearance:
     threshold: float
     offset: float = 0.0  # [m] the box holds discs of the radius centred up to this far along its longer axis
     across: bool = True  # that axis runs across the heading (the box is wider than long)
+    length: float = 0.0  # [m] the trunk box, along the heading and across it
+    width: float = 0.0
+    #: (nx, ny + 1) occupied cells below each row, per column (prefix[i, j] = cells 0..j-1 of column i
+    #: holding a point): the box test's; (0, 1) without it (discs only)
+    prefix: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), np.int32))
 
     @classmethod
     def of(cls, obstacles: np.ndarray, low: float, high: float, trunk_box: tuple[float, float, float, float],
-           cell: float = 0.01) -> "TrunkClearance":
+           cell: float = 0.005) -> "TrunkClearance":
         """``obstacles`` (K, 3) the stance graph's obstacle points; ``low``, ``high`` [m] the least
         and greatest height a sole may have."""
         from scipy.ndimage import distance_transform_edt
@@ -213,15 +225,22 @@ class TrunkClearance:
         band = pts[(pts[:, 2] >= high + bottom) & (pts[:, 2] <= low + bottom + height)] if len(pts) else pts
         if not len(band) or threshold <= 0.0 or not np.isfinite(low + high):
             return cls(np.zeros((0, 0)), 0.0, 0.0, cell, threshold, offset, across)
-        x0, y0 = band[:, 0].min() - radius - cell, band[:, 1].min() - radius - cell
-        nx = int(math.ceil((band[:, 0].max() + radius + cell - x0) / cell)) + 1
-        ny = int(math.ceil((band[:, 1].max() + radius + cell - y0) / cell)) + 1
+        pad = math.hypot(length, width) / 2.0 + 2.0 * cell  # off the grid: no point within the box's reach
+        x0, y0 = band[:, 0].min() - pad, band[:, 1].min() - pad
+        nx = int(math.ceil((band[:, 0].max() + pad - x0) / cell)) + 1
+        ny = int(math.ceil((band[:, 1].max() + pad - y0) / cell)) + 1
         occupied = np.zeros((nx, ny), bool)
         occupied[((band[:, 0] - x0) / cell).astype(np.int64), ((band[:, 1] - y0) / cell).astype(np.int64)] = True
+        prefix = np.zeros((nx, ny + 1), np.int32)
+        prefix[:, 1:] = np.cumsum(occupied, axis=1)
         return cls(distance_transform_edt(~occupied) * cell, float(x0), float(y0), float(cell), float(threshold),
-                   offset, across)
+                   offset, across, float(length), float(width), prefix)
 
     def grid(self) -> np.ndarray:
-        """(x0, y0, cell, threshold, offset, across), as stance_bound's compiled test takes it."""
-        return np.array([self.x0, self.y0, self.cell, self.threshold, self.offset, float(self.across)],
-                        dtype=np.float64)
+        """(x0, y0, cell, threshold, offset, across, open, length, width), as stance_bound's compiled
+        test takes it: a midpoint whose cell lies at least ``open`` from every point's cell (the box's
+        half diagonal plus a cell diagonal) has none in its box; ``open`` is -1 without ``prefix``."""
+        exact = self.prefix.shape[0] > 0
+        open_ = math.hypot(self.length, self.width) / 2.0 + math.sqrt(2.0) * self.cell if exact else -1.0
+        return np.array([self.x0, self.y0, self.cell, self.threshold, self.offset, float(self.across), open_,
+                         self.length, self.width], dtype=np.float64)

@@ -140,44 +140,100 @@ def _clear_at(x, y, clearance, cgrid):
 
 
 @nb.njit(cache=True)
-def _trunk_blocked(ax, ay, ca, sa, bx, by, cb, sb, clearance, cgrid):
-    """Whether the double support with soles at (ax, ay) and (bx, by), headings of cosine and sine
-    (ca, sa), (cb, sb), surely has an obstacle in its trunk box: one of the discs the box holds
-    (radius its half smaller side, centres on its longer axis through the soles' midpoint, up to
-    ``cgrid[4]`` from it; the axis across the mean heading when ``cgrid[5]``) holds an obstacle
-    point of the trunk's height band. ``clearance``: distance to the nearest such point on the grid
-    ``cgrid`` = x0, y0, cell, threshold (the radius less a cell diagonal), offset, across; an empty
-    grid: never."""
-    if clearance.shape[0] == 0:
-        return False
-    mx, my = (ax + bx) / 2.0, (ay + by) / 2.0
-    if _clear_at(mx, my, clearance, cgrid) < cgrid[3]:
-        return True
-    hx, hy = ca + cb, sa + sb  # the mean heading
-    norm = math.hypot(hx, hy)
-    if norm < 1e-9 or cgrid[4] <= 0.0:
-        return False
-    ux, uy = (-hy / norm, hx / norm) if cgrid[5] > 0.5 else (hx / norm, hy / norm)
-    for k in range(1, 5):  # discs along the axis, 1/4 of the offset apart
-        t = cgrid[4] * k / 4.0
-        if (_clear_at(mx + t * ux, my + t * uy, clearance, cgrid) < cgrid[3]
-                or _clear_at(mx - t * ux, my - t * uy, clearance, cgrid) < cgrid[3]):
+def _slab(a, b, h, lo, hi):
+    """[lo, hi] cut by |a·dy + b| ≤ h (lo > hi: empty)."""
+    if abs(a) < 1e-12:
+        return (lo, hi) if abs(b) <= h else (1.0, -1.0)
+    p, q = (-h - b) / a, (h - b) / a
+    if p > q:
+        p, q = q, p
+    return max(lo, p), min(hi, q)
+
+
+@nb.njit(cache=True)
+def _chord(dx, c, s, hl, hw):
+    """The y-interval (relative to the centre) that the vertical line ``dx`` from the centre of a
+    rectangle (half sizes ``hl`` along the heading of cosine ``c`` and sine ``s``, ``hw`` across)
+    cuts from it: |c·dx + s·dy| ≤ hl and |-s·dx + c·dy| ≤ hw; lo > hi when it misses."""
+    lo, hi = _slab(s, c * dx, hl, -np.inf, np.inf)
+    return _slab(c, -s * dx, hw, lo, hi)
+
+
+@nb.njit(cache=True)
+def _box_holds_a_cell(mx, my, c, s, hl, hw, prefix, cgrid):
+    """Whether a cell of the grid ``cgrid`` (x0, y0, cell) wholly inside the rectangle (centre
+    (mx, my), half sizes ``hl`` along the heading of cosine ``c`` and sine ``s``, ``hw`` across)
+    holds a point (``prefix``: TrunkClearance.prefix). Per column: the chords of its two sides
+    bound the cells wholly inside (a convex shape's lower edge is convex, its upper concave)."""
+    x0, y0, cell = cgrid[0], cgrid[1], cgrid[2]
+    nx, ny = prefix.shape[0], prefix.shape[1] - 1
+    ex = hl * abs(c) + hw * abs(s)
+    i0 = max(int(math.floor((mx - ex - x0) / cell)), 0)
+    i1 = min(int(math.floor((mx + ex - x0) / cell)), nx - 1)
+    for i in range(i0, i1 + 1):
+        xa = x0 + i * cell - mx
+        la, ha = _chord(xa, c, s, hl, hw)
+        lb, hb = _chord(xa + cell, c, s, hl, hw)
+        lo, hi = max(la, lb) + my, min(ha, hb) + my
+        if hi - lo < cell:
+            continue
+        j0 = max(int(math.ceil((lo - y0) / cell)), 0)
+        j1 = min(int(math.floor((hi - y0) / cell)) - 1, ny - 1)  # the last cell whose top is ≤ hi
+        if j1 >= j0 and prefix[i, j1 + 1] > prefix[i, j0]:
             return True
     return False
 
 
 @nb.njit(cache=True)
+def _trunk_blocked(ax, ay, ca, sa, bx, by, cb, sb, clearance, cgrid, prefix):
+    """Whether the double support with soles at (ax, ay) and (bx, by), headings of cosine and sine
+    (ca, sa), (cb, sb), surely has an obstacle in its trunk box. First the discs the box holds
+    (radius its half smaller side, centres on its longer axis through the soles' midpoint, up to
+    ``cgrid[4]`` from it; the axis across the mean heading when ``cgrid[5]``): one that holds an
+    obstacle point of the trunk's height band blocks it. ``clearance``: distance to the nearest
+    such point on the grid ``cgrid`` = x0, y0, cell, threshold (the radius less a cell diagonal),
+    offset, across, open, length, width; an empty grid: never. Then, with ``open`` ≥ 0 and a point
+    within ``open`` of the midpoint, the box itself (``length`` × ``width`` at the mean heading, as
+    the stance graph tests it, 1 nm smaller against rounding): a grid cell wholly inside it that
+    holds a point (``prefix``) blocks it."""
+    if clearance.shape[0] == 0:
+        return False
+    mx, my = (ax + bx) / 2.0, (ay + by) / 2.0
+    near = _clear_at(mx, my, clearance, cgrid)
+    if near < cgrid[3]:
+        return True
+    if 0.0 <= cgrid[6] <= near:  # no point within the box's reach (nor its discs')
+        return False
+    hx, hy = ca + cb, sa + sb  # the mean heading
+    norm = math.hypot(hx, hy)
+    if norm < 1e-9:
+        return False
+    if cgrid[4] > 0.0:
+        ux, uy = (-hy / norm, hx / norm) if cgrid[5] > 0.5 else (hx / norm, hy / norm)
+        for k in range(1, 5):  # discs along the axis, 1/4 of the offset apart
+            t = cgrid[4] * k / 4.0
+            if (_clear_at(mx + t * ux, my + t * uy, clearance, cgrid) < cgrid[3]
+                    or _clear_at(mx - t * ux, my - t * uy, clearance, cgrid) < cgrid[3]):
+                return True
+    if cgrid[6] < 0.0:
+        return False
+    return _box_holds_a_cell(mx, my, hx / norm, hy / norm, cgrid[7] / 2.0 - 1e-9, cgrid[8] / 2.0 - 1e-9, prefix,
+                             cgrid)
+
+
+@nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
-                      stop_states, stop_factor, max_settled, toward, clearance, cgrid):
-    """H[2·key + side]: least relaxed cost from a single support on ``key`` (side 0: the left sole
-    stands there, 1: the right) to a goal double support; inf if none. Grid keys are node·n_yaw +
+                      stop_states, stop_factor, max_settled, toward, clearance, cgrid, prefix):
+    """(H, settled): H[2·key + side], the least relaxed cost from a single support on ``key``
+    (side 0: the left sole stands there, 1: the right) to a goal double support, inf if none; and
+    how many states the search settled. Grid keys are node·n_yaw +
     yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes (positions ``node_x``,
     ``node_y``, levels ``node_level[side]``: the keys' own at node·n_yaw + j, -1 where that side's
     sole cannot stand) bucketed by ``buckets`` (cell ``cell``); ``key_level[side]`` likewise per key;
     keys ≥ n_grid (start and goal soles) are checked at every step. A step whose double support
-    surely has an obstacle in its trunk box (``_trunk_blocked`` on ``clearance``, ``cgrid``) is
-    left out.
+    surely has an obstacle in its trunk box (``_trunk_blocked`` on ``clearance``, ``cgrid`` and
+    ``prefix``) is left out.
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
     ``stop_states`` is settled and the frontier's f passes ``stop_factor`` × the largest of their
     costs, or after ``max_settled`` states (a large open map). ``toward`` (rate, centre offset,
@@ -267,22 +323,24 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             for t in range(end):
                 node = pool_node[t]
                 a = node * n_yaw + j
-                if a == b or (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by, cb, sb, clearance,
-                                                        cgrid)):
+                if a == b:
                     continue
                 nd = d + step[pool_i[t], pool_j[t], bk, levels_min[levels_a[node], lb]]
-                if nd < H[2 * a + side_a]:
+                # the trunk only where the step would lower the bound: most steps do not
+                if nd < H[2 * a + side_a] and not (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by,
+                                                                             cb, sb, clearance, cgrid, prefix)):
                     H[2 * a + side_a] = nd
                     nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
                     hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
             la = key_level[side_a, a]
-            if la < 0 or a == b or (trunks and _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), bx,
-                                                              by, cb, sb, clearance, cgrid)):
+            if la < 0 or a == b:
                 continue
             nd = _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d)
-            if nd < H[2 * a + side_a]:
+            if nd < H[2 * a + side_a] and not (trunks and _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]),
+                                                                         math.sin(kyaw[a]), bx, by, cb, sb, clearance,
+                                                                         cgrid, prefix)):
                 H[2 * a + side_a] = nd
                 nf = nd + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side_a, toward)
                 hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
@@ -299,7 +357,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         else:
             c, sn = math.cos(kyaw[k]), math.sin(kyaw[k])
         H[i] = max(frontier - _to_start(kx[k], ky[k], c, sn, side, toward), 0.0)
-    return H
+    return H, done
 
 
 #: centre_rate's answers by bound (kept with the bound: a process has one per oracle and reach)
@@ -382,15 +440,18 @@ class StanceBound:
         angles = np.arange(n_yaw) * (2.0 * math.pi / n_yaw)
         s_l, s_r = graph.extra_keys[0], graph.extra_keys[1]
         grid_level = np.ascontiguousarray(node_level[:, :n_cand], dtype=np.int64)
-        clearance, cgrid = (trunk.distance, trunk.grid()) if trunk is not None else (np.zeros((0, 0)), np.zeros(6))
+        if trunk is not None:
+            clearance, cgrid, prefix = trunk.distance, trunk.grid(), trunk.prefix
+        else:
+            clearance, cgrid, prefix = np.zeros((0, 0)), np.zeros(9), np.zeros((0, 1), np.int32)
         toward = self._toward(graph, s_l, s_r, bound) if to_start else np.zeros(5)
-        self.H = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
+        self.H, self.settled = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
                                    int(max_settled), toward, np.ascontiguousarray(clearance, dtype=np.float64),
-                                   cgrid)
+                                   cgrid, np.ascontiguousarray(prefix, dtype=np.int32))
         self._H = float_table(self.H)
         self._at_goal = (flag_table(at_goal[0]), flag_table(at_goal[1]))
         self._lift_min = lift_min
