@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from friction_walk.planning.cell_boxes import CellCounts
 from friction_walk.planning.reachability import buckets
 from friction_walk.planning.terrain import _point_grid, _points_within
 
@@ -192,10 +193,10 @@ class TrunkClearance:
 
     Where the discs leave a double support open but a point of the band lies within the box's
     half diagonal of the midpoint, the box itself (the search's, obstacle_boxes._trunks_free) is
-    tested on the grid: it is blocked when a cell wholly inside it holds a point (``prefix``: the
-    occupied cells counted up each column, so a column's span costs one subtraction). The discs
-    alone miss the box's corners: around a 0.4 m box the bound stayed 13 % under the cost
-    (h(start)/C* = 0.87, 17 k expansions); with the box test on 5 mm cells 0.92 (1.5 k; issue 18)."""
+    tested on the grid: it is blocked when a cell wholly inside it holds a point (``prefix``,
+    planning/cell_boxes.py). The discs alone miss the box's corners: around a 0.4 m box the
+    bound stayed 13 % under the cost (h(start)/C* = 0.87, 17 k expansions); with the box test on
+    5 mm cells 0.92 (1.5 k; issue 18)."""
 
     distance: np.ndarray  # (nx, ny) [m] from each cell centre to the nearest such point's cell; (0, 0): none
     x0: float
@@ -229,12 +230,10 @@ class TrunkClearance:
         x0, y0 = band[:, 0].min() - pad, band[:, 1].min() - pad
         nx = int(math.ceil((band[:, 0].max() + pad - x0) / cell)) + 1
         ny = int(math.ceil((band[:, 1].max() + pad - y0) / cell)) + 1
-        occupied = np.zeros((nx, ny), bool)
-        occupied[((band[:, 0] - x0) / cell).astype(np.int64), ((band[:, 1] - y0) / cell).astype(np.int64)] = True
-        prefix = np.zeros((nx, ny + 1), np.int32)
-        prefix[:, 1:] = np.cumsum(occupied, axis=1)
+        counts = CellCounts.on(band[:, :2], float(x0), float(y0), float(cell), nx, ny)
+        occupied = np.diff(counts.prefix, axis=1) > 0
         return cls(distance_transform_edt(~occupied) * cell, float(x0), float(y0), float(cell), float(threshold),
-                   offset, across, float(length), float(width), prefix)
+                   offset, across, float(length), float(width), counts.prefix)
 
     def grid(self) -> np.ndarray:
         """(x0, y0, cell, threshold, offset, across, open, length, width), as stance_bound's compiled

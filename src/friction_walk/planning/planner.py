@@ -213,7 +213,8 @@ class FootstepPlanner:
         xy = np.column_stack([per_sole.x, per_sole.y])
         levels, trunk = self._obstacle_relaxation(graph, xy, per_sole.level)
         stance = StanceBound(graph, xy, levels, np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal,
-                             self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk)
+                             self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk,
+                             frictionless=graph.surely_frictionless(self.oracle.friction_floor()))
 
         def h(s: State) -> float:
             a, b = per_sole(s), stance(s)

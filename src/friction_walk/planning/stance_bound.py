@@ -37,6 +37,7 @@ import numba as nb
 import numpy as np
 
 from friction_walk.planning.array_heap import new_heap, pop, push
+from friction_walk.planning.cell_boxes import box_holds_a_cell
 from friction_walk.planning.lookup import flag_table, float_table
 from friction_walk.planning.movement_bound import MovementBound
 from friction_walk.planning.node_heights import TrunkClearance
@@ -140,51 +141,6 @@ def _clear_at(x, y, clearance, cgrid):
 
 
 @nb.njit(cache=True)
-def _slab(a, b, h, lo, hi):
-    """[lo, hi] cut by |a·dy + b| ≤ h (lo > hi: empty)."""
-    if abs(a) < 1e-12:
-        return (lo, hi) if abs(b) <= h else (1.0, -1.0)
-    p, q = (-h - b) / a, (h - b) / a
-    if p > q:
-        p, q = q, p
-    return max(lo, p), min(hi, q)
-
-
-@nb.njit(cache=True)
-def _chord(dx, c, s, hl, hw):
-    """The y-interval (relative to the centre) that the vertical line ``dx`` from the centre of a
-    rectangle (half sizes ``hl`` along the heading of cosine ``c`` and sine ``s``, ``hw`` across)
-    cuts from it: |c·dx + s·dy| ≤ hl and |-s·dx + c·dy| ≤ hw; lo > hi when it misses."""
-    lo, hi = _slab(s, c * dx, hl, -np.inf, np.inf)
-    return _slab(c, -s * dx, hw, lo, hi)
-
-
-@nb.njit(cache=True)
-def _box_holds_a_cell(mx, my, c, s, hl, hw, prefix, cgrid):
-    """Whether a cell of the grid ``cgrid`` (x0, y0, cell) wholly inside the rectangle (centre
-    (mx, my), half sizes ``hl`` along the heading of cosine ``c`` and sine ``s``, ``hw`` across)
-    holds a point (``prefix``: TrunkClearance.prefix). Per column: the chords of its two sides
-    bound the cells wholly inside (a convex shape's lower edge is convex, its upper concave)."""
-    x0, y0, cell = cgrid[0], cgrid[1], cgrid[2]
-    nx, ny = prefix.shape[0], prefix.shape[1] - 1
-    ex = hl * abs(c) + hw * abs(s)
-    i0 = max(int(math.floor((mx - ex - x0) / cell)), 0)
-    i1 = min(int(math.floor((mx + ex - x0) / cell)), nx - 1)
-    for i in range(i0, i1 + 1):
-        xa = x0 + i * cell - mx
-        la, ha = _chord(xa, c, s, hl, hw)
-        lb, hb = _chord(xa + cell, c, s, hl, hw)
-        lo, hi = max(la, lb) + my, min(ha, hb) + my
-        if hi - lo < cell:
-            continue
-        j0 = max(int(math.ceil((lo - y0) / cell)), 0)
-        j1 = min(int(math.floor((hi - y0) / cell)) - 1, ny - 1)  # the last cell whose top is ≤ hi
-        if j1 >= j0 and prefix[i, j1 + 1] > prefix[i, j0]:
-            return True
-    return False
-
-
-@nb.njit(cache=True)
 def _trunk_blocked(ax, ay, ca, sa, bx, by, cb, sb, clearance, cgrid, prefix):
     """Whether the double support with soles at (ax, ay) and (bx, by), headings of cosine and sine
     (ca, sa), (cb, sb), surely has an obstacle in its trunk box. First the discs the box holds
@@ -217,8 +173,8 @@ def _trunk_blocked(ax, ay, ca, sa, bx, by, cb, sb, clearance, cgrid, prefix):
                 return True
     if cgrid[6] < 0.0:
         return False
-    return _box_holds_a_cell(mx, my, hx / norm, hy / norm, cgrid[7] / 2.0 - 1e-9, cgrid[8] / 2.0 - 1e-9, prefix,
-                             cgrid)
+    return box_holds_a_cell(mx, my, hx / norm, hy / norm, cgrid[7] / 2.0 - 1e-9, cgrid[8] / 2.0 - 1e-9, prefix,
+                            cgrid)
 
 
 @nb.njit(cache=True)
@@ -323,7 +279,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             for t in range(end):
                 node = pool_node[t]
                 a = node * n_yaw + j
-                if a == b:
+                if a == b or key_level[side_a, a] < 0:  # the node is usable, but not at this yaw
                     continue
                 nd = d + step[pool_i[t], pool_j[t], bk, levels_min[levels_a[node], lb]]
                 # the trunk only where the step would lower the bound: most steps do not
@@ -407,11 +363,13 @@ class StanceBound:
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
                  stop_factor: float = 1.03, max_settled: int = 600_000, to_start: bool = True,
-                 trunk: TrunkClearance | None = None) -> None:
+                 trunk: TrunkClearance | None = None, frictionless: np.ndarray | None = None) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), or (2, N) per side (-1 where that side's sole cannot be: planning/node_heights.py),
         ``node_of_key`` (n_keys,); ``trunk``: the steps whose double support surely has an
-        obstacle in its trunk box are left out (None: none); ``at_goal`` the planner's per-side goal masks over
+        obstacle in its trunk box are left out (None: none); ``frictionless``: a mask over keys
+        where no sole can stand whatever its node's level (StanceGraph.surely_frictionless; None:
+        none); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
@@ -433,6 +391,8 @@ class StanceBound:
         if node_level.ndim == 1:
             node_level = np.vstack([node_level, node_level])
         key_level = np.ascontiguousarray(node_level[:, node_of_key], dtype=np.int64)
+        if frictionless is not None:
+            key_level[:, frictionless] = -1
         n_l = len(bound.thresholds)
         levels_min = np.minimum.outer(np.arange(n_l), np.arange(n_l)).astype(np.int64)
         reach_arr = np.array([*reach.x, *reach.y, *reach.yaw], dtype=np.float64)

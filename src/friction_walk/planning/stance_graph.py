@@ -27,7 +27,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from friction_walk.planning.cell_boxes import CellCounts
 from friction_walk.planning.config import StanceParams
 from friction_walk.planning.lookup import float_table
 from friction_walk.planning.obstacle_boxes import ObstacleBoxes, landing_region
@@ -197,6 +199,29 @@ class StanceGraph:
         self._friction[key] = q if n else 0.0
         self._height[key] = float(np.median(pts[near, 2])) if n else 0.0
         return True
+
+    def surely_frictionless(self, floor: float) -> np.ndarray:
+        """Mask over all keys: the sole's friction rectangle at that grid key surely holds a point
+        that by itself gives it a friction ≤ ``floor`` (Terrain.decisive_points; a cell of 5 mm
+        wholly inside the rectangle, planning/cell_boxes.py), so no transition puts a sole there.
+        Without evaluating the keys: what the relaxed stance graph leaves out per yaw (a node
+        beside water is usable turned away from it, not at the yaws the walk needs). False for
+        the blind planner (it reads no friction) and for the start and goal keys."""
+        out = np.zeros(len(self.px), bool)
+        if self.blind_friction is not None or not len(self.terrain.points):
+            return out
+        pts = self.terrain.points[self.terrain.decisive_points(floor), :2]
+        if not len(pts):
+            return out
+        hl, hw = (h + self.params.friction_margin for h in self._sole_half)
+        reach = math.hypot(hl, hw)
+        counts = CellCounts.of(pts, 0.005, reach)
+        cand = self.terrain.candidates[:, :2]
+        near = np.isfinite(cKDTree(pts).query(cand, distance_upper_bound=reach + 0.01)[0])
+        nodes = np.flatnonzero(near)
+        keys = (nodes[:, None] * self.params.yaw_count + np.arange(self.params.yaw_count)).ravel()
+        out[keys] = counts.keys_hold(self.px, self.py, self.pyaw, keys, hl - 1e-9, hw - 1e-9)
+        return out
 
     def contact_ok(self, key: int) -> bool:
         self._evaluate(np.array([key]))

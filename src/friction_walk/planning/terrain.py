@@ -284,6 +284,16 @@ class Terrain:
         xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
         return _friction_within(xy, float(radius), self.points, self.friction, self.kernel_data.grid)
 
+    def decisive_points(self, floor: float) -> np.ndarray:
+        """Mask over the points: one of them inside a sole's friction rectangle gives that sole a
+        friction ≤ ``floor`` by itself, whatever else lies under it: under the sole mixture a
+        zero-friction veto (zero_share ≥ zero_veto) or a cap ≤ floor (the sole reads at most its
+        least cap); under the minimum rule a quantile ≤ floor."""
+        d = self.kernel_data
+        if d.use_mixture:
+            return (d.zero_share >= d.zero_veto) | (d.cap <= floor)
+        return d.friction <= floor
+
     def mixture_friction_upper(self, xy: np.ndarray, inner: float, outer: float) -> np.ndarray:
         """Per (N, 2) position, under the sole mixture: an upper bound of the friction any sole
         centred there reads, whatever its yaw (-inf without points). ``outer``: the radius of the
