@@ -90,11 +90,24 @@ def landing_keys(stance, near, yaws, n_grid, extra, px, py, pyaw, cos_yaw, sin_y
         if dyaw >= reach[4] and dyaw <= reach[5]:
             yaw_ok[m] = j
             m += 1
+    # the positions in the reach rectangle first (the range search is a circle ~12x its area),
+    # by the same operations as step_mask's, so the keys it gets are the same
+    sx, sy = px[stance], py[stance]
     keys = np.empty(len(near) * m + len(extra), np.int64)
+    at = 0
     for i in range(len(near)):
+        k0 = near[i] * n_yaw
+        dx, dy = px[k0] - sx, py[k0] - sy
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        if mirror < 0:
+            ly = -ly
+        if not (lx >= reach[0] and lx <= reach[1] and ly >= reach[2] and ly <= reach[3]):
+            continue
         for j in range(m):
-            keys[i * m + j] = near[i] * n_yaw + yaw_ok[j]
-    keys[len(near) * m:] = extra
+            keys[at] = k0 + yaw_ok[j]
+            at += 1
+    keys[at:at + len(extra)] = extra
+    keys = keys[:at + len(extra)]
     keys = keys[step_mask(stance, keys, px, py, pyaw, cos_yaw, sin_yaw, c, s, mirror, reach, probe, hl_g, hw_g)]
     evaluate_keys(keys[valid[keys] < 0], n_grid, n_yaw, px, py, cos_yaw, sin_yaw, valid, friction, height,
                   diagnosis, half_l, half_w, margin, terrain, searches)
