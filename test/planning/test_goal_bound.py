@@ -98,6 +98,40 @@ def test_a_folded_step_never_costs_less_than_its_box_bound(oracle):
     assert np.median(tight[on_level]) < 1.03 and np.median(tight[~on_level]) < 1.25
 
 
+def test_a_folded_step_on_the_tables_grid_lines_never_costs_less_than_its_bound_and_is_tight(oracle):
+    """The search's steps often lie on the oracle tables' grid lines (a relative yaw of exactly 0,
+    lateral offsets on the table's), where the oracle weighs only a face of a cell: random steps with
+    each coordinate snapped to a grid line half the time cost no less than the step table's bound,
+    and it is tight there (the least of a face's corners left the yaw-0 boxes 10 % under)."""
+    frictions = tuple(float(v) for v in np.unique(pixel_friction(np.eye(len(load_materials())), 0.95).quantile) if v > 0)
+    bound = movement_bound(oracle, REACH, max_swing_travel(REACH), frictions)
+    x0, y0, a0, dx, dy, da = bound.step_grid
+    shape = bound.step.shape
+    g = oracle.tables.grid
+    rng = np.random.default_rng(12)
+    n = 3000
+    new = np.column_stack([rng.uniform(*REACH.x, n), -rng.uniform(*REACH.y, n), -rng.uniform(*REACH.yaw, n)])
+    ranges = (REACH.x, (-REACH.y[1], -REACH.y[0]), (-REACH.yaw[1], -REACH.yaw[0]))  # the tables' frame
+    for axis, (lines, (lo, hi)) in enumerate(zip((g.x, g.y, g.yaw), ranges)):
+        lines = np.asarray(lines, dtype=float)
+        inside = lines[(lines >= lo) & (lines <= hi)]
+        snap = rng.random(n) < 0.5
+        new[snap, axis] = rng.choice(inside, snap.sum())
+    q = rng.choice(frictions, n)
+    place, lift = oracle.step_costs((0.0, 0.0, 0.0), "l", new, q)
+    ok = np.isfinite(place) & np.isfinite(lift)
+    assert ok.sum() > 1000
+    level = bound.levels(q)
+    ix = np.clip(np.floor((new[:, 0] - x0) / dx).astype(int), 0, shape[0] - 1)
+    iy = np.clip(np.floor((new[:, 1] - y0) / dy).astype(int), 0, shape[1] - 1)
+    ia = np.clip(np.floor((new[:, 2] - a0) / da).astype(int), 0, shape[2] - 1)
+    want = bound.step[ix, iy, ia, level]
+    bad = np.flatnonzero(ok & (place + lift < want - 1e-6))
+    assert not len(bad), [(new[i].round(4).tolist(), q[i], place[i] + lift[i], want[i]) for i in bad[:5]]
+    tight = (place + lift)[ok] / want[ok]
+    assert np.median(tight) < 1.03 and np.quantile(tight, 0.9) < 1.06, np.quantile(tight, [0.5, 0.9, 0.99])
+
+
 def test_the_physical_model_gets_its_cheapest_step_everywhere():
     b = constant_bound(3.0, 5.0, 0.3, 0.05)
     assert b.levels(np.array([0.01, 0.05, 0.06, 5.0])).tolist() == [-1, -1, 0, 0]

@@ -32,6 +32,8 @@ from friction_walk.planning.oracle import ReachRegion
 
 #: [m] resolution of the travel axis of ``MovementBound.movement``
 TRAVEL_STEP = 0.005
+#: a box's part in an oracle cell that comes this close (in cell widths) to a face reaches it
+FACE_SNAP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -97,9 +99,12 @@ def _cell_range(axis, lo, hi):
 @nb.njit(cache=True)
 def _face_bound(cost, rcof, t, i, ni, j, nj, k, nk, lo3, hi3, threshold):
     """The least cost at timing ``t`` over the box's part in a cell (weights ``lo3``..``hi3`` of the
-    upper corners) where not every corner fits ``threshold``: the oracle takes the largest f_RCOF of
-    the corners a pose weighs, so a pose is feasible only on a face of the cell (some axes at 0 or 1)
-    that the box reaches and whose corners all fit; its cost is at least the least of those corners'.
+    upper corners) where not every corner fits ``threshold``: the oracle weighs only the corners of
+    nonzero weight and takes their largest f_RCOF, so a pose is feasible only on a face of the cell
+    (some axes at weight 0 or 1) that the box reaches and whose corners all fit. On such a face the
+    cost is multilinear in the free axes, so its least value over the box's part there is at one
+    of that part's vertices (the least of the face's corners was up to 10 % lower where a box
+    touches a cell only at a face: a step's relative yaw of 0, on the tables' grid line, issue 18).
     inf when the box reaches no such face (it lies inside the cell, away from the fitting corners)."""
     best = np.inf
     for mx in range(3):  # per axis: 0 = the lower face (weight 0), 1 = the upper face, 2 = anywhere
@@ -111,25 +116,46 @@ def _face_bound(cost, rcof, t, i, ni, j, nj, k, nk, lo3, hi3, threshold):
             for ma in range(3):
                 if (ma == 0 and lo3[2] > 0.0) or (ma == 1 and hi3[2] < 1.0):
                     continue
-                ok, face_min = True, np.inf
+                fixed = (mx, my, ma)
+                ok = True
                 for ci in range(2):
-                    if (mx == 0 and ci == 1) or (mx == 1 and ci == 0):
-                        continue
                     for cj in range(2):
-                        if (my == 0 and cj == 1) or (my == 1 and cj == 0):
-                            continue
                         for ck in range(2):
-                            if (ma == 0 and ck == 1) or (ma == 1 and ck == 0):
+                            if not _on_face(fixed, ci, cj, ck):
                                 continue
-                            c = (ni if ci else i, nj if cj else j, nk if ck else k)
-                            cv, rv = cost[c[0], c[1], c[2], t], rcof[c[0], c[1], c[2], t]
+                            cv, rv = cost[ni if ci else i, nj if cj else j, nk if ck else k, t], \
+                                rcof[ni if ci else i, nj if cj else j, nk if ck else k, t]
                             if not (math.isfinite(cv) and rv <= threshold):
                                 ok = False
-                            elif cv < face_min:
-                                face_min = cv
-                if ok and face_min < best:
-                    best = face_min
+                if not ok:
+                    continue
+                # the vertices of the box's part in the face: free axes at lo3 or hi3
+                for vx in range(2 if mx == 2 else 1):
+                    for vy in range(2 if my == 2 else 1):
+                        for va in range(2 if ma == 2 else 1):
+                            w0 = (hi3[0] if vx else lo3[0]) if mx == 2 else float(mx)
+                            w1 = (hi3[1] if vy else lo3[1]) if my == 2 else float(my)
+                            w2 = (hi3[2] if va else lo3[2]) if ma == 2 else float(ma)
+                            c = 0.0
+                            for ci in range(2):
+                                fx = w0 if ci else 1.0 - w0
+                                for cj in range(2):
+                                    fy = w1 if cj else 1.0 - w1
+                                    for ck in range(2):
+                                        fa = w2 if ck else 1.0 - w2
+                                        if _on_face(fixed, ci, cj, ck) and fx * fy * fa > 0.0:
+                                            c += fx * fy * fa * cost[ni if ci else i, nj if cj else j,
+                                                                     nk if ck else k, t]
+                            if c < best:
+                                best = c
     return best
+
+
+@nb.njit(cache=True)
+def _on_face(fixed, ci, cj, ck):
+    """Is corner (ci, cj, ck) of a cell on the face ``fixed`` (per axis 0/1: that side, 2: free)?"""
+    return ((fixed[0] == 2 or fixed[0] == ci) and (fixed[1] == 2 or fixed[1] == cj)
+            and (fixed[2] == 2 or fixed[2] == ck))
 
 
 @nb.njit(cache=True)
@@ -163,6 +189,13 @@ def _box_lower_bounds(ax, ay, aa, cost, rcof, thresholds, boxes):
                         else:
                             lo3[d] = min(max((v0 - axis[c0]) / span, 0.0), 1.0)
                             hi3[d] = min(max((v1 - axis[c0]) / span, 0.0), 1.0)
+                            # a box edge a rounding error off a grid line reaches the face there: the
+                            # oracle drops corners of weight ≤ 1e-12, so a pose on the line weighs the
+                            # face alone (cheaper timings can fit there than in the cell)
+                            if lo3[d] < FACE_SNAP:
+                                lo3[d] = 0.0
+                            if hi3[d] > 1.0 - FACE_SNAP:
+                                hi3[d] = 1.0
                     for t in range(n_t):
                         r_max, fit_min = 0.0, np.inf  # the cell's largest f_RCOF; least cost per level below
                         all_finite = True
