@@ -71,28 +71,35 @@ def test_a_movement_never_costs_less_than_its_bound(oracle):
     assert np.isinf(bound.movement[-1]).all()  # no movement travels beyond the table
 
 
+def _folded_steps(oracle, bound, new, q):
+    """The oracle's place and lift of right soles ``new`` (tables' frame) put down next to a left
+    stance sole at the origin, which are feasible, and the step table's (step, step_place) bound
+    of each one's box at the level of ``q``."""
+    place, lift = oracle.step_costs((0.0, 0.0, 0.0), "l", new, q)
+    ok = np.isfinite(place) & np.isfinite(lift)
+    assert ok.sum() > 1000
+    x0, y0, a0, dx, dy, da = bound.step_grid
+    shape = bound.step.shape
+    level = bound.levels(q)
+    ix = np.clip(np.floor((new[:, 0] - x0) / dx).astype(int), 0, shape[0] - 1)
+    iy = np.clip(np.floor((new[:, 1] - y0) / dy).astype(int), 0, shape[1] - 1)
+    ia = np.clip(np.floor((new[:, 2] - a0) / da).astype(int), 0, shape[2] - 1)
+    return place, lift, ok, bound.step[ix, iy, ia, level], bound.step_place[ix, iy, ia, level]
+
+
 def test_a_folded_step_never_costs_less_than_its_box_bound(oracle):
     """Random folded steps (a right sole B put down next to a left stance sole A at the origin, then
     A lifted from that double support): the oracle's place + lift ≥ the step table's bound of B's
     box at the friction's level, and the placement ≥ ``step_place``'s."""
     frictions = tuple(float(v) for v in np.unique(pixel_friction(np.eye(len(load_materials())), 0.95).quantile) if v > 0)
     bound = movement_bound(oracle, REACH, max_swing_travel(REACH), frictions)  # as the planner builds it
-    x0, y0, a0, dx, dy, da = bound.step_grid
-    shape = bound.step.shape
     rng = np.random.default_rng(11)
     n = 3000
     new = np.column_stack([rng.uniform(*REACH.x, n), -rng.uniform(*REACH.y, n), -rng.uniform(*REACH.yaw, n)])
     q = np.where(rng.random(n) < 0.5, rng.choice(frictions, n), rng.uniform(0.0, 1.0, n))  # materials' Q, and any
-    place, lift = oracle.step_costs((0.0, 0.0, 0.0), "l", new, q)
-    ok = np.isfinite(place) & np.isfinite(lift)
-    assert ok.sum() > 1000
-    level = bound.levels(q)
-    ix = np.clip(np.floor((new[:, 0] - x0) / dx).astype(int), 0, shape[0] - 1)
-    iy = np.clip(np.floor((new[:, 1] - y0) / dy).astype(int), 0, shape[1] - 1)
-    ia = np.clip(np.floor((new[:, 2] - a0) / da).astype(int), 0, shape[2] - 1)
-    want = bound.step[ix, iy, ia, level]
+    place, lift, ok, want, want_place = _folded_steps(oracle, bound, new, q)
     assert (place + lift >= want - 1e-6)[ok].all()
-    assert (place >= bound.step_place[ix, iy, ia, level] - 1e-6)[np.isfinite(place)].all()
+    assert (place >= want_place - 1e-6)[np.isfinite(place)].all()
     tight = (place + lift)[ok] / want[ok]
     on_level = np.isin(q[ok], frictions)  # a material's Q is a level of its own: only the boxes' slack
     assert np.median(tight[on_level]) < 1.03 and np.median(tight[~on_level]) < 1.25
@@ -105,8 +112,6 @@ def test_a_folded_step_on_the_tables_grid_lines_never_costs_less_than_its_bound_
     and it is tight there (the least of a face's corners left the yaw-0 boxes 10 % under)."""
     frictions = tuple(float(v) for v in np.unique(pixel_friction(np.eye(len(load_materials())), 0.95).quantile) if v > 0)
     bound = movement_bound(oracle, REACH, max_swing_travel(REACH), frictions)
-    x0, y0, a0, dx, dy, da = bound.step_grid
-    shape = bound.step.shape
     g = oracle.tables.grid
     rng = np.random.default_rng(12)
     n = 3000
@@ -118,14 +123,7 @@ def test_a_folded_step_on_the_tables_grid_lines_never_costs_less_than_its_bound_
         snap = rng.random(n) < 0.5
         new[snap, axis] = rng.choice(inside, snap.sum())
     q = rng.choice(frictions, n)
-    place, lift = oracle.step_costs((0.0, 0.0, 0.0), "l", new, q)
-    ok = np.isfinite(place) & np.isfinite(lift)
-    assert ok.sum() > 1000
-    level = bound.levels(q)
-    ix = np.clip(np.floor((new[:, 0] - x0) / dx).astype(int), 0, shape[0] - 1)
-    iy = np.clip(np.floor((new[:, 1] - y0) / dy).astype(int), 0, shape[1] - 1)
-    ia = np.clip(np.floor((new[:, 2] - a0) / da).astype(int), 0, shape[2] - 1)
-    want = bound.step[ix, iy, ia, level]
+    place, lift, ok, want, _ = _folded_steps(oracle, bound, new, q)
     bad = np.flatnonzero(ok & (place + lift < want - 1e-6))
     assert not len(bad), [(new[i].round(4).tolist(), q[i], place[i] + lift[i], want[i]) for i in bad[:5]]
     tight = (place + lift)[ok] / want[ok]
