@@ -343,6 +343,17 @@ def test_no_step_moves_the_centre_for_less_than_the_rate(oracle):
     assert finite.mean() > 0.9
     assert (cost[finite] >= rate * moved[finite]).all()
     assert (cost[finite] / moved[finite]).min() < 1.2 * rate  # and the rate is nearly the least
+    # a map whose soles stand at the levels up to ``top`` at most: its steps' rate, higher (slower)
+    rates = []
+    for top in range(len(bound.thresholds)):
+        rate_top, o_top = centre_rate(bound, top)
+        rates.append(rate_top)
+        cost = bound.step[ix, iy, ia, :top + 1].min(axis=1)
+        moved = np.hypot(x - o_top * np.sin(a), y + o_top * np.cos(a) + o_top)
+        finite = np.isfinite(cost)
+        assert (cost[finite] >= rate_top * moved[finite]).all()
+    assert rates[-1] == pytest.approx(rate) and min(r for r in rates if r > 0) >= rate - 1e-9
+    assert max(rates) > 1.1 * rate
 
 
 def test_the_search_toward_the_start_settles_the_same_costs(oracle):

@@ -24,7 +24,8 @@ Dijkstra settles a disc around the goal as wide as the start is far, while the p
 about states near the walk. Its heuristic bounds the cost of reaching a state from the start by
 the distance its *centre* (the stance sole moved half a stance width toward the other sole) lies
 from the start's, times the least cost per metre any relaxed step moves a centre (``centre_rate``:
-about 0.77 of a straight walk's). That is 1-Lipschitz in the centre, so consistent, and every
+about 0.77 of a straight walk's; taken at the map's highest friction level, 0.86 on wood).
+That is 1-Lipschitz in the centre, so consistent, and every
 settled state's cost is exact; a state not settled costs at least the frontier's f less its own
 heuristic.
 """
@@ -316,23 +317,28 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     return H, done
 
 
-#: centre_rate's answers by bound (kept with the bound: a process has one per oracle and reach)
-_CENTRE_RATES: dict[int, tuple[MovementBound, tuple[float, float]]] = {}
+#: centre_rate's answers by bound and highest level (kept with the bound: a process has one per
+#: oracle and reach)
+_CENTRE_RATES: dict[tuple[int, int], tuple[MovementBound, tuple[float, float]]] = {}
 
 
-def centre_rate(bound: MovementBound) -> tuple[float, float]:
-    """``_centre_rate`` of a bound, computed once (~20 ms, as much as a lab plan's backward search)."""
-    kept = _CENTRE_RATES.get(id(bound))
+def centre_rate(bound: MovementBound, top: int | None = None) -> tuple[float, float]:
+    """``_centre_rate`` of a bound over the friction levels up to ``top`` (None: all), computed
+    once (~20 ms, as much as a lab plan's backward search)."""
+    key = (id(bound), -1 if top is None else int(top))
+    kept = _CENTRE_RATES.get(key)
     if kept is None:
-        kept = _CENTRE_RATES[id(bound)] = (bound, _centre_rate(bound))
+        kept = _CENTRE_RATES[key] = (bound, _centre_rate(bound, top))
     return kept[1]
 
 
-def _centre_rate(bound: MovementBound, offsets=np.arange(0.0, 0.2001, 0.01)) -> tuple[float, float]:
+def _centre_rate(bound: MovementBound, top: int | None = None, offsets=np.arange(0.0, 0.2001, 0.01)
+                 ) -> tuple[float, float]:
     """(rate, offset): the centre offset (along the sole's lateral axis, toward the other sole) that
     gives the largest least cost per metre of centre motion over the relaxed steps, and that rate.
-    Per box of the step table its least cost (over friction levels) is divided by an upper bound of
-    how far the centre moves: from (0, -o) of a left stance sole to B + R(yaw_B)·(0, o), at the box's
+    Per box of the step table its least cost (over the friction levels up to ``top``: a map whose
+    soles stand at those levels at most takes no faster step) is divided by an upper bound of how
+    far the centre moves: from (0, -o) of a left stance sole to B + R(yaw_B)·(0, o), at the box's
     centre plus its half-diagonal plus o × half its yaw width (1 mm more for the border's clamp)."""
     if bound.step is None:
         return 0.0, 0.0
@@ -340,7 +346,7 @@ def _centre_rate(bound: MovementBound, offsets=np.arange(0.0, 0.2001, 0.01)) -> 
     nx, ny, na, _ = bound.step.shape
     x, y, a = np.meshgrid(x0 + (np.arange(nx) + 0.5) * dx, y0 + (np.arange(ny) + 0.5) * dy,
                           a0 + (np.arange(na) + 0.5) * da, indexing="ij")
-    cost = bound.step.min(axis=3)
+    cost = bound.step[..., :None if top is None else top + 1].min(axis=3)
     ok = np.isfinite(cost)
     if not ok.any():
         return 0.0, 0.0
@@ -404,7 +410,9 @@ class StanceBound:
             clearance, cgrid, prefix = trunk.distance, trunk.grid(), trunk.prefix
         else:
             clearance, cgrid, prefix = np.zeros((0, 0)), np.zeros(9), np.zeros((0, 1), np.int32)
-        toward = self._toward(graph, s_l, s_r, bound) if to_start else np.zeros(5)
+        # the rate at the map's highest level: a wood floor takes no step as fast as the tables' fastest
+        top = int(key_level.max()) if key_level.size and key_level.max() >= 0 else None
+        toward = self._toward(graph, s_l, s_r, bound, top) if to_start else np.zeros(5)
         self.H, self.settled = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
@@ -417,10 +425,11 @@ class StanceBound:
         self._lift_min = lift_min
 
     @staticmethod
-    def _toward(graph, s_l: int, s_r: int, bound: MovementBound) -> np.ndarray:
+    def _toward(graph, s_l: int, s_r: int, bound: MovementBound, top: int | None = None) -> np.ndarray:
         """(rate, offset, start centre x, y, radius): the start's two single supports (left on s_l,
-        right on s_r) have their centres within the radius of the centre, so their heuristic is 0."""
-        rate, o = centre_rate(bound)
+        right on s_r) have their centres within the radius of the centre, so their heuristic is 0;
+        the rate over the levels up to ``top``, the highest of any key (None: all)."""
+        rate, o = centre_rate(bound, top)
         centres = []
         for key, side in ((s_l, 0), (s_r, 1)):
             sign = o if side == 1 else -o
