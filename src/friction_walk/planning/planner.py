@@ -197,12 +197,19 @@ class FootstepPlanner:
                             time.perf_counter() - t0, extra=figures)
 
     def goal_masks(self, graph: StanceGraph, goal: Stance) -> tuple[np.ndarray, np.ndarray]:
-        """Per side, a mask over all keys: that sole is at its goal (the goal test is per sole)."""
+        """Per side, a mask over all keys: that sole is at its goal (the goal test is per sole).
+        A grid key's position is its candidate's and its yaw one of the yaw set, so the tests run
+        per candidate and per yaw (the same operations on the same values as per key)."""
         cfg = self.config
-        distances = self._sole_goal_distances(graph, goal)
-        return tuple((distances[side] <= cfg.goal_position_tolerance)
-                     & (np.abs(_wrap(graph.pyaw - foot.yaw)) <= cfg.goal_yaw_tolerance)
-                     for side, foot in enumerate((goal.left, goal.right)))
+        cand, n_grid, n_yaw = graph.terrain.candidates, graph.n_grid, graph.params.yaw_count
+        out = []
+        for foot in (goal.left, goal.right):
+            near = np.hypot(cand[:, 0] - foot.x, cand[:, 1] - foot.y) <= cfg.goal_position_tolerance
+            turned = np.abs(_wrap(graph.pyaw[:n_yaw] - foot.yaw)) <= cfg.goal_yaw_tolerance
+            extra = ((np.hypot(graph.px[n_grid:] - foot.x, graph.py[n_grid:] - foot.y) <= cfg.goal_position_tolerance)
+                     & (np.abs(_wrap(graph.pyaw[n_grid:] - foot.yaw)) <= cfg.goal_yaw_tolerance))
+            out.append(np.concatenate([(near[:, None] & turned[None, :]).ravel(), extra]))
+        return tuple(out)
 
     def heuristic(self, graph: StanceGraph, start: Stance, goal: Stance, at_goal: tuple[np.ndarray, np.ndarray],
                   nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
@@ -326,11 +333,13 @@ class FootstepPlanner:
         feet = [start.left, start.right, goal.left, goal.right]
         nodes = np.vstack([graph.terrain.candidates[:, :2], [[f.x, f.y] for f in feet]])
         terrain = graph.terrain
-        count, upper, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # upper: the lowest
         if terrain.sole_friction == "mixture":  # 0 where certain at every yaw: cloth, water, no known material
             margin = self.config.stance.friction_margin
-            upper = terrain.mixture_friction_upper(nodes, min(self.sole) / 2.0 + margin,
-                                                   math.hypot(self.sole[0] / 2.0 + margin, self.sole[1] / 2.0 + margin))
+            upper, count = terrain.mixture_friction_upper(
+                nodes, min(self.sole) / 2.0 + margin, math.hypot(self.sole[0] / 2.0 + margin, self.sole[1] / 2.0 + margin),
+                count_radius=self.sole[1] / 2.0)
+        else:
+            count, upper, _ = terrain.friction_within(nodes, self.sole[1] / 2.0)  # upper: the lowest
         count[-4:] = np.maximum(count[-4:], 1)
         upper[-4:] = [graph.true_friction(k) for k in graph.extra_keys]
         return nodes, count, upper

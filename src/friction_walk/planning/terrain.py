@@ -294,7 +294,8 @@ class Terrain:
             return (d.zero_share >= d.zero_veto) | (d.cap <= floor)
         return d.friction <= floor
 
-    def mixture_friction_upper(self, xy: np.ndarray, inner: float, outer: float) -> np.ndarray:
+    def mixture_friction_upper(self, xy: np.ndarray, inner: float, outer: float,
+                               count_radius: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Per (N, 2) position, under the sole mixture: an upper bound of the friction any sole
         centred there reads, whatever its yaw (-inf without points). ``outer``: the radius of the
         circle around the grown sole, ``inner``: the radius of the disc inside it at every yaw.
@@ -302,15 +303,18 @@ class Terrain:
         components'), and 0 where the sole reads 0 at every yaw: either a point in the disc vetoes
         (zero-friction probability ≥ ``zero_veto``), or the disc's zero-friction mass alone is
         ≥ 1 - η of the most points the sole can hold (the mixture's CDF at 0 is then ≥ 1 - η at every
-        yaw, its quantile 0). One range search per position."""
+        yaw, its quantile 0). One range search per position, which also counts the points within
+        ``count_radius`` (≤ ``outer``) of it: returns (upper bound, count)."""
         xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
         if self.sole_friction != "mixture":
             raise TerrainError("mixture_friction_upper needs the sole mixture rule")
+        if not 0.0 <= count_radius <= outer:
+            raise TerrainError(f"count_radius must lie in [0, {outer}], got {count_radius}")
         if not len(self.points):
-            return np.full(len(xy), -np.inf)
+            return np.full(len(xy), -np.inf), np.zeros(len(xy), np.int64)
         data = self.kernel_data
-        return _mixture_friction_upper(xy, float(inner), float(outer), self.points, self.friction, data.zero_share,
-                                       data.grid, float(data.zero_veto), 1.0 - float(self.params.eta))
+        return _mixture_friction_upper(xy, float(inner), float(outer), float(count_radius), self.points, self.friction,
+                                       data.zero_share, data.grid, float(data.zero_veto), 1.0 - float(self.params.eta))
 
     def region_friction(self, x: float, y: float, radius: float) -> tuple[int, float]:
         """(points, friction) of the ground within ``radius`` [m] of (x, y) horizontally, by the sole
@@ -518,9 +522,10 @@ def _friction_within(xy, radius, points, q, grid):
 
 
 @nb.njit(cache=True)
-def _mixture_friction_upper(xy, inner, outer, points, q, zero_share, grid, veto, share):
+def _mixture_friction_upper(xy, inner, outer, count_radius, points, q, zero_share, grid, veto, share):
     out = np.full(len(xy), -np.inf)
-    r2 = inner * inner
+    count = np.zeros(len(xy), np.int64)
+    r2, c2 = inner * inner, count_radius * count_radius
     for i in range(len(xy)):
         near = _points_within(xy[i, 0], xy[i, 1], outer, points, grid)
         if len(near) == 0:
@@ -529,11 +534,14 @@ def _mixture_friction_upper(xy, inner, outer, points, q, zero_share, grid, veto,
         for p in near:
             highest = max(highest, q[p])
             dx, dy = points[p, 0] - xy[i, 0], points[p, 1] - xy[i, 1]
-            if dx * dx + dy * dy <= r2:
+            d2 = dx * dx + dy * dy
+            if d2 <= r2:
                 vetoed = vetoed or zero_share[p] >= veto
                 mass += zero_share[p]
+            if d2 <= c2:  # _points_within's own test
+                count[i] += 1
         out[i] = 0.0 if vetoed or mass >= share * len(near) else highest
-    return out
+    return out, count
 
 
 @nb.njit(cache=True)
