@@ -2,8 +2,8 @@
 
 A sole moves at most one step's travel per step and only between positions where it could stand,
 so two positions further apart than that in every chain of usable positions are disconnected. The
-components come from a union-find over a grid of cells one step wide (numba): each position is
-compared with those of its own and the neighbouring cells only, not all pairs.
+components come from a union-find over a grid of cells (numba): the positions of a cell join at
+once, and neighbouring cells are compared only until they join, not pair by pair.
 """
 
 from __future__ import annotations
@@ -52,23 +52,50 @@ def rectangle_cells(px, py, c, s, lx0, lx1, ly0, ly1, sign, x0, y0, cell):
 
 
 @nb.njit(cache=True)
+def _union(parent, i, j):
+    a, b = _find(parent, i), _find(parent, j)
+    if a != b:
+        parent[max(a, b)] = min(a, b)  # a component's root stays its least index
+
+
+@nb.njit(cache=True)
 def _components(x, y, r):
+    """Union-find labels (each component's least index) of the positions within ``r`` chains.
+    On cells of side r/√2 (a hair less) any two positions of one cell lie within ``r``: a cell's
+    positions are joined at once, and two cells (at most two apart) are compared point by point
+    only while they are in different components, until one pair is close enough."""
     n = len(x)
     parent = np.arange(n)
     if n == 0:
         return parent
-    cx, cy, order, start, nx, ny, _, _ = buckets(x, y, r)
+    side = r / math.sqrt(2.0) * (1.0 - 1e-9)
+    cx, cy, order, start, nx, ny, _, _ = buckets(x, y, side)
     r2 = r * r
-    for i in range(n):
-        for ix in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):
-            for iy in range(max(cy[i] - 1, 0), min(cy[i] + 2, ny)):
-                c = ix * ny + iy
+    for c in range(nx * ny):
+        for t in range(start[c] + 1, start[c + 1]):
+            _union(parent, order[start[c]], order[t])
+    for c in range(nx * ny):
+        if start[c] == start[c + 1]:
+            continue
+        ix, iy = c // ny, c % ny
+        for jx in range(ix, min(ix + 3, nx)):
+            for jy in range(max(iy - 2, 0), min(iy + 3, ny)):
+                d = jx * ny + jy
+                if d <= c or start[d] == start[d + 1]:
+                    continue
+                if _find(parent, order[start[c]]) == _find(parent, order[start[d]]):
+                    continue
+                joined = False
                 for t in range(start[c], start[c + 1]):
-                    j = order[t]
-                    if j > i and (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= r2:
-                        a, b = _find(parent, i), _find(parent, j)
-                        if a != b:
-                            parent[max(a, b)] = min(a, b)
+                    i = order[t]
+                    for u in range(start[d], start[d + 1]):
+                        j = order[u]
+                        if (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= r2:
+                            _union(parent, i, j)
+                            joined = True
+                            break
+                    if joined:
+                        break
     for i in range(n):
         parent[i] = _find(parent, i)
     return parent
