@@ -145,7 +145,8 @@ class StanceGraph:
         # search asks for new yaws at a position many times (step_geometry.evaluate_keys)
         self._search_start = np.full(len(cand) + len(extra), -1, np.int64)
         self._search_length = np.zeros(len(cand) + len(extra), np.int64)
-        self._search_pool = np.empty(max(1 << 16, 2 * len(terrain.points)), np.int64)  # one search fits, always
+        self._search_pool = np.empty(self._pool_size(terrain, len(cand) + len(extra), sole, params.friction_margin),
+                                     np.int64)
         self._search_used = np.zeros(1, np.int64)
         self._sole_half = terrain.sole_half_sizes(sole[0], sole[1], params.friction_margin)
         # near obstacles: the folded steps of each stance sole, and the sweeps and g of the single
@@ -168,6 +169,19 @@ class StanceGraph:
         evaluate_keys(todo, self.n_grid, self.params.yaw_count, self.px, self.py, self._cos, self._sin, self._valid,
                       self._friction, self._height, self._diagnosis, *self._sole_half, self.params.friction_margin,
                       self.terrain.kernel_data, self._searches())
+
+    @staticmethod
+    def _pool_size(terrain: Terrain, positions: int, sole: tuple[float, float], margin: float) -> int:
+        """Room for the range searches of every position at the cloud's mean density (1.5x), and for
+        one search of the whole cloud, always: allocated once (np.empty touches no page until it is
+        written): doubling it as it filled took 8 % of a lab plan's search (py-spy)."""
+        pts = terrain.points
+        if not len(pts):
+            return 1 << 16
+        area = max(float(np.ptp(pts[:, 0]) * np.ptp(pts[:, 1])), 1e-4)
+        reach = math.hypot(sole[0] / 2.0 + margin, sole[1] / 2.0 + margin)
+        expected = len(pts) * min(math.pi * reach * reach / area, 1.0)
+        return int(max(1 << 16, 2 * len(pts), 1.5 * positions * expected))
 
     def _searches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The kept range searches (pool, used, start, length); the pool doubles once more than half of
