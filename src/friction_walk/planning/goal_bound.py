@@ -22,6 +22,7 @@ movement is a placement within reach of the stance sole, then its own route from
 from __future__ import annotations
 
 import math
+from array import array
 
 import numba as nb
 import numpy as np
@@ -190,12 +191,12 @@ class GoalBound:
         cache = self._landing[lifted]
         v = cache[key]
         if v != v:  # not computed yet
-            ks = self._position_keys(key)
-            kx, ky, kyaw = (np.ascontiguousarray(a[ks]) for a in self._keys)
+            ks = self._position_keys(key)  # consecutive keys (a grid position's yaws) or one
+            lo, hi = int(ks[0]), int(ks[-1]) + 1
+            kx, ky, kyaw = (a[lo:hi] for a in self._keys)
             m = landing_bound(kx, ky, kyaw, 1.0 if lifted == 0 else -1.0, self._reach, self.x, self.y, self.level,
                               self.dist[lifted], self._place, *self._buckets, self.CELL)
-            for k, val in zip(ks.tolist(), m.tolist()):
-                cache[k] = val
+            cache[lo:hi] = array("d", m.tobytes())
             v = cache[key]
         return v
 
