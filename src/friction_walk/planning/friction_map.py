@@ -314,7 +314,7 @@ class FrictionMap:
         tau = self.params.recency
         if tau == 0.0:
             return np.ones(len(obs))
-        newest = max(o.stamp for o in self._obs)
+        newest = self._obs[-1].stamp  # held in (stamp, arrival) order
         return np.exp(-np.array([newest - o.stamp for o in obs]) / tau)
 
     def _one_wins(self, obs: list[_Observation], policy: str) -> FrictionCloud:

@@ -79,10 +79,10 @@ def _region_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.n
     k = seen.probabilities.shape[-1]
     probs = np.zeros((len(xy), k), np.float32)
     for i, foot in enumerate(feet):
-        centre = (foot.x, foot.y)
-        if not tree.query_ball_point(centre, radius):
-            centre = tree.data[tree.query(centre, k=1)[1]]
-        around = floor_idx[np.asarray(tree.query_ball_point(centre, radius), dtype=np.intp)]
+        hits = tree.query_ball_point((foot.x, foot.y), radius)
+        if not hits:  # none seen near the sole: around the seen floor nearest to it
+            hits = tree.query_ball_point(tree.data[tree.query((foot.x, foot.y), k=1)[1]], radius)
+        around = floor_idx[np.asarray(hits, dtype=np.intp)]
         if len(around):
             probs[near_foot == i] = seen.probabilities[around].astype(np.float64).mean(axis=0)
     known = probs.sum(axis=1) > 0

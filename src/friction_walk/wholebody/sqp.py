@@ -148,7 +148,9 @@ class _QP:
 
 
 def _identity(m: int, value: float | np.ndarray) -> sp.coo_matrix:
-    """An m × m diagonal of ``value`` (scalar or per row)."""
+    """An m × m diagonal of ``value`` (scalar or per row), zeros kept as entries (sp.diags drops
+    them, which would change the QP's sparsity pattern, its factorization and the last digits of
+    the answer)."""
     return sp.coo_matrix((np.broadcast_to(np.asarray(value, dtype=float), (m,)), (np.arange(m), np.arange(m))),
                          shape=(m, m))
 
