@@ -172,16 +172,17 @@ class StanceGraph:
 
     @staticmethod
     def _pool_size(terrain: Terrain, positions: int, sole: tuple[float, float], margin: float) -> int:
-        """Room for the range searches of every position at the cloud's mean density (1.5x), and for
-        one search of the whole cloud, always: allocated once (np.empty touches no page until it is
-        written): doubling it as it filled took 8 % of a lab plan's search (py-spy)."""
+        """Room for the range searches of every position at the cloud's mean density (1.5x, at most
+        256 MB of address space: a larger map doubles it as it fills), and for one search of the
+        whole cloud, always: allocated once (np.empty touches no page until it is written):
+        doubling it as it filled took 8 % of a lab plan's search (py-spy)."""
         pts = terrain.points
         if not len(pts):
             return 1 << 16
         area = max(float(np.ptp(pts[:, 0]) * np.ptp(pts[:, 1])), 1e-4)
         reach = math.hypot(sole[0] / 2.0 + margin, sole[1] / 2.0 + margin)
         expected = len(pts) * min(math.pi * reach * reach / area, 1.0)
-        return int(max(1 << 16, 2 * len(pts), 1.5 * positions * expected))
+        return int(max(1 << 16, 2 * len(pts), min(1.5 * positions * expected, 1 << 25)))
 
     def _searches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The kept range searches (pool, used, start, length); the pool doubles once more than half of
