@@ -129,25 +129,32 @@ def _face_bound(cost, rcof, t, i, ni, j, nj, k, nk, lo3, hi3, threshold):
                                 ok = False
                 if not ok:
                     continue
-                # the vertices of the box's part in the face: free axes at lo3 or hi3
-                for vx in range(2 if mx == 2 else 1):
-                    for vy in range(2 if my == 2 else 1):
-                        for va in range(2 if ma == 2 else 1):
-                            w0 = (hi3[0] if vx else lo3[0]) if mx == 2 else float(mx)
-                            w1 = (hi3[1] if vy else lo3[1]) if my == 2 else float(my)
-                            w2 = (hi3[2] if va else lo3[2]) if ma == 2 else float(ma)
-                            c = 0.0
-                            for ci in range(2):
-                                fx = w0 if ci else 1.0 - w0
-                                for cj in range(2):
-                                    fy = w1 if cj else 1.0 - w1
-                                    for ck in range(2):
-                                        fa = w2 if ck else 1.0 - w2
-                                        if _on_face(fixed, ci, cj, ck) and fx * fy * fa > 0.0:
-                                            c += fx * fy * fa * cost[ni if ci else i, nj if cj else j,
-                                                                     nk if ck else k, t]
-                            if c < best:
-                                best = c
+                best = min(best, _least_at_vertices(cost, t, i, ni, j, nj, k, nk, lo3, hi3, fixed))
+    return best
+
+
+@nb.njit(cache=True)
+def _least_at_vertices(cost, t, i, ni, j, nj, k, nk, lo3, hi3, fixed):
+    """The least multilinear interpolation of the cell's costs at timing ``t`` over the vertices of
+    the box's part (weights ``lo3``..``hi3`` of the upper corners) on the face ``fixed`` (per axis
+    0/1: weight fixed there, 2: free; (2, 2, 2): the whole cell), from the face's corners alone."""
+    best = np.inf
+    for vx in range(2 if fixed[0] == 2 else 1):
+        for vy in range(2 if fixed[1] == 2 else 1):
+            for va in range(2 if fixed[2] == 2 else 1):
+                w0 = (hi3[0] if vx else lo3[0]) if fixed[0] == 2 else float(fixed[0])
+                w1 = (hi3[1] if vy else lo3[1]) if fixed[1] == 2 else float(fixed[1])
+                w2 = (hi3[2] if va else lo3[2]) if fixed[2] == 2 else float(fixed[2])
+                c = 0.0
+                for ci in range(2):
+                    fx = w0 if ci else 1.0 - w0
+                    for cj in range(2):
+                        fy = w1 if cj else 1.0 - w1
+                        for ck in range(2):
+                            fa = w2 if ck else 1.0 - w2
+                            if _on_face(fixed, ci, cj, ck) and fx * fy * fa > 0.0:
+                                c += fx * fy * fa * cost[ni if ci else i, nj if cj else j, nk if ck else k, t]
+                best = min(best, c)
     return best
 
 
@@ -168,7 +175,7 @@ def _box_lower_bounds(ax, ay, aa, cost, rcof, thresholds, boxes):
     in the cell is at one of that part's vertices; where only some fit, see ``_face_bound``."""
     n_l, n_t = len(thresholds), cost.shape[3]
     out = np.full((len(boxes), n_l), np.inf)
-    lo3, hi3, w = np.empty(3), np.empty(3), np.empty(3)
+    lo3, hi3 = np.empty(3), np.empty(3)
     for b in range(len(boxes)):
         bx0, bx1 = min(max(boxes[b, 0], ax[0]), ax[-1]), min(max(boxes[b, 1], ax[0]), ax[-1])
         by0, by1 = min(max(boxes[b, 2], ay[0]), ay[-1]), min(max(boxes[b, 3], ay[0]), ay[-1])
@@ -207,24 +214,8 @@ def _box_lower_bounds(ax, ay, aa, cost, rcof, thresholds, boxes):
                                         all_finite = False
                                     elif rv > r_max:
                                         r_max = rv
-                        vertex_min = np.inf
-                        if all_finite:
-                            for vx in range(2):
-                                for vy in range(2):
-                                    for va in range(2):
-                                        w[0] = hi3[0] if vx else lo3[0]
-                                        w[1] = hi3[1] if vy else lo3[1]
-                                        w[2] = hi3[2] if va else lo3[2]
-                                        c = 0.0
-                                        for ci in range(2):
-                                            fx = w[0] if ci else 1.0 - w[0]
-                                            for cj in range(2):
-                                                fy = w[1] if cj else 1.0 - w[1]
-                                                for ck in range(2):
-                                                    fa = w[2] if ck else 1.0 - w[2]
-                                                    c += fx * fy * fa * cost[ni if ci else i, nj if cj else j,
-                                                                             nk if ck else k, t]
-                                        vertex_min = min(vertex_min, c)
+                        vertex_min = (_least_at_vertices(cost, t, i, ni, j, nj, k, nk, lo3, hi3, (2, 2, 2))
+                                      if all_finite else np.inf)
                         for lv in range(n_l):
                             if all_finite and r_max <= thresholds[lv]:
                                 bound = vertex_min
