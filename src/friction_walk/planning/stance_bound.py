@@ -88,12 +88,13 @@ def _relative_in_reach(ax, ay, ayaw, bx, by, byaw, stance_left, reach):
 
 @nb.njit(cache=True)
 def _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d):
-    """d + the step's bound when the sole at ``a`` (side ``side_a``) can put the other down at ``b``, else inf."""
+    """d + the step's bound when the sole at ``a`` (side ``side_a``) can put the other down at ``b``, else inf
+    (``step`` with axes (level, yaw, x, y) boxes, ``shape`` the (x, y, yaw, ...) box counts)."""
     x, y, ang, ok = _relative_in_reach(kx[a], ky[a], kyaw[a], kx[b], ky[b], kyaw[b], side_a == 0, reach)
     if not ok:
         return np.inf
     ix, iy, ia = _box_index(x, y, ang, grid, shape)
-    return d + step[ix, iy, ia, levels_min[la, lb]]
+    return d + step[levels_min[la, lb], ia, ix, iy]
 
 
 @nb.njit(cache=True)
@@ -179,6 +180,16 @@ def _trunk_blocked(ax, ay, ca, sa, bx, by, cb, sb, clearance, cgrid, prefix):
 
 
 @nb.njit(cache=True)
+def _state_of(key, side, n_grid, n_yaw, n_cand):
+    """The search's own index of the single support (key, side): grid states ordered by side, then
+    yaw, then node, so the predecessors of a state (nearby nodes at one yaw) lie close in memory;
+    the start and goal soles after them."""
+    if key < n_grid:
+        return (side * n_yaw + key % n_yaw) * n_cand + key // n_yaw
+    return 2 * n_grid + 2 * (key - n_grid) + side
+
+
+@nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
                       stop_states, stop_factor, max_settled, toward, clearance, cgrid, prefix):
@@ -190,17 +201,25 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     sole cannot stand) bucketed by ``buckets`` (cell ``cell``); ``key_level[side]`` likewise per key;
     keys ≥ n_grid (start and goal soles) are checked at every step. A step whose double support
     surely has an obstacle in its trunk box (``_trunk_blocked`` on ``clearance``, ``cgrid`` and
-    ``prefix``) is left out.
+    ``prefix``) is left out. ``step`` is the step table with its axes as (level, yaw box, x box,
+    y box) (``StanceBound``: the boxes one yaw reads lie together).
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
-    ``stop_states`` is settled and the frontier's f passes ``stop_factor`` × the largest of their
-    costs, or after ``max_settled`` states (a large open map). ``toward`` (rate, centre offset,
+    ``stop_states`` (as 2·key + side) is settled and the frontier's f passes ``stop_factor`` × the
+    largest of their costs, or after ``max_settled`` states (a large open map). ``toward`` (rate, centre offset,
     start centre x, y, radius; module docstring) orders the search as an A* toward the start
     (rate 0: a plain Dijkstra). A state not settled then gets the frontier's f less its heuristic
     toward the start (no path through it costs less: the heuristic is consistent), a lower bound
     still, weaker the farther it lies from the walk; the planner's search rarely strays there."""
     n_keys = len(kx)
-    H = np.full(2 * n_keys, np.inf)
-    shape = step.shape
+    n_cand = n_grid // n_yaw if n_yaw else 0
+    n_states = 2 * n_keys
+    base = 2 * n_grid  # the first start/goal state
+    # the search's arrays by its own state index (_state_of); H goes back to 2·key + side at the end
+    G = np.full(n_states, np.inf)
+    level = np.empty(n_states, np.int64)
+    for key in range(n_keys):
+        for side in range(2):
+            level[_state_of(key, side, n_grid, n_yaw, n_cand)] = key_level[side, key]
     hk, hv = new_heap(1 << 16)
     size = 0
     stop_at = 0.0
@@ -218,19 +237,24 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 x, y, ang, ok = _relative_in_reach(kx[a], ky[a], kyaw[a], kx[b], ky[b], kyaw[b], side == 0, reach)
                 if not ok:
                     continue
-                ix, iy, ia = _box_index(x, y, ang, grid, shape)
+                ix, iy, ia = _box_index(x, y, ang, grid, step_place.shape)
                 c = step_place[ix, iy, ia, levels_min[key_level[side, a], key_level[1 - side, b]]]
                 best = min(best, c)
-            if best < H[2 * a + side]:
-                H[2 * a + side] = best
+            st = _state_of(a, side, n_grid, n_yaw, n_cand)
+            if best < G[st]:
+                G[st] = best
                 f = best + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side, toward)
-                hk, hv, size = push(hk, hv, size, f, 2 * a + side)
+                hk, hv, size = push(hk, hv, size, f, st)
+    stops = np.empty(len(stop_states), np.int64)
+    for i in range(len(stop_states)):
+        stops[i] = _state_of(stop_states[i] // 2, stop_states[i] % 2, n_grid, n_yaw, n_cand)
     trunks = clearance.shape[0] > 0
     yaw_step = TWO_PI / n_yaw
     yaw_reach = max(abs(reach[4]), abs(reach[5]))
     n_extra = n_keys - n_grid
+    shape = step_place.shape  # (x, y, yaw, level) boxes
     frontier = np.inf
-    closed = np.zeros(2 * n_keys, np.bool_)
+    closed = np.zeros(n_states, np.bool_)
     # one predecessor list at a time (node, x box, y box)
     pool_node = np.empty(256, np.int32)
     pool_i = np.empty(256, np.int16)
@@ -241,19 +265,24 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         f, st, size = pop(hk, hv, size)
         if closed[st]:
             continue
-        if (settled == len(stop_states) and f > stop_factor * stop_at) or done >= max_settled:
+        if (settled == len(stops) and f > stop_factor * stop_at) or done >= max_settled:
             frontier = f  # the rest keep the frontier's bound
             break
         closed[st] = True
-        d = H[st]
+        d = G[st]
         done += 1
-        for i in range(len(stop_states)):
-            if st == stop_states[i]:
+        for i in range(len(stops)):
+            if st == stops[i]:
                 settled += 1
                 stop_at = d if settled == 1 else max(stop_at, d)
-        b, side_b = st // 2, st % 2
+        if st < base:
+            node_b = st % n_cand
+            side_b = (st // n_cand) // n_yaw
+            b = node_b * n_yaw + (st // n_cand) % n_yaw
+        else:
+            b, side_b = n_grid + (st - base) // 2, (st - base) % 2
         side_a = 1 - side_b  # the predecessor stands on the other sole and puts b down
-        bx, by, byaw, lb = kx[b], ky[b], kyaw[b], key_level[side_b, b]
+        bx, by, byaw, lb = kx[b], ky[b], kyaw[b], level[st]
         cb, sb = math.cos(byaw), math.sin(byaw)
         levels_a = node_level[side_a]
         j_lo = int(math.ceil((byaw - yaw_reach - 1e-9) / yaw_step))
@@ -277,44 +306,63 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 if end >= 0:
                     break
                 pool_node, pool_i, pool_j = _grow(pool_node), _grow(pool_i), _grow(pool_j)
+            row = (side_a * n_yaw + j) * n_cand  # the predecessors' states: row + node
             for t in range(end):
                 node = pool_node[t]
-                a = node * n_yaw + j
-                if a == b or key_level[side_a, a] < 0:  # the node is usable, but not at this yaw
+                sa_ = row + node
+                if node * n_yaw + j == b or level[sa_] < 0:  # the node is usable, but not at this yaw
                     continue
-                nd = d + step[pool_i[t], pool_j[t], bk, levels_min[levels_a[node], lb]]
+                nd = d + step[levels_min[levels_a[node], lb], bk, pool_i[t], pool_j[t]]
                 # the trunk only where the step would lower the bound: most steps do not
-                if nd < H[2 * a + side_a] and not (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by,
-                                                                             cb, sb, clearance, cgrid, prefix)):
-                    H[2 * a + side_a] = nd
+                if nd < G[sa_] and not (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by,
+                                                                  cb, sb, clearance, cgrid, prefix)):
+                    G[sa_] = nd
                     nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
-                    hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
+                    hk, hv, size = push(hk, hv, size, nf, sa_)
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
-            la = key_level[side_a, a]
+            sa_ = base + 2 * e + side_a
+            la = level[sa_]
             if la < 0 or a == b:
                 continue
             nd = _step_from(a, b, side_a, kx, ky, kyaw, reach, grid, shape, step, levels_min, la, lb, d)
-            if nd < H[2 * a + side_a] and not (trunks and _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]),
-                                                                         math.sin(kyaw[a]), bx, by, cb, sb, clearance,
-                                                                         cgrid, prefix)):
-                H[2 * a + side_a] = nd
+            if nd < G[sa_] and not (trunks and _trunk_blocked(kx[a], ky[a], math.cos(kyaw[a]),
+                                                              math.sin(kyaw[a]), bx, by, cb, sb, clearance,
+                                                              cgrid, prefix)):
+                G[sa_] = nd
                 nf = nd + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side_a, toward)
-                hk, hv, size = push(hk, hv, size, nf, 2 * a + side_a)
-    for i in range(2 * n_keys):  # not settled: at least the frontier's f less the way from the start
-        if closed[i]:
-            continue
-        if frontier == np.inf:  # the search ran out: the relaxed graph does not reach the goal from here
-            H[i] = np.inf
-            continue
-        k, side = i // 2, i % 2
-        if k < n_grid:
-            j = k % n_yaw
-            c, sn = cos_yaw[j], sin_yaw[j]
-        else:
-            c, sn = math.cos(kyaw[k]), math.sin(kyaw[k])
-        H[i] = max(frontier - _to_start(kx[k], ky[k], c, sn, side, toward), 0.0)
+                hk, hv, size = push(hk, hv, size, nf, sa_)
+    H = np.empty(n_states)
+    for k in range(n_keys):
+        for side in range(2):
+            i = _state_of(k, side, n_grid, n_yaw, n_cand)
+            if closed[i]:
+                H[2 * k + side] = G[i]
+                continue
+            if frontier == np.inf:  # the search ran out: the relaxed graph does not reach the goal from here
+                H[2 * k + side] = np.inf
+                continue
+            # not settled: at least the frontier's f less the way from the start
+            if k < n_grid:
+                j = k % n_yaw
+                c, sn = cos_yaw[j], sin_yaw[j]
+            else:
+                c, sn = math.cos(kyaw[k]), math.sin(kyaw[k])
+            H[2 * k + side] = max(frontier - _to_start(kx[k], ky[k], c, sn, side, toward), 0.0)
     return H, done
+
+
+#: the step tables with their axes as (level, yaw, x, y) boxes, by bound (kept with it)
+_BY_YAW: dict[int, tuple[MovementBound, np.ndarray]] = {}
+
+
+def _step_by_yaw(bound: MovementBound) -> np.ndarray:
+    """``bound.step`` with its axes as (level, yaw box, x box, y box), made once per bound: the
+    backward search reads one yaw box and level for a whole list of predecessors."""
+    kept = _BY_YAW.get(id(bound))
+    if kept is None or kept[0] is not bound:
+        kept = _BY_YAW[id(bound)] = (bound, np.ascontiguousarray(bound.step.transpose(3, 2, 0, 1)))
+    return kept[1]
 
 
 #: centre_rate's answers by bound and highest level (kept with the bound: a process has one per
@@ -416,7 +464,7 @@ class StanceBound:
         self.H, self.settled = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
-                                   bound.step, bound.step_place, np.array(bound.step_grid), levels_min,
+                                   _step_by_yaw(bound), bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
                                    int(max_settled), toward, np.ascontiguousarray(clearance, dtype=np.float64),
                                    cgrid, np.ascontiguousarray(prefix, dtype=np.int32))
