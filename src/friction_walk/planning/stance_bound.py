@@ -37,7 +37,7 @@ import math
 import numba as nb
 import numpy as np
 
-from friction_walk.planning.array_heap import new_heap, pop, push
+from friction_walk.planning.array_heap import new_indexed_heap, pop_indexed, push_or_lower
 from friction_walk.planning.cell_boxes import box_holds_a_cell
 from friction_walk.planning.lookup import flag_table, float_table
 from friction_walk.planning.movement_bound import MovementBound
@@ -220,7 +220,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     for key in range(n_keys):
         for side in range(2):
             level[_state_of(key, side, n_grid, n_yaw, n_cand)] = key_level[side, key]
-    hk, hv = new_heap(1 << 16)
+    hk, hv, where = new_indexed_heap(n_states, 1 << 16)
     size = 0
     stop_at = 0.0
     # seeds: the stance sole at its goal, the other put down at its goal within reach
@@ -244,7 +244,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             if best < G[st]:
                 G[st] = best
                 f = best + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side, toward)
-                hk, hv, size = push(hk, hv, size, f, st)
+                hk, hv, size = push_or_lower(hk, hv, where, size, f, st)
     stops = np.empty(len(stop_states), np.int64)
     for i in range(len(stop_states)):
         stops[i] = _state_of(stop_states[i] // 2, stop_states[i] % 2, n_grid, n_yaw, n_cand)
@@ -262,9 +262,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     grid_yaw = kyaw[:n_yaw] if n_grid else np.zeros(n_yaw)  # the grid's yaws (every grid node has them all)
     settled = done = 0
     while size > 0:
-        f, st, size = pop(hk, hv, size)
-        if closed[st]:
-            continue
+        f, st, size = pop_indexed(hk, hv, where, size)
         if (settled == len(stops) and f > stop_factor * stop_at) or done >= max_settled:
             frontier = f  # the rest keep the frontier's bound
             break
@@ -317,8 +315,9 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 if nd < G[sa_] and not (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by,
                                                                   cb, sb, clearance, cgrid, prefix)):
                     G[sa_] = nd
-                    nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
-                    hk, hv, size = push(hk, hv, size, nf, sa_)
+                    if not closed[sa_]:  # settled: lowered by round-off only, as a lazy heap would leave it
+                        nf = nd + _to_start(node_x[node], node_y[node], c, sn, side_a, toward)
+                        hk, hv, size = push_or_lower(hk, hv, where, size, nf, sa_)
         for e in range(n_extra):  # the start and goal soles, at their own yaws
             a = n_grid + e
             sa_ = base + 2 * e + side_a
@@ -330,8 +329,9 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                                                               math.sin(kyaw[a]), bx, by, cb, sb, clearance,
                                                               cgrid, prefix)):
                 G[sa_] = nd
-                nf = nd + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side_a, toward)
-                hk, hv, size = push(hk, hv, size, nf, sa_)
+                if not closed[sa_]:
+                    nf = nd + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side_a, toward)
+                    hk, hv, size = push_or_lower(hk, hv, where, size, nf, sa_)
     H = np.empty(n_states)
     for k in range(n_keys):
         for side in range(2):
