@@ -16,10 +16,17 @@ def new_heap(capacity):
 @nb.njit(cache=True)
 def push(hk, hv, n, key, val):
     """Push (key, val) onto the n entries of (hk, hv), doubling the arrays when full: (hk, hv, n + 1)."""
+    hk, hv = _room(hk, hv, n)
+    return hk, hv, _heap_push(hk, hv, n, key, val)
+
+
+@nb.njit(cache=True)
+def _room(hk, hv, n):
+    """The arrays, doubled when their n entries fill them."""
     if n == len(hk):
         hk = np.concatenate((hk, np.empty(len(hk))))
         hv = np.concatenate((hv, np.empty(len(hv), np.int64)))
-    return hk, hv, _heap_push(hk, hv, n, key, val)
+    return hk, hv
 
 
 @nb.njit(cache=True)
@@ -94,9 +101,7 @@ def push_or_lower(hk, hv, where, n, key, val):
             hk[i] = key
             _sift_up(hk, hv, where, i)
         return hk, hv, n
-    if n == len(hk):
-        hk = np.concatenate((hk, np.empty(len(hk))))
-        hv = np.concatenate((hv, np.empty(len(hv), np.int64)))
+    hk, hv = _room(hk, hv, n)
     hk[n], hv[n] = key, val
     _sift_up(hk, hv, where, n)
     return hk, hv, n + 1
