@@ -27,7 +27,7 @@ from array import array
 import numba as nb
 import numpy as np
 
-from friction_walk.planning.array_heap import new_heap, pop, push
+from friction_walk.planning.array_heap import new_indexed_heap, pop_indexed, push_or_lower
 from friction_walk.planning.lookup import float_table, int_table, unknown_floats
 from friction_walk.planning.movement_bound import MovementBound
 from friction_walk.planning.reachability import buckets as _buckets, rectangle_cells
@@ -52,20 +52,18 @@ def cost_to_go(x, y, level, source, max_travel, step, movement, target=-1, stop_
     rate = hop_rate(movement, step) if target >= 0 else 0.0
     tx, ty = (x[target], y[target]) if target >= 0 else (0.0, 0.0)
     cx, cy, order, start, nx, ny, _, _ = _buckets(x, y, max_travel)
-    hk, hv = new_heap(16 * n + 16)
+    hk, hv, where = new_indexed_heap(n, n + 16)
     size = 0
     for i in range(n):
         if source[i] and level[i] >= 0:
             dist[i] = 0.0
-            hk, hv, size = push(hk, hv, size, rate * math.hypot(x[i] - tx, y[i] - ty), i)
+            hk, hv, size = push_or_lower(hk, hv, where, size, rate * math.hypot(x[i] - tx, y[i] - ty), i)
     n_bins = movement.shape[0]
     r2 = max_travel * max_travel
     closed = np.zeros(n, np.bool_)
     frontier = np.inf
     while size > 0:
-        f, j, size = pop(hk, hv, size)
-        if closed[j]:
-            continue
+        f, j, size = pop_indexed(hk, hv, where, size)
         if target >= 0 and closed[target] and f > stop_factor * dist[target]:
             frontier = f
             break
@@ -89,7 +87,9 @@ def cost_to_go(x, y, level, source, max_travel, step, movement, target=-1, stop_
                     nd = d + movement[b, li, lj]  # the sole moves i -> j: lifted at i, placed at j
                     if nd < dist[i]:
                         dist[i] = nd
-                        hk, hv, size = push(hk, hv, size, nd + rate * math.hypot(x[i] - tx, y[i] - ty), i)
+                        if not closed[i]:  # settled: lowered by round-off only, as a lazy heap would leave it
+                            key = nd + rate * math.hypot(x[i] - tx, y[i] - ty)
+                            hk, hv, size = push_or_lower(hk, hv, where, size, key, i)
     if frontier < np.inf:  # stopped early: f* ≥ the frontier's f for every node not settled
         cheapest = movement.min()
         for i in range(n):
