@@ -1,6 +1,10 @@
-"""A binary min-heap of (float key, int value) pairs in two numpy arrays, for the compiled Dijkstras
-of the planner's heuristics (numba has no heapq over typed tuples that is as fast). Lazy deletion:
-a value may be pushed again with a smaller key; the caller skips the stale entries it pops."""
+"""Binary min-heaps of (float key, int value) pairs in numpy arrays, for the compiled Dijkstras of
+the planner's heuristics (numba has no heapq over typed tuples that is as fast). Two kinds:
+
+- lazy deletion (``new_heap``, ``push``, ``pop``): a value may be pushed again with a smaller key;
+  the caller skips the stale entries it pops;
+- indexed (``new_indexed_heap``, ``push_or_lower``, ``pop_indexed``): each value is held once and
+  its key lowered in place, for values in [0, n) (the search's states)."""
 
 from __future__ import annotations
 

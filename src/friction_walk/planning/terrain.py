@@ -196,7 +196,7 @@ class Terrain:
         self.caps = cap if self.sole_friction == "mixture" else np.full(len(self.points), np.inf)
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
-        down = np.asarray(pcd.voxel_down_sample(params.voxel_size).points)
+        down = np.asarray(pcd.voxel_down_sample(params.voxel_size).points).copy()  # not a view of a freed cloud
         # in spatial order (columns of CANDIDATE_COLUMN, then y): neighbours get nearby indices, so the
         # per-key arrays the searches scan by neighbourhood stay in cache
         order = np.lexsort((down[:, 1], np.floor(down[:, 0] / CANDIDATE_COLUMN))) if len(down) else np.zeros(0, int)
