@@ -56,8 +56,6 @@ from friction_walk.planning.friction_closing import close_friction
 
 #: how the friction under a sole is read from its points (DESIGN.md section 4)
 SOLE_FRICTION_RULES = ("mixture", "minimum")
-#: [m] candidates are ordered by columns of this width, then by y (StanceBound buckets nodes in 5 cm cells)
-CANDIDATE_COLUMN = 0.05
 
 
 class TerrainError(FrictionWalkError):
@@ -196,12 +194,8 @@ class Terrain:
         self.caps = cap if self.sole_friction == "mixture" else np.full(len(self.points), np.inf)
 
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
-        down = np.asarray(pcd.voxel_down_sample(params.voxel_size).points).copy()  # not a view of a freed cloud
-        # in spatial order (columns of CANDIDATE_COLUMN, then y): neighbours get nearby indices, so the
-        # per-key arrays the searches scan by neighbourhood stay in cache
-        order = np.lexsort((down[:, 1], np.floor(down[:, 0] / CANDIDATE_COLUMN))) if len(down) else np.zeros(0, int)
-        self.candidates = np.ascontiguousarray(down[order])  # (M, 3) candidate contact positions [m]
-        self._down = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.candidates))
+        self._down = pcd.voxel_down_sample(params.voxel_size)
+        self.candidates = np.asarray(self._down.points).copy()  # (M, 3) candidate contact positions [m]
         self._candidate_normals: np.ndarray | None = None
         self._candidate_tree = cKDTree(self.candidates[:, :2])
 
