@@ -9,14 +9,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from friction_walk.materials import load_materials
+from friction_walk.model.dimensions import sole_size
 from friction_walk.planning.config import StanceParams, load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud, plan_scenario
 from friction_walk.planning.stance_graph import NONE, StanceGraph, lifted
-from friction_walk.scenario import load_scenario, parse_scenario
+from friction_walk.scenario import FootPose, load_scenario, parse_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 CONFIG = load_planner_config()
+CLOTH = load_materials().names.index("cloth")
 
 
 @pytest.fixture(scope="module")
@@ -54,13 +57,11 @@ def test_lab_cloth_plan_goes_around_the_cloth_and_costs_more(lab_plans, oracle):
     scenario = load_scenario(SCENARIOS / "lab_cloth.yaml")
     plan = lab_plans["lab_cloth"].plan
     _check_plan_shape(plan, scenario)
-    sole = (0.24, 0.13)
-    from friction_walk.scenario import FootPose
-
+    sole = sole_size()
     for s in plan.stances:
         for f in s.contacts().values():
             corners = FootPose(f.x, f.y, f.yaw).corners(sole)
-            assert not np.any(scenario.material_at(corners[:, 0], corners[:, 1]) == 9), "a sole touches the cloth"
+            assert not np.any(scenario.material_at(corners[:, 0], corners[:, 1]) == CLOTH), "a sole touches the cloth"
             assert f.friction > oracle.friction_floor()
     assert plan.cost > lab_plans["lab_wood_ceramic"].plan.cost
 
@@ -192,3 +193,38 @@ def test_a_replan_lifts_first_the_sole_the_running_walk_lifts_next(oracle, lab_p
         assert plan.cost == pytest.approx(free.cost, rel=1e-9)
     with pytest.raises(ValueError):
         plan_on_cloud(cloud, scenario, config=CONFIG, oracle=oracle, lift_first="x")
+
+
+@pytest.mark.parametrize("from_camera", [False, True])
+def test_a_robot_standing_beside_zero_friction_ground_can_walk_away(oracle, from_camera):
+    """A start sole is read without the friction margin: the robot stands there and its sole holds.
+    Cloth 5 mm beside the right sole (inside the margin, outside the sole): a plan is found, and it
+    never puts a sole's margin on the cloth. Cloth under the sole itself is still refused."""
+    sole = sole_size()
+    edge = -0.1 - sole[1] / 2 - 0.005  # 5 mm right of the right sole, within the 1.5 cm margin
+    assert CONFIG.stance.friction_margin > 0.005 + CONFIG.cloud_spacing / 2  # a cloth point lies in the margin
+
+    def scene(cloth_top: float):
+        return parse_scenario({
+            "name": "beside_cloth", "floor": [{"material": "wood", "x": [-0.5, 1.5], "y": [-0.6, 0.6]},
+                                              {"material": "cloth", "x": [-0.3, 0.3], "y": [-0.6, cloth_top]}],
+            "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+            "goal": {"left": [1.0, 0.1, 0.0], "right": [1.0, -0.1, 0.0]}})
+
+    beside = scene(edge)
+    cloud = ground_truth_cloud(beside, CONFIG.cloud_spacing, CONFIG.eta)
+    plan = plan_on_cloud(cloud, beside, config=CONFIG, oracle=oracle, from_camera=from_camera).plan
+    assert plan.plan_found, plan.reason
+    assert plan.stances[0].right.friction > oracle.friction_floor()
+    margin = CONFIG.stance.friction_margin
+    for s in plan.stances[1:]:
+        for f in s.contacts().values():
+            if (f.x, f.y) == (0.0, -0.1):
+                continue  # the start sole itself
+            corners = FootPose(f.x, f.y, f.yaw).corners((sole[0] + 2 * margin, sole[1] + 2 * margin))
+            assert not np.any(beside.material_at(corners[:, 0], corners[:, 1]) == CLOTH)
+
+    under = scene(-0.1)  # the cloth reaches under the right sole
+    cloud = ground_truth_cloud(under, CONFIG.cloud_spacing, CONFIG.eta)
+    plan = plan_on_cloud(cloud, under, config=CONFIG, oracle=oracle, from_camera=from_camera).plan
+    assert not plan.plan_found and "start right foot" in plan.reason

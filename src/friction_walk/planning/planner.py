@@ -123,10 +123,11 @@ class FootstepPlanner:
         s_l, s_r, g_l, g_r = graph.extra_keys
         start_state: State = (s_l, s_r)
         assumed = set()
-        if self.fill_start:
-            for key in (s_l, s_r):  # the robot stands there: its feet hide the ground from the camera
-                if graph.assume_stood_on(key, cfg.start_radius):
-                    assumed.add(key)
+        for key in (s_l, s_r):
+            if self.fill_start and graph.assume_stood_on(key, cfg.start_radius):
+                assumed.add(key)  # its feet hide the ground under them from the camera
+            else:
+                graph.stands_on(key)  # the robot stands there: no friction margin around its soles
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:
             return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)
