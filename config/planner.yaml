@@ -32,7 +32,8 @@ stance:
   trunk_box: [0.30, 0.45, 1.20, 0.25]  # [m] length, width, height, bottom above the floor of the trunk/COM box
   obstacle_height: 0.03    # [m] cloud points this far above the floor count as obstacles
   friction_margin: 0.015   # [m] the friction under a sole is read over the sole grown by this: a
-                           # slippery strip thinner than the cloud spacing still counts
+                           # slippery strip thinner than the cloud spacing still counts (not
+                           # for the start soles: the robot already stands on them)
 goal:
   position_tolerance: 0.02 # [m] each sole within this of its goal (run-scenario judges 5 cm)
   yaw_tolerance: 0.18      # [rad] (about 10 degrees)
