@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from friction_walk.contact_records import AT_LIMIT
 from friction_walk.model.dimensions import sole_size
 from friction_walk.scenario import FootPose, load_scenario
 
@@ -98,7 +99,13 @@ def test_grass_crossing_is_safe_friction_aware_and_slips_blind(tmp_path):
     assert aware["min_friction_margin"] >= 0.0
     assert blind["fell"] or blind["max_slip_m"] >= 0.01, blind
     assert not blind["safe"] and (blind["slipped"] or blind["fell"])
-    assert blind["max_slip_per_material_m"]["grass"] >= 0.01 or blind["fell"]  # it slid on the grass
+    # it slid on the grass because the grass could not hold its step: a sole wholly on the grass
+    # (true μ 0.38) at the friction cone's edge slipped (contact_records: > 5 mm while loaded). Not
+    # the 1 cm of SLIP_LIMIT there: one CPU's round-off gave that slide 9.1 mm, others >= 10 mm
+    on_grass = [c for c in blind["contacts"] if c["material"] == "grass" and c["true_friction"] == pytest.approx(0.38)]
+    assert blind["fell"] or any(c["slipped"] and c["measured_rcof"] >= AT_LIMIT * c["true_friction"]
+                                for c in on_grass), on_grass
+    assert not any(c["slipped"] for c in aware["contacts"])
     assert aware["trajectory_duration_s"] > blind["trajectory_duration_s"]  # safety took time
 
 
