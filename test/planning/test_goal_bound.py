@@ -370,6 +370,13 @@ def test_the_search_toward_the_start_settles_the_same_costs(oracle):
     assert early(start) == pytest.approx(plain(start), rel=1e-12)
     assert (early.H[finite] <= plain.H[finite] + 1e-6).all()
     assert (early.H[finite] < plain.H[finite] - 1e-6).any()  # it did stop early
+    # the states it settled are flagged exact and carry the full search's cost; the rest do not
+    exact = np.array([bool(early.exact((k, NONE)) if i % 2 == 0 else early.exact((NONE, k)))
+                      for i, k in ((i, i // 2) for i in range(len(early.H)))])
+    assert exact.any() and not exact.all() and early.exact(start)
+    assert np.allclose(early.H[exact], plain.H[exact], rtol=1e-12)
+    assert (early.H[finite & ~exact] < plain.H[finite & ~exact] + 1e-6).all()
+    assert all(bool(plain.exact((k, NONE))) == bool(np.isfinite(plain.H[2 * k])) for k in range(len(plain.H) // 2))
 
 
 def test_nodes_taken_as_zero_read_zero_at_every_yaw(oracle):

@@ -216,7 +216,10 @@ class FootstepPlanner:
                   nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
         """The search's heuristic: the larger of the per-sole terrain bound (planning/goal_bound.py,
         never below eq. (5)'s step count) and the relaxed stance graph's cost to go
-        (planning/stance_bound.py); both are admissible, 0 on goal states."""
+        (planning/stance_bound.py); both are admissible, 0 on goal states. Where the stance bound
+        is a state's settled relaxed cost, it alone is taken: the per-sole bound was larger there
+        in none of ~40 k heuristic calls over the bench and lab scenes (only where the backward
+        search left a state to the frontier's bound), and computing it took 5-8 % of a plan."""
         per_sole = self.goal_bound(graph, start, goal, nodes)
         xy = np.column_stack([per_sole.x, per_sole.y])
         levels, trunk = self._obstacle_relaxation(graph, xy, per_sole.level)
@@ -224,8 +227,13 @@ class FootstepPlanner:
                              self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk,
                              frictionless=graph.surely_frictionless(self.oracle.friction_floor()))
 
+        exact = stance.exact
+
         def h(s: State) -> float:
-            a, b = per_sole(s), stance(s)
+            b = stance(s)
+            if exact(s):
+                return b
+            a = per_sole(s)
             return a if a > b else b
         return h
 

@@ -193,9 +193,10 @@ def _state_of(key, side, n_grid, n_yaw, n_cand):
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
                       stop_states, stop_factor, max_settled, toward, clearance, cgrid, prefix):
-    """(H, settled): H[2·key + side], the least relaxed cost from a single support on ``key``
-    (side 0: the left sole stands there, 1: the right) to a goal double support, inf if none; and
-    how many states the search settled. Grid keys are node·n_yaw +
+    """(H, exact, settled): H[2·key + side], the least relaxed cost from a single support on ``key``
+    (side 0: the left sole stands there, 1: the right) to a goal double support, inf if none;
+    exact[2·key + side], whether the search settled that state (H is then that cost itself, not
+    the frontier's bound); and how many states the search settled. Grid keys are node·n_yaw +
     yaw index (yaw index·2π/n_yaw, cosines and sines given), the grid nodes (positions ``node_x``,
     ``node_y``, levels ``node_level[side]``: the keys' own at node·n_yaw + j, -1 where that side's
     sole cannot stand) bucketed by ``buckets`` (cell ``cell``); ``key_level[side]`` likewise per key;
@@ -333,11 +334,13 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                     nf = nd + _to_start(kx[a], ky[a], math.cos(kyaw[a]), math.sin(kyaw[a]), side_a, toward)
                     hk, hv, size = push_or_lower(hk, hv, where, size, nf, sa_)
     H = np.empty(n_states)
+    exact = np.zeros(n_states, np.bool_)
     for k in range(n_keys):
         for side in range(2):
             i = _state_of(k, side, n_grid, n_yaw, n_cand)
             if closed[i]:
                 H[2 * k + side] = G[i]
+                exact[2 * k + side] = True
                 continue
             if frontier == np.inf:  # the search ran out: the relaxed graph does not reach the goal from here
                 H[2 * k + side] = np.inf
@@ -349,7 +352,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             else:
                 c, sn = math.cos(kyaw[k]), math.sin(kyaw[k])
             H[2 * k + side] = max(frontier - _to_start(kx[k], ky[k], c, sn, side, toward), 0.0)
-    return H, done
+    return H, exact, done
 
 
 #: the step tables with their axes as (level, yaw, x, y) boxes, by bound (kept with it)
@@ -461,7 +464,7 @@ class StanceBound:
         # the rate at the map's highest level: a wood floor takes no step as fast as the tables' fastest
         top = int(key_level.max()) if key_level.size and key_level.max() >= 0 else None
         toward = self._toward(graph, s_l, s_r, bound, top) if to_start else np.zeros(5)
-        self.H, self.settled = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
+        self.H, exact, self.settled = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    _step_by_yaw(bound), bound.step_place, np.array(bound.step_grid), levels_min,
@@ -469,6 +472,7 @@ class StanceBound:
                                    int(max_settled), toward, np.ascontiguousarray(clearance, dtype=np.float64),
                                    cgrid, np.ascontiguousarray(prefix, dtype=np.int32))
         self._H = float_table(self.H)
+        self._exact = flag_table(exact)
         self._at_goal = (flag_table(at_goal[0]), flag_table(at_goal[1]))
         self._lift_min = lift_min
 
@@ -485,6 +489,15 @@ class StanceBound:
             centres.append((graph.px[key] - math.sin(yaw) * sign, graph.py[key] + math.cos(yaw) * sign))
         (ax, ay), (bx, by) = centres
         return np.array([rate, o, (ax + bx) / 2.0, (ay + by) / 2.0, math.hypot(ax - bx, ay - by) / 2.0])
+
+    def exact(self, state: tuple[int, int]) -> bool:
+        """Whether ``__call__(state)`` reads only states the backward search settled (their relaxed
+        cost itself, not the frontier's weaker bound): 1 or 0 (the search's hot path tests it)."""
+        left, right = state
+        e = self._exact
+        if left >= 0 and right >= 0:
+            return e[2 * right + 1] and e[2 * left]
+        return e[2 * left] if left >= 0 else e[2 * right + 1]
 
     def __call__(self, state: tuple[int, int]) -> float:
         left, right = state
