@@ -33,7 +33,7 @@ stance:
   obstacle_height: 0.03    # [m] cloud points this far above the floor count as obstacles
   friction_margin: 0.015   # [m] the friction under a sole is read over the sole grown by this: a
                            # slippery strip thinner than the cloud spacing still counts (not
-                           # for the start soles: the robot already stands on them)
+                           # for the start soles of a standing robot: they already hold)
 goal:
   position_tolerance: 0.02 # [m] each sole within this of its goal (run-scenario judges 5 cm)
   yaw_tolerance: 0.18      # [rad] (about 10 degrees)

@@ -197,7 +197,7 @@ def test_a_replan_lifts_first_the_sole_the_running_walk_lifts_next(oracle, lab_p
 
 @pytest.mark.parametrize("from_camera", [False, True])
 def test_a_robot_standing_beside_zero_friction_ground_can_walk_away(oracle, from_camera):
-    """A start sole is read without the friction margin: the robot stands there and its sole holds.
+    """A standing robot's start sole is read without the friction margin: its sole holds there.
     Cloth 5 mm beside the right sole (inside the margin, outside the sole): a plan is found, and it
     never puts a sole's margin on the cloth. Cloth under the sole itself is still refused."""
     sole = sole_size()
@@ -223,6 +223,10 @@ def test_a_robot_standing_beside_zero_friction_ground_can_walk_away(oracle, from
                 continue  # the start sole itself
             corners = FootPose(f.x, f.y, f.yaw).corners((sole[0] + 2 * margin, sole[1] + 2 * margin))
             assert not np.any(beside.material_at(corners[:, 0], corners[:, 1]) == CLOTH)
+
+    # a walking replan's start soles may not have landed yet: they keep the margin
+    plan = plan_on_cloud(cloud, beside, config=CONFIG, oracle=oracle, from_camera=from_camera, lift_first="l").plan
+    assert not plan.plan_found and "start right foot" in plan.reason
 
     under = scene(-0.1)  # the cloth reaches under the right sole
     cloud = ground_truth_cloud(under, CONFIG.cloud_spacing, CONFIG.eta)

@@ -102,7 +102,10 @@ class FootstepPlanner:
              lift_first: str | None = None) -> FootstepPlan:
         """The footstep plan from ``start`` to ``goal``. ``lift_first`` ("l" or "r"): the sole the
         first step lifts (a replan of a walking robot: its weight is already shifting off that
-        sole; reversing that within one double support threw the robot over); None: either."""
+        sole; reversing that within one double support threw the robot over); None: either, and
+        the robot stands on the start soles now, so they are read without the friction margin
+        (StanceGraph.stands_on). A walking replan's start soles may not have landed yet: they keep
+        the margin, like every other placement."""
         if lift_first not in (None, "l", "r"):
             raise ValueError(f"lift_first must be 'l', 'r' or None, got {lift_first!r}")
         t0 = time.perf_counter()
@@ -126,7 +129,7 @@ class FootstepPlanner:
         for key in (s_l, s_r):
             if self.fill_start and graph.assume_stood_on(key, cfg.start_radius):
                 assumed.add(key)  # its feet hide the ground under them from the camera
-            else:
+            elif lift_first is None:
                 graph.stands_on(key)  # the robot stands there: no friction margin around its soles
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:
