@@ -19,6 +19,7 @@
   <arg name="perception" default="segnet" doc="segnet (the camera image) or ground-truth (the sim's true labels: checks the chain apart from SegNet)"/>
   <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
+  <arg name="zero_veto" default="$(eval '0.5' if perception == 'ground-truth' else '')" doc="sole_friction mixture: the zero-friction probability from which a point forbids any sole over it (planning.launch; empty = config/planner.yaml, 1.0). Ground truth's labels are certain, so a map voxel that is mostly cloth (a border straddled, or views from before the towel fell) is cloth: 0.5 there"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
   <arg name="horizon_steps" default="1" doc="with replan: footsteps executed from a plan before the next takes over"/>
@@ -50,6 +51,7 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="sole_friction" value="$(arg sole_friction)"/>
     <arg name="friction_closing" value="$(arg friction_closing)"/>
+    <arg name="zero_veto" value="$(arg zero_veto)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>
     <arg name="use_mesh" value="$(arg use_mesh)"/>
     <arg name="look_ahead" value="$(arg replan)"/>

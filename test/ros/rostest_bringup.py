@@ -60,8 +60,13 @@ class BringupTest(unittest.TestCase):
         buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(buffer)
         deadline = time.time() + 540.0  # wall time: the whole system shares two cores
-        while (not reports and not (status and status[-1].startswith("failed: ")) and time.time() < deadline
-               and not rospy.is_shutdown()):
+
+        def over() -> bool:
+            last = status[-1] if status else ""
+            if self.replanned:  # a walk that halts short of the goal is tried again from where it stands
+                return last.startswith("walk done") or last.startswith("failed: no plan after ")
+            return bool(reports) or last.startswith("failed: ")
+        while not over() and time.time() < deadline and not rospy.is_shutdown():
             time.sleep(0.5)
         self.assertTrue(plans, "no footstep plan was published")
         self.assertTrue(clouds and max(clouds) > 0, "no friction cloud came from the camera")

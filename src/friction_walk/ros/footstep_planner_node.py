@@ -41,7 +41,12 @@ minimum), or ``minimum``, the lowest per-point quantile, optionally after a clos
 ``~friction_closing`` (default config/planner.yaml's, 0 = none: planning/friction_closing.py) that
 drops low-friction specks too small for a segmentation to resolve. The closing only makes sense
 before a minimum (the mixture averages such specks already), so ``~friction_closing`` > 0 with
-``~sole_friction`` ``mixture`` is a start-up error (one line), not silently changed.
+``~sole_friction`` ``mixture`` is a start-up error (one line), not silently changed. Under the
+mixture a point whose zero-friction probability is at least ``~zero_veto`` (default
+config/planner.yaml's ``terrain.zero_veto``, 1.0: certain ground only) gives every sole over it
+Q = 0. Labels from the sim's ground truth are certain, so there the only mixing is a voxel that
+straddles a border or a view taken before the world changed: bringup sets 0.5 with
+``perception:=ground-truth`` (a voxel mostly cloth is cloth).
 Costs and timings come from ``~oracle`` (default config/planner.yaml's ``oracle.kind``: ``tables``,
 the whole-body pipeline's tables at ``~oracle_tables``, default ``oracle.tables``; or ``physical``).
 
@@ -138,6 +143,8 @@ class FootstepPlannerNode:
                             ">= 0 m")
         sole_rule = get_param("~sole_friction", str(self.config.terrain.sole_friction),
                               lambda r: r in SOLE_FRICTION_RULES, f"one of {', '.join(SOLE_FRICTION_RULES)}")
+        zero_veto = get_param("~zero_veto", float(self.config.terrain.zero_veto), lambda v: v > 0.0,
+                              "> 0 (> 1 turns the veto off)")
         if closing > 0.0 and sole_rule != "minimum":
             raise ParameterError(f"parameter {rospy.resolve_name('~friction_closing')} = {closing} needs "
                                  f"{rospy.resolve_name('~sole_friction')} minimum (it closes the per-point quantiles "
@@ -146,7 +153,8 @@ class FootstepPlannerNode:
                                 f"one of {', '.join(ORACLE_KINDS)}")
         tables = get_param("~oracle_tables", str(self.config.oracle_tables), lambda p: bool(p), "a file path")
         self.config = replace(self.config, search=replace(self.config.search, time_budget=budget),
-                              terrain=replace(self.config.terrain, friction_closing=closing, sole_friction=sole_rule),
+                              terrain=replace(self.config.terrain, friction_closing=closing, sole_friction=sole_rule,
+                                              zero_veto=zero_veto),
                               oracle_kind=oracle_kind, oracle_tables=package_path(tables))
         self.blind = planner == "blind"
         # clouds from the robot's camera miss the ground its body hides around the feet (start_region.py)

@@ -13,7 +13,8 @@ material), so that the map fuses them and the planner reads soles by the mixture
 SegNet (and a friction memory can learn from the footsteps). Off by default: on the live
 towel_dropped_ahead walk that path brushed the towel's border (its voxels mix the cloth with the
 tiles seen before it fell, so the sole mixture averages a thin strip that the minimum rule, on
-quantiles alone, keeps a margin from) and passed 1 run of 2, where quantiles alone pass 10 of 10.
+quantiles alone, keeps a margin from). With bringup's ``zero_veto`` 0.5 for ground truth it passed
+7 runs of 10 (README, "Walking with eyes open"), where quantiles alone pass every run.
 """
 
 from __future__ import annotations

@@ -18,8 +18,9 @@ Each attempt at a goal:
    from) and the node checks that every view is still held. ``~scan_timeout`` [s] bounds each wait.
 2. **Plan** on ``/footstep_planner/plan``.
 
-A failed attempt (no plan, no answer, a view that never reached the map) is retried with a new
-head scan after ``~retry_period`` s, ``~max_attempts`` times in all. ``/mission/status``
+A failed attempt (no plan, no answer, a view that never reached the map; with ``~replan``, a walk
+that halted short of the goal and could not plan on) is retried with a new head scan from where the
+robot stands after ``~retry_period`` s, ``~max_attempts`` times in all. ``/mission/status``
 (std_msgs/String, latched) says what is happening in one line; failures start with "failed".
 
 3. **Walking with the eyes open** (``~replan``, default false; issue 22, receding_horizon.py).
@@ -305,12 +306,13 @@ class MissionNode:
         return ""
 
     # -- receding horizon --------------------------------------------------------------------------
-    def _follow(self, plan, goal: Stance, since: float) -> None:
-        """Replan at each seam of the walk that the plan asked for at ``since`` began, until it ends."""
+    def _follow(self, plan, goal: Stance, since: float) -> str:
+        """Replan at each seam of the walk that the plan asked for at ``since`` began, until it ends.
+        Returns '' at the goal (or when a new goal came), else why the walk ended short of it."""
         if not self._wait(lambda: self._segment is not None and self._segment.trajectory_stamp.to_sec() >= since,
                           self.scan_timeout):
             self._say("failed: no whole-body trajectory came for the plan; not replanning")
-            return
+            return ""
         with self._state:
             self._joined = self._refused = 0
             self._alarms, self._alarmed, self._watching = [], set(), True
@@ -375,11 +377,13 @@ class MissionNode:
         stance = self._stance()
         off = max(np.hypot(a.x - b.x, a.y - b.y) for a, b in ((stance.left, goal.left), (stance.right, goal.right))) \
             if stance is not None else np.inf
-        if off <= self.goal_tolerance:
-            self._say(f"walk done: reached the goal; {counts}")
-        else:
-            self._say(f"failed: the walk ended {off:.2f} m short of the goal ({last or 'the last plan ended there'}); "
-                      f"{counts}")
+        if off <= self.goal_tolerance or self._new_goal.is_set():
+            if off <= self.goal_tolerance:
+                self._say(f"walk done: reached the goal; {counts}")
+            return ""
+        why = f"the walk ended {off:.2f} m short of the goal ({last or 'the last plan ended there'})"
+        self._say(f"failed: {why}; {counts}")
+        return why
 
     def _on_alarms(self, alarms: list[Alarm], seg: WalkSegment, plan, goal: Stance, asked: set, made: int,
                    last: str) -> tuple[int, str]:
@@ -460,7 +464,9 @@ class MissionNode:
                 asked = rospy.get_time()
                 why = self._attempt(plan, goal, k)
                 if not why and self.replan:
-                    self._follow(plan, goal, asked)
+                    # halted short of the goal with every replan refused: the map around the robot may
+                    # miss the way on (the neck looked where the old plan went), so look again from here
+                    why = self._follow(plan, goal, asked)
                 if not why or rospy.is_shutdown():
                     break
                 if k == self.max_attempts:
