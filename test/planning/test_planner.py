@@ -15,7 +15,7 @@ from friction_walk.planning.config import StanceParams, load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud, plan_scenario
 from friction_walk.planning.stance_graph import NONE, StanceGraph, lifted
-from friction_walk.scenario import FootPose, load_scenario, parse_scenario
+from friction_walk.scenario import FootPose, Stance, load_scenario, parse_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 CONFIG = load_planner_config()
@@ -232,3 +232,53 @@ def test_a_robot_standing_beside_zero_friction_ground_can_walk_away(oracle, from
     cloud = ground_truth_cloud(under, CONFIG.cloud_spacing, CONFIG.eta)
     plan = plan_on_cloud(cloud, under, config=CONFIG, oracle=oracle, from_camera=from_camera).plan
     assert not plan.plan_found and "start right foot" in plan.reason
+
+
+def test_a_halted_robot_keeps_the_friction_its_plan_read_under_its_soles(oracle):
+    """The live one-hot towel walk: a robot halted with its right toe 4 cm short of a towel. The
+    camera cannot see the ground under and around its soles; the hidden ground takes the mixture
+    of the floor seen within 25 cm, 12 % cloth here, so the sole reads Q = 0 and every replan is
+    refused. Nothing can come between a loaded sole and the floor: given the Q its last plan read
+    there (``stood_friction``), the standing robot plans on; a walking replan ignores it."""
+    from friction_walk.cloud import FrictionCloud
+    from friction_walk.planning.planner import FootstepPlanner
+
+    materials = load_materials()
+    k, ceramic = len(materials), materials.by_name("ceramic").id
+    xs, ys = np.meshgrid(np.arange(-0.4, 1.5, 0.01) + 0.005, np.arange(-0.6, 0.6, 0.01) + 0.005)
+    xyz = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], 1).astype(np.float32)
+    start = Stance(FootPose(0.26, 0.17, 0.0), FootPose(0.26, -0.05, 0.0))
+    goal = Stance(FootPose(1.2, 0.1, 0.0), FootPose(1.2, -0.1, 0.0))
+    hidden = np.zeros(len(xyz), bool)
+    for f in (start.left, start.right):  # the body hides 2 cm around each sole
+        hidden |= (np.abs(xyz[:, 0] - f.x) <= 0.12 + 0.02) & (np.abs(xyz[:, 1] - f.y) <= 0.065 + 0.02)
+    xyz = xyz[~hidden]
+    towel = (xyz[:, 0] >= 0.42) & (xyz[:, 0] <= 0.78) & (xyz[:, 1] <= -0.02) & (xyz[:, 1] >= -0.4)
+    label = np.where(towel, CLOTH, ceramic)
+    probs = np.zeros((len(xyz), k), np.float32)
+    probs[np.arange(len(xyz)), label] = 1.0
+    q = np.where(towel, 0.0, 0.89).astype(np.float32)
+    cloud = FrictionCloud(xyz, np.zeros((len(xyz), 3), np.uint8), label.astype(np.uint8), q, q, probabilities=probs)
+    planner = FootstepPlanner(cloud, oracle, CONFIG, sole_size(), fill_start=True, materials=materials)
+    refused = planner.plan(start, goal)
+    assert not refused.plan_found and "no usable friction where the robot stands" in refused.reason
+    assert "start right foot" in refused.reason
+    plan = planner.plan(start, goal, stood_friction=(0.89, 0.89))
+    assert plan.plan_found, plan.reason
+    assert plan.stances[0].right.friction == pytest.approx(0.89)
+    for s in plan.stances[1:]:  # the towel still kept off, by the whole sole
+        for f in s.contacts().values():
+            if (f.x, f.y) != (0.26, -0.05):
+                assert not towel_under(f, sole_size())
+    walking = planner.plan(start, goal, lift_first="l", stood_friction=(0.89, 0.89))
+    assert not walking.plan_found and "start right foot" in walking.reason
+    assert not planner.plan(start, goal, stood_friction=(math.nan, 0.0)).plan_found  # not known: the map's
+
+
+def towel_under(f, sole) -> bool:
+    """Whether a sole's polygon (1 cm grid) meets the towel of the halted-robot test (x 0.42-0.78,
+    y -0.4 to -0.02)."""
+    from friction_walk.planning.sole_polygon import sole_points
+
+    p = sole_points(FootPose(f.x, f.y, f.yaw), sole)
+    return bool(np.any((p[:, 0] >= 0.42) & (p[:, 0] <= 0.78) & (p[:, 1] <= -0.02) & (p[:, 1] >= -0.4)))

@@ -39,7 +39,7 @@ class FootstepPlannerTest(unittest.TestCase):
     def test_plans_around_the_cloth(self):
         s, g = self.scenario.start, self.scenario.goal
         res = self.plan(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(g.left.x, g.left.y),
-                        pose(g.right.x, g.right.y), "").plan
+                        pose(g.right.x, g.right.y), "", 0.0, 0.0).plan
         self.assertTrue(res.plan_found, res.reason)
         self.assertGreater(len(res.stances), 10)
         self.assertEqual(res.header.frame_id, "map")
@@ -57,7 +57,7 @@ class FootstepPlannerTest(unittest.TestCase):
 
     def test_unreachable_goal_gives_a_clear_status(self):
         s = self.scenario.start
-        res = self.plan(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(0.55, -0.15), pose(0.55, -0.35), "").plan
+        res = self.plan(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(0.55, -0.15), pose(0.55, -0.35), "", 0.0, 0.0).plan
         self.assertFalse(res.plan_found)
         self.assertIn("is on cloth", res.reason)
 

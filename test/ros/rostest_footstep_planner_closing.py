@@ -50,7 +50,7 @@ class FrictionClosingTest(unittest.TestCase):
     def plan(self, node):
         s, g = self.scenario.start, self.scenario.goal
         return rospy.ServiceProxy(f"/{node}/plan", PlanFootsteps)(pose(s.left), pose(s.right), pose(g.left),
-                                                                   pose(g.right), "").plan
+                                                                   pose(g.right), "", 0.0, 0.0).plan
 
     def test_the_closed_planner_goes_around_the_cloth_through_the_specks(self):
         res = self.plan("planner_closed")

@@ -54,7 +54,7 @@ class CorrectionsTest(unittest.TestCase):
     def plan(self):
         s, g = self.scenario.start, self.scenario.goal
         res = self.plan_srv(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(g.left.x, g.left.y),
-                            pose(g.right.x, g.right.y), "").plan
+                            pose(g.right.x, g.right.y), "", 0.0, 0.0).plan
         self.assertTrue(res.plan_found, res.reason)
         return res
 

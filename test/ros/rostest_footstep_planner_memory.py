@@ -60,7 +60,7 @@ class FootstepPlannerMemoryTest(unittest.TestCase):
     def plan(self):
         s, g = self.scenario.start, self.scenario.goal
         return self.plan_srv(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(g.left.x, g.left.y),
-                             pose(g.right.x, g.right.y), "").plan
+                             pose(g.right.x, g.right.y), "", 0.0, 0.0).plan
 
     def test_a_slip_is_learned_and_the_next_plan_keeps_off_the_place(self):
         first = self.plan()

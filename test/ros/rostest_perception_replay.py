@@ -223,7 +223,7 @@ class PerceptionReplayTest(unittest.TestCase):
         rospy.wait_for_service("/footstep_planner/plan", 30.0)
         s, g = self.scenario.start, self.scenario.goal
         rospy.ServiceProxy("/footstep_planner/plan", PlanFootsteps)(pose(s.left), pose(s.right), pose(g.left),
-                                                                    pose(g.right), "")
+                                                                    pose(g.right), "", 0.0, 0.0)
         deadline = time.time() + 10.0
         while time.time() < deadline and not maps:
             time.sleep(0.1)

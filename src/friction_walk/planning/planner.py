@@ -99,13 +99,17 @@ class FootstepPlanner:
         return "no known material" if m == NO_LABEL else self.materials[m].name
 
     def plan(self, start: Stance, goal: Stance, search: AraStarParams | None = None,
-             lift_first: str | None = None) -> FootstepPlan:
+             lift_first: str | None = None, stood_friction: tuple[float, float] | None = None) -> FootstepPlan:
         """The footstep plan from ``start`` to ``goal``. ``lift_first`` ("l" or "r"): the sole the
         first step lifts (a replan of a walking robot: its weight is already shifting off that
         sole; reversing that within one double support threw the robot over); None: either, and
         the robot stands on the start soles now, so they are read without the friction margin
         (StanceGraph.stands_on). A walking replan's start soles may not have landed yet: they keep
-        the margin, like every other placement."""
+        the margin, like every other placement. ``stood_friction`` (left, right): for a robot
+        standing, the Q its last plan read under each start sole (NaN, inf or <= 0: not known). Nothing
+        can come between a loaded sole and the floor, so that ground is as it was planned, while
+        the camera now sees around the sole at best: a known value is the sole's friction (a halted
+        robot beside a towel read the towel into the hidden ground under its own sole)."""
         if lift_first not in (None, "l", "r"):
             raise ValueError(f"lift_first must be 'l', 'r' or None, got {lift_first!r}")
         t0 = time.perf_counter()
@@ -126,11 +130,14 @@ class FootstepPlanner:
         s_l, s_r, g_l, g_r = graph.extra_keys
         start_state: State = (s_l, s_r)
         assumed = set()
-        for key in (s_l, s_r):
+        for key, planned in zip((s_l, s_r), stood_friction or (math.nan, math.nan)):
             if self.fill_start and graph.assume_stood_on(key, cfg.start_radius):
                 assumed.add(key)  # its feet hide the ground under them from the camera
             elif lift_first is None:
                 graph.stands_on(key)  # the robot stands there: no friction margin around its soles
+            if lift_first is None and 0.0 < planned < math.inf:  # NaN compares False
+                graph.stands_on(key, float(planned))
+                assumed.discard(key)
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:
             return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)

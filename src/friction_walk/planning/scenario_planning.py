@@ -45,18 +45,21 @@ def default_oracle(robot: RobotModel | None = None, config: PlannerConfig | None
 def plan_on_cloud(cloud: FrictionCloud, scenario: Scenario, planner: str = "friction",
                   config: PlannerConfig | None = None, oracle: Oracle | None = None,
                   from_camera: bool = False, materials: MaterialTable | None = None,
-                  caps: FrictionCapSource | None = None, lift_first: str | None = None) -> ScenarioPlan:
+                  caps: FrictionCapSource | None = None, lift_first: str | None = None,
+                  stood_friction: tuple[float, float] | None = None) -> ScenarioPlan:
     """Plan the scenario's start -> goal on ``cloud``; ``from_camera``: the cloud is what the
     robot's camera saw (the ground its body hides around the start stance is assumed);
     ``materials``: the friction p.d.f.s the planner believes (default config/materials.yaml);
     ``caps``: what experience says of places (a friction memory's caps on friction); ``lift_first``:
-    the sole the first step lifts (FootstepPlanner.plan)."""
+    the sole the first step lifts, ``stood_friction``: a standing robot's Q under its start soles as
+    its last plan read it (FootstepPlanner.plan)."""
     if planner not in PLANNERS:
         raise FrictionWalkError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     config = config or load_planner_config()
     fp = FootstepPlanner(cloud, oracle or default_oracle(config=config), config, sole_size(), blind=planner == "blind",
                          fill_start=from_camera, materials=materials, caps=caps)
-    return ScenarioPlan(cloud, fp.plan(scenario.start, scenario.goal, lift_first=lift_first), fp)
+    return ScenarioPlan(cloud, fp.plan(scenario.start, scenario.goal, lift_first=lift_first,
+                                       stood_friction=stood_friction), fp)
 
 
 def warm_up(oracle: Oracle, config: PlannerConfig | None = None) -> float:

@@ -215,16 +215,21 @@ class StanceGraph:
         self._height[key] = float(np.median(pts[near, 2])) if n else 0.0
         return True
 
-    def stands_on(self, key: int) -> None:
+    def stands_on(self, key: int, friction: float | None = None) -> None:
         """The robot stands on this placement now (a start sole): read its friction on the sole
         alone, without the friction margin. The margin keeps a step from landing beside a slippery
         strip that the cloud's spacing may hide; this sole has landed and holds the robot's weight.
         Read with the margin, a robot halted beside a towel read the towel's border as its own
         ground and was refused every replan, although it stood on wood. Everything else about the
         sole (support, slope, height) is read on the sole alone anyway. A step that lands back on
-        this very placement reads the same: it is ground the robot has stood on."""
+        this very placement reads the same: it is ground the robot has stood on. ``friction``:
+        what is known of that ground otherwise (the Q the robot's last plan read there), taken as
+        is where the sole can be stood on."""
         self._evaluate(np.array([key]))
-        if self._valid[key] == 1 and self.params.friction_margin > 0.0:
+        if friction is not None:
+            if self._valid[key] == 1:
+                self._friction[key] = friction
+        elif self._valid[key] == 1 and self.params.friction_margin > 0.0:
             own = self.terrain.sole_arrays(self.px[key], self.py[key], [self.pyaw[key]], *self.sole)
             self._friction[key] = float(own.friction[0])
 

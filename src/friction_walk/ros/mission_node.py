@@ -296,7 +296,8 @@ class MissionNode:
         if views:
             self._say(f"head scan done: {len(views)} views in the map; planning (attempt {k}/{self.max_attempts})")
         try:
-            res = plan(_pose2d(start.left), _pose2d(start.right), _pose2d(goal.left), _pose2d(goal.right), "").plan
+            res = plan(_pose2d(start.left), _pose2d(start.right), _pose2d(goal.left), _pose2d(goal.right), "",
+                       0.0, 0.0).plan
         except rospy.ServiceException as exc:
             return f"the planner did not answer ({exc})"
         if not res.plan_found:
@@ -363,7 +364,10 @@ class MissionNode:
             try:
                 halted = _halted(seg)  # a halted robot stands still: either sole
                 lift = "" if halted else next_lift(_planned(seg), k) or ""
-                res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift).plan
+                # standing, its soles keep the ground its plan read under them (the map may have let
+                # those views go, and the camera sees around the feet at best)
+                stood = (st.left_friction, st.right_friction) if halted else (0.0, 0.0)
+                res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift, *stood).plan
                 if not res.plan_found:
                     last = res.reason
                     if not self._halt(seg, f"replan {made} found no plan ({res.reason})"):
@@ -417,7 +421,8 @@ class MissionNode:
         self._say(f"{why}; replan {made} (slip) from stance {k}, {starts[k] - now:.2f} s ahead")
         st = seg.stances[k]
         try:
-            res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), next_lift(stances, k) or "").plan
+            res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), next_lift(stances, k) or "",
+                       0.0, 0.0).plan
             if not res.plan_found:
                 last = res.reason
                 self._say(f"replan {made} found no plan ({res.reason}); the running plan goes on")
