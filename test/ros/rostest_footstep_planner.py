@@ -57,7 +57,8 @@ class FootstepPlannerTest(unittest.TestCase):
 
     def test_unreachable_goal_gives_a_clear_status(self):
         s = self.scenario.start
-        res = self.plan(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(0.55, -0.15), pose(0.55, -0.35), "", 0.0, 0.0).plan
+        res = self.plan(pose(s.left.x, s.left.y), pose(s.right.x, s.right.y), pose(0.55, -0.15), pose(0.55, -0.35),
+                        "", 0.0, 0.0).plan
         self.assertFalse(res.plan_found)
         self.assertIn("is on cloth", res.reason)
 

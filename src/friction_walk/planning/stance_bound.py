@@ -464,7 +464,8 @@ class StanceBound:
         # the rate at the map's highest level: a wood floor takes no step as fast as the tables' fastest
         top = int(key_level.max()) if key_level.size and key_level.max() >= 0 else None
         toward = self._toward(graph, s_l, s_r, bound, top) if to_start else np.zeros(5)
-        self.H, exact, self.settled = stance_cost_to_go(graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
+        self.H, exact, self.settled = stance_cost_to_go(
+                                   graph.px, graph.py, graph.pyaw, key_level, graph.n_grid, n_yaw, np.cos(angles),
                                    np.sin(angles), x, y, grid_level, order, start, nx, ny, x0, y0, cell,
                                    np.ascontiguousarray(at_goal[0]), np.ascontiguousarray(at_goal[1]), reach_arr,
                                    _step_by_yaw(bound), bound.step_place, np.array(bound.step_grid), levels_min,

@@ -3,9 +3,9 @@
 Fuses every ``/friction/cloud`` into a friction map in ``~frame_id`` (default ``map``;
 planning/friction_map.py), answers ``~plan`` (friction_walk/PlanFootsteps: start and goal stances,
 and optionally the sole the first step must lift, ``lift_first``: a walking robot's replan, or
-for a standing robot the Q its last plan read under each start sole, ``start_*_friction``, which the
-ground under a loaded sole keeps -> plan with status and reason), and publishes every plan on ``/footstep_plan`` and as sole
-polygons on ``/footstep_markers`` (visualization_msgs/MarkerArray, coloured by the friction under
+for a standing robot the Q its last plan read under each start sole, ``start_*_friction``, which
+the ground under a loaded sole keeps -> plan with status and reason), and publishes every plan on
+``/footstep_plan`` and as sole polygons on ``/footstep_markers`` (visualization_msgs/MarkerArray, coloured by the friction under
 each sole). A plan uses the map as it was when the request arrived (also published, latched, on
 ``~map_cloud``), even if clouds come in while it plans.
 
@@ -347,7 +347,7 @@ class FootstepPlannerNode:
                 caps = CapsBesides(memory, [start.left, start.right], self.sole) if memory is not None else None
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
                                           fill_start=self.from_camera, materials=materials, caps=caps)
-                stood = (float(getattr(req, "start_left_friction", 0.0)), float(getattr(req, "start_right_friction", 0.0)))
+                stood = tuple(float(getattr(req, f"start_{side}_friction", 0.0)) for side in ("left", "right"))
                 plan = planner.plan(start, goal, lift_first=lift, stood_friction=stood)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))
