@@ -64,7 +64,7 @@ class BringupTest(unittest.TestCase):
         def over() -> bool:
             last = status[-1] if status else ""
             if self.replanned:  # a walk that halts short of the goal is tried again from where it stands
-                return last.startswith("walk done") or last.startswith("failed: no plan after ")
+                return last.startswith(("walk done", "failed: no plan after ", "failed: no whole-body trajectory"))
             return bool(reports) or last.startswith("failed: ")
         while not over() and time.time() < deadline and not rospy.is_shutdown():
             time.sleep(0.5)
