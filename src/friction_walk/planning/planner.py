@@ -131,13 +131,11 @@ class FootstepPlanner:
         start_state: State = (s_l, s_r)
         assumed = set()
         for key, planned in zip((s_l, s_r), stood_friction or (math.nan, math.nan)):
-            if self.fill_start and graph.assume_stood_on(key, cfg.start_radius):
+            known = lift_first is None and 0.0 < planned < math.inf  # NaN compares False
+            if self.fill_start and graph.assume_stood_on(key, cfg.start_radius) and not known:
                 assumed.add(key)  # its feet hide the ground under them from the camera
-            elif lift_first is None:
-                graph.stands_on(key)  # the robot stands there: no friction margin around its soles
-            if lift_first is None and 0.0 < planned < math.inf:  # NaN compares False
-                graph.stands_on(key, float(planned))
-                assumed.discard(key)
+            elif lift_first is None:  # the robot stands there: no friction margin, or what its plan read
+                graph.stands_on(key, float(planned) if known else None)
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:
             return FootstepPlan(False, reason=reason, planning_time_s=time.perf_counter() - t0, extra=extra_fields)
