@@ -1,7 +1,7 @@
 """Benchmark of the friction map (planning/friction_map.py): the time to fuse a standing head scan,
 and what fusion does to the ground the planner may use.
 
-1. **Fusion time.** ``--clouds`` clouds (default 20, the node's ``max_clouds``) of ``--size``
+1. **Fusion time.** ``--clouds`` clouds (default 20: a standing head scan and more) of ``--size``
    (default 512x272, bringup.launch's camera) with 14 class probabilities per pixel: the robot's
    own head scan of lab_cloth (config/world.yaml ``head_scan``: at the feet, then ahead), the two
    views alternating with a little jitter, as the node receives them while the robot stands: the time

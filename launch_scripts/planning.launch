@@ -8,7 +8,7 @@
   <arg name="scenario" default="" doc="scenario YAML whose obstacles join the whole-body collision environment ('' = floor only)"/>
   <arg name="look_ahead" default="false" doc="the head looks at the steps ahead while walking (wholebody/gaze.py; bringup sets it with replan)"/>
   <arg name="use_mesh" default="true" doc="the whole-body collision environment includes the newest /friction/mesh (tf into frame_id)"/>
-  <arg name="map_max_clouds" default="20" doc="clouds the friction map keeps (the oldest goes first)"/>
+  <arg name="map_max_voxels" default="1000000" doc="voxels the friction map keeps (those observed longest ago go first)"/>
   <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
   <arg name="map_recency" default="2.0" doc="[s] under map_policy fuse, a cloud weighs exp(-age / map_recency) behind the newest: newer views outweigh older ones where the world changed (0 = every view alike)"/>
   <arg name="map_policy" default="" doc="how a map voxel seen by several clouds is fused: fuse (the class probabilities of every view; the default when empty), or one observation wins: nearest (to the camera), newest or lowest (friction)"/>
@@ -23,7 +23,7 @@
     <param name="planner" value="$(arg planner)"/>
     <param name="time_budget" value="$(arg time_budget)"/>
     <param name="frame_id" value="$(arg frame_id)"/>
-    <param name="map_max_clouds" value="$(arg map_max_clouds)"/>
+    <param name="map_max_voxels" value="$(arg map_max_voxels)"/>
     <param name="map_max_age" value="$(arg map_max_age)"/>
     <param name="map_recency" value="$(arg map_recency)"/>
     <param if="$(eval map_policy != '')" name="map_policy" value="$(arg map_policy)"/>

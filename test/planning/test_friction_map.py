@@ -1,5 +1,6 @@
 """The friction map: clouds fused per voxel (a range-weighted linear opinion pool of the class
-probabilities, or one observation winning under the older policies), bounded by count and age,
+probabilities, or one observation winning under the older policies), bounded per voxel by age
+and by a voxel count,
 time jumps; clouds without probabilities."""
 
 from __future__ import annotations
@@ -280,24 +281,116 @@ def test_organized_clouds_with_nan_points_are_accepted():
         assert m.add(cloud, np.zeros(3)) == 2 and len(m.cloud().xyz) == 2
 
 
-def test_memory_is_bounded_by_cloud_count_and_age():
-    m = _map(max_clouds=3, max_age=10.0)
+def test_a_voxel_is_forgotten_once_unobserved_for_max_age():
+    m = _map(max_age=10.0)
     for k in range(5):
         m.add(_floor(float(k), k + 1.0, 0.5, float(k), probs=_row(wood=0.9)), np.zeros(3))
-    assert m.stamps == (2.0, 3.0, 4.0) and len(m.cloud().xyz) == 3 * 40
-    m.add(_floor(9.0, 10.0, 0.5, 13.5, probs=_row(wood=0.9)), np.zeros(3))  # 2.0 and 3.0 are now more than 10 s older
+    assert m.stamps == (0.0, 1.0, 2.0, 3.0, 4.0) and len(m.cloud().xyz) == 5 * 40 and m.voxels == 200
+    m.add(_floor(9.0, 10.0, 0.5, 13.5, probs=_row(wood=0.9)), np.zeros(3))  # 0.0 .. 3.0 are now more than 10 s older
     assert m.stamps == (4.0, 13.5)
-    assert len(m) == 2 and len(m.cloud().xyz) == 2 * 40
+    assert len(m) == 2 and len(m.cloud().xyz) == 2 * 40 and m.voxels == 80
+    assert set(np.floor(m.cloud().xyz[:, 0]).astype(int).tolist()) == {4, 9}
 
 
-def test_an_evicted_cloud_no_longer_counts_in_the_pool():
-    m = _map(max_clouds=2, recency=0.0)  # eviction alone
+def test_the_ground_a_walking_robot_left_keeps_every_view_of_it():
+    """Memory is per voxel, not per cloud: the ground under a robot that walked on (seen by a few
+    views long ago, never since: the body hides it) keeps its fused reading while the robot's
+    camera adds hundreds of views of other ground, and a voxel seen again pools all its views."""
+    m = _map(recency=0.0)
+    o = np.array([0.0, 0.0, 1.0])
+    m.add(_floor(0.0, 0.2, 0.0, 0.0, probs=_row(wood=0.9)), o)
+    m.add(_floor(0.0, 0.2, 0.0, 0.5, probs=_row(wood=0.7, paper=0.2)), o)
+    for k in range(200):  # 100 s of views ahead at 2 Hz, none of the first ground
+        m.add(_floor(0.3 + 0.1 * (k % 20), 0.4 + 0.1 * (k % 20), 0.0, 0.5 * k, probs=_row(ceramic=0.9)), o)
+        if k % 50 == 49:  # the first ground seen again now and then (within max_age)
+            m.add(_floor(0.0, 0.2, 0.0, 0.5 * k, probs=_row(wood=0.8)), o)
+    c = m.cloud()
+    first = c.xyz[:, 0] < 0.2
+    assert first.sum() == 8
+    expected = (_row(wood=0.9) + _row(wood=0.7, paper=0.2) + 4 * _row(wood=0.8)) / 6
+    np.testing.assert_allclose(c.probabilities[first], np.broadcast_to(expected, (8, K)), atol=1e-6)
+
+
+def test_memory_is_bounded_by_max_voxels_the_longest_unseen_going_first():
+    m = _map(max_voxels=80)
+    for k in range(3):
+        m.add(_floor(float(k), k + 1.0, 0.5, float(k), probs=_row(wood=0.9)), np.zeros(3))
+        assert m.voxels == min(40 * (k + 1), 80)
+    assert set(np.floor(m.cloud().xyz[:, 0]).astype(int).tolist()) == {1, 2}
+    m.add(_floor(1.0, 2.0, 0.5, 3.0, probs=_row(cloth=0.9)), np.zeros(3))  # seen again: now the newest
+    m.add(_floor(5.0, 6.0, 0.5, 4.0, probs=_row(wood=0.9)), np.zeros(3))
+    assert set(np.floor(m.cloud().xyz[:, 0]).astype(int).tolist()) == {1, 5}
+
+
+@pytest.mark.parametrize("compact", [False, True])
+def test_a_forgotten_voxel_seen_again_starts_afresh(compact):
+    m = _map(max_age=10.0, recency=0.0)
     o = np.array([0.0, 0.0, 1.0])
     m.add(_floor(0.0, 0.2, 0.0, 1.0, probs=_row(cloth=0.99)), o)
-    m.add(_floor(0.0, 0.2, 0.0, 2.0, probs=_row(wood=0.99)), o)
-    assert (m.cloud().probabilities[:, CLOTH] > 0.4).all()
-    m.add(_floor(0.0, 0.2, 0.0, 3.0, probs=_row(wood=0.99)), o)
-    np.testing.assert_allclose(m.cloud().probabilities, np.broadcast_to(_row(wood=0.99), (8, K)), atol=1e-6)
+    # other ground: few voxels (the cloth's slots are only skipped) or many (they are dropped)
+    m.add(_floor(1.0, 1.1 if not compact else 3.0, 0.0, 12.0, probs=_row(wood=0.99)), o)
+    assert m.voxels == (4 if not compact else 80)
+    m.add(_floor(0.0, 0.2, 0.0, 13.0, probs=_row(wood=0.99)), o)
+    c = m.cloud()
+    here = c.xyz[:, 0] < 0.2
+    np.testing.assert_allclose(c.probabilities[here], np.broadcast_to(_row(wood=0.99), (8, K)), atol=1e-6)
+
+
+def _reference(views, policy: str, tau: float, eta: float = 0.95) -> dict[int, tuple]:
+    """Voxel key -> (xyz, probabilities, quantile) by the rule written out over every observation
+    at once (the map keeps it incrementally): views are (cloud, origin, weight), in arrival order."""
+    newest = max(c.stamp for c, _, _ in views)
+    obs: dict[int, list] = {}
+    for seq, (c, origin, weight) in enumerate(views):
+        keys = voxel_keys(c.xyz.astype(np.float64), VOXEL)
+        for key in np.unique(keys):
+            sel = keys == key
+            rows = c.probabilities[sel].astype(np.float64)
+            p = (rows / rows.sum(1, keepdims=True)).mean(0)
+            xyz = c.xyz[sel].astype(np.float64).mean(0)
+            d = float(np.linalg.norm(xyz - origin))
+            w = weight / max(d, MIN_RANGE) ** 2 * (np.exp(-(newest - c.stamp) / tau) if tau else 1.0)
+            obs.setdefault(int(key), []).append((w, xyz, p, d, c.stamp, seq, _quantile(p, eta)))
+    out = {}
+    for key, o in obs.items():
+        if policy == "fuse":
+            w = np.array([x[0] for x in o])
+            p = (w[:, None] * np.array([x[2] for x in o])).sum(0) / w.sum()
+            out[key] = ((w[:, None] * np.array([x[1] for x in o])).sum(0) / w.sum(), p, _quantile(p, eta))
+        else:
+            score = {"nearest": lambda x: (x[3], -x[4], -x[5]), "newest": lambda x: (-x[4], -x[5]),
+                     "lowest": lambda x: (x[6], -x[4], -x[5])}[policy]
+            best = min(o, key=score)
+            out[key] = (best[1], best[2], best[6])
+    return out
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+@pytest.mark.parametrize("tau", [0.0, 1.5])
+def test_the_incremental_map_equals_the_rule_over_all_views(policy, tau, rng=np.random.default_rng(11)):
+    """Random views (overlapping, out of stamp order, several points per voxel, random origins and
+    weights): every voxel of the map matches the rule applied to all of its observations at once."""
+    for trial in range(4):
+        views = []
+        for _ in range(int(rng.integers(3, 9))):
+            n = int(rng.integers(5, 60))
+            xyz = np.column_stack([rng.uniform(0, 0.5, n), rng.uniform(0, 0.3, n), rng.choice([0.0, 0.3], n)])
+            probs = rng.dirichlet(np.full(K, 0.5), n).astype(np.float32) * rng.uniform(0.5, 2.0, (n, 1))
+            c = FrictionCloud(xyz.astype(np.float32), np.zeros((n, 3), np.uint8), np.zeros(n, np.uint8),
+                              np.zeros(n, np.float32), np.zeros(n, np.float32), "map", float(rng.uniform(0, 5)),
+                              probs.astype(np.float32))
+            views.append((c, rng.uniform(-2, 2, 3) + [0, 0, 2], float(rng.uniform(0.5, 2))))
+        m = _map(policy=policy, recency=tau)
+        for c, origin, weight in views:
+            m.add(c, origin, weight)
+        got, ref = m.cloud(), _reference(views, policy, tau)
+        keys = voxel_keys(got.xyz.astype(np.float64), VOXEL)
+        assert sorted(keys.tolist()) == keys.tolist() == sorted(ref)  # one point per voxel, in key order
+        for i, key in enumerate(keys):
+            xyz, p, q = ref[int(key)]
+            np.testing.assert_allclose(got.xyz[i], xyz, atol=1e-5)
+            np.testing.assert_allclose(got.probabilities[i], p, atol=1e-5)
+            assert got.friction_quantile[i] == pytest.approx(q, abs=1e-4)
 
 
 def test_time_going_backwards_restarts_the_map():
@@ -322,7 +415,7 @@ def test_empty_map_and_wrong_frame():
     assert len(m.cloud().xyz) == 0 and m.cells_per_cloud == (0,)
 
 
-@pytest.mark.parametrize("bad", [dict(voxel_size=0.0), dict(max_clouds=0), dict(max_age=-1.0),
+@pytest.mark.parametrize("bad", [dict(voxel_size=0.0), dict(max_voxels=0), dict(max_age=-1.0),
                                  dict(policy="mean"), dict(eta=1.0), dict(recency=-1.0),
                                  dict(recency=float("nan")), dict(recency=float("inf"))])
 def test_bad_parameters_are_named(bad):

@@ -54,11 +54,19 @@ it (DESIGN.md section 4, "Fusing views"):
 - **One observation wins** under the older policies: ``nearest`` (closest to the camera; ties go
   to the newer cloud), ``newest``, ``lowest`` (the lowest friction quantile, unknown lowest of
   all). The winner's class probabilities come with it.
-- **What is kept.** The map holds at most ``max_clouds`` reduced clouds and none stamped more than
-  ``max_age`` before the newest one: memory is bounded by ``max_clouds`` × the pixels of one
-  image, whatever the robot does.
+- **What is kept: voxels, not clouds.** Each voxel holds its accumulators (the pool's weighted
+  sums, or the winning observation) from every cloud that observed it, and is forgotten as a whole
+  once no cloud has observed it for ``max_age`` before the newest one. So the ground a walking
+  robot has left, which its body now hides from the camera, keeps its fused reading while the
+  robot looks ahead (a halted robot's soles, a replan's start: planning/start_region.py fills in
+  only ground the map never saw), and a voxel seen again pools all its views. Memory is bounded
+  by ``max_voxels`` (the voxels observed longest ago go first; 10^6 voxels cover 100 m² of floor
+  at 1 cm), whatever the robot does, and adding a cloud costs its own voxels only. The recency
+  weight needs no clouds kept: a voxel's sums are relative to its newest observation, scaled by
+  exp(-Δt / recency) when a newer one arrives (the factor common to all observations cancels in
+  the average).
 - **Time.** Stamps are the clouds' own (sim time in simulation). A cloud stamped more than
-  ``max_age`` before the newest held one means time went backwards (a bag restarted, the sim
+  ``max_age`` before the newest one fused means time went backwards (a bag restarted, the sim
   reset): the map is cleared and starts again with it.
 
 ``cloud()`` returns the fused map as an unorganized ``FrictionCloud``, one point per voxel in voxel
@@ -68,7 +76,8 @@ scan of 20 clouds of 512x272 fuses in a fraction of a second: bench/bench_fricti
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -77,6 +86,7 @@ from friction_walk.cloud import FrictionCloud
 from friction_walk.errors import FrictionWalkError
 from friction_walk.materials import NO_LABEL
 from friction_walk.perception.friction import DEFAULT_ETA, pixel_friction
+from friction_walk.planning.voxel_index import VoxelIndex
 
 POLICIES = ("fuse", "nearest", "newest", "lowest")
 #: [m] ranges below this weigh as this one (the weight of an observation is w / max(range, MIN_RANGE)²)
@@ -95,8 +105,8 @@ class FrictionMapParams:
     """How clouds are fused. Lengths in meters, times in seconds."""
 
     voxel_size: float = 0.01  # [m] fusion cell (the ground-truth cloud's spacing, config/planner.yaml)
-    max_clouds: int = 20  # clouds kept; the oldest goes first
-    max_age: float = 60.0  # [s] clouds stamped longer than this before the newest are dropped
+    max_age: float = 60.0  # [s] a voxel no cloud observed for this long before the newest one is forgotten
+    max_voxels: int = 1_000_000  # voxels kept; beyond it, those observed longest ago go first
     policy: str = "fuse"  # fuse | nearest | newest | lowest (see the module docstring)
     eta: float = DEFAULT_ETA  # chance-constraint level of the fused voxels' friction quantile
     recency: float = 2.0  # [s] under ``fuse``, a cloud weighs exp(-age / recency), age behind the newest; 0: off
@@ -105,8 +115,8 @@ class FrictionMapParams:
         if not self.voxel_size > 0.0:
             msg = f"friction map voxel_size must be > 0 m, got {self.voxel_size}"
             raise FrictionMapError(msg)
-        if self.max_clouds < 1:
-            msg = f"friction map max_clouds must be >= 1, got {self.max_clouds}"
+        if self.max_voxels < 1:
+            msg = f"friction map max_voxels must be >= 1, got {self.max_voxels}"
             raise FrictionMapError(msg)
         if not self.max_age > 0.0:
             msg = f"friction map max_age must be > 0 s, got {self.max_age}"
@@ -126,20 +136,19 @@ class FrictionMapParams:
 class _Observation:
     """One cloud reduced to one observation per voxel (arrays in ``keys`` order)."""
 
-    seq: int  # order of arrival
     stamp: float  # [s]
-    keys: np.ndarray  # (M,) int64 packed voxel indices, sorted, unique
+    keys: np.ndarray  # (M,) int64 packed voxel indices, unique
     xyz: np.ndarray  # (M, 3) float32 mean of the voxel's points
     rgb: np.ndarray  # (M, 3) uint8
-    distance: np.ndarray  # (M,) float32 [m] from the sensor
+    distance: np.ndarray  # (M,) float64 [m] from the sensor
     weight: np.ndarray  # (M,) float64 pooling weight, w / max(distance, MIN_RANGE)²
     probabilities: np.ndarray | None  # (M, K) float32 rows summing to 1, or 0 (unknown); None: the cloud had none
+    known: np.ndarray | None = None  # (M,) bool: the row is a distribution
     # the friction of each observation: given for clouds without probabilities (the lowest point's),
-    # computed from the probabilities when a policy needs it (then cached)
+    # computed from the probabilities where a one-wins policy needs it
     material: np.ndarray | None = None  # (M,) uint8
     friction_mean: np.ndarray | None = None  # (M,) float32
     friction_quantile: np.ndarray | None = None  # (M,) float32
-    known: np.ndarray | None = field(default=None, repr=False)  # (M,) bool: the row is a distribution
 
 
 def voxel_keys(xyz: np.ndarray, voxel_size: float) -> np.ndarray:
@@ -152,25 +161,9 @@ def voxel_keys(xyz: np.ndarray, voxel_size: float) -> np.ndarray:
     return np.where(ok, keys, -1)
 
 
-def _first_per_key(keys: np.ndarray, *scores: np.ndarray) -> np.ndarray:
-    """Indices of the best row of each key: the smallest ``scores`` (first one first), in key order."""
-    order = np.lexsort((*reversed(scores), keys))
-    k = keys[order]
-    first = np.ones(len(k), bool)
-    first[1:] = k[1:] != k[:-1]
-    return order[first]
-
-
 def _quantile_score(q: np.ndarray) -> np.ndarray:
     """Sort key of friction quantiles: lower first, unknown (NaN) lowest of all (unknown is not safe)."""
     return np.where(np.isfinite(q), q, -np.inf)
-
-
-def _group_starts(sorted_keys: np.ndarray) -> np.ndarray:
-    """Index of the first row of each run of equal keys."""
-    first = np.ones(len(sorted_keys), bool)
-    first[1:] = sorted_keys[1:] != sorted_keys[:-1]
-    return np.flatnonzero(first)
 
 
 def _friction(probs: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -191,32 +184,61 @@ def _empty_cloud(frame_id: str) -> FrictionCloud:
                          empty, empty.copy(), frame_id, 0.0)
 
 
+# per-voxel arrays: (trailing shape, dtype, value of a fresh voxel); "K" is the class count
+_WINNER_FIELDS = {"has_win": ((), np.bool_, False), "win_score": ((), np.float64, 0.0),
+                  "win_stamp": ((), np.float64, 0.0), "win_seq": ((), np.int64, 0),
+                  "win_xyz": ((3,), np.float32, 0.0), "win_rgb": ((3,), np.uint8, 0),
+                  "win_material": ((), np.uint8, NO_LABEL), "win_mean": ((), np.float32, 0.0),
+                  "win_q": ((), np.float32, 0.0)}
+_POOL_FIELDS = {"w_all": ((), np.float64, 0.0), "w_known": ((), np.float64, 0.0),
+                "xyz_sum": ((3,), np.float64, 0.0), "p_sum": (("K",), np.float64, 0.0),
+                "best": ((), np.float64, -1.0), "rgb": ((3,), np.uint8, 0), "dirty": ((), np.bool_, True),
+                "c_material": ((), np.uint8, NO_LABEL), "c_mean": ((), np.float32, 0.0),
+                "c_q": ((), np.float32, 0.0)}
+_COMMON_FIELDS = {"last": ((), np.float64, -np.inf), "plain": ((), np.bool_, False)}
+
+
 class FrictionMap:
-    """Clouds fused over time in one frame (see the module docstring for the rule)."""
+    """Clouds fused over time in one frame, one accumulator per voxel (see the module docstring)."""
 
     def __init__(self, params: FrictionMapParams = FrictionMapParams(), frame_id: str = "map") -> None:
         self.params, self.frame_id = params, frame_id
-        self._obs: list[_Observation] = []
-        self._seq = 0
-        self._fused: FrictionCloud | None = None
+        fields = dict(_COMMON_FIELDS, **_WINNER_FIELDS)
+        if params.policy == "fuse":
+            fields.update(_POOL_FIELDS)
+        else:
+            fields["win_probs"] = (("K",), np.float32, 0.0)
+        self._fields = fields
+        self.clear()
 
     def __len__(self) -> int:
-        """Clouds held."""
-        return len(self._obs)
+        """Clouds fused within ``max_age`` of the newest."""
+        return len(self._records)
 
     @property
     def stamps(self) -> tuple[float, ...]:
-        """Stamps of the clouds held, oldest first [s]."""
-        return tuple(o.stamp for o in self._obs)
+        """Stamps of the clouds fused within ``max_age`` of the newest, oldest first [s]."""
+        return tuple(r[0] for r in self._records)
 
     @property
     def cells_per_cloud(self) -> tuple[int, ...]:
-        """Voxels each cloud held observed, oldest first."""
-        return tuple(len(o.keys) for o in self._obs)
+        """Voxels each of those clouds observed, oldest first."""
+        return tuple(r[2] for r in self._records)
+
+    @property
+    def voxels(self) -> int:
+        """Voxels the map remembers."""
+        return int(np.count_nonzero(self._live()))
 
     def clear(self) -> None:
-        self._obs.clear()
-        self._fused = None
+        self._index = VoxelIndex()
+        self._k: int | None = None
+        self._a = {name: np.full((self._index.capacity, *(0 if d == "K" else d for d in shape)), fresh, dtype)
+                   for name, (shape, dtype, fresh) in self._fields.items()}
+        self._records: list[tuple[float, int, int]] = []  # (stamp, arrival, voxels observed)
+        self._seq = 0
+        self._newest = -np.inf
+        self._fused: FrictionCloud | None = None
 
     # -- adding a cloud ---------------------------------------------------------------------------
 
@@ -235,16 +257,99 @@ class FrictionMap:
         if not (np.isfinite(weight) and weight > 0.0):
             msg = f"a cloud's weight must be finite and > 0, got {weight}"
             raise FrictionMapError(msg)
+        if cloud.probabilities is not None and self._k is not None and cloud.probabilities.shape[-1] != self._k:
+            msg = (f"a cloud with {cloud.probabilities.shape[-1]} class probabilities; the map holds "
+                   f"{self._k} per voxel")
+            raise FrictionMapError(msg)
         obs = self._reduce(cloud, origin, weight)
+        if self._records and obs.stamp < self._newest - self.params.max_age:
+            self.clear()  # time went backwards (see the module docstring)
+        if obs.probabilities is not None and self._k is None:
+            self._set_classes(obs.probabilities.shape[1])
         self._seq += 1
-        if self._obs and obs.stamp < max(self.stamps) - self.params.max_age:
-            self._obs.clear()  # time went backwards (see the module docstring)
-        self._obs.append(obs)
-        self._obs.sort(key=lambda o: (o.stamp, o.seq))
-        newest = self._obs[-1].stamp
-        self._obs = [o for o in self._obs if o.stamp >= newest - self.params.max_age][-self.params.max_clouds:]
+        self._newest = max(self._newest, obs.stamp)
+        forget = self._newest - self.params.max_age
+        slots = self._slots(obs.keys, forget)
+        a = self._a
+        if obs.probabilities is None:
+            a["plain"][slots] = True
+        if self.params.policy == "fuse" and obs.probabilities is not None:
+            _fuse_kernel(slots, obs.stamp, float(self.params.recency), obs.weight, obs.known, obs.xyz,
+                         obs.probabilities, obs.rgb, a["last"], a["w_all"], a["w_known"], a["xyz_sum"], a["p_sum"],
+                         a["best"], a["rgb"], a["dirty"])
+        else:  # one observation wins: every one under nearest / newest / lowest, the plain ones under fuse
+            self._compete(slots, obs)
+        self._records.append((obs.stamp, self._seq, len(obs.keys)))
+        self._records = sorted(r for r in self._records if r[0] >= forget)
+        self._forget_old(forget)
         self._fused = None
         return len(obs.keys)
+
+    def _set_classes(self, k: int) -> None:
+        self._k = k
+        for name, (shape, dtype, fresh) in self._fields.items():
+            if shape == ("K",):
+                self._a[name] = np.full((len(self._a[name]), k), fresh, dtype)
+
+    def _slots(self, keys: np.ndarray, forget: float) -> np.ndarray:
+        """The slots of a cloud's voxels: new ones added, ones forgotten but not yet dropped reset."""
+        slots, before = self._index.insert(keys)
+        if self._index.capacity > len(self._a["last"]):
+            self._resize(self._index.capacity)
+        old = slots[slots < before]
+        self._reset(np.concatenate([np.arange(before, len(self._index)), old[self._a["last"][old] < forget]]))
+        return slots
+
+    def _reset(self, slots: np.ndarray) -> None:
+        for name, (_, _, fresh) in self._fields.items():
+            self._a[name][slots] = fresh
+
+    def _resize(self, capacity: int) -> None:
+        for name, (shape, dtype, fresh) in self._fields.items():
+            old = self._a[name]
+            grown = np.full((capacity, *old.shape[1:]), fresh, dtype)
+            grown[:len(old)] = old
+            self._a[name] = grown
+
+    def _compete(self, slots: np.ndarray, obs: _Observation) -> None:
+        """One observation per voxel wins: the smallest score, then the newest (stamp, arrival)."""
+        policy = self.params.policy
+        if obs.probabilities is not None and obs.friction_quantile is None:
+            obs.material, obs.friction_mean, obs.friction_quantile = _friction(obs.probabilities, self.params.eta)
+        if policy == "nearest":
+            score = obs.distance
+        elif policy == "newest":
+            score = np.zeros(len(slots))
+        else:  # lowest, and plain clouds under fuse
+            score = _quantile_score(obs.friction_quantile).astype(np.float64)
+        a = self._a
+        no_rows = np.zeros((len(slots), 0), np.float32)
+        win_probs = a.get("win_probs", np.zeros((len(a["last"]), 0), np.float32))
+        rows = obs.probabilities if obs.probabilities is not None and win_probs.shape[1] else no_rows
+        _compete_kernel(slots, score, obs.stamp, self._seq, obs.xyz, obs.rgb, obs.material, obs.friction_mean,
+                        obs.friction_quantile, rows, a["last"], a["has_win"], a["win_score"], a["win_stamp"],
+                        a["win_seq"], a["win_xyz"], a["win_rgb"], a["win_material"], a["win_mean"], a["win_q"],
+                        win_probs)
+
+    def _live(self) -> np.ndarray:
+        return self._a["last"][:len(self._index)] >= self._newest - self.params.max_age
+
+    def _forget_old(self, forget: float) -> None:
+        """Drop the voxels not observed since ``forget``, and the oldest beyond ``max_voxels``; the
+        slots are compacted once a quarter of them are forgotten (until then they are skipped)."""
+        last = self._a["last"][:len(self._index)]
+        live = last >= forget
+        n_live = int(np.count_nonzero(live))
+        if n_live > self.params.max_voxels:
+            order = np.argsort(-np.where(live, last, -np.inf), kind="stable")
+            live = np.zeros(len(last), bool)
+            live[order[:self.params.max_voxels]] = True
+        elif len(last) - n_live <= len(last) // 4:
+            return
+        old = self._index.keep(live)
+        for name, arr in self._a.items():
+            arr[:len(old)] = arr[old]
+        self._reset(np.arange(len(old), len(self._a["last"])))
 
     def _reduce(self, cloud: FrictionCloud, origin: np.ndarray, weight: float) -> _Observation:
         """The cloud as one observation per voxel (see the module docstring)."""
@@ -255,112 +360,66 @@ class FrictionMap:
         q = np.ascontiguousarray(cloud.friction_quantile.reshape(-1), np.float32)
         keys, mean_xyz, avg, known, rep = _voxelize_kernel(xyz, rows, q, float(self.params.voxel_size), _BITS,
                                                            probs is not None)
-        order = np.argsort(keys)  # unique: any sort is stable
-        keys, mean_xyz, rep = keys[order], mean_xyz[order], rep[order]
         distance = np.linalg.norm(mean_xyz - origin, axis=1)
         w = weight / np.maximum(distance, MIN_RANGE) ** RANGE_POWER
-        obs = _Observation(self._seq, float(cloud.stamp), keys, mean_xyz.astype(np.float32),
-                           cloud.rgb.reshape(-1, 3)[rep], distance.astype(np.float32), w, None)
+        obs = _Observation(float(cloud.stamp), keys, mean_xyz.astype(np.float32), cloud.rgb.reshape(-1, 3)[rep],
+                           distance, w, None)
         if probs is None:
             obs.material = cloud.material.reshape(-1)[rep]
             obs.friction_mean = cloud.friction_mean.reshape(-1)[rep].astype(np.float32)
             obs.friction_quantile = q[rep]
         else:
-            obs.probabilities, obs.known = avg[order], known[order]
+            obs.probabilities, obs.known = avg, known
         return obs
 
     # -- the fused map ----------------------------------------------------------------------------
 
-    def _observation_friction(self, o: _Observation) -> None:
-        """Fill in an observation's material, mean and quantile from its probabilities (cached)."""
-        if o.friction_quantile is None:
-            o.material, o.friction_mean, o.friction_quantile = _friction(o.probabilities, self.params.eta)
-
     def cloud(self) -> FrictionCloud:
-        """The fused map: one point per voxel, unorganized, in the map's frame, stamped with the
-        newest cloud's stamp (an empty cloud when nothing is held)."""
+        """The fused map: one point per voxel remembered, in voxel key order, unorganized, in the
+        map's frame, stamped with the newest cloud's stamp (an empty cloud when nothing is held)."""
         if self._fused is not None:
             return self._fused
-        obs = self._obs
-        if not obs:
+        live = np.flatnonzero(self._live())
+        if not len(live):
             return _empty_cloud(self.frame_id)
+        idx = live[np.argsort(self._index.keys[live], kind="stable")]
+        a = self._a
+        plain_map = bool(a["plain"][idx].any())  # a cloud without probabilities observed one: none then
         if self.params.policy == "fuse":
-            self._fused = self._pooled(obs)
+            self._fused = self._pooled(idx, plain_map)
         else:
-            self._fused = self._one_wins(obs, self.params.policy)
+            probs = None if plain_map or self._k is None else a["win_probs"][idx]
+            self._fused = FrictionCloud(a["win_xyz"][idx], a["win_rgb"][idx], a["win_material"][idx],
+                                        a["win_mean"][idx], a["win_q"][idx], self.frame_id, self._newest, probs)
         return self._fused
 
-    def _pooled(self, obs: list[_Observation]) -> FrictionCloud:
-        """Policy ``fuse``: the linear opinion pool of the clouds with probabilities, and the lowest
-        quantile among that and the observations of clouds without them."""
-        with_p = [o for o in obs if o.probabilities is not None]
-        without = [o for o in obs if o.probabilities is None]
-        stamp = obs[-1].stamp
-        if not with_p:
-            return self._one_wins(obs, "lowest")
-        keys, xyz, rgb, probs = _pool(with_p, self._recency_factors(with_p))
-        material, mean, q = _friction(probs, self.params.eta)
-        if not without:
-            return FrictionCloud(xyz, rgb, material, mean, q, self.frame_id, stamp, probs)
-        all_keys = np.concatenate([keys, *(o.keys for o in without)])
-        parts = [(xyz, rgb, material, mean, q)] + [(o.xyz, o.rgb, o.material, o.friction_mean, o.friction_quantile)
-                                                   for o in without]
-        pick = _first_per_key(all_keys, _quantile_score(np.concatenate([p[4] for p in parts])))
-        return FrictionCloud(*(np.concatenate([p[k] for p in parts])[pick] for k in range(5)),
-                             frame_id=self.frame_id, stamp=stamp)
-
-    def _recency_factors(self, obs: list[_Observation]) -> np.ndarray:
-        """Per observation exp(-age / recency), age [s] behind the newest cloud held (1 when off)."""
-        tau = self.params.recency
-        if tau == 0.0:
-            return np.ones(len(obs))
-        newest = self._obs[-1].stamp  # held in (stamp, arrival) order
-        return np.exp(-np.array([newest - o.stamp for o in obs]) / tau)
-
-    def _one_wins(self, obs: list[_Observation], policy: str) -> FrictionCloud:
-        """Policies ``nearest``, ``newest``, ``lowest``: one observation per voxel, with its probabilities."""
-        keys = np.concatenate([o.keys for o in obs])
-        # held in (stamp, arrival) order: the larger the position, the newer the cloud
-        newer = -np.concatenate([np.full(len(o.keys), i, np.int64) for i, o in enumerate(obs)])
-        if policy == "nearest":
-            pick = _first_per_key(keys, np.concatenate([o.distance for o in obs]), newer)
-        elif policy == "newest":
-            pick = _first_per_key(keys, newer)
-        else:
-            for o in obs:
-                if o.probabilities is not None:
-                    self._observation_friction(o)
-            pick = _first_per_key(keys, _quantile_score(np.concatenate([o.friction_quantile for o in obs])), newer)
-        probs = None
-        if all(o.probabilities is not None for o in obs):
-            probs = np.concatenate([o.probabilities for o in obs])[pick]
-        if probs is not None and policy != "lowest":  # the winners' friction, from their probabilities
-            material, mean, q = _friction(probs, self.params.eta)
-        else:
-            for o in obs:
-                if o.probabilities is not None:
-                    self._observation_friction(o)
-            material, mean, q = (np.concatenate([getattr(o, k) for o in obs])[pick]
-                                 for k in ("material", "friction_mean", "friction_quantile"))
-        xyz = np.concatenate([o.xyz for o in obs])[pick]
-        rgb = np.concatenate([o.rgb for o in obs])[pick]
-        return FrictionCloud(xyz, rgb, material, mean, q, self.frame_id, obs[-1].stamp, probs)
-
-
-def _pool(obs: list[_Observation], factors: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(keys, xyz, rgb, probabilities) of the weighted average of the observations per voxel, each
-    observation's weights scaled by its ``factors`` entry."""
-    merged = np.sort(np.concatenate([o.keys for o in obs]), kind="stable")  # merges the sorted runs
-    keys = merged[_group_starts(merged)]
-    n, k = len(keys), obs[0].probabilities.shape[1]
-    w_all, w_known = np.zeros(n), np.zeros(n)
-    xyz_sum, p_sum = np.zeros((n, 3)), np.zeros((n, k))
-    best, rgb = np.full(n, -1.0), np.zeros((n, 3), np.uint8)
-    for o, f in zip(obs, factors):
-        _pool_kernel(np.searchsorted(keys, o.keys), o.weight * f, o.known, o.xyz, o.probabilities, o.rgb,
-                     w_all, w_known, xyz_sum, p_sum, best, rgb)
-    xyz, probs = _pool_finish(w_all, w_known, xyz_sum, p_sum)
-    return keys, xyz, rgb, probs
+    def _pooled(self, idx: np.ndarray, plain_map: bool) -> FrictionCloud:
+        """Policy ``fuse``: the linear opinion pool where clouds with probabilities observed the
+        voxel, and the lowest quantile among that and the observations of clouds without them."""
+        a = self._a
+        pooled = a["w_all"][idx] > 0.0
+        pidx = idx[pooled]
+        xyz, probs = _pool_finish(a["w_all"][pidx], a["w_known"][pidx], a["xyz_sum"][pidx], a["p_sum"][pidx])
+        dirty = a["dirty"][pidx]
+        if dirty.any():  # the friction of the voxels observed since the last call
+            d = pidx[dirty]
+            a["c_material"][d], a["c_mean"][d], a["c_q"][d] = _friction(probs[dirty], self.params.eta)
+            a["dirty"][d] = False
+        material, mean, q = a["c_material"][pidx], a["c_mean"][pidx], a["c_q"][pidx]
+        rgb = a["rgb"][pidx]
+        if not plain_map:
+            return FrictionCloud(xyz, rgb, material, mean, q, self.frame_id, self._newest, probs)
+        # the lower quantile wins where a plain cloud observed the voxel (the pool wins ties)
+        pool_score = np.full(len(idx), np.inf)
+        pool_score[pooled] = _quantile_score(q)
+        take = pooled & ~(a["has_win"][idx] & (a["win_score"][idx] < pool_score))
+        out = {"xyz": a["win_xyz"][idx], "rgb": a["win_rgb"][idx], "material": a["win_material"][idx],
+               "mean": a["win_mean"][idx], "q": a["win_q"][idx]}  # fancy indexing: copies
+        sel = take[pooled]
+        for name, arr in (("xyz", xyz), ("rgb", rgb), ("material", material), ("mean", mean), ("q", q)):
+            out[name][take] = arr[sel]
+        return FrictionCloud(out["xyz"], out["rgb"], out["material"], out["mean"], out["q"], self.frame_id,
+                             self._newest)
 
 
 # -- compiled loops (no fastmath: the voxel keys must be exactly voxel_keys') -------------------------
@@ -467,12 +526,33 @@ def _voxelize_kernel(xyz, probs, q, voxel, bits, has_probs):
 
 
 @nb.njit(cache=True)
-def _pool_kernel(i, w, known, xyz, probs, rgb, w_all, w_known, xyz_sum, p_sum, best, rgb_out):
-    """Add one observation (voxel indices ``i``, unique) to the pool's sums."""
+def _fuse_kernel(slots, stamp, tau, w, known, xyz, probs, rgb, last, w_all, w_known, xyz_sum, p_sum, best, rgb_out,
+                 dirty):
+    """Add one observation (voxel slots ``slots``, unique) to the pool's sums. Each voxel's sums are
+    kept relative to its newest observation (``last``): a newer one first scales them by
+    exp(-Δt / tau), an older one comes in at that factor; so every observation weighs
+    exp(-age / tau) behind the voxel's newest, the factor common to all cancels in the average, and
+    no weight ever exceeds 1 (tau 0: no decay)."""
     k = probs.shape[1]
-    for r in range(i.size):
-        v = i[r]
+    for r in range(slots.size):
+        v = slots[r]
         wr = w[r]
+        lv = last[v]
+        if lv == -np.inf:
+            last[v] = stamp
+        elif stamp > lv:
+            if tau > 0.0:
+                f = math.exp(-(stamp - lv) / tau)
+                w_all[v] *= f
+                w_known[v] *= f
+                best[v] *= f
+                for c in range(3):
+                    xyz_sum[v, c] *= f
+                for c in range(k):
+                    p_sum[v, c] *= f
+            last[v] = stamp
+        elif stamp < lv and tau > 0.0:
+            wr *= math.exp(-(lv - stamp) / tau)
         w_all[v] += wr
         for c in range(3):
             xyz_sum[v, c] += wr * xyz[r, c]
@@ -484,6 +564,30 @@ def _pool_kernel(i, w, known, xyz, probs, rgb, w_all, w_known, xyz_sum, p_sum, b
             best[v] = wr
             for c in range(3):
                 rgb_out[v, c] = rgb[r, c]
+        dirty[v] = True
+
+
+@nb.njit(cache=True)
+def _compete_kernel(slots, score, stamp, seq, xyz, rgb, material, mean, q, probs, last, has_win, win_score, win_stamp,
+                    win_seq, win_xyz, win_rgb, win_material, win_mean, win_q, win_probs):
+    """One observation per voxel wins: the smallest ``score``, then the newer (stamp, then arrival
+    ``seq``). ``probs``: the observation's rows where the winners keep theirs (else 0 columns)."""
+    k = win_probs.shape[1]
+    for r in range(slots.size):
+        v = slots[r]
+        s = score[r]
+        if (not has_win[v] or s < win_score[v]
+                or (s == win_score[v] and (stamp > win_stamp[v] or (stamp == win_stamp[v] and seq > win_seq[v])))):
+            has_win[v] = True
+            win_score[v], win_stamp[v], win_seq[v] = s, stamp, seq
+            for c in range(3):
+                win_xyz[v, c] = xyz[r, c]
+                win_rgb[v, c] = rgb[r, c]
+            win_material[v], win_mean[v], win_q[v] = material[r], mean[r], q[r]
+            for c in range(k):
+                win_probs[v, c] = probs[r, c] if probs.shape[1] == k else 0.0
+        if stamp > last[v]:
+            last[v] = stamp
 
 
 @nb.njit(cache=True)

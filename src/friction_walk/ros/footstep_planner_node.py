@@ -24,8 +24,9 @@ Each cloud, on arrival:
    (ros/live_cloud.py, which says why this happens here and not in the perception node). Until
    a first joint state arrives (a cloud from a bag or a test, no robot) clouds are fused
    unfiltered (one warning); a cloud no joint state covers is dropped (one throttled error);
-4. is fused into the map (planning/friction_map.py): at most ``~map_max_clouds`` (default 20)
-   clouds no older than ``~map_max_age`` (default 60 s, by stamps) before the newest, per voxel of
+4. is fused into the map (planning/friction_map.py): per voxel, every cloud that observed it; a
+   voxel no cloud observed for ``~map_max_age`` (default 60 s, by stamps) before the newest is
+   forgotten, and at most ``~map_max_voxels`` (default 10^6) are kept; voxels of
    ``~map_voxel_size`` (default the planner's ``cloud_spacing``, 0.01 m) by ``~map_policy``:
    ``fuse`` (default) fuses the class probabilities of every view that saw the voxel (at the
    planner's ``eta``, config/planner.yaml), so one view's noise does not decide a voxel alone,
@@ -52,7 +53,7 @@ Costs and timings come from ``~oracle`` (default config/planner.yaml's ``oracle.
 the whole-body pipeline's tables at ``~oracle_tables``, default ``oracle.tables``; or ``physical``).
 
 After each cloud fused the node publishes ``~map_info`` (friction_walk/FrictionMapInfo, latched:
-the stamps of the clouds held), which the mission node waits on during its head scan.
+the stamps of the clouds fused within ``~map_max_age``), which the mission node waits on during its head scan.
 
 With ``~friction_memory`` (a file path; default '' = none; knowledge/friction_memory.py, created
 where it does not exist) plans believe what executed steps taught: the material posteriors, and
@@ -171,7 +172,7 @@ class FootstepPlannerNode:
         defaults = FrictionMapParams(voxel_size=self.config.cloud_spacing, **eta)
         self.map = FrictionMap(FrictionMapParams(
             voxel_size=get_param("~map_voxel_size", defaults.voxel_size, lambda v: v > 0, "> 0 m"),
-            max_clouds=get_param("~map_max_clouds", defaults.max_clouds, lambda n: n >= 1, ">= 1"),
+            max_voxels=get_param("~map_max_voxels", defaults.max_voxels, lambda n: n >= 1, ">= 1"),
             max_age=get_param("~map_max_age", defaults.max_age, lambda t: t > 0, "> 0 s"),
             policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
             recency=get_param("~map_recency", defaults.recency, lambda r: 0 <= r < float("inf"), ">= 0 s (0 = off)"),
@@ -220,11 +221,11 @@ class FootstepPlannerNode:
                                                 self._on_set_region_material)
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
         p = self.map.params
-        rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of the last "
-                      "%d clouds (%.0f s), %.3f m voxels, policy %s (recency %.1f s); self filter %s; clouds "
+        rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of at most "
+                      "%d voxels (each kept %.0f s after it was last seen), %.3f m voxels, policy %s (recency %.1f s); self filter %s; clouds "
                       "dropped above %s",
                       planner, self.frame_id, budget, sole_rule, f" (closing {closing:.3f} m)" if closing > 0 else "",
-                      p.max_clouds, p.max_age, p.voxel_size, p.policy, p.recency, "on" if self_filter else "off",
+                      p.max_voxels, p.max_age, p.voxel_size, p.policy, p.recency, "on" if self_filter else "off",
                       f"{max_head_speed:.2f} rad/s of the neck" if watch_head else "no head speed (check off)")
 
     def _on_joints(self, msg: JointState) -> None:

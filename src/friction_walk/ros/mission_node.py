@@ -280,7 +280,7 @@ class MissionNode:
         lost = [i + 1 for i, (a, b) in enumerate(views) if not any(a <= s <= b for s in stamps)]
         if lost:
             raise ScanFailed(f"view(s) {', '.join(map(str, lost))} left the planner's map before planning "
-                             "(raise the footstep planner's ~map_max_clouds or ~map_max_age)")
+                             "(raise the footstep planner's ~map_max_age)")
         return views
 
     # -- the mission -------------------------------------------------------------------------------
