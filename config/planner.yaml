@@ -37,10 +37,13 @@ stance:
 goal:
   position_tolerance: 0.02 # [m] each sole within this of its goal (run-scenario judges 5 cm)
   yaw_tolerance: 0.18      # [rad] (about 10 degrees)
-  start_radius: 0.25       # [m] the robot's own feet hide the ground under the start stance: where
-                           # a start sole cannot be judged on its own points, its friction is that of
-                           # the ground seen within this radius, by the sole rule (mixture: the quantile
-                           # of the mean class probabilities there; minimum: the lowest quantile)
+  start_radius: 0.10       # [m] the robot's own feet hide the ground under the start stance: with
+                           # class probabilities, each hidden point (start_margin) takes the mean
+                           # probabilities of the seen floor within this radius of the seen floor
+                           # point nearest to it; where a start sole still cannot be judged on its own
+                           # points, its friction is that of the ground seen within this radius, by
+                           # the sole rule (mixture: the quantile of the mean class probabilities
+                           # there; minimum: the lowest quantile)
   start_margin: 0.30       # [m] ground the camera cannot see this close to the start soles is assumed
                            # to be the soles' plane with the nearest seen point's friction
 search:

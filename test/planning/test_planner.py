@@ -236,10 +236,13 @@ def test_a_robot_standing_beside_zero_friction_ground_can_walk_away(oracle, from
 
 def test_a_halted_robot_keeps_the_friction_its_plan_read_under_its_soles(oracle):
     """The live one-hot towel walk: a robot halted with its right toe 4 cm short of a towel. The
-    camera cannot see the ground under and around its soles; the hidden ground takes the mixture
-    of the floor seen within 25 cm, 12 % cloth here, so the sole reads Q = 0 and every replan is
-    refused. Nothing can come between a loaded sole and the floor: given the Q its last plan read
-    there (``stood_friction``), the standing robot plans on; a walking replan ignores it."""
+    camera cannot see the ground under and around its soles; the hidden ground continues what is
+    seen nearest it, here a 2 cm strip of tiles and then the towel, so the sole's front reads the
+    towel, the sole Q = 0, and every replan is refused (with a 25 cm disc around the sole, as
+    before, too). What is seen cannot tell the two apart; the robot's own evidence can: nothing
+    comes between a loaded sole and the floor, so given the Q its last plan read there
+    (``stood_friction``), the standing robot plans on; a walking replan ignores it. (The map also
+    keeps the views of that ground from before the robot stood on it: planning/friction_map.py.)"""
     from friction_walk.cloud import FrictionCloud
     from friction_walk.planning.planner import FootstepPlanner
 

@@ -195,10 +195,10 @@ def test_region_friction_is_the_mixture_of_the_ground_around():
         assert q == pytest.approx(ref_quantile(row.astype(np.float32).astype(np.float64)), abs=1e-9)
 
 
-def test_hidden_start_ground_takes_the_mixture_seen_around_each_sole():
-    """The floor is seen from x = 0.25 on. Noisy wood on the left, ceramic on the right; the
-    hidden ground around each start sole takes the mean probabilities seen within the radius,
-    not one seen pixel's row."""
+def test_hidden_start_ground_takes_the_mixture_seen_nearest_to_it():
+    """The floor is seen from x = 0.25 on. Noisy wood on the left, ceramic on the right; each
+    hidden point takes the mean probabilities seen within the radius of the seen point nearest to
+    it, not one seen pixel's row: the 2 % speckle is averaged (20 seeds: no sole under 0.59)."""
     rng = np.random.default_rng(3)
 
     def rows(xy):
@@ -209,16 +209,44 @@ def test_hidden_start_ground_takes_the_mixture_seen_around_each_sole():
     full = floor_cloud(rows)
     seen = full.select(full.xyz[:, 0] >= 0.25)
     start = Stance(FootPose(0.1, 0.6, 0.0), FootPose(0.1, 0.4, 0.0))
-    filled, added = fill_start_region(seen, start, (SOLE_L, SOLE_W), margin=0.2, radius=0.25)
+    filled, added = fill_start_region(seen, start, (SOLE_L, SOLE_W), margin=0.2)  # radius 0.10 m
     assert added > 0
     new = filled.select(np.arange(len(seen.xyz), len(filled.xyz)))
     left, right = new.xyz[:, 1] > 0.51, new.xyz[:, 1] < 0.49  # (points midway belong to either)
     assert np.all(new.material[left] == WOOD) and np.all(new.material[right] == CERAMIC)
-    assert np.all(new.friction_quantile > 0.3)  # the speckle is averaged: 2 % paper
+    assert np.mean(new.friction_quantile > 0.3) > 0.95  # the speckle is averaged: 2 % paper (a sole averages again)
     terrain = Terrain(filled)
     for foot in (start.left, start.right):
         c = terrain.evaluate_foot(foot.x, foot.y, foot.yaw, SOLE_L, SOLE_W)
         assert c.valid and c.friction > 0.3
+
+
+def test_hidden_start_ground_continues_what_is_seen_next_to_it_not_a_disc_around_the_sole():
+    """Wood, the body hiding 2 cm around each start sole, a cloth seen 11 cm beside the right
+    sole's hidden edge. A 25 cm disc around that sole holds > 5 % cloth (a sole mixture of it
+    reads Q = 0: the robot would be told it stands on no friction); the ground next to the sole
+    is wood, and so is every hidden point and the sole read over them."""
+    start = Stance(FootPose(0.5, 0.6, 0.0), FootPose(0.5, 0.4, 0.0))
+    edge = 0.4 - SOLE_W / 2 - 0.02  # the right sole's hidden band ends here
+    cloth_from = edge - 0.11
+
+    def rows(xy):
+        return np.where((xy[:, 1] < cloth_from)[:, None], one_hot(CLOTH), one_hot(WOOD))
+    full = floor_cloud(rows)
+    xy = full.xyz[:, :2].astype(np.float64)
+    hidden = np.zeros(len(xy), bool)
+    for f in (start.left, start.right):
+        hidden |= (np.abs(xy[:, 0] - f.x) <= SOLE_L / 2 + 0.02) & (np.abs(xy[:, 1] - f.y) <= SOLE_W / 2 + 0.02)
+    seen = full.select(~hidden)
+    disc = np.hypot(seen.xyz[:, 0] - 0.5, seen.xyz[:, 1] - 0.4) <= 0.25
+    assert (seen.material[disc] == CLOTH).mean() > 0.05
+    filled, added = fill_start_region(seen, start, (SOLE_L, SOLE_W), margin=0.02)
+    new = filled.select(np.arange(len(seen.xyz), len(filled.xyz)))
+    assert added > 0 and np.all(new.material == WOOD)
+    terrain = Terrain(filled)
+    for foot in (start.left, start.right):
+        c = terrain.evaluate_foot(foot.x, foot.y, foot.yaw, SOLE_L, SOLE_W)
+        assert c.valid and c.friction == pytest.approx(ref_quantile(one_hot(WOOD).astype(np.float64)), abs=1e-6)
 
 
 class _StripCaps:

@@ -34,7 +34,7 @@ class PlannerConfig:
     goal_yaw_tolerance: float = 0.18  # [rad]
     search: AraStarParams = AraStarParams(initial_epsilon=2.0, epsilon_step=0.5, time_budget=10.0)
     blind_friction: float = 1.0
-    start_radius: float = 0.25  # [m] around an unseen start sole, where its friction is read
+    start_radius: float = 0.10  # [m] the seen neighbourhood whose mixture hidden start ground takes
     start_margin: float = 0.2  # [m] unseen ground this close to the start soles is assumed (start_region.py)
     oracle: PhysicalModelParams = PhysicalModelParams()
     oracle_kind: str = "tables"  # ORACLE_KINDS
@@ -83,7 +83,7 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
             search=AraStarParams(initial_epsilon=float(a["initial_epsilon"]), epsilon_step=float(a["epsilon_step"]),
                                  time_budget=float(a["time_budget"])),
             blind_friction=float(d["blind_friction"]),
-            start_radius=float(g.get("start_radius", 0.25)),
+            start_radius=float(g.get("start_radius", 0.10)),
             start_margin=float(g.get("start_margin", 0.2)),
             oracle=PhysicalModelParams(timings=tuple(map(float, o["timings"])), rcof_floor=float(o["rcof_floor"])),
             oracle_kind=str(o.get("kind", "tables")),

@@ -6,11 +6,13 @@ memory as an explicit assumption: where the cloud has no point within ``margin``
 soles, the ground is the soles' plane. What it is made of:
 
 - with class probabilities in the cloud (the sole-mixture rule, DESIGN.md section 4): the mixture
-  of the ground seen within ``radius`` of that start sole, i.e. the mean class probabilities of
-  those floor points (with their mean friction and the quantile of that mean). One pixel's noise
-  is not copied over the whole hidden region, and a sole on it reads what the sole rule would
-  read over the ground around it. Where no floor is seen within ``radius`` of the sole, the
-  floor seen within ``radius`` of the seen floor point nearest to it;
+  of the seen floor *nearest* to each hidden point, i.e. the mean class probabilities of the floor
+  points within ``radius`` of the seen floor point nearest to it (with their mean friction and the
+  quantile of that mean). Materials continue where the camera stops seeing them, as under the
+  minimum rule, and one pixel's noise is averaged over its neighbourhood instead of copied; a sole
+  over the hidden ground then averages those rows again (its own mixture). A disc around the
+  whole sole would not do: a towel 4 cm beyond a toe put 12 % cloth into every hidden point of a
+  25 cm disc, and the robot read Q = 0 under its own sole, standing on wood;
 - without probabilities (the minimum rule): the material and friction of the nearest point the
   camera did see.
 
@@ -33,11 +35,11 @@ _FLOOR_BAND = 0.03  # [m] seen points this close to the soles' plane are floor
 
 
 def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, float], margin: float,
-                      spacing: float = 0.01, z: float = 0.0, radius: float = 0.25,
+                      spacing: float = 0.01, z: float = 0.0, radius: float = 0.10,
                       eta: float = DEFAULT_ETA, materials: MaterialTable | None = None) -> tuple[FrictionCloud, int]:
     """The cloud plus assumed ground points around the start soles; returns (cloud, points added).
-    ``radius`` [m]: the seen ground around each sole whose mixture the hidden ground takes (clouds
-    with probabilities; ``materials``: their classes' p.d.f.s, default config/materials.yaml)."""
+    ``radius`` [m]: the neighbourhood of the nearest seen floor whose mixture a hidden point takes
+    (clouds with probabilities; ``materials``: their classes' p.d.f.s, default config/materials.yaml)."""
     flat = cloud.flat_valid() if cloud.organized else cloud
     if margin <= 0 or len(flat.xyz) == 0:
         return flat, 0
@@ -64,33 +66,29 @@ def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, fl
     new_xyz = np.column_stack([cand[blind], np.full(blind.sum(), z)]).astype(np.float32)
     assumed = dataclasses.replace(flat.select(src), xyz=new_xyz)
     if flat.probabilities is not None:
-        assumed = _region_mixture(assumed, flat, floor_idx, tree, feet, radius, eta, materials)
+        assumed = _nearest_mixture(assumed, flat, floor_idx, tree, idx[blind], radius, eta, materials)
     return concatenate([flat, assumed], flat.frame_id), int(blind.sum())
 
 
-def _region_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.ndarray, tree: cKDTree, feet,
-                    radius: float, eta: float, materials: MaterialTable | None = None) -> FrictionCloud:
-    """``assumed``'s points given, per nearest start sole, the mean class probabilities of the seen
-    floor within ``radius`` of that sole; where none is seen there (a walking camera looks ahead,
-    and the map has let the views of the ground under a halted robot go), within ``radius`` of the
-    seen floor nearest to the sole, as the minimum rule takes the nearest point's friction."""
-    xy = assumed.xyz[:, :2].astype(np.float64)
-    near_foot = np.argmin([np.hypot(xy[:, 0] - f.x, xy[:, 1] - f.y) for f in feet], axis=0)
+def _nearest_mixture(assumed: FrictionCloud, seen: FrictionCloud, floor_idx: np.ndarray, tree: cKDTree,
+                     nearest: np.ndarray, radius: float, eta: float,
+                     materials: MaterialTable | None = None) -> FrictionCloud:
+    """``assumed``'s points given the mean class probabilities of the seen floor within ``radius``
+    of the seen floor point nearest to each (``nearest``: its index in the floor tree)."""
     k = seen.probabilities.shape[-1]
-    probs = np.zeros((len(xy), k), np.float32)
-    for i, foot in enumerate(feet):
-        hits = tree.query_ball_point((foot.x, foot.y), radius)
-        if not hits:  # none seen near the sole: around the seen floor nearest to it
-            hits = tree.query_ball_point(tree.data[tree.query((foot.x, foot.y), k=1)[1]], radius)
-        around = floor_idx[np.asarray(hits, dtype=np.intp)]
-        if len(around):
-            probs[near_foot == i] = seen.probabilities[around].astype(np.float64).mean(axis=0)
+    rows = seen.probabilities[floor_idx].astype(np.float64)
+    rows = rows / np.maximum(rows.sum(axis=1, keepdims=True), 1e-300)  # 0 rows (unknown) stay 0
+    edge, which = np.unique(nearest, return_inverse=True)  # the seen points next to the hidden ground
+    means = np.zeros((len(edge), k))
+    for e, hits in enumerate(tree.query_ball_point(tree.data[edge], radius)):
+        means[e] = rows[np.asarray(hits, dtype=np.intp)].mean(axis=0)
+    probs = means[which.reshape(-1)]
     known = probs.sum(axis=1) > 0
-    mean, quantile = np.zeros(len(xy), np.float32), np.zeros(len(xy), np.float32)
+    mean, quantile = np.zeros(len(probs), np.float32), np.zeros(len(probs), np.float32)
     if known.any():
-        rows = probs[known].astype(np.float64)
-        fr = pixel_friction(rows / rows.sum(axis=1, keepdims=True), eta, FrictionMixture.from_materials(materials))
+        p = probs[known]
+        fr = pixel_friction(p / p.sum(axis=1, keepdims=True), eta, FrictionMixture.from_materials(materials))
         mean[known], quantile[known] = fr.mean, fr.quantile
     material = np.where(known, probs.argmax(axis=1), NO_LABEL).astype(np.uint8)
     return dataclasses.replace(assumed, material=material, friction_mean=mean, friction_quantile=quantile,
-                               probabilities=probs)
+                               probabilities=probs.astype(np.float32))
