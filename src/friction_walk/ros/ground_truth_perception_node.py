@@ -8,13 +8,15 @@ true material (``planning/ground_truth.label_friction_tables``; no material, e.g
 is friction 0). Everything downstream (self filter, map fusion, planning) runs unchanged;
 ``bringup.launch perception:=ground-truth`` starts this node instead of SegNet.
 
-``~probabilities`` (default false): also publish one-hot class probabilities (none where no
-material), so that the map fuses them and the planner reads soles by the mixture rule, as from
-SegNet (and a friction memory can learn from the footsteps). Off by default: on the live
-towel_dropped_ahead walk that path brushed the towel's border (its voxels mix the cloth with the
-tiles seen before it fell, so the sole mixture averages a thin strip that the minimum rule, on
-quantiles alone, keeps a margin from). With bringup's ``zero_veto`` 0.5 for ground truth it passed
-7 runs of 10 (README, "Walking with eyes open"), where quantiles alone pass every run.
+``~probabilities`` (default true; bringup.launch ``ground_truth_probabilities``): also publish
+one-hot class probabilities (none where no material), so that the map fuses them and the planner
+reads soles by the mixture rule, as from SegNet, and a friction memory can learn from the
+footsteps; run-scenario's ground truth (planning/ground_truth.py) is one-hot too. False: quantiles
+alone (the planner then takes the minimum rule). The one-hot path was off by default until the
+map kept every view of a voxel (planning/friction_map.py) and the hidden start ground continued
+the floor seen nearest it (planning/start_region.py): before, on the live towel_dropped_ahead
+walk, a halted robot whose map had let the views of its own ground go read the towel into the
+ground under its soles, and 7 runs of 10 passed (README, "Walking with eyes open").
 """
 
 from __future__ import annotations
@@ -43,15 +45,16 @@ class GroundTruthPerceptionNode:
         self.colors = np.vstack([self.materials.colors, np.full((256 - len(self.materials), 3), 128)]).astype(np.uint8)
         k = len(self.materials)
         self.one_hot = np.vstack([np.eye(k), np.zeros((256 - k, k))]).astype(np.float32) \
-            if get_param("~probabilities", False) else None
+            if get_param("~probabilities", True) else None
         self.pub_cloud = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1)
         subs = [message_filters.Subscriber("/sim/material_labels", Image, queue_size=2, buff_size=BUFF),
                 message_filters.Subscriber("/multisense/depth", Image, queue_size=2, buff_size=BUFF),
                 message_filters.Subscriber("/multisense/left/camera_info", CameraInfo, queue_size=2)]
         self.sync = message_filters.TimeSynchronizer(subs, 4)
         self.sync.registerCallback(self._on_frame)
+        what = "one-hot class probabilities" if self.one_hot is not None else "quantiles alone, no probabilities"
         rospy.loginfo("ground_truth_perception: /sim/material_labels + /multisense/depth -> /friction/cloud "
-                      "(eta %.2f)", self.eta)
+                      "(eta %.2f, %s)", self.eta, what)
 
     def _on_frame(self, labels_msg: Image, depth_msg: Image, info: CameraInfo) -> None:
         try:
