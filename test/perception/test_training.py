@@ -191,3 +191,40 @@ def test_zoomed_training_runs_is_deterministic_and_refuses_bad_ranges(data):
         RunConfig(scale=(0.5, 2.0))
     with pytest.raises(TrainingError, match="0 < min <= max"):
         RunConfig(crop=(32, 32), scale=(2.0, 0.5))
+
+
+def test_the_zero_friction_loss_is_the_cross_entropy_of_the_zero_mass(rng=np.random.default_rng(5)):
+    """Against a softmax written out: -log Σ_zero p where the label is zero-friction, -log(1 - Σ_zero p)
+    elsewhere, unlabelled pixels left out; finite where a plain softmax would underflow."""
+    import torch
+
+    from friction_walk.perception.trainer import zero_friction_loss
+
+    zero = torch.tensor([not m.traversable for m in load_materials()])
+    logits = torch.tensor(rng.normal(0, 3, (2, 14, 5, 4)), dtype=torch.float64)
+    labels = torch.tensor(rng.integers(0, 14, (2, 5, 4)))
+    labels[0, 0, :] = 255
+    p = torch.softmax(logits, dim=1).numpy()
+    p0 = p[:, zero.numpy()].sum(axis=1)
+    lab = labels.numpy()
+    valid = lab != 255
+    is_zero = zero.numpy()[np.where(valid, lab, 0)]
+    expected = -np.where(is_zero, np.log(p0), np.log1p(-p0))[valid].mean()
+    assert zero_friction_loss(logits, labels, zero).item() == pytest.approx(expected, rel=1e-9)
+    extreme = torch.zeros((1, 14, 1, 1), dtype=torch.float32)
+    extreme[0, int(np.flatnonzero(~zero.numpy())[0])] = 200.0  # sure of a traversable class ...
+    label = torch.tensor([[[int(np.flatnonzero(zero.numpy())[0])]]])  # ... on a zero-friction pixel
+    assert torch.isfinite(zero_friction_loss(extreme, label, zero))
+    assert zero_friction_loss(extreme, torch.full((1, 1, 1), 255), zero).item() == 0.0
+
+
+def test_training_with_the_zero_friction_term_runs_and_needs_its_classes(data):
+    from friction_walk.perception.trainer import RunConfig, train_resumable
+
+    zero = tuple(i for i, m in enumerate(load_materials()) if not m.traversable)
+    model = build_segnet(14, 0.25, seed=0)
+    losses = train_resumable(model, *data, TrainConfig(iterations=30, batch_size=4, progress=False),
+                             RunConfig(zero_weight=1.0, zero_classes=zero)).losses
+    assert all(np.isfinite(losses)) and np.mean(losses[-5:]) < np.mean(losses[:5])
+    with pytest.raises(TrainingError, match="zero_weight"):
+        RunConfig(zero_weight=1.0)

@@ -157,6 +157,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     run = RunConfig(schedule=args.schedule, warmup=args.warmup, flip=not args.no_flip, bf16=args.bf16, crop=args.crop,
                     scale=tuple(args.scale) if args.scale else None, freeze_encoder=args.freeze_encoder,
                     encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
+                    zero_weight=args.zero_friction_weight,
+                    zero_classes=tuple(i for i, m in enumerate(load_materials()) if not m.traversable),
                     checkpoint_every=args.checkpoint_every, class_names=tuple(names), input_size=(int(h), int(w)),
                     metadata=metadata)
     model = build_segnet(len(names), args.width_mult, seed=args.seed)
@@ -383,6 +385,9 @@ def register(subparsers) -> None:
                    help="the encoder's learning rate relative to the decoder's after that (default 1.0)")
     p.add_argument("--bf16", action="store_true",
                    help="bfloat16 autocast with channels_last (about 3x faster on CPUs with AMX; weights stay float32)")
+    p.add_argument("--zero-friction-weight", type=float, default=0.0, metavar="W",
+                   help="add W x the binary cross-entropy of each pixel's probability mass on the zero-friction "
+                        "classes (the planner's Q = 0 event) to the class loss (default 0: the class loss alone)")
     p.add_argument("--seed", type=int, default=0, help="seed of the weights and the batch order (default 0)")
     p.add_argument("--checkpoint", default=None, help="training checkpoint file (default OUT with .ckpt)")
     p.add_argument("--checkpoint-every", type=int, default=500, help="iterations between checkpoints (default 500)")

@@ -45,6 +45,14 @@ class RunConfig:
     # farther than the training views still looks like itself (a robot's head camera looks at the
     # floor a metre away, the synthetic views from metres off)
     scale: tuple[float, float] | None = None
+    # weight of the zero-friction term: the binary cross-entropy of the probability mass a pixel
+    # puts on the ``zero_classes`` (the point masses at μ = 0) against whether its label is one.
+    # The planner acts on that mass (a sole whose mixture holds >= 1 - η of it reads Q = 0), and
+    # the 14-class loss spreads a pixel's doubt over look-alikes without caring which side of
+    # that line they fall; a proper scoring rule for the one event that matters keeps the mass
+    # calibrated and sharpens it. 0: the plain class loss (the paper's)
+    zero_weight: float = 0.0
+    zero_classes: tuple[int, ...] = ()
     freeze_encoder: int = 0  # iterations at the start with the encoder's weights fixed (a pretrained encoder)
     encoder_lr_scale: float = 1.0  # the encoder's learning rate relative to the decoder's afterwards
     checkpoint: Path | None = None  # periodic training checkpoint (written atomically)
@@ -62,6 +70,8 @@ class RunConfig:
             raise TrainingError("freeze_encoder must be >= 0 and encoder_lr_scale in [0, 1]")
         if self.crop is not None and min(self.crop) < 32:
             raise TrainingError(f"crop {self.crop} is too small for SegNet (>= 32x32)")
+        if self.zero_weight < 0 or (self.zero_weight > 0 and not self.zero_classes):
+            raise TrainingError("zero_weight must be >= 0, and > 0 needs the zero-friction classes")
         if self.scale is not None:
             if self.crop is None:
                 raise TrainingError("a zoom range (scale) needs crop: the zoomed region is cropped to that size")
@@ -130,14 +140,16 @@ def _fingerprint(images: np.ndarray, labels: np.ndarray, weights: np.ndarray) ->
 
 
 #: What a checkpoint written before an option existed meant by its absence.
-_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None, "freeze_encoder": 0, "encoder_lr_scale": 1.0, "scale": None}
+_RUN_RECORD_DEFAULTS = {"bf16": False, "crop": None, "freeze_encoder": 0, "encoder_lr_scale": 1.0, "scale": None,
+                        "zero_weight": 0.0, "zero_classes": []}
 
 
 def _run_record(run: RunConfig) -> dict:
     """The RunConfig options a resumed run must share with its checkpoint, as JSON values."""
     return {"schedule": run.schedule, "warmup": run.warmup, "flip": run.flip, "bf16": run.bf16,
             "crop": list(run.crop) if run.crop else None, "freeze_encoder": run.freeze_encoder,
-            "encoder_lr_scale": run.encoder_lr_scale, "scale": list(run.scale) if run.scale else None}
+            "encoder_lr_scale": run.encoder_lr_scale, "scale": list(run.scale) if run.scale else None,
+            "zero_weight": run.zero_weight, "zero_classes": list(run.zero_classes)}
 
 
 def save_train_checkpoint(path: Path, model: SegNet, opt: torch.optim.Optimizer, state: _State, config: TrainConfig,
@@ -217,6 +229,20 @@ def _restore(path: Path, model: SegNet, opt: torch.optim.Optimizer, config: Trai
     return _State(int(ts["iteration"]), ts["order"].numpy().astype(np.int64), rng, history)
 
 
+def zero_friction_loss(logits: torch.Tensor, labels: torch.Tensor, zero: torch.Tensor) -> torch.Tensor:
+    """Mean binary cross-entropy, over the labelled pixels, of P(zero-friction class) =
+    Σ softmax over ``zero`` (a (K,) bool mask) against the label being one of them; computed from
+    log-sum-exps (no softmax underflow). (N, K, H, W) logits, (N, H, W) labels (NO_LABEL: left out)."""
+    valid = labels != NO_LABEL
+    if not valid.any():
+        return logits.sum() * 0.0
+    total = torch.logsumexp(logits, dim=1)
+    log_zero = torch.logsumexp(logits[:, zero], dim=1) - total
+    log_rest = torch.logsumexp(logits[:, ~zero], dim=1) - total
+    is_zero = zero[labels.clamp(0, zero.numel() - 1)]
+    return -torch.where(is_zero, log_zero, log_rest)[valid].mean()
+
+
 def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, config: TrainConfig = TrainConfig(),
                     run: RunConfig = RunConfig(), resume: Path | str | None = None,
                     on_checkpoint: Callable[[int, SegNet], dict | None] | None = None) -> TrainHistory:
@@ -246,6 +272,8 @@ def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, confi
     state.history.class_weights = weights.tolist()
     state.history.config = asdict(config)
     w_t = torch.tensor(weights, dtype=torch.float32, device=device)
+    zero_mask = torch.zeros(n_classes, dtype=torch.bool, device=device)
+    zero_mask[list(run.zero_classes)] = True
     t0 = time.perf_counter() - state.history.seconds
     bar = tqdm(total=config.iterations, initial=state.iteration, desc="train", disable=not config.progress,
                dynamic_ncols=True)
@@ -277,6 +305,8 @@ def train_resumable(model: SegNet, images: np.ndarray, labels: np.ndarray, confi
             logits = model(x)
         logits = logits.float()
         loss = F.cross_entropy(logits, y, weight=w_t, ignore_index=NO_LABEL)
+        if run.zero_weight > 0:
+            loss = loss + run.zero_weight * zero_friction_loss(logits, y, zero_mask)
         if not torch.isfinite(loss):
             raise TrainingError(f"the loss diverged ({loss.item()}) at iteration {state.iteration}; lower the "
                                 f"learning rate (now {lr:g}) or add --warmup")
