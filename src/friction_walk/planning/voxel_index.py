@@ -15,7 +15,7 @@ _GOLDEN = np.uint64(11400714819323198485)  # Fibonacci hashing's multiplier (2^6
 
 
 @nb.njit(cache=True)
-def _probe(table, shift, key):
+def _probe(shift, key):
     return np.int64((np.uint64(key) * _GOLDEN) >> shift)
 
 
@@ -27,7 +27,7 @@ def _insert_kernel(table, log_size, slot_keys, n, keys):
     out = np.empty(len(keys), np.int64)
     for r in range(len(keys)):
         key = keys[r]
-        h = _probe(table, shift, key)
+        h = _probe(shift, key)
         while True:
             s = table[h]
             if s < 0:
@@ -48,7 +48,7 @@ def _rebuild_kernel(table, log_size, slot_keys, n):
     mask = (1 << log_size) - 1
     shift = np.uint64(64 - log_size)
     for s in range(n):
-        h = _probe(table, shift, slot_keys[s])
+        h = _probe(shift, slot_keys[s])
         while table[h] >= 0:
             h = (h + 1) & mask
         table[h] = s
