@@ -61,7 +61,7 @@ it (DESIGN.md section 4, "Fusing views"):
   robot looks ahead (a halted robot's soles, a replan's start: planning/start_region.py fills in
   only ground the map never saw), and a voxel seen again pools all its views. Memory is bounded
   by ``max_voxels`` (the voxels observed longest ago go first; 10^6 voxels cover 100 m² of floor
-  at 1 cm), whatever the robot does, and adding a cloud costs its own voxels only. The recency
+  at 1 cm), whatever the robot does, and adding a cloud updates its own voxels only. The recency
   weight needs no clouds kept: a voxel's sums are relative to its newest observation, scaled by
   exp(-Δt / recency) when a newer one arrives (the factor common to all observations cancels in
   the average).

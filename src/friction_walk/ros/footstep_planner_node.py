@@ -33,8 +33,8 @@ Each cloud, on arrival:
    each view weighing exp(-age / ``~map_recency``) behind the newest (default 2 s; 0 = all alike),
    so that where the world changed (a towel dropped) the new views outweigh the old ones;
    ``nearest`` (to the camera), ``newest`` or ``lowest`` (friction) let one observation win. The
-   defaults hold a standing head scan (config/world.yaml ``head_scan``) with room to spare at the
-   camera's 2 Hz.
+   ground a walking robot has left keeps its fused reading (the body hides it from the camera),
+   so a halted robot or a replan's start is read on the views of it from before.
 
 Plans read the friction under a sole by ``~sole_friction`` (default config/planner.yaml's
 ``terrain.sole_friction``; DESIGN.md section 4): ``mixture``, the (1-eta)-quantile of the class
