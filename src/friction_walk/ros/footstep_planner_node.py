@@ -178,6 +178,9 @@ class FootstepPlannerNode:
             recency=get_param("~map_recency", defaults.recency, lambda r: 0 <= r < float("inf"), ">= 0 s (0 = off)"),
             **eta,
         ), self.frame_id)
+        if rospy.has_param("~map_max_clouds"):  # the map kept clouds until 2026-12-24
+            rospy.logwarn("footstep_planner: ~map_max_clouds is no longer read: the map keeps voxels, each until no "
+                          "cloud has seen it for ~map_max_age, at most ~map_max_voxels of them")
         self_filter = get_param("~self_filter", True)
         max_head_speed = get_param("~max_head_speed", MAX_HEAD_SPEED, lambda v: v >= 0, ">= 0 rad/s (0 = no check)")
         padding = get_param("~self_filter_padding", PADDING, lambda p: p >= 0, ">= 0 m")
