@@ -44,9 +44,8 @@ def fill_start_region(cloud: FrictionCloud, start: Stance, sole: tuple[float, fl
     if margin <= 0 or len(flat.xyz) == 0:
         return flat, 0
     length, width = sole
-    pts, owner = [], []
-    feet = (start.left, start.right)
-    for i, foot in enumerate(feet):
+    pts = []
+    for foot in (start.left, start.right):
         gx = np.arange(-length / 2 - margin, length / 2 + margin + 1e-9, spacing)
         gy = np.arange(-width / 2 - margin, width / 2 + margin + 1e-9, spacing)
         xx, yy = np.meshgrid(gx, gy)
