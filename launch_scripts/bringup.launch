@@ -17,7 +17,7 @@
   <arg name="image_height" default="272" doc="camera image height [px]"/>
   <arg name="rviz" default="false" doc="start rviz"/>
   <arg name="perception" default="segnet" doc="segnet (the camera image) or ground-truth (the sim's true labels: checks the chain apart from SegNet)"/>
-  <arg name="ground_truth_probabilities" default="true" doc="perception:=ground-truth: publish one-hot class probabilities, so the map and the planner read soles by the mixture rule, as from SegNet (false: quantiles alone, the minimum rule)"/>
+  <arg name="ground_truth_probabilities" default="false" doc="perception:=ground-truth: publish one-hot class probabilities, so the map and the planner read soles by the mixture rule, as from SegNet (default false: quantiles alone, the minimum rule; the one-hot towel walk failed 1 run of 16, README)"/>
   <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="zero_veto" default="$(eval '0.5' if perception == 'ground-truth' else '')" doc="sole_friction mixture: the zero-friction probability from which a point forbids any sole over it (planning.launch; empty = config/planner.yaml, 1.0). Ground truth's labels are certain, so a map voxel that is mostly cloth (a border straddled, or views from before the towel fell) is cloth: 0.5 there"/>

@@ -8,15 +8,16 @@ true material (``planning/ground_truth.label_friction_tables``; no material, e.g
 is friction 0). Everything downstream (self filter, map fusion, planning) runs unchanged;
 ``bringup.launch perception:=ground-truth`` starts this node instead of SegNet.
 
-``~probabilities`` (default true; bringup.launch ``ground_truth_probabilities``): also publish
+``~probabilities`` (default false; bringup.launch ``ground_truth_probabilities``): also publish
 one-hot class probabilities (none where no material), so that the map fuses them and the planner
-reads soles by the mixture rule, as from SegNet, and a friction memory can learn from the
-footsteps; run-scenario's ground truth (planning/ground_truth.py) is one-hot too. False: quantiles
-alone (the planner then takes the minimum rule). The one-hot path was off by default until the
-map kept every view of a voxel (planning/friction_map.py) and the hidden start ground continued
-the floor seen nearest it (planning/start_region.py): before, on the live towel_dropped_ahead
-walk, a halted robot whose map had let the views of its own ground go read the towel into the
-ground under its soles, and 7 runs of 10 passed (README, "Walking with eyes open").
+reads soles by the mixture rule, as from SegNet and as run-scenario's ground truth
+(planning/ground_truth.py), and a friction memory can learn from the footsteps. False: quantiles
+alone (the planner then takes the minimum rule). On the live towel_dropped_ahead walk the one-hot
+path passed 7 runs of 10 until the map kept every view of a voxel (planning/friction_map.py) and
+the hidden start ground continued the floor seen nearest it (planning/start_region.py); then 15
+runs of 16. The failure left: from the first seam replan after the towel fell, every replan and
+look-again found "every route needs more friction than the surfaces offer" (README, "Walking with
+eyes open"). So it stays off by default.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ class GroundTruthPerceptionNode:
         self.colors = np.vstack([self.materials.colors, np.full((256 - len(self.materials), 3), 128)]).astype(np.uint8)
         k = len(self.materials)
         self.one_hot = np.vstack([np.eye(k), np.zeros((256 - k, k))]).astype(np.float32) \
-            if get_param("~probabilities", True) else None
+            if get_param("~probabilities", False) else None
         self.pub_cloud = rospy.Publisher("/friction/cloud", PointCloud2, queue_size=1)
         subs = [message_filters.Subscriber("/sim/material_labels", Image, queue_size=2, buff_size=BUFF),
                 message_filters.Subscriber("/multisense/depth", Image, queue_size=2, buff_size=BUFF),
