@@ -137,7 +137,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise CommandError("--iterations and --batch must be >= 1")
     _threads(args.threads)
     device = _device(args.device)
-    names = load_materials().names
+    materials = load_materials()
+    names = materials.names
     unknown = "ignore" if args.ignore_unknown else "error"
     progress = not args.quiet
     images, labels = _load_many(args.data, args.size, unknown, progress)
@@ -158,7 +159,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                     scale=tuple(args.scale) if args.scale else None, freeze_encoder=args.freeze_encoder,
                     encoder_lr_scale=args.encoder_lr_scale, checkpoint=checkpoint,
                     zero_weight=args.zero_friction_weight,
-                    zero_classes=tuple(i for i, m in enumerate(load_materials()) if not m.traversable),
+                    zero_classes=tuple(i for i, m in enumerate(materials) if not m.traversable),
                     checkpoint_every=args.checkpoint_every, class_names=tuple(names), input_size=(int(h), int(w)),
                     metadata=metadata)
     model = build_segnet(len(names), args.width_mult, seed=args.seed)

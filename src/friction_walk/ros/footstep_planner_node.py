@@ -5,8 +5,8 @@ planning/friction_map.py), answers ``~plan`` (friction_walk/PlanFootsteps: start
 and optionally the sole the first step must lift, ``lift_first``: a walking robot's replan, or
 for a standing robot the Q its last plan read under each start sole, ``start_*_friction``, which
 the ground under a loaded sole keeps -> plan with status and reason), and publishes every plan on
-``/footstep_plan`` and as sole polygons on ``/footstep_markers`` (visualization_msgs/MarkerArray, coloured by the friction under
-each sole). A plan uses the map as it was when the request arrived (also published, latched, on
+``/footstep_plan`` and as sole polygons on ``/footstep_markers`` (visualization_msgs/MarkerArray,
+coloured by the friction under each sole). A plan uses the map as it was when the request arrived (also published, latched, on
 ``~map_cloud``), even if clouds come in while it plans.
 
 Each cloud, on arrival:
@@ -225,8 +225,8 @@ class FootstepPlannerNode:
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
         p = self.map.params
         rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of at most "
-                      "%d voxels (each kept %.0f s after it was last seen), %.3f m voxels, policy %s (recency %.1f s); self filter %s; clouds "
-                      "dropped above %s",
+                      "%d voxels (each kept %.0f s after it was last seen), %.3f m voxels, policy %s (recency "
+                      "%.1f s); self filter %s; clouds dropped above %s",
                       planner, self.frame_id, budget, sole_rule, f" (closing {closing:.3f} m)" if closing > 0 else "",
                       p.max_voxels, p.max_age, p.voxel_size, p.policy, p.recency, "on" if self_filter else "off",
                       f"{max_head_speed:.2f} rad/s of the neck" if watch_head else "no head speed (check off)")
@@ -351,7 +351,7 @@ class FootstepPlannerNode:
                 caps = CapsBesides(memory, [start.left, start.right], self.sole) if memory is not None else None
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
                                           fill_start=self.from_camera, materials=materials, caps=caps)
-                stood = tuple(float(getattr(req, f"start_{side}_friction", 0.0)) for side in ("left", "right"))
+                stood = (float(req.start_left_friction), float(req.start_right_friction))
                 plan = planner.plan(start, goal, lift_first=lift, stood_friction=stood)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))
