@@ -20,6 +20,7 @@
   <arg name="ground_truth_probabilities" default="false" doc="perception:=ground-truth: publish one-hot class probabilities, so the map and the planner read soles by the mixture rule, as from SegNet (default false: quantiles alone, the minimum rule; the one-hot towel walk failed 1 run of 16, README)"/>
   <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
+  <arg name="failed_plan_dir" default="" doc="folder where the footstep planner writes each failed plan's map and request, for `friction_walk replan` ('' = off; planning.launch)"/>
   <arg name="zero_veto" default="$(eval '0.5' if perception == 'ground-truth' else '')" doc="sole_friction mixture: the zero-friction probability from which a point forbids any sole over it (planning.launch; empty = config/planner.yaml, 1.0). Ground truth's labels are certain, so a map voxel that is mostly cloth (a border straddled, or views from before the towel fell) is cloth: 0.5 there"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
@@ -56,6 +57,7 @@
     <arg name="friction_closing" value="$(arg friction_closing)"/>
     <arg name="zero_veto" value="$(arg zero_veto)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>
+    <arg name="failed_plan_dir" value="$(arg failed_plan_dir)"/>
     <arg name="use_mesh" value="$(arg use_mesh)"/>
     <arg name="look_ahead" value="$(arg replan)"/>
   </include>

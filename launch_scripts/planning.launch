@@ -19,6 +19,7 @@
   <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
   <arg name="oracle" default="" doc="step costs and timings: tables (the whole-body pipeline's, built by friction_walk build-oracle) or physical (the explicit model); empty = config/planner.yaml oracle.kind"/>
   <arg name="friction_memory" default="" doc="friction memory file (.npz; created if missing): plans believe what executed footsteps taught, and /friction/contact_observations teach it ('' = none)"/>
+  <arg name="failed_plan_dir" default="" doc="folder where each failed plan's map and request are written, for `friction_walk replan` ('' = off)"/>
   <node pkg="friction_walk" type="footstep_planner_node" name="footstep_planner" output="screen">
     <param name="planner" value="$(arg planner)"/>
     <param name="time_budget" value="$(arg time_budget)"/>
@@ -34,6 +35,7 @@
     <param if="$(eval zero_veto != '')" name="zero_veto" value="$(arg zero_veto)"/>
     <param if="$(eval oracle != '')" name="oracle" value="$(arg oracle)"/>
     <param name="friction_memory" value="$(arg friction_memory)"/>
+    <param name="failed_plan_dir" value="$(arg failed_plan_dir)"/>
   </node>
   <node pkg="friction_walk" type="wholebody_node" name="wholebody_planner" output="screen">
     <param name="scenario" value="$(arg scenario)"/>

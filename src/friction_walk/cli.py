@@ -150,6 +150,38 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 1
 
 
+def _cmd_replan(args: argparse.Namespace) -> int:
+    """Plan again a request the footstep planner node saved when its plan failed
+    (``~failed_plan_dir``): the map of that instant, the stances and the node's settings, offline.
+    Writes DIR/plan.json and DIR/plan.png (the map's friction and the plan, or the start and goal)."""
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.planning.plan_plot import plot_plan
+    from friction_walk.planning.plan_request import configured, load_plan_request
+    from friction_walk.planning.planner import FootstepPlanner
+    from friction_walk.planning.scenario_planning import default_oracle
+
+    request = load_plan_request(Path(args.request))
+    config = configured(request.settings)
+    planner = FootstepPlanner(request.cloud, default_oracle(config=config), config, sole_size(),
+                              blind=request.settings.get("planner") == "blind",
+                              fill_start=bool(request.settings.get("assume_ground_under_feet", True)))
+    plan = planner.plan(request.start, request.goal, lift_first=request.lift_first,
+                        stood_friction=request.stood_friction)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan.save(out / "plan.json")
+    name = Path(args.request).name
+    plot_plan(request.cloud, plan, request.start, request.goal, sole_size(), out / "plan.png",
+              f"{name} ({len(request.cloud.xyz)} map points)")
+    print(f"{name}: live: {request.reason or 'no reason recorded'}")
+    if plan.plan_found:
+        print(f"{name}: replanned: {len(plan.stances)} stances, cost {plan.cost:.0f}, {plan.expansions} expansions "
+              f"in {plan.planning_time_s:.2f} s -> {out}/plan.json, plan.png")
+        return 0
+    print(f"{name}: replanned: no plan: {plan.reason} -> {out}/plan.json, plan.png")
+    return 1
+
+
 def _cmd_build_oracle(args: argparse.Namespace) -> int:
     """Fill the oracle tables by running the whole-body pipeline (optimization, interpolation, ZMP
     stabilization) on every sampled transition of config/planner.yaml's oracle grid; write them as
@@ -309,6 +341,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="an operator's corrections (YAML: regions of a polygon and a material, in the map "
                         "frame): the map takes those materials there for sure")
     p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser("replan", help="plan again a failed request the footstep planner node saved (~failed_plan_dir)",
+                       description=_cmd_replan.__doc__)
+    p.add_argument("request", help="failed_plan_<stamp>.npz")
+    p.add_argument("--out", default="out/replan", help="output folder (default out/replan)")
+    p.set_defaults(func=_cmd_replan)
 
     p = sub.add_parser("render", help="render the head camera's view of a scenario at the start stance",
                        description=_cmd_render.__doc__)

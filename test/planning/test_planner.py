@@ -285,3 +285,58 @@ def towel_under(f, sole) -> bool:
 
     p = sole_points(FootPose(f.x, f.y, f.yaw), sole)
     return bool(np.any((p[:, 0] >= 0.42) & (p[:, 0] <= 0.78) & (p[:, 1] <= -0.02) & (p[:, 1] >= -0.4)))
+
+
+def _towel_scene():
+    towel = load_scenario(SCENARIOS / "towel_dropped.yaml")
+    return towel, towel.at(math.inf)
+
+
+# A live failure (issue 22, the one-hot towel walk): the running plan had put the left sole beside
+# where the towel then fell, and the right sole, next to lift, could land nowhere off the towel.
+BOXED = Stance(FootPose(0.38, 0.07, 0.196), FootPose(0.185, -0.175, 0.0))
+
+
+def test_a_stance_boxed_in_by_low_friction_is_refused_before_the_search_and_soundly(oracle, monkeypatch):
+    """The quick check (StanceGraph.can_step_from) says why in milliseconds; with it turned off the
+    search (and its blind plan for the reason) finds no plan either; before the towel fell the same
+    stance plans."""
+    before, after = _towel_scene()
+    sc = replace(after, start=BOXED)
+    res = plan_on_cloud(ground_truth_cloud(sc), sc, config=CONFIG, oracle=oracle, lift_first="r")
+    assert not res.plan.plan_found and "boxed in where it stands" in res.plan.reason, res.plan.reason
+    assert "every route needs more friction" in res.plan.reason and res.plan.expansions == 0
+    free = replace(before, changes=(), start=BOXED)
+    assert plan_on_cloud(ground_truth_cloud(free), free, config=CONFIG, oracle=oracle, lift_first="r").plan.plan_found
+
+    monkeypatch.setattr(StanceGraph, "can_step_from", lambda self, s, lifted=None, friction=None: True)
+    slow = plan_on_cloud(ground_truth_cloud(sc), sc, config=CONFIG, oracle=oracle, lift_first="r").plan
+    assert not slow.plan_found and "every route needs more friction" in slow.reason, slow.reason
+
+
+def test_the_boxed_in_check_never_refuses_a_stance_the_search_can_leave(oracle, monkeypatch):
+    """Random stances around the boxed-in one, each lift: where the check refuses, the full search
+    with the check off finds no plan either (the check over-approximates the steps), and some
+    stances it lets through do plan."""
+    _, sc = _towel_scene()
+    cloud = ground_truth_cloud(sc)
+    rng = np.random.default_rng(7)
+    refused = agreed = planned = 0
+    original = StanceGraph.can_step_from
+    for _ in range(14):
+        d = rng.uniform(-1.0, 1.0, 5) * (0.06, 0.04, 0.2, 0.04, 0.04)  # around BOXED: some are, some not
+        start = Stance(FootPose(BOXED.left.x + d[0], BOXED.left.y + d[1], BOXED.left.yaw + d[2]),
+                       FootPose(BOXED.right.x + d[3], BOXED.right.y + d[4], 0.0))
+        for lift in ("l", "r", None):
+            case = replace(sc, start=start)
+            monkeypatch.setattr(StanceGraph, "can_step_from", original)
+            quick = plan_on_cloud(cloud, case, config=CONFIG, oracle=oracle, lift_first=lift).plan
+            planned += quick.plan_found
+            if "boxed in" not in quick.reason and "no step from the start stance" not in quick.reason:
+                continue
+            refused += 1
+            monkeypatch.setattr(StanceGraph, "can_step_from", lambda self, s, lifted=None, friction=None: True)
+            full = plan_on_cloud(cloud, case, config=CONFIG, oracle=oracle, lift_first=lift).plan
+            assert not full.plan_found, (start, lift)
+            agreed += 1
+    assert refused >= 3 and planned >= 3 and agreed == refused, (refused, planned)

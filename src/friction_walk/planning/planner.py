@@ -163,6 +163,17 @@ class FootstepPlanner:
                 return fail(f"the {name} stance is not a feasible double support (feet too far apart, "
                             "overlapping, or the trunk would hit an obstacle)")
 
+        lifted = None if lift_first is None else (0 if lift_first == "l" else 1)
+        at_goal = self.goal_masks(graph, goal)
+        already = bool(at_goal[0][s_l] and at_goal[1][s_r])
+        if not already and not graph.can_step_from(start_state, lifted):
+            which = {None: "either sole", 0: "the left sole", 1: "the right sole"}[lifted]
+            if not self.blind and graph.can_step_from(start_state, lifted, self.config.blind_friction):
+                return fail("every route needs more friction than the surfaces offer: the robot is boxed in where "
+                            f"it stands: every landing within one step of {which} lifted from the start stance "
+                            f"touches ground whose friction quantile is below the RCOF of even the slowest step")
+            return fail(f"no sequence of steps connects start and goal: no step from the start stance with {which} "
+                        "lifted lands on ground the sole can stand on within the robot's reach")
         nodes = self._nodes(start, goal, graph)
         blocked = self._disconnected(start, goal, graph, None if self.blind else floor, nodes)
         if blocked:
@@ -173,15 +184,12 @@ class FootstepPlanner:
             return fail(f"no sequence of steps connects start and goal: the {blocked} foot's goal lies beyond "
                         "gaps, obstacles or the edge of the map")
 
-        at_goal = self.goal_masks(graph, goal)
         heuristic = self.heuristic(graph, start, goal, at_goal, nodes)
         goal_l, goal_r = flag_table(at_goal[0]), flag_table(at_goal[1])
 
         def is_goal(s: State) -> bool:
             left, right = s
             return left >= 0 and right >= 0 and goal_l[left] and goal_r[right]
-
-        lifted = None if lift_first is None else (0 if lift_first == "l" else 1)
 
         def successors(s: State, g: float):
             out = graph.step_successors(s, at_goal, g)

@@ -360,6 +360,33 @@ class StanceGraph:
                                           self.sole[0] + 2 * clear, self.sole[1] + 2 * clear, p.obstacle_height,
                                           p.swing_height)]
 
+    def can_step_from(self, s: State, lifted: int | None = None, friction: float | None = None) -> bool:
+        """Might the double support ``s`` lift a sole (side ``lifted``, 0 left / 1 right, when
+        given) and land it anywhere? False proves that no plan leaves ``s``: the swing sweeps, the
+        trunk and the lift after the landing are left out, so a True may still have no step.
+        ``friction``: read every sole at this friction instead of the graph's (the blind planner's
+        value tells a robot boxed in by slippery ground from one boxed in by its reach).
+
+        Why: a replan from a stance that the new map boxes in (a towel dropped beside the foot the
+        robot just put down) is refused here in milliseconds instead of after the heuristic's
+        set-up and a blind plan for the reason, and while the robot walks the time of that answer
+        decides whether it can still halt before that stance."""
+        left, right = s
+        q = min(self.friction(left), self.friction(right)) if friction is None else friction
+        on_left, on_right = self.oracle.lift_costs(self._pose[left], self._pose[right], q)
+        for stance, side, lift, lifted_side in ((left, "r", on_left, 1), (right, "l", on_right, 0)):
+            if lift == math.inf or (lifted is not None and lifted != lifted_side):
+                continue
+            keys = self.placements_for(stance, side)
+            if keys.size == 0:
+                continue
+            fr = self._friction[keys] if friction is None else np.full(keys.size, friction)
+            fr = np.minimum(fr, self.friction(stance) if friction is None else friction)
+            costs = self.oracle.placement_costs(self._pose[stance], "l" if side == "r" else "r", self._poses[keys], fr)
+            if np.isfinite(costs).any():
+                return True
+        return False
+
     def double_support_ok(self, left: int, right: int) -> bool:
         """Is (left, right) a feasible double support (used to check the start and goal stances)?
         Either sole may have been the one placed: the reach region is not its own inverse, and a

@@ -70,12 +70,17 @@ default '' = none) gives the ones to start with. A refused correction (unknown m
 that crosses itself or has no area, another frame) answers success false with one line and
 changes nothing. Plans, ``~map_cloud`` and ``~correction_markers`` (visualization_msgs/MarkerArray,
 latched: each region's outline and material) use them.
+
+With ``~failed_plan_dir`` (a folder; default '' = off) each failed plan's map and request are
+written there (``failed_plan_<map stamp>.npz``, planning/plan_request.py), and
+``python -m friction_walk replan FILE`` plans it again offline with a picture: a live failure
+depends on the map of that instant, which no later run reproduces.
 """
 
 from __future__ import annotations
 
 import threading
-from dataclasses import fields, replace
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -93,9 +98,10 @@ from friction_walk.model.robot import RobotModel
 from friction_walk.msg import FootstepPlan as FootstepPlanMsg
 from friction_walk.msg import ContactObservations, FrictionMapInfo
 from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING
-from friction_walk.planning.config import ORACLE_KINDS, load_planner_config, package_path
+from friction_walk.planning.config import ORACLE_KINDS, load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionMapParams
+from friction_walk.planning.plan_request import PlanRequest, configured, save_plan_request
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle, warm_up
 from friction_walk.ros.cloud_conversions import cloud_to_msg
@@ -154,13 +160,17 @@ class FootstepPlannerNode:
         oracle_kind = get_param("~oracle", self.config.oracle_kind, lambda k: k in ORACLE_KINDS,
                                 f"one of {', '.join(ORACLE_KINDS)}")
         tables = get_param("~oracle_tables", str(self.config.oracle_tables), lambda p: bool(p), "a file path")
-        self.config = replace(self.config, search=replace(self.config.search, time_budget=budget),
-                              terrain=replace(self.config.terrain, friction_closing=closing, sole_friction=sole_rule,
-                                              zero_veto=zero_veto),
-                              oracle_kind=oracle_kind, oracle_tables=package_path(tables))
+        # the settings a failed request's file records (plan_request.py), applied in one place
+        self.settings = {"planner": planner, "time_budget": budget, "friction_closing": closing,
+                         "sole_friction": sole_rule, "zero_veto": zero_veto, "oracle": oracle_kind,
+                         "oracle_tables": tables}
+        self.config = configured(self.settings, self.config)
         self.blind = planner == "blind"
         # clouds from the robot's camera miss the ground its body hides around the feet (start_region.py)
         self.from_camera = get_param("~assume_ground_under_feet", True)
+        self.settings["assume_ground_under_feet"] = self.from_camera
+        # each failed plan's map and request to a file there, for `friction_walk replan` (off when '')
+        self.failed_plan_dir = get_param("~failed_plan_dir", "", lambda p: isinstance(p, str), "a folder ('' = off)")
         self.sole = sole_size()
         self.oracle = default_oracle(config=self.config)
         try:  # a tiny plan at start-up: the compiled kernels load now, not in the first real plan
@@ -343,6 +353,7 @@ class FootstepPlannerNode:
             goal = Stance(FootPose(req.goal_left.x, req.goal_left.y, req.goal_left.theta),
                           FootPose(req.goal_right.x, req.goal_right.y, req.goal_right.theta))
             lift = getattr(req, "lift_first", "") or None
+            stood = (float(req.start_left_friction), float(req.start_right_friction))
             try:
                 if lift not in (None, "l", "r"):
                     raise FrictionWalkError(f"lift_first must be 'l', 'r' or empty, got {lift!r}")
@@ -351,10 +362,11 @@ class FootstepPlannerNode:
                 caps = CapsBesides(memory, [start.left, start.right], self.sole) if memory is not None else None
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
                                           fill_start=self.from_camera, materials=materials, caps=caps)
-                stood = (float(req.start_left_friction), float(req.start_right_friction))
                 plan = planner.plan(start, goal, lift_first=lift, stood_friction=stood)
             except FrictionWalkError as exc:
                 plan = FootstepPlan(False, reason=str(exc))
+        if not plan.plan_found and self.failed_plan_dir and len(cloud.xyz):
+            self._save_failed(PlanRequest(cloud, start, goal, lift, stood, self.settings, plan.reason))
         msg = plan_to_msg(plan, self.frame_id)
         self.pub_plan.publish(msg)
         self.pub_markers.publish(plan_markers(plan, self.frame_id, self.sole))
@@ -362,6 +374,15 @@ class FootstepPlannerNode:
         log("footstep_planner: %s", f"{len(plan.stances)} stances, cost {plan.cost:.0f}" if plan.plan_found
             else f"no plan: {plan.reason}")
         return PlanFootstepsResponse(plan=msg)
+
+    def _save_failed(self, request: PlanRequest) -> None:
+        path = Path(self.failed_plan_dir) / f"failed_plan_{request.cloud.stamp:.3f}.npz"
+        try:
+            save_plan_request(path, request)
+            rospy.loginfo(f"footstep_planner: the failed request is in {path} (`friction_walk replan` it"
+                          f"{'; the friction memory is not in it' if self.memory is not None else ''})")
+        except OSError as exc:
+            rospy.logerr(f"footstep_planner: cannot write the failed request to {path}: {exc}")
 
 
 def main() -> None:
