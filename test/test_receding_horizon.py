@@ -9,7 +9,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from friction_walk.receding_horizon import RecedingHorizonError, RecedingHorizonParams, Segment, next_seam
+from friction_walk.receding_horizon import (RecedingHorizonError, RecedingHorizonParams, Segment, kept_sole_friction,
+                                            next_seam)
 from friction_walk.wholebody.plans import straight_plan
 
 
@@ -27,6 +28,35 @@ def test_the_next_seam_is_the_double_support_a_horizon_of_steps_on():
     assert next_seam(seg, 2.3, 1) == 4 and next_seam(seg, 2.3, 0) == 4  # the next double support
     assert next_seam(seg, 6.0, 1) is None  # only the goal is left: nothing to replan
     assert next_seam(_segment(4, offset=10.0), 12.0, 1) == 4  # on the walk's clock
+
+
+def _with_friction(plan):
+    """``plan`` with each sole's Q set to a value that names its stance and side (0.4x left, 0.6x right)."""
+    from dataclasses import replace
+
+    return [replace(st, left=st.left and replace(st.left, friction=0.4 + 0.01 * k),
+                    right=st.right and replace(st.right, friction=0.6 + 0.01 * k))
+            for k, st in enumerate(plan.stances)]
+
+
+def test_a_replan_knows_the_q_of_the_soles_that_stay_down_until_its_start_and_only_those():
+    stances = _with_friction(straight_plan(4))  # DS SS DS SS ...: stance k starts at k s
+    starts = np.arange(len(stances), dtype=float)
+    lifts = [("l" if st.left is None else "r") for st in stances[1::2]]
+    down = {"l": 0, "r": 1}
+    # at 0.5 s (double support 0), a replan from double support 2: the sole that does not lift in
+    # stance 1 stays down, the other lands anew in stance 2 (read from the map)
+    keep = kept_sole_friction(stances, starts, 0.5, 2)
+    stays = "r" if lifts[0] == "l" else "l"
+    assert keep[down[stays]] == pytest.approx((0.4 if stays == "l" else 0.6) + 0.02) and keep[1 - down[stays]] == 0.0
+    # in the single support (1.5 s) the lifted sole is in the air: unknown, the stance sole is known
+    keep = kept_sole_friction(stances, starts, 1.5, 2)
+    assert keep[down[stays]] > 0.0 and keep[1 - down[stays]] == 0.0
+    # two steps on, both soles move before stance 4: nothing known
+    assert kept_sole_friction(stances, starts, 0.5, 4) == (0.0, 0.0)
+    # standing in double support 2, a replan from it keeps both; before the plan starts, nothing
+    assert kept_sole_friction(stances, starts, 2.2, 2) == pytest.approx((0.42, 0.62))
+    assert kept_sole_friction(stances, starts, -1.0, 2) == (0.0, 0.0)
 
 
 def test_a_timetable_of_the_whole_body_timings_gives_the_same_seams():

@@ -224,6 +224,34 @@ def next_lift(stances, k: int) -> str | None:
     return "l" if nxt.left is None else "r" if nxt.right is None else None
 
 
+def kept_sole_friction(stances, starts, now: float, k: int) -> tuple[float, float]:
+    """(left, right): for each sole that is down at ``now`` and stays where it is through double
+    support ``k`` of ``stances`` (``starts``: each stance's start on the same clock), the Q the
+    running plan counted on under it; 0.0 (unknown: the planner reads the map) for a sole in the
+    air at ``now``, or that lands elsewhere before ``k``. FootstepPlanner.plan's ``stood_friction``
+    for a replan from ``k``.
+
+    Why: the robot stands on that sole, and a halted robot's stop replan already takes its plan's
+    Q (``stood_friction``): the camera sees around a sole at best. Walking replans read the map
+    instead, so the two disagreed. In a live towel walk (2026-12-24) the stop replan after a halt
+    planned on, the first seam replan after it, with that sole still down, read the towel's
+    border into it (Q 0) and halted the robot again: 9 halts, and the walk ended short. A sole
+    that came down on ground that changed after its plan read it (a towel fallen just before it
+    landed) keeps that stale Q here as after a halt: the monitor's slip and force alarms are what
+    catch that sole."""
+    c = int(np.searchsorted(np.asarray(starts, float), now + 1e-9, side="right")) - 1
+    out = []
+    for side in ("left", "right"):
+        down = stances[c].contacts().get(side[0]) if 0 <= c <= k < len(stances) else None
+        kept = down is not None and all(
+            (f := stances[i].contacts().get(side[0])) is not None
+            and abs(f.x - down.x) < 1e-6 and abs(f.y - down.y) < 1e-6 and abs(f.yaw - down.yaw) < 1e-6
+            for i in range(c, k + 1))
+        q = stances[k].contacts()[side[0]].friction if kept else 0.0
+        out.append(float(q) if kept and 0.0 < q < math.inf else 0.0)
+    return out[0], out[1]
+
+
 def both_soles_until(segment: "Segment", k: int) -> float:
     """[s] on the walk's clock: until when double support ``k`` surely holds both soles still: its
     midstance (after it the trajectory heads for the next stance's lift-off), or the trajectory's

@@ -241,7 +241,8 @@ def test_a_halted_robot_keeps_the_friction_its_plan_read_under_its_soles(oracle)
     towel, the sole Q = 0, and every replan is refused (with a 25 cm disc around the sole, as
     before, too). What is seen cannot tell the two apart; the robot's own evidence can: nothing
     comes between a loaded sole and the floor, so given the Q its last plan read there
-    (``stood_friction``), the standing robot plans on; a walking replan ignores it. (The map also
+    (``stood_friction``), the standing robot plans on, and so does a walking replan whose start
+    keeps that sole down. (The map also
     keeps the views of that ground from before the robot stood on it: planning/friction_map.py.)"""
     from friction_walk.cloud import FrictionCloud
     from friction_walk.planning.planner import FootstepPlanner
@@ -273,7 +274,11 @@ def test_a_halted_robot_keeps_the_friction_its_plan_read_under_its_soles(oracle)
         for f in s.contacts().values():
             if (f.x, f.y) != (0.26, -0.05):
                 assert not towel_under(f, sole_size())
+    # walking, a sole that stays down until the replan's start is stood on too (the mission passes
+    # receding_horizon.kept_sole_friction); one not known is read from the map
     walking = planner.plan(start, goal, lift_first="l", stood_friction=(0.89, 0.89))
+    assert walking.plan_found, walking.reason
+    walking = planner.plan(start, goal, lift_first="l", stood_friction=(0.89, 0.0))
     assert not walking.plan_found and "start right foot" in walking.reason
     assert not planner.plan(start, goal, stood_friction=(math.nan, 0.0)).plan_found  # not known: the map's
 

@@ -105,11 +105,13 @@ class FootstepPlanner:
         sole; reversing that within one double support threw the robot over); None: either, and
         the robot stands on the start soles now, so they are read without the friction margin
         (StanceGraph.stands_on). A walking replan's start soles may not have landed yet: they keep
-        the margin, like every other placement. ``stood_friction`` (left, right): for a robot
-        standing, the Q its last plan read under each start sole (NaN, inf or <= 0: not known). Nothing
-        can come between a loaded sole and the floor, so that ground is as it was planned, while
-        the camera now sees around the sole at best: a known value is the sole's friction (a halted
-        robot beside a towel read the towel into the hidden ground under its own sole)."""
+        the margin, like every other placement. ``stood_friction`` (left, right): the Q its last
+        plan read under each start sole the robot stands on (NaN, inf or <= 0: not known), halted
+        or, walking, a sole down now that stays down until the start (receding_horizon.
+        kept_sole_friction). Nothing can come between a loaded sole and the floor, so that ground
+        is as it was planned, while the camera now sees around the sole at best: a known value is
+        the sole's friction (a halted robot beside a towel read the towel into the hidden ground
+        under its own sole)."""
         if lift_first not in (None, "l", "r"):
             raise ValueError(f"lift_first must be 'l', 'r' or None, got {lift_first!r}")
         t0 = time.perf_counter()
@@ -131,10 +133,10 @@ class FootstepPlanner:
         start_state: State = (s_l, s_r)
         assumed = set()
         for key, planned in zip((s_l, s_r), stood_friction or (math.nan, math.nan)):
-            known = lift_first is None and 0.0 < planned < math.inf  # NaN compares False
+            known = 0.0 < planned < math.inf  # NaN compares False
             if self.fill_start and graph.assume_stood_on(key, cfg.start_radius) and not known:
                 assumed.add(key)  # its feet hide the ground under them from the camera
-            elif lift_first is None:  # the robot stands there: no friction margin, or what its plan read
+            elif known or lift_first is None:  # the robot stands there: what its plan read, or no margin
                 graph.stands_on(key, float(planned) if known else None)
 
         def fail(reason: str, **extra_fields) -> FootstepPlan:

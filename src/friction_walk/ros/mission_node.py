@@ -62,8 +62,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, SoleStates, WalkSegment
 from friction_walk.ros.conversions import stance_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
-from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodSoles, monitor_alarms, next_lift,
-                                            next_seam_in, quantile_under, stance_starts)
+from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodSoles, kept_sole_friction,
+                                            monitor_alarms, next_lift, next_seam_in, quantile_under, stance_starts)
 from friction_walk.planning.footsteps import PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
@@ -365,8 +365,10 @@ class MissionNode:
                 halted = _halted(seg)  # a halted robot stands still: either sole
                 lift = "" if halted else next_lift(_planned(seg), k) or ""
                 # standing, its soles keep the ground its plan read under them (the map may have let
-                # those views go, and the camera sees around the feet at best)
-                stood = (st.left_friction, st.right_friction) if halted else (0.0, 0.0)
+                # those views go, and the camera sees around the feet at best); walking, the soles
+                # that are down now and stay down until stance k do (receding_horizon.kept_sole_friction)
+                stood = (st.left_friction, st.right_friction) if halted else \
+                    kept_sole_friction(_planned(seg), _starts(seg), now, k)
                 res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift, *stood).plan
                 if not res.plan_found:
                     last = res.reason
