@@ -15,9 +15,10 @@ reads soles by the mixture rule, as from SegNet and as run-scenario's ground tru
 alone (the planner then takes the minimum rule). On the live towel_dropped_ahead walk the one-hot
 path passed 7 runs of 10 until the map kept every view of a voxel (planning/friction_map.py) and
 the hidden start ground continued the floor seen nearest it (planning/start_region.py); then 15
-runs of 16. The failure left: from the first seam replan after the towel fell, every replan and
-look-again found "every route needs more friction than the surfaces offer" (README, "Walking with
-eyes open"). So it stays off by default.
+runs of 16. The failure left, a stance the fallen towel boxed in with the halt too late to stop
+before it, is mended by a quick boxed-in proof in the planner and walking replans that stand on the
+soles staying down (README, "Walking with eyes open"): 8 runs of 8 since, 5 of 6 under CPU load. It
+stays off by default until CI runs confirm it.
 """
 
 from __future__ import annotations
