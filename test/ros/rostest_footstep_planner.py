@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
-"""rostest: the planner node plans on a published cloud, and reports an unreachable goal clearly."""
+"""rostest: the planner node plans on a published cloud, and reports an unreachable goal clearly,
+writing the failed request to ``~failed_plan_dir``, from which the library plans it again."""
 
+import shutil
 import sys
 import unittest
+from pathlib import Path
 
 import rospy
 import rostest
@@ -61,6 +64,25 @@ class FootstepPlannerTest(unittest.TestCase):
                         "", 0.0, 0.0).plan
         self.assertFalse(res.plan_found)
         self.assertIn("is on cloth", res.reason)
+        from friction_walk.model.dimensions import sole_size
+        from friction_walk.planning.plan_request import configured, load_plan_request
+        from friction_walk.planning.planner import FootstepPlanner
+        from friction_walk.planning.scenario_planning import default_oracle
+
+        folder = Path(rospy.get_param("~failed_plan_dir"))
+        try:
+            files = sorted(folder.glob("failed_plan_*.npz"))
+            self.assertEqual(len(files), 1, f"failed requests written: {files}")
+            request = load_plan_request(files[0])
+            self.assertEqual((request.reason, request.goal.left.x, request.goal.right.y), (res.reason, 0.55, -0.35))
+            self.assertEqual(request.settings["time_budget"], 90.0)
+            self.assertGreater(len(request.cloud.xyz), 10000)
+            config = configured(request.settings)
+            again = FootstepPlanner(request.cloud, default_oracle(config=config), config, sole_size(),
+                                    fill_start=True).plan(request.start, request.goal, stood_friction=request.stood_friction)
+            self.assertEqual(again.reason, res.reason)
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 if __name__ == "__main__":

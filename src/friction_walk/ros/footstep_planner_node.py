@@ -72,13 +72,14 @@ changes nothing. Plans, ``~map_cloud`` and ``~correction_markers`` (visualizatio
 latched: each region's outline and material) use them.
 
 With ``~failed_plan_dir`` (a folder; default '' = off) each failed plan's map and request are
-written there (``failed_plan_<map stamp>.npz``, planning/plan_request.py), and
+written there (``failed_plan_<wall clock>_map<map stamp>.npz``, planning/plan_request.py), and
 ``python -m friction_walk replan FILE`` plans it again offline with a picture: a live failure
 depends on the map of that instant, which no later run reproduces.
 """
 
 from __future__ import annotations
 
+import datetime
 import threading
 from dataclasses import fields
 from pathlib import Path
@@ -376,7 +377,8 @@ class FootstepPlannerNode:
         return PlanFootstepsResponse(plan=msg)
 
     def _save_failed(self, request: PlanRequest) -> None:
-        path = Path(self.failed_plan_dir) / f"failed_plan_{request.cloud.stamp:.3f}.npz"
+        wall = datetime.datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]  # names the run: sim time restarts
+        path = Path(self.failed_plan_dir) / f"failed_plan_{wall}_map{request.cloud.stamp:.3f}.npz"
         try:
             save_plan_request(path, request)
             rospy.loginfo(f"footstep_planner: the failed request is in {path} (`friction_walk replan` it"
