@@ -75,6 +75,30 @@ def test_the_fused_map_is_calibrated_per_material(metrics, scenario, material):
     assert got["fraction_below_true"] >= ETA, (scenario, material, got)
 
 
+def test_the_planner_reads_each_start_sole_and_plans_or_says_why(metrics):
+    """``planner_readiness``: the start soles as the planner reads them on the fused map, and the
+    plan or its reason. A sole's Q is 0 exactly when its mixture's zero-friction mass reaches
+    1 - η (those classes are a point mass at 0: DESIGN.md section 4), and a refused start says so."""
+    for scene in metrics["scenes"]:
+        r = scene["planner"]
+        for side in ("left", "right"):
+            sole = r["start_soles"][side]
+            assert 0.0 <= sole["zero_friction_mass"] <= 1.0 and 0.0 <= sole["q"] <= 2.0, (scene["name"], sole)
+            assert (sole["q"] == 0.0) == (sole["zero_friction_mass"] >= 1.0 - ETA - 1e-9), (scene["name"], sole)
+        assert r["plan_found"] == (r["reason"] == "") and (r["stances"] > 2) == r["plan_found"], r
+        if any(v["q"] == 0.0 for v in r["start_soles"].values()):
+            assert "no usable friction where the robot stands" in r["reason"], r
+
+
+@pytest.mark.xfail(strict=True, reason="issue 17: under the shipped SegNet a sole on this held-out lab scan's wood at "
+                   "the goal holds >= 5 % zero-friction mass (Q = 0), so the planner refuses it (the start soles "
+                   "read 0.04 / 0.01 here, 0.08 / 0.12 on the shipped lab scene); a model that passes is what the "
+                   "mission needs")
+def test_the_planner_plans_the_lab_from_the_fused_head_scan(metrics):
+    lab = next(s for s in metrics["scenes"] if s["scenario"] == "lab_cloth.yaml")["planner"]
+    assert lab["plan_found"], lab
+
+
 def test_ground_calibration_counts_voxels_against_the_true_friction():
     from friction_walk.cloud import FrictionCloud
 

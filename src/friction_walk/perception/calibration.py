@@ -193,6 +193,38 @@ def _add_counts(total: dict, counts: dict) -> None:
             t[f] += c[f]
 
 
+def planner_readiness(cloud, scenario, materials: MaterialTable | None = None) -> dict:
+    """What the footstep planner makes of a fused head-scan map (issue 17: the mission needs a
+    plan, not only voxels that are calibrated on average): under each start sole, the ground hidden
+    by the feet filled as the planner fills it (planning/start_region.py), the sole mixture's
+    zero-friction mass and its quantile Q; and whether a plan to the scenario's goal is found
+    (``plan_on_cloud``, as from the camera), or why not."""
+    from friction_walk.contact_records import sole_mixture
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.perception.friction import pixel_friction
+    from friction_walk.planning.config import load_planner_config
+    from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+    from friction_walk.planning.start_region import fill_start_region
+
+    materials = materials or load_materials()
+    cfg, sole = load_planner_config(), sole_size()
+    zero = np.array([not m.traversable for m in materials])
+    filled, _ = fill_start_region(cloud, scenario.start, sole, cfg.start_margin, cfg.cloud_spacing,
+                                  radius=cfg.start_radius, eta=cfg.eta, materials=materials)
+    soles = {}
+    for side, f in (("left", scenario.start.left), ("right", scenario.start.right)):
+        mix = sole_mixture(filled, f.x, f.y, f.yaw, sole)
+        if mix is None:
+            soles[side] = {"zero_friction_mass": None, "q": None}
+            continue
+        row = np.asarray(mix, np.float64)[None, :]
+        soles[side] = {"zero_friction_mass": float(row[0, zero].sum()),
+                       "q": float(pixel_friction(row, cfg.eta).quantile[0])}
+    plan = plan_on_cloud(cloud, scenario, config=cfg, oracle=default_oracle(config=cfg), from_camera=True).plan
+    return {"start_soles": soles, "plan_found": bool(plan.plan_found), "stances": len(plan.stances),
+            "reason": plan.reason}
+
+
 def fused_map_calibration(scenes: tuple[FusedScene, ...] = FUSED_SCENES, model=None, eta: float = 0.95,
                           camera_size: tuple[int, int] = (512, 272), perception=None) -> dict:
     """Calibration of the fused friction map on held-out scenes: the robot's head scan of each
@@ -259,6 +291,7 @@ def fused_map_calibration(scenes: tuple[FusedScene, ...] = FUSED_SCENES, model=N
                 _add_counts(counts, ground_calibration(cloud, scenario, materials, keep=keep))
             _add_counts(totals[kind], counts)
             record[kind] = _summary(counts)
+        record["planner"] = planner_readiness(maps["fuse"], scenario, materials)
         out_scenes.append(record)
     return {"eta": eta, "camera_size": list(camera_size), "input_size": list(perception.input_size),
             "texture_seed_base": FUSED_SEED, "ground_tolerance_m": GROUND_TOLERANCE, "scenes": out_scenes,
@@ -285,4 +318,13 @@ def fused_calibration_table(result: dict) -> str:
                      else "-" for k in kinds]
             lines.append(f"  {mat:8s} true mu {f['true_friction']:.2f}  {f['n']:8d} "
                          + " ".join(f"{c:>13s}" for c in cells))
+    lines.append("the planner on the fused map: start soles' zero-friction mass / Q (left, right); plan")
+    for scene in result["scenes"]:
+        r = scene.get("planner")
+        if r is None:
+            continue
+        soles = ", ".join("-" if v["q"] is None else f"{v['zero_friction_mass']:.3f} / {v['q']:.2f}"
+                          for v in r["start_soles"].values())
+        plan = f"found, {r['stances']} stances" if r["plan_found"] else f"refused: {r['reason']}"
+        lines.append(f"  {scene['name']:28s} {soles}; {plan}")
     return "\n".join(lines)
