@@ -86,6 +86,7 @@ def test_the_planner_reads_each_start_sole_and_plans_or_says_why(metrics):
             assert 0.0 <= sole["zero_friction_mass"] <= 1.0 and 0.0 <= sole["q"] <= 2.0, (scene["name"], sole)
             assert (sole["q"] == 0.0) == (sole["zero_friction_mass"] >= 1.0 - ETA - 1e-9), (scene["name"], sole)
         assert r["plan_found"] == (r["reason"] == "") and (r["stances"] > 2) == r["plan_found"], r
+        assert r["plan_found"] or not r["footsteps_on_zero_friction"]
         if any(v["q"] == 0.0 for v in r["start_soles"].values()):
             assert "no usable friction where the robot stands" in r["reason"], r
 
@@ -94,9 +95,11 @@ def test_the_planner_reads_each_start_sole_and_plans_or_says_why(metrics):
                    "the goal holds >= 5 % zero-friction mass (Q = 0), so the planner refuses it (the start soles "
                    "read 0.04 / 0.01 here, 0.08 / 0.12 on the shipped lab scene); a model that passes is what the "
                    "mission needs")
-def test_the_planner_plans_the_lab_from_the_fused_head_scan(metrics):
+def test_the_planner_plans_the_lab_from_the_fused_head_scan_and_keeps_off_the_cloth(metrics):
+    """What the mission needs of a model: a plan, and no footstep on the cloth it must see. (At a
+    320x176 input the shipped model plans this scan, and puts the right sole on the cloth twice.)"""
     lab = next(s for s in metrics["scenes"] if s["scenario"] == "lab_cloth.yaml")["planner"]
-    assert lab["plan_found"], lab
+    assert lab["plan_found"] and not lab["footsteps_on_zero_friction"], lab
 
 
 def test_ground_calibration_counts_voxels_against_the_true_friction():

@@ -198,13 +198,17 @@ def planner_readiness(cloud, scenario, materials: MaterialTable | None = None) -
     plan, not only voxels that are calibrated on average): under each start sole, the ground hidden
     by the feet filled as the planner fills it (planning/start_region.py), the sole mixture's
     zero-friction mass and its quantile Q; and whether a plan to the scenario's goal is found
-    (``plan_on_cloud``, as from the camera), or why not."""
+    (``plan_on_cloud``, as from the camera), or why not; and the planned footsteps that put part
+    of the sole on truly zero-friction ground (the scenario's layout: a cloth the model misses),
+    which make a found plan worse than a refusal."""
     from friction_walk.contact_records import sole_mixture
     from friction_walk.model.dimensions import sole_size
     from friction_walk.perception.friction import pixel_friction
     from friction_walk.planning.config import load_planner_config
     from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+    from friction_walk.planning.sole_polygon import zero_friction_share
     from friction_walk.planning.start_region import fill_start_region
+    from friction_walk.scenario import FootPose
 
     materials = materials or load_materials()
     cfg, sole = load_planner_config(), sole_size()
@@ -221,8 +225,11 @@ def planner_readiness(cloud, scenario, materials: MaterialTable | None = None) -
         soles[side] = {"zero_friction_mass": float(row[0, zero].sum()),
                        "q": float(pixel_friction(row, cfg.eta).quantile[0])}
     plan = plan_on_cloud(cloud, scenario, config=cfg, oracle=default_oracle(config=cfg), from_camera=True).plan
+    unsafe = [{"side": side, "x": f.x, "y": f.y, "share": share, "q": f.friction}
+              for side, f in plan.footsteps()
+              if (share := zero_friction_share(scenario, FootPose(f.x, f.y, f.yaw), sole, materials=materials)) > 0.0]
     return {"start_soles": soles, "plan_found": bool(plan.plan_found), "stances": len(plan.stances),
-            "reason": plan.reason}
+            "reason": plan.reason, "footsteps_on_zero_friction": unsafe}
 
 
 def fused_map_calibration(scenes: tuple[FusedScene, ...] = FUSED_SCENES, model=None, eta: float = 0.95,
@@ -325,6 +332,8 @@ def fused_calibration_table(result: dict) -> str:
             continue
         soles = ", ".join("-" if v["q"] is None else f"{v['zero_friction_mass']:.3f} / {v['q']:.2f}"
                           for v in r["start_soles"].values())
-        plan = f"found, {r['stances']} stances" if r["plan_found"] else f"refused: {r['reason']}"
+        unsafe = r.get("footsteps_on_zero_friction", [])
+        plan = (f"found, {r['stances']} stances, {len(unsafe)} footsteps on zero-friction ground"
+                if r["plan_found"] else f"refused: {r['reason']}")
         lines.append(f"  {scene['name']:28s} {soles}; {plan}")
     return "\n".join(lines)
