@@ -156,17 +156,10 @@ def _cmd_replan(args: argparse.Namespace) -> int:
     Writes DIR/plan.json and DIR/plan.png (the map's friction and the plan, or the start and goal)."""
     from friction_walk.model.dimensions import sole_size
     from friction_walk.planning.plan_plot import plot_plan
-    from friction_walk.planning.plan_request import configured, load_plan_request
-    from friction_walk.planning.planner import FootstepPlanner
-    from friction_walk.planning.scenario_planning import default_oracle
+    from friction_walk.planning.plan_request import load_plan_request, replan
 
     request = load_plan_request(Path(args.request))
-    config = configured(request.settings)
-    planner = FootstepPlanner(request.cloud, default_oracle(config=config), config, sole_size(),
-                              blind=request.settings.get("planner") == "blind",
-                              fill_start=bool(request.settings.get("assume_ground_under_feet", True)))
-    plan = planner.plan(request.start, request.goal, lift_first=request.lift_first,
-                        stood_friction=request.stood_friction)
+    plan = replan(request)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plan.save(out / "plan.json")

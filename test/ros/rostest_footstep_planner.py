@@ -15,6 +15,7 @@ from visualization_msgs.msg import MarkerArray
 
 from friction_walk.paths import SCENARIO_DIR
 from friction_walk.planning.ground_truth import ground_truth_cloud
+from friction_walk.planning.plan_request import load_plan_request, replan
 from friction_walk.planning.sole_polygon import zero_friction_materials, zero_friction_share
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.scenario import FootPose, load_scenario
@@ -64,11 +65,6 @@ class FootstepPlannerTest(unittest.TestCase):
                         "", 0.0, 0.0).plan
         self.assertFalse(res.plan_found)
         self.assertIn("is on cloth", res.reason)
-        from friction_walk.model.dimensions import sole_size
-        from friction_walk.planning.plan_request import configured, load_plan_request
-        from friction_walk.planning.planner import FootstepPlanner
-        from friction_walk.planning.scenario_planning import default_oracle
-
         folder = Path(rospy.get_param("~failed_plan_dir"))
         try:
             files = sorted(folder.glob("failed_plan_*.npz"))
@@ -77,10 +73,7 @@ class FootstepPlannerTest(unittest.TestCase):
             self.assertEqual((request.reason, request.goal.left.x, request.goal.right.y), (res.reason, 0.55, -0.35))
             self.assertEqual(request.settings["time_budget"], 90.0)
             self.assertGreater(len(request.cloud.xyz), 10000)
-            config = configured(request.settings)
-            again = FootstepPlanner(request.cloud, default_oracle(config=config), config, sole_size(),
-                                    fill_start=True).plan(request.start, request.goal, stood_friction=request.stood_friction)
-            self.assertEqual(again.reason, res.reason)
+            self.assertEqual(replan(request).reason, res.reason)
         finally:
             shutil.rmtree(folder, ignore_errors=True)
 

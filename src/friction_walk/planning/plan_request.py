@@ -112,3 +112,18 @@ def configured(settings: dict, config=None):
                         zero_veto=float(settings.get("zero_veto", t.zero_veto))),
         oracle_kind=str(settings.get("oracle", config.oracle_kind)),
         oracle_tables=package_path(str(settings.get("oracle_tables", config.oracle_tables))))
+
+
+def replan(request: PlanRequest):
+    """Plan ``request`` again as the node planned it: its settings (``configured``), the blind or
+    friction planner, the ground under the feet assumed or not; returns the FootstepPlan."""
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.planning.planner import FootstepPlanner
+    from friction_walk.planning.scenario_planning import default_oracle
+
+    config = configured(request.settings)
+    planner = FootstepPlanner(request.cloud, default_oracle(config=config), config, sole_size(),
+                              blind=request.settings.get("planner") == "blind",
+                              fill_start=bool(request.settings.get("assume_ground_under_feet", True)))
+    return planner.plan(request.start, request.goal, lift_first=request.lift_first,
+                        stood_friction=request.stood_friction)
