@@ -12,7 +12,7 @@ catkin_python_setup()
 
 add_message_files(DIRECTORY msg FILES FootstepStance.msg FootstepPlan.msg ExecutionReport.msg FrictionMapInfo.msg
   ContactObservation.msg ContactObservations.msg WalkSegment.msg SoleState.msg SoleStates.msg)
-add_service_files(DIRECTORY srv FILES PlanFootsteps.srv SetRegionMaterial.srv)
+add_service_files(DIRECTORY srv FILES CheckFootsteps.srv PlanFootsteps.srv SetRegionMaterial.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(CATKIN_DEPENDS message_runtime roscpp rospy std_msgs geometry_msgs sensor_msgs

@@ -25,6 +25,7 @@
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
   <arg name="horizon_steps" default="1" doc="with replan: footsteps executed from a plan before the next takes over"/>
+  <arg name="map_check" default="false" doc="with replan: after each new map the mission has the planner judge the steps the running plan has yet to take, and replans (or halts) before one that no longer holds (planning/plan_check.py; off by default: README, Walking with eyes open)"/>
   <arg name="force_alarm" default="0.95" doc="with replan: a loaded sole whose held force ratio reaches this share of the Q its plan counted on halts the robot (0: off)"/>
   <arg name="slip_limit" default="0.005" doc="[m] with replan: a loaded sole sliding this far since its touch-down makes the mission replan from the next double support"/>
   <arg name="use_mesh" default="true" doc="the whole-body planner's collision environment includes the mesh of the friction cloud (planning.launch)"/>
@@ -66,6 +67,7 @@
     <param name="max_attempts" value="$(arg max_attempts)"/>
     <param name="replan" value="$(arg replan)"/>
     <param name="horizon_steps" value="$(arg horizon_steps)"/>
+    <param name="map_check" value="$(arg map_check)"/>
     <param name="force_alarm" value="$(arg force_alarm)"/>
     <param name="slip_limit" value="$(arg slip_limit)"/>
   </node>

@@ -233,6 +233,43 @@ class StanceGraph:
             own = self.terrain.sole_arrays(self.px[key], self.py[key], [self.pyaw[key]], *self.sole)
             self._friction[key] = float(own.friction[0])
 
+    def unseen(self, key: int) -> bool:
+        """Does the cloud say too little under the sole to judge it: no points, too few to fit
+        its plane, or too little of the sole supported on a plane that is flat and smooth
+        enough (what the camera has not seen, not what it has seen wrong)? False for a sole it
+        can be stood on."""
+        self._evaluate(np.array([key]))
+        if self._valid[key] == 1:
+            return False
+        n, fit, support, slope, roughness = self._diagnosis[key].tolist()
+        p = self.terrain.params
+        return n == 0 or not fit or (support < p.min_support and slope <= p.max_slope and roughness <= p.max_roughness)
+
+    def hold(self, key: int, friction: float, height: float) -> None:
+        """Take the placement as stood on, with this Q and height, whatever the cloud shows there
+        (planning/plan_check.py: a running plan's sole that is down, or one the map cannot see)."""
+        self._valid[key] = 1
+        self._friction[key] = friction
+        self._height[key] = height
+        self._foot_free[key] = -1  # its box was tested at the old height, if at all
+
+    def step_obstruction(self, origin: int, landing: int, left: int, right: int) -> str:
+        """Why the swing from placement ``origin`` (NONE: not known) to ``landing``, making the double
+        support (left, right), is not clear of the obstacles as the search tests each step (the
+        landing sole's box, the swing's sweep, the trunk box); "" when it is."""
+        if not self._has_obstacles:
+            return ""
+        p, g = self.params, self.params.foot_clearance
+        keys = np.array([landing], np.int64)
+        if not self._boxes.feet_free(keys, self._foot_free, self.px, self.py, self.pyaw, self._height,
+                                     self.sole[0] + 2 * g, self.sole[1] + 2 * g, p.obstacle_height, p.swing_height)[0]:
+            return "an obstacle stands where the sole lands"
+        if origin != NONE and not self._sweeps_free(origin, keys)[0]:
+            return "an obstacle stands in the swing's way"
+        if not self._trunk_free(left, right):
+            return "an obstacle stands in the trunk's way"
+        return ""
+
     def surely_frictionless(self, floor: float) -> np.ndarray:
         """Mask over all keys: the sole's friction rectangle at that grid key surely holds a point
         that by itself gives it a friction ≤ ``floor`` (Terrain.decisive_points; a cell of 5 mm

@@ -71,6 +71,12 @@ that crosses itself or has no area, another frame) answers success false with on
 changes nothing. Plans, ``~map_cloud`` and ``~correction_markers`` (visualization_msgs/MarkerArray,
 latched: each region's outline and material) use them.
 
+``~check`` (friction_walk/CheckFootsteps: the stances a running plan has yet to walk, from the one
+the robot is in) judges them on the newest map as the search judged them (planning/plan_check.py)
+and answers the first stance whose next step no longer holds, and why (-1: all hold): the mission
+asks it after each new map while the robot walks, so a plan made a moment before the world changed
+is replaced before the robot reaches the change.
+
 With ``~failed_plan_dir`` (a folder; default '' = off) each failed plan's map and request are
 written there (``failed_plan_<wall clock>_map<map stamp>.npz``, planning/plan_request.py), and
 ``python -m friction_walk replan FILE`` plans it again offline with a picture: a live failure
@@ -102,12 +108,13 @@ from friction_walk.perception.self_filter import IMAGE_MARGIN, PADDING
 from friction_walk.planning.config import ORACLE_KINDS, load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import POLICIES, FrictionMap, FrictionMapParams
+from friction_walk.planning.plan_check import check_plan
 from friction_walk.planning.plan_request import PlanRequest, configured, save_plan_request
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import PLANNERS, default_oracle, warm_up
 from friction_walk.ros.cloud_conversions import cloud_to_msg
 from friction_walk.ros.contact_messages import footsteps_from_msg
-from friction_walk.ros.conversions import MessageError, stance_to_msg
+from friction_walk.ros.conversions import MessageError, stance_from_msg, stance_to_msg
 from friction_walk.ros.correction_markers import correction_markers
 from friction_walk.ros.memory_markers import memory_markers
 from friction_walk.planning.terrain import SOLE_FRICTION_RULES
@@ -115,7 +122,8 @@ from friction_walk.receding_horizon import CapsBesides
 from friction_walk.ros.live_cloud import MAX_HEAD_SPEED, HeadMoving, LiveCloud
 from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.scenario import FootPose, Stance
-from friction_walk.srv import PlanFootsteps, PlanFootstepsResponse, SetRegionMaterial, SetRegionMaterialResponse
+from friction_walk.srv import (CheckFootsteps, CheckFootstepsResponse, PlanFootsteps, PlanFootstepsResponse,
+                               SetRegionMaterial, SetRegionMaterialResponse)
 
 
 def plan_to_msg(plan: FootstepPlan, frame_id: str) -> FootstepPlanMsg:
@@ -234,6 +242,7 @@ class FootstepPlannerNode:
         self.correction_service = rospy.Service("/friction/set_region_material", SetRegionMaterial,
                                                 self._on_set_region_material)
         self.service = rospy.Service("~plan", PlanFootsteps, self._on_plan)
+        self.check_service = rospy.Service("~check", CheckFootsteps, self._on_check)
         p = self.map.params
         rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of at most "
                       "%d voxels (each kept %.0f s after it was last seen), %.3f m voxels, policy %s (recency "
@@ -375,6 +384,32 @@ class FootstepPlannerNode:
         log("footstep_planner: %s", f"{len(plan.stances)} stances, cost {plan.cost:.0f}" if plan.plan_found
             else f"no plan: {plan.reason}")
         return PlanFootstepsResponse(plan=msg)
+
+    def _on_check(self, req) -> CheckFootstepsResponse:
+        """The running plan's steps judged on the newest map (planning/plan_check.py); a request the
+        check cannot read answers broken -1 with the reason."""
+        with self._lock:
+            cloud = self._corrected_map()
+            memory = self.memory.copy() if self.memory is not None else None
+        out = CheckFootstepsResponse(broken=-1, map_stamp=rospy.Time.from_sec(cloud.stamp))
+        try:
+            stances = [stance_from_msg(s) for s in req.stances]
+            if not stances or len(cloud.xyz) == 0:
+                return out
+            materials = memory.planning_materials(self.config.eta) if memory is not None else None
+            down = [f for f in (stances[0].left, stances[0].right) if f is not None]
+            caps = (CapsBesides(memory, [FootPose(f.x, f.y, f.yaw) for f in down], self.sole)
+                    if memory is not None else None)
+            check = check_plan(cloud, stances, self.oracle, self.config, self.sole, blind=self.blind,
+                               materials=materials, caps=caps)
+        except FrictionWalkError as exc:
+            rospy.logwarn_throttle(5.0, f"footstep_planner: cannot check the footsteps: {exc}")
+            out.reason = f"not checked: {exc}"
+            return out
+        if check.broken is not None:
+            out.broken, out.reason = check.broken, check.reason
+            rospy.logwarn(f"footstep_planner: the running plan no longer holds: {check.reason}")
+        return out
 
     def _save_failed(self, request: PlanRequest) -> None:
         wall = datetime.datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]  # names the run: sim time restarts

@@ -44,6 +44,18 @@ robot stands after ``~retry_period`` s, ``~max_attempts`` times in all. ``/missi
    touch-down; after a halt, a sole that has not lifted since the robot stood alarms only on more
    than it held standing (receding_horizon.StoodSoles: halting again where it stands would change
    nothing). ``/mission/status`` says what the monitor saw.
+5. **Map check** (with ``~replan`` and ``~map_check``, default false; planning/plan_check.py). A
+   replan is made on the map of its instant, and the world may change just after it (a towel that
+   reached the map a moment after the replan that led the robot beside it). So after each new map
+   (at most every ``~map_check_period`` s, default 0.5; not while a replan found is being joined
+   on) the node has the planner judge the steps the running plan has yet to take
+   (``/footstep_planner/check``). A step that no longer holds and comes before the next seam's
+   replan can take over makes it replan at once from the next double support before that step
+   (halting if none is found, as at a seam), or halt when no double support is left before it.
+   A step the next seam's replan takes over before is left to that replan: the map of a change
+   fills in over several views (the fused map weighs the old views of that ground too), and a
+   replan made at the first sign of it routed the one-hot towel walk beside the part not yet
+   mapped, into a stance the rest of the towel then boxed in (2 runs of 3).
 """
 
 from __future__ import annotations
@@ -67,9 +79,12 @@ from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodS
 from friction_walk.planning.footsteps import PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
-from friction_walk.srv import PlanFootsteps
+from friction_walk.srv import CheckFootsteps, PlanFootsteps
 
 NECK = "neck_pitch"
+#: [s] how long after a replan was found the map check waits for its timetable (the whole-body
+#: planner joins it on within about a second; a refusal ends the wait at once)
+JOIN_WAIT = 3.0
 
 
 def _pose2d(p: FootPose):
@@ -109,6 +124,8 @@ class MissionNode:
         self.halt_on_failure = bool(get_param("~halt_on_failure", True))
         self.replan_lead = get_param("~replan_lead", 0.5, lambda v: v >= 0, ">= 0 s")
         self.goal_tolerance = get_param("~goal_tolerance", 0.05, lambda v: v > 0, "> 0 m")
+        self.map_check = bool(get_param("~map_check", False))
+        self.map_check_period = get_param("~map_check_period", 0.5, lambda v: v >= 0, ">= 0 s")
         self.monitor = RecedingHorizonParams(
             slip_limit=get_param("~slip_limit", 0.005, lambda v: v > 0, "> 0 m"),
             force_ratio_share=get_param("~force_alarm", 0.95, lambda v: v >= 0, ">= 0 (0: off)"))
@@ -119,6 +136,8 @@ class MissionNode:
         self._state = threading.Condition()
         self._neck: tuple[float, float] | None = None  # (stamp, angle) of the newest joint state
         self._map_stamps: tuple[float, ...] = ()
+        self._map_count = 0  # map_info messages so far: the map check runs on each new one
+        self._joining = -1.0  # [s] when a replan was found that no timetable has joined on yet (-1: none)
         self._segment: WalkSegment | None = None  # the newest timetable of the running trajectory
         self._timetable: tuple[list[PlannedStance], list[float]] = ([], [])  # its stances and their starts
         self._report_stamp = -1.0  # [s] the newest execution report's stamp
@@ -158,11 +177,13 @@ class MissionNode:
     def _on_map(self, msg: FrictionMapInfo) -> None:
         with self._state:
             self._map_stamps = tuple(s.to_sec() for s in msg.cloud_stamps)
+            self._map_count += 1
             self._state.notify_all()
 
     def _on_segment(self, msg: WalkSegment) -> None:
         with self._state:
             self._segment = msg
+            self._joining = -1.0
             self._timetable = (_planned(msg), _starts(msg))  # what the monitor reads at every sole state
             self._state.notify_all()
 
@@ -194,6 +215,8 @@ class MissionNode:
         with self._state:
             self._joined += msg.data.startswith("ok: replan")
             self._refused += msg.data.startswith("failed: the replan")
+            if msg.data.startswith("failed: the replan"):
+                self._joining = -1.0  # that replan will not come
 
     def _wait(self, ready, timeout: float) -> bool:
         """Wait (ROS time) until ``ready()`` holds (checked under the state lock)."""
@@ -331,13 +354,22 @@ class MissionNode:
         def ended() -> bool:
             return self._report_stamp >= self._segment.trajectory_stamp.to_sec()
 
+        checked, check_after = self._map_count, -np.inf  # the map check: the map it last ran on, and when next
+
+        def map_new() -> bool:  # a map the running plan was not checked on (and no replan about to join)
+            t = rospy.get_time()
+            return (self.map_check and self._map_count != checked and t >= check_after
+                    and (self._joining < 0 or t > self._joining + JOIN_WAIT))
+
         alarms_seen = 0
         while not rospy.is_shutdown():
             self._wait(lambda: ended() or self._new_goal.is_set() or self._segment is not seen or bool(self._alarms) or
-                       (when is not None and rospy.get_time() >= when - 1e-3), 1e9)
+                       (when is not None and rospy.get_time() >= when - 1e-3) or map_new(), 1e9)
             with self._state:
                 seg, over = self._segment, ended()
                 alarms, self._alarms = self._alarms, []
+                check = map_new()
+                counted = self._map_count
             if over or self._new_goal.is_set():
                 break
             now = rospy.get_time()
@@ -348,8 +380,14 @@ class MissionNode:
             if seg is not seen:  # a replan (or a halt) was joined on: it takes over at its first stance
                 seen, ref = seg, _starts(seg)[0]
                 when = ref - self.replan_lead
-                if now < when - 1e-3:
-                    continue
+            if when is None or now < when - 1e-3:  # no seam's replan is due: check the plan on the new map
+                if check:
+                    checked, check_after = counted, now + self.map_check_period
+                    regular = None if when is None else self._seam(seg, max(now, ref))[0]
+                    made, last, k = self._on_map_check(seg, plan, goal, asked, made, last, regular)
+                    if k is not None:  # that replan stands for this seam's: wait for it, as after a seam's
+                        when, ref = _starts(seg)[k], -np.inf
+                continue
             k, trigger = self._seam(seg, max(now, ref))
             when, ref = None, -np.inf
             if k is None:
@@ -358,24 +396,10 @@ class MissionNode:
             if seam in asked:
                 continue  # asked already (a halt's stop replan whose timetable came late): wait for it
             asked.add(seam)
-            st, when = seg.stances[k], _starts(seg)[k]
+            when = _starts(seg)[k]
             made += 1
             self._say(f"replan {made} ({trigger}) from stance {k}, {when - now:.2f} s ahead")
-            try:
-                halted = _halted(seg)  # a halted robot stands still: either sole
-                lift = "" if halted else next_lift(_planned(seg), k) or ""
-                # standing, its soles keep the ground its plan read under them (the map may have let
-                # those views go, and the camera sees around the feet at best); walking, the soles
-                # that are down now and stay down until stance k do (receding_horizon.kept_sole_friction)
-                stood = (st.left_friction, st.right_friction) if halted else \
-                    kept_sole_friction(_planned(seg), _starts(seg), now, k)
-                res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift, *stood).plan
-                if not res.plan_found:
-                    last = res.reason
-                    if not self._halt(seg, f"replan {made} found no plan ({res.reason})"):
-                        self._say(f"replan {made} found no plan ({res.reason}); the running plan goes on")
-            except rospy.ServiceException as exc:
-                self._say(f"replan {made} got no answer from the planner ({exc}); the running plan goes on")
+            last = self._replan(plan, goal, seg, k, made, now) or last
         with self._state:
             joined, refused, self._watching = self._joined, self._refused, False
         counts = (f"{made} replans asked for, {joined} joined on, {refused} refused by the whole-body planner; "
@@ -390,6 +414,71 @@ class MissionNode:
         why = f"the walk ended {off:.2f} m short of the goal ({last or 'the last plan ended there'})"
         self._say(f"failed: {why}; {counts}")
         return why
+
+    def _replan(self, plan, goal: Stance, seg: WalkSegment, k: int, made: int, now: float) -> str:
+        """Ask for replan ``made`` from stance ``k`` of ``seg``; if none is found, halt (``_halt``).
+        Returns why none was found ('' when one was)."""
+        st = seg.stances[k]
+        try:
+            halted = _halted(seg)  # a halted robot stands still: either sole
+            lift = "" if halted else next_lift(_planned(seg), k) or ""
+            # standing, its soles keep the ground its plan read under them (the map may have let
+            # those views go, and the camera sees around the feet at best); walking, the soles
+            # that are down now and stay down until stance k do (receding_horizon.kept_sole_friction)
+            stood = (st.left_friction, st.right_friction) if halted else \
+                kept_sole_friction(_planned(seg), _starts(seg), now, k)
+            res = plan(st.left, st.right, _pose2d(goal.left), _pose2d(goal.right), lift, *stood).plan
+        except rospy.ServiceException as exc:
+            self._say(f"replan {made} got no answer from the planner ({exc}); the running plan goes on")
+            return ""
+        if res.plan_found:
+            with self._state:
+                self._joining = rospy.get_time()  # the whole-body planner joins it on: its timetable comes next
+            return ""
+        if not self._halt(seg, f"replan {made} found no plan ({res.reason})"):
+            self._say(f"replan {made} found no plan ({res.reason}); the running plan goes on")
+        return res.reason
+
+    def _on_map_check(self, seg: WalkSegment, plan, goal: Stance, asked: set, made: int, last: str,
+                      regular: int | None) -> tuple[int, str, int | None]:
+        """The map check (module docstring, 5): the running plan's steps from the stance the robot
+        is in, judged on the newest map. A step that no longer holds before ``regular`` (the stance
+        where the next seam's replan takes over; None: no replan is to come) makes a replan from the
+        next double support before it (halting if none is found), or a halt when none is left
+        before it; one at or after it is left to that replan, which reads the newest map then.
+        Returns the replans made so far, the last failure's reason and the stance a replan was
+        asked for from (None: none was)."""
+        stances, starts, now = _planned(seg), _starts(seg), rospy.get_time()
+        current = max((k for k in range(len(starts)) if starts[k] <= now + 1e-9), default=0)
+        if current >= len(stances) - 1:
+            return made, last, None  # standing in the plan's last stance: nothing left to walk
+        try:
+            res = rospy.ServiceProxy("/footstep_planner/check", CheckFootsteps)(stances=seg.stances[current:])
+        except rospy.ServiceException as exc:
+            rospy.logwarn_throttle(10.0, f"mission: the map check got no answer from the planner ({exc})")
+            return made, last, None
+        if res.broken < 0:
+            return made, last, None
+        broken = current + int(res.broken)
+        if regular is not None and regular <= broken:
+            return made, last, None  # the seam's replan takes over before that step, on a newer map
+        why = f"map check: {res.reason}"
+        now = rospy.get_time()
+        k = next_seam_in(stances, starts, now, 0)
+        if k is None or k > broken:
+            key = (seg.trajectory_stamp.to_sec(), broken, "map halt")
+            if key not in asked:
+                asked.add(key)
+                if not self._halt(seg, f"{why}; no double support is left to plan again from before it"):
+                    self._say(f"{why}; the running plan goes on")
+            return made, res.reason, None
+        key = (seg.trajectory_stamp.to_sec(), round(starts[k], 3), "map")
+        if key in asked:
+            return made, last, None
+        asked.add(key)
+        made += 1
+        self._say(f"{why}; replan {made} (map) from stance {k}, {starts[k] - now:.2f} s ahead")
+        return made, self._replan(plan, goal, seg, k, made, now) or last, k
 
     def _on_alarms(self, alarms: list[Alarm], seg: WalkSegment, plan, goal: Stance, asked: set, made: int,
                    last: str) -> tuple[int, str]:
