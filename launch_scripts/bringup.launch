@@ -17,15 +17,16 @@
   <arg name="image_height" default="272" doc="camera image height [px]"/>
   <arg name="rviz" default="false" doc="start rviz"/>
   <arg name="perception" default="segnet" doc="segnet (the camera image) or ground-truth (the sim's true labels: checks the chain apart from SegNet)"/>
-  <arg name="ground_truth_probabilities" default="false" doc="perception:=ground-truth: publish one-hot class probabilities, so the map and the planner read soles by the mixture rule, as from SegNet (default false: quantiles alone, the minimum rule; the one-hot towel walk failed 1 run of 16, README)"/>
+  <arg name="ground_truth_probabilities" default="true" doc="perception:=ground-truth: publish one-hot class probabilities, so the map and the planner read soles by the mixture rule, as from SegNet (false: quantiles alone, the minimum rule; README, 'Friction that improves with experience')"/>
   <arg name="sole_friction" default="" doc="mixture or minimum: the friction under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="failed_plan_dir" default="" doc="folder where the footstep planner writes each failed plan's map and request, for `friction_walk replan` ('' = off; planning.launch)"/>
   <arg name="zero_veto" default="$(eval '0.5' if perception == 'ground-truth' else '')" doc="sole_friction mixture: the zero-friction probability from which a point forbids any sole over it (planning.launch; empty = config/planner.yaml, 1.0). Ground truth's labels are certain, so a map voxel that is mostly cloth (a border straddled, or views from before the towel fell) is cloth: 0.5 there"/>
+  <arg name="map_policy" default="$(eval 'lowest' if perception == 'ground-truth' else '')" doc="how the planner's map makes a voxel of the views that saw it (planning.launch; empty = fuse). Ground truth's labels are certain and a change in them is real: there the lowest observation wins, as it does for clouds without class probabilities (ground_truth_probabilities false), so a dropped towel is in the map the moment it is seen; pooling views is for a segmentation's noise, and pooled, a towel filled in over several views"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
   <arg name="horizon_steps" default="1" doc="with replan: footsteps executed from a plan before the next takes over"/>
-  <arg name="map_check" default="false" doc="with replan: after each new map the mission has the planner judge the steps the running plan has yet to take, and replans (or halts) before one that no longer holds (planning/plan_check.py; off by default: README, Walking with eyes open)"/>
+  <arg name="map_check" default="$(eval perception == 'ground-truth')" doc="with replan: after each new map the mission has the planner judge the steps the running plan has yet to take, and replans (or halts) before one that no longer holds (planning/plan_check.py). On by default with ground truth, whose map shows a change at once (map_policy lowest); off with SegNet, whose fused map fills a change in over several views, where the check acted on half-mapped towels (README, Walking with eyes open)"/>
   <arg name="force_alarm" default="0.95" doc="with replan: a loaded sole whose held force ratio reaches this share of the Q its plan counted on halts the robot (0: off)"/>
   <arg name="slip_limit" default="0.005" doc="[m] with replan: a loaded sole sliding this far since its touch-down makes the mission replan from the next double support"/>
   <arg name="use_mesh" default="true" doc="the whole-body planner's collision environment includes the mesh of the friction cloud (planning.launch)"/>
@@ -57,6 +58,7 @@
     <arg name="sole_friction" value="$(arg sole_friction)"/>
     <arg name="friction_closing" value="$(arg friction_closing)"/>
     <arg name="zero_veto" value="$(arg zero_veto)"/>
+    <arg name="map_policy" value="$(arg map_policy)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>
     <arg name="failed_plan_dir" value="$(arg failed_plan_dir)"/>
     <arg name="use_mesh" value="$(arg use_mesh)"/>

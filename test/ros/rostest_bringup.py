@@ -16,7 +16,8 @@ held stances that were never walked.
 that alarm live (the sim's /sim/sole_states) and acted on it: after a slip, a replan from the next
 double support was asked for at once (``~slip_limit``, as the mission's); after a force alarm, the robot halted and planned on standing.
 ``~map_check`` (optional, default false): with ``replanned``, the mission's map check found the
-running plan broken on a newer map and replanned from an earlier double support ("replan N (map)").
+running plan broken on a newer map and acted: replanned from an earlier double support ("replan N
+(map)") or, with none far enough ahead, halted.
 ``~reason_contains`` (optional, a list or comma-separated words, e.g. "goal,water"): with ``refuse``, each
 word must be in the mission's final "failed: ..." status or the last published plan's reason
 (bringup_goal_on_water_segnet_refuses.test: the right refusal, not one at the start)."""
@@ -118,8 +119,9 @@ class BringupTest(unittest.TestCase):
             time.sleep(0.2)
         self.assertTrue(self.status[-1].startswith("walk done"), self.status[-1])
         if rospy.get_param("~map_check", False):
-            checked = [s for s in self.status if s.startswith("map check: ") and " (map) from stance " in s]
-            self.assertTrue(checked, f"the map check replanned nowhere; mission: {self.status[-8:]}")
+            acted = [s for s in self.status if s.startswith("map check: ") and (" (map) from stance " in s or
+                                                                                "; halting at " in s)]
+            self.assertTrue(acted, f"the map check neither replanned nor halted; mission: {self.status[-8:]}")
         alarm = rospy.get_param("~alarm", "")
         if alarm:
             seen = [s for s in self.status if s.startswith("monitor: ")]

@@ -8,17 +8,14 @@ true material (``planning/ground_truth.label_friction_tables``; no material, e.g
 is friction 0). Everything downstream (self filter, map fusion, planning) runs unchanged;
 ``bringup.launch perception:=ground-truth`` starts this node instead of SegNet.
 
-``~probabilities`` (default false; bringup.launch ``ground_truth_probabilities``): also publish
-one-hot class probabilities (none where no material), so that the map fuses them and the planner
-reads soles by the mixture rule, as from SegNet and as run-scenario's ground truth
+``~probabilities`` (default false here; bringup.launch ``ground_truth_probabilities``, default
+true there): also publish one-hot class probabilities (none where no material), so that the map
+and the planner read soles by the mixture rule, as from SegNet and as run-scenario's ground truth
 (planning/ground_truth.py), and a friction memory can learn from the footsteps. False: quantiles
-alone (the planner then takes the minimum rule). On the live towel_dropped_ahead walk the one-hot
-path passed 7 runs of 10 until the map kept every view of a voxel (planning/friction_map.py) and
-the hidden start ground continued the floor seen nearest it (planning/start_region.py); then 15
-runs of 16. The failure left, a stance the fallen towel boxed in with the halt too late to stop
-before it, is mended by a quick boxed-in proof in the planner and walking replans that stand on the
-soles staying down (README, "Walking with eyes open"): 8 runs of 8 since, 5 of 6 under CPU load. It
-stays off by default until CI runs confirm it.
+alone (the planner then takes the minimum rule). Bringup runs the planner's map on the lowest
+observation per voxel for ground truth (``map_policy`` lowest): true labels have no noise to pool,
+and pooled views filled a dropped towel in over several views, which a replan made at its first
+sign walked beside (README, "Friction that improves with experience" and "Walking with eyes open").
 """
 
 from __future__ import annotations

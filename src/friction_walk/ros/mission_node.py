@@ -51,7 +51,9 @@ robot stands after ``~retry_period`` s, ``~max_attempts`` times in all. ``/missi
    on) the node has the planner judge the steps the running plan has yet to take
    (``/footstep_planner/check``). A step that no longer holds and comes before the next seam's
    replan can take over makes it replan at once from the next double support before that step
-   (halting if none is found, as at a seam), or halt when no double support is left before it.
+   that begins at least ``~map_check_lead`` s ahead (default 1.0: the footstep and whole-body
+   planners both plan it before it can be joined on; halting if none is found, as at a seam), or
+   halt when there is none (the halt stops in the first double support it still can).
    A step the next seam's replan takes over before is left to that replan: the map of a change
    fills in over several views (the fused map weighs the old views of that ground too), and a
    replan made at the first sign of it routed the one-hot towel walk beside the part not yet
@@ -126,6 +128,9 @@ class MissionNode:
         self.goal_tolerance = get_param("~goal_tolerance", 0.05, lambda v: v > 0, "> 0 m")
         self.map_check = bool(get_param("~map_check", False))
         self.map_check_period = get_param("~map_check_period", 0.5, lambda v: v >= 0, ">= 0 s")
+        # a replan from a nearer double support may not be joined on in time: the footstep and the
+        # whole-body planners both plan it first (0.5 s and more on the 2-core machine)
+        self.map_check_lead = get_param("~map_check_lead", 1.0, lambda v: v >= 0, ">= 0 s")
         self.monitor = RecedingHorizonParams(
             slip_limit=get_param("~slip_limit", 0.005, lambda v: v > 0, "> 0 m"),
             force_ratio_share=get_param("~force_alarm", 0.95, lambda v: v >= 0, ">= 0 (0: off)"))
@@ -464,12 +469,13 @@ class MissionNode:
             return made, last, None  # the seam's replan takes over before that step, on a newer map
         why = f"map check: {res.reason}"
         now = rospy.get_time()
-        k = next_seam_in(stances, starts, now, 0)
+        k = next_seam_in(stances, starts, now + self.map_check_lead, 0)
         if k is None or k > broken:
             key = (seg.trajectory_stamp.to_sec(), broken, "map halt")
             if key not in asked:
                 asked.add(key)
-                if not self._halt(seg, f"{why}; no double support is left to plan again from before it"):
+                if not self._halt(seg, f"{why}; no double support before it is far enough ahead to plan again "
+                                       f"from ({self.map_check_lead:g} s)"):
                     self._say(f"{why}; the running plan goes on")
             return made, res.reason, None
         key = (seg.trajectory_stamp.to_sec(), round(starts[k], 3), "map")
