@@ -54,10 +54,12 @@ robot stands after ``~retry_period`` s, ``~max_attempts`` times in all. ``/missi
    that begins at least ``~map_check_lead`` s ahead (default 1.0: the footstep and whole-body
    planners both plan it before it can be joined on; halting if none is found, as at a seam), or
    halt when there is none (the halt stops in the first double support it still can).
-   A step the next seam's replan takes over before is left to that replan: the map of a change
-   fills in over several views (the fused map weighs the old views of that ground too), and a
-   replan made at the first sign of it routed the one-hot towel walk beside the part not yet
-   mapped, into a stance the rest of the towel then boxed in (2 runs of 3).
+   A step the next seam's replan takes over before is left to that replan. Off by default, and in
+   bringup with SegNet (on with ground truth): a fused map fills a change in over several views
+   (each voxel also weighs its old views of that ground), and a replan made at the first sign of a
+   dropped towel routed the one-hot towel walk beside the part not yet mapped, into a stance the
+   rest of the towel then boxed in (0 of 5 runs on the fused map; bringup runs ground truth's map
+   on the lowest observation, where a change shows at once).
 """
 
 from __future__ import annotations
