@@ -245,3 +245,22 @@ def test_the_quantile_under_a_foot_is_that_of_the_stance_running_then():
     assert quantile_under(stances, starts, "l", 2.5) == np.inf  # in the air
     assert quantile_under(stances, starts, "r", 2.5) == 0.8
     assert quantile_under(stances, starts, "l", 9.0) == 0.3
+
+
+def test_a_broken_step_is_left_to_the_seams_replan_replanned_before_or_halted_for():
+    """The map check's answer (receding_horizon.answer_to_broken_step) on a timetable whose stance k
+    begins at k s, double supports at even k."""
+    from friction_walk.receding_horizon import answer_to_broken_step
+
+    seg = _segment(4)
+    stances, starts = list(seg.plan.stances), [seg.stance_start(k) for k in range(len(seg.plan.stances))]
+    # the next seam's replan takes over at 4, before the step from 5 onto 6: left to it
+    assert answer_to_broken_step(stances, starts, 0.5, 5, 4, 1.0) == ("leave", None)
+    assert answer_to_broken_step(stances, starts, 0.5, 4, 4, 1.0) == ("leave", None)
+    # broken before the takeover: the first double support at least the lead ahead
+    assert answer_to_broken_step(stances, starts, 0.5, 3, 4, 1.0) == ("replan", 2)
+    assert answer_to_broken_step(stances, starts, 1.2, 3, 4, 1.0) == ("halt", None)  # 2 is 0.8 s ahead
+    assert answer_to_broken_step(stances, starts, 1.2, 3, 4, 0.5) == ("replan", 2)
+    assert answer_to_broken_step(stances, starts, 1.2, 5, None, 1.0) == ("replan", 4)  # no replan to come
+    # nothing before the broken step is far enough ahead, or the step is the running one
+    assert answer_to_broken_step(stances, starts, 2.5, 2, None, 1.0) == ("halt", None)

@@ -252,6 +252,25 @@ def kept_sole_friction(stances, starts, now: float, k: int) -> tuple[float, floa
     return out[0], out[1]
 
 
+def answer_to_broken_step(stances, starts, now: float, broken: int, regular: int | None,
+                          lead: float) -> tuple[str, int | None]:
+    """What a walking robot does when the map check (planning/plan_check.py) finds that the step
+    from stance ``broken`` of ``stances`` (beginning at ``starts``) no longer holds on the newest
+    map: ("leave", None) when the next seam's replan takes over at or before that stance
+    (``regular``; None: no replan is to come), since it plans on a newer map still; ("replan", k)
+    from the first double support before the broken step that begins at least ``lead`` s after
+    ``now``; ("halt", None) when there is none. Why the lead: the footstep and whole-body planners
+    both plan a replan before it can be joined on, and from a double support 0.5 s ahead the join
+    came too late (live, 2026-12-24), so the robot walked onto the towel; a halt stops it in the
+    first double support it still can."""
+    if regular is not None and regular <= broken:
+        return "leave", None
+    k = next_seam_in(stances, starts, now + lead, 0)
+    if k is None or k > broken:
+        return "halt", None
+    return "replan", k
+
+
 def both_soles_until(segment: "Segment", k: int) -> float:
     """[s] on the walk's clock: until when double support ``k`` surely holds both soles still: its
     midstance (after it the trajectory heads for the next stance's lift-off), or the trajectory's

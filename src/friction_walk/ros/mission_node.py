@@ -78,8 +78,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from friction_walk.msg import ExecutionReport, FootstepStance, FrictionMapInfo, SoleStates, WalkSegment
 from friction_walk.ros.conversions import stance_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
-from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodSoles, kept_sole_friction,
-                                            monitor_alarms, next_lift, next_seam_in, quantile_under, stance_starts)
+from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodSoles, answer_to_broken_step,
+                                            kept_sole_friction, monitor_alarms, next_lift, next_seam_in,
+                                            quantile_under, stance_starts)
 from friction_walk.planning.footsteps import PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
@@ -467,12 +468,12 @@ class MissionNode:
         if res.broken < 0:
             return made, last, None
         broken = current + int(res.broken)
-        if regular is not None and regular <= broken:
-            return made, last, None  # the seam's replan takes over before that step, on a newer map
         why = f"map check: {res.reason}"
         now = rospy.get_time()
-        k = next_seam_in(stances, starts, now + self.map_check_lead, 0)
-        if k is None or k > broken:
+        action, k = answer_to_broken_step(stances, starts, now, broken, regular, self.map_check_lead)
+        if action == "leave":
+            return made, last, None  # the seam's replan takes over before that step, on a newer map
+        if action == "halt":
             key = (seg.trajectory_stamp.to_sec(), broken, "map halt")
             if key not in asked:
                 asked.add(key)
