@@ -97,10 +97,11 @@ def test_a_towel_on_a_landing_breaks_the_step_onto_it(before, oracle):
     towel = _cloud(_scene([TOWEL]))
     j, foot = _first_landing_on(stances, TOWEL)
     for first in (0, j - 3):
-        check = check_plan(towel, stances[first:], oracle, CONFIG, SOLE)
-        assert check.broken == j - 1 - first, check.reason
+        check = check_plan(towel, stances[first:], oracle, CONFIG, SOLE, first=first)
+        assert check.broken == j - 1 - first, check.reason  # into the stances checked
         side = {"l": "left", "r": "right"}[foot]
-        assert f"the {side} sole of stance {j - first}" in check.reason
+        assert f"the step from stance {j - 1} " in check.reason  # the running plan's numbers
+        assert f"the {side} sole of stance {j}" in check.reason
         assert "friction" in check.reason
         assert "(the plan counted on 0.89)" in check.reason
         landed = [r for r in check.soles if r.stance == j - first]

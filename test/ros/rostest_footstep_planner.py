@@ -74,15 +74,16 @@ class FootstepPlannerTest(unittest.TestCase):
         self.assertGreater(held.map_stamp.to_sec(), 0.0)
         # a sole that lands later, moved onto the cloth (with the Q the plan read where it was)
         cloth = next(p for p in self.scenario.floor if p.material == "cloth")
-        j = next(k for k in range(4, len(stances)) if stances[k].right_in_contact and not stances[k - 1].right_in_contact)
+        j = next(k for k in range(4, len(stances))
+                 if stances[k].right_in_contact and not stances[k - 1].right_in_contact)
         moved = copy.deepcopy(stances)
         for k in range(j, len(moved)):
             if moved[k].right_in_contact and (moved[k].right.x, moved[k].right.y) == (stances[j].right.x,
                                                                                      stances[j].right.y):
                 moved[k].right.x, moved[k].right.y = sum(cloth.x) / 2.0, sum(cloth.y) / 2.0
-        broken = self.check(stances=moved[2:])
-        self.assertEqual(broken.broken, j - 1 - 2, broken.reason)
-        self.assertIn(f"the right sole of stance {j - 2}", broken.reason)
+        broken = self.check(stances=moved[2:], first=2)
+        self.assertEqual(broken.broken, j - 1 - 2, broken.reason)  # into the stances sent
+        self.assertIn(f"the right sole of stance {j}", broken.reason)  # numbered as in the running plan
         bad = copy.deepcopy(stances[:3])
         bad[1].left_in_contact = bad[1].right_in_contact = False  # a stance with no foot down
         answer = self.check(stances=bad)

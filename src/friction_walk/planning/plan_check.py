@@ -65,11 +65,13 @@ def _known(q: float) -> bool:
 
 def check_plan(cloud: FrictionCloud, stances: list[PlannedStance], oracle: Oracle, config: PlannerConfig,
                sole: tuple[float, float], blind: bool = False, materials: MaterialTable | None = None,
-               caps: FrictionCapSource | None = None, margin: float = 0.6) -> PlanCheck:
+               caps: FrictionCapSource | None = None, margin: float = 0.6, first: int = 0) -> PlanCheck:
     """Judge the steps of ``stances`` (``stances[0]``: the stance the robot is in now, its soles
     down) on ``cloud`` (module docstring). ``blind``: the friction-blind planner's plan, judged on
     its geometry only (it reads no friction). ``margin`` [m]: the cloud is cropped to the soles'
-    bounding box grown by this (the trunk box and the swings lie within it)."""
+    bounding box grown by this (the trunk box and the swings lie within it). ``first``: the index
+    of ``stances[0]`` in the running plan, from which the reason numbers stances (``broken`` and
+    ``SoleReading.stance`` index ``stances`` itself)."""
     if not stances:
         return PlanCheck(None, "", ())
     # each distinct placement once: (foot, pose) -> the graph's extra key
@@ -107,7 +109,7 @@ def check_plan(cloud: FrictionCloud, stances: list[PlannedStance], oracle: Oracl
         readings[i] = SoleReading(0, foot, f.friction if _known(f.friction) else math.nan, q, False)
 
     def sole_words(foot: str, f: FootPlacement, j: int) -> str:
-        return f"the {SIDES[foot]} sole of stance {j} at ({f.x:.2f}, {f.y:.2f})"
+        return f"the {SIDES[foot]} sole of stance {first + j} at ({f.x:.2f}, {f.y:.2f})"
 
     last_down: dict[str, int] = {foot: i for foot, i in keyed[0].items()}  # each foot's latest placement
     for j in range(len(stances) - 1):
@@ -147,12 +149,12 @@ def check_plan(cloud: FrictionCloud, stances: list[PlannedStance], oracle: Oracl
         words = (f"{sole_words(readings[low].foot, feet[low][1], readings[low].stance)} reads friction quantile "
                  f"{q_new:.2f} (the plan counted on {readings[low].planned:.2f})")
         if got is None:
-            return PlanCheck(j, f"the step from stance {j} no longer fits the friction: {words}, below the RCOF "
-                                "of even the slowest step", tuple(readings.values()))
+            return PlanCheck(j, f"the step from stance {first + j} no longer fits the friction: {words}, below "
+                                "the RCOF of even the slowest step", tuple(readings.values()))
         if all(_known(q) for q in planned):
             p = [None if k == NONE else graph.placement(k) for k in (*s, *t)]
             was = oracle.transition(p[0], p[1], p[2], p[3], min(planned))
             if was is not None and not np.allclose(was.timing, got.timing, rtol=0.0, atol=1e-9):
-                return PlanCheck(j, f"the step from stance {j} needs a slower timing than planned: {words}, "
+                return PlanCheck(j, f"the step from stance {first + j} needs a slower timing than planned: {words}, "
                                     f"below the RCOF of its planned timing", tuple(readings.values()))
     return PlanCheck(None, "", tuple(readings.values()))

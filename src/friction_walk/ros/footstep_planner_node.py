@@ -401,7 +401,7 @@ class FootstepPlannerNode:
             caps = (CapsBesides(memory, [FootPose(f.x, f.y, f.yaw) for f in down], self.sole)
                     if memory is not None else None)
             check = check_plan(cloud, stances, self.oracle, self.config, self.sole, blind=self.blind,
-                               materials=materials, caps=caps)
+                               materials=materials, caps=caps, first=int(req.first))
         except FrictionWalkError as exc:
             rospy.logwarn_throttle(5.0, f"footstep_planner: cannot check the footsteps: {exc}")
             out.reason = f"not checked: {exc}"

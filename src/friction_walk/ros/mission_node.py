@@ -461,7 +461,8 @@ class MissionNode:
         if current >= len(stances) - 1:
             return made, last, None  # standing in the plan's last stance: nothing left to walk
         try:
-            res = rospy.ServiceProxy("/footstep_planner/check", CheckFootsteps)(stances=seg.stances[current:])
+            res = rospy.ServiceProxy("/footstep_planner/check", CheckFootsteps)(stances=seg.stances[current:],
+                                                                                 first=current)
         except rospy.ServiceException as exc:
             rospy.logwarn_throttle(10.0, f"mission: the map check got no answer from the planner ({exc})")
             return made, last, None
