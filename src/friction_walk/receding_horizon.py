@@ -154,8 +154,7 @@ def quantile_under(stances, starts, foot: str, now: float) -> float:
     """The quantile Q a plan counted on under ``foot`` ("l"/"r") in the one of ``stances`` (beginning
     at ``starts`` [s]) that runs at ``now``; inf where that stance has the foot in the air or Q was
     not evaluated."""
-    k = max((k for k, t in enumerate(starts) if t <= now + 1e-9), default=0)
-    placement = stances[k].contacts().get(foot)
+    placement = stances[running_stance(starts, now)].contacts().get(foot)
     return math.inf if placement is None else float(placement.friction)
 
 
@@ -411,10 +410,16 @@ def next_seam(segment: Segment, now: float, horizon_steps: int) -> int | None:
     return next_seam_in(stances, [segment.stance_start(k) for k in range(len(stances))], now, horizon_steps)
 
 
+def running_stance(starts, now: float) -> int:
+    """The stance running at ``now``: the last of those beginning at ``starts`` [s] that has begun
+    (0 before the first)."""
+    return max((k for k in range(len(starts)) if starts[k] <= now + 1e-9), default=0)
+
+
 def next_seam_in(stances, starts, now: float, horizon_steps: int) -> int | None:
     """``next_seam`` for stances beginning at ``starts`` [s] (any clock ``now`` is on): what the
     ROS mission, which knows the running trajectory only by its timetable, asks too."""
-    current = max((k for k in range(len(stances)) if starts[k] <= now + 1e-9), default=0)
+    current = running_stance(starts, now)
     for k, steps in _double_supports(stances, current + 1):
         if steps >= horizon_steps and starts[k] > now + 1e-9:
             return k

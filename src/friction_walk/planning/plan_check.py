@@ -88,12 +88,11 @@ def check_plan(cloud: FrictionCloud, stances: list[PlannedStance], oracle: Oracl
             row[foot] = index[k]
         keyed.append(row)
     xy = np.array([[f.x, f.y] for _, f in feet])
-    valid = cloud.valid
-    pts = cloud.xyz[valid].reshape(-1, 3)
+    flat = cloud.flat_valid()
+    pts = flat.xyz
     near = np.all((pts[:, :2] >= xy.min(axis=0) - margin) & (pts[:, :2] <= xy.max(axis=0) + margin), axis=1)
     if not near.any():
         return PlanCheck(None, "", ())  # the map shows nothing of the way: nothing breaks the plan
-    flat = cloud.flat_valid()
     try:
         terrain = Terrain(flat.select(near), config.terrain, materials, caps)
     except FrictionWalkError:

@@ -349,11 +349,22 @@ class FootstepPlannerNode:
                       "holds %d", added, sum(s["slipped"] for s in steps), len(steps) - added,
                       len(self.memory.observations))
 
-    def _on_plan(self, req) -> PlanFootstepsResponse:
+    def _snapshot(self):
+        """(map cloud, friction memory copy or None) as they are now: a plan or check uses them even
+        if clouds arrive or the memory learns meanwhile."""
         with self._lock:
-            cloud = self._corrected_map()  # the plan uses this map even if clouds arrive meanwhile
-            memory = self.memory.copy() if self.memory is not None else None  # learning goes on meanwhile
-        materials = memory.planning_materials(self.config.eta) if memory is not None else None
+            return self._corrected_map(), self.memory.copy() if self.memory is not None else None
+
+    def _beliefs(self, memory, soles: list[FootPose]):
+        """(materials, caps) a plan or check reads from the memory (None, None without one): its
+        caps, but not under the soles the robot stands on, which it must step off (a slip it just
+        felt there would leave no plan at all; receding_horizon.CapsBesides)."""
+        if memory is None:
+            return None, None
+        return memory.planning_materials(self.config.eta), CapsBesides(memory, soles, self.sole)
+
+    def _on_plan(self, req) -> PlanFootstepsResponse:
+        cloud, memory = self._snapshot()
         self.pub_map.publish(cloud_to_msg(cloud, rospy.Time.from_sec(cloud.stamp)))
         if len(cloud.xyz) == 0:
             plan = FootstepPlan(False, reason="no /friction/cloud received yet: start perception or publish a cloud")
@@ -367,9 +378,7 @@ class FootstepPlannerNode:
             try:
                 if lift not in (None, "l", "r"):
                     raise FrictionWalkError(f"lift_first must be 'l', 'r' or empty, got {lift!r}")
-                # the memory's caps, but not under the soles the robot stands on: it must step off them
-                # (a slip it just felt there would leave no plan at all; receding_horizon.CapsBesides)
-                caps = CapsBesides(memory, [start.left, start.right], self.sole) if memory is not None else None
+                materials, caps = self._beliefs(memory, [start.left, start.right])
                 planner = FootstepPlanner(cloud, self.oracle, self.config, self.sole, blind=self.blind,
                                           fill_start=self.from_camera, materials=materials, caps=caps)
                 plan = planner.plan(start, goal, lift_first=lift, stood_friction=stood)
@@ -388,18 +397,14 @@ class FootstepPlannerNode:
     def _on_check(self, req) -> CheckFootstepsResponse:
         """The running plan's steps judged on the newest map (planning/plan_check.py); a request the
         check cannot read answers broken -1 with the reason."""
-        with self._lock:
-            cloud = self._corrected_map()
-            memory = self.memory.copy() if self.memory is not None else None
+        cloud, memory = self._snapshot()
         out = CheckFootstepsResponse(broken=-1, map_stamp=rospy.Time.from_sec(cloud.stamp))
         try:
             stances = [stance_from_msg(s) for s in req.stances]
             if not stances or len(cloud.xyz) == 0:
                 return out
-            materials = memory.planning_materials(self.config.eta) if memory is not None else None
-            down = [f for f in (stances[0].left, stances[0].right) if f is not None]
-            caps = (CapsBesides(memory, [FootPose(f.x, f.y, f.yaw) for f in down], self.sole)
-                    if memory is not None else None)
+            down = [FootPose(f.x, f.y, f.yaw) for f in stances[0].contacts().values()]
+            materials, caps = self._beliefs(memory, down)
             check = check_plan(cloud, stances, self.oracle, self.config, self.sole, blind=self.blind,
                                materials=materials, caps=caps, first=int(req.first))
         except FrictionWalkError as exc:

@@ -80,7 +80,7 @@ from friction_walk.ros.conversions import stance_from_msg
 from friction_walk.ros.params import ParameterError, get_param, run_node
 from friction_walk.receding_horizon import (Alarm, RecedingHorizonParams, StoodSoles, answer_to_broken_step,
                                             kept_sole_friction, monitor_alarms, next_lift, next_seam_in,
-                                            quantile_under, stance_starts)
+                                            quantile_under, running_stance, stance_starts)
 from friction_walk.planning.footsteps import PlannedStance
 from friction_walk.scenario import FootPose, Stance, load_scenario
 from friction_walk.sim.world_config import load_world_config
@@ -457,7 +457,7 @@ class MissionNode:
         Returns the replans made so far, the last failure's reason and the stance a replan was
         asked for from (None: none was)."""
         stances, starts, now = _planned(seg), _starts(seg), rospy.get_time()
-        current = max((k for k in range(len(starts)) if starts[k] <= now + 1e-9), default=0)
+        current = running_stance(starts, now)
         if current >= len(stances) - 1:
             return made, last, None  # standing in the plan's last stance: nothing left to walk
         try:
