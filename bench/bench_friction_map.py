@@ -5,7 +5,7 @@ and what fusion does to the ground the planner may use.
    (default 512x272, bringup.launch's camera) with 14 class probabilities per pixel: the robot's
    own head scan of lab_cloth (config/world.yaml ``head_scan``: at the feet, then ahead), the two
    views alternating with a little jitter, as the node receives them while the robot stands: the time
-   of the ``add`` calls and of ``cloud()``, policy ``fuse`` against the old ``nearest``. Medians of
+   of the ``add`` calls and of ``cloud()``, policy ``fuse`` (with and without the change rule, ``change_views`` 2) against the old ``nearest``. Medians of
    ``--repeats`` runs.
 2. **The planner's ground** (skip with ``--no-scenes``): the shipped model on held-out head scans
    (perception/calibration.py ``fused_map_calibration``): the share of traversable ground with
@@ -83,10 +83,10 @@ def bench_fusion(args) -> None:
     print(f"fusion: {args.clouds} clouds of {args.size[0]}x{args.size[1]} (lab_cloth head scan) with "
           f"{clouds[0][0].probabilities.shape[-1]} class probabilities per point, 1 cm voxels, median of {args.repeats}")
     print(f"{'policy':8s} {'add x N ms':>11s} {'cloud() ms':>11s} {'total ms':>9s} {'voxels':>8s} {'per cloud':>10s}")
-    for policy in ("fuse", "nearest"):
+    for name, policy, change_views in (("fuse", "fuse", 0), ("fuse+chg", "fuse", 2), ("nearest", "nearest", 0)):
         adds, fuses, n = [], [], 0
         for r in range(args.repeats + 1):
-            m = FrictionMap(FrictionMapParams(voxel_size=0.01, policy=policy))
+            m = FrictionMap(FrictionMapParams(voxel_size=0.01, policy=policy, change_views=change_views))
             t0 = time.perf_counter()
             for c, o in clouds:
                 m.add(c, o)
@@ -97,7 +97,7 @@ def bench_fusion(args) -> None:
                 adds.append(t1 - t0)
                 fuses.append(t2 - t1)
         a, f = statistics.median(adds), statistics.median(fuses)
-        print(f"{policy:8s} {1e3 * a:11.0f} {1e3 * f:11.0f} {1e3 * (a + f):9.0f} {n:8d} "
+        print(f"{name:8s} {1e3 * a:11.0f} {1e3 * f:11.0f} {1e3 * (a + f):9.0f} {n:8d} "
               f"{int(np.mean(m.cells_per_cloud)):10d}")
 
 

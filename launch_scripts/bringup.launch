@@ -26,7 +26,8 @@
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
   <arg name="horizon_steps" default="1" doc="with replan: footsteps executed from a plan before the next takes over"/>
-  <arg name="map_check" default="$(eval perception == 'ground-truth')" doc="with replan: after each new map the mission has the planner judge the steps the running plan has yet to take, and replans (or halts) before one that no longer holds (planning/plan_check.py). On by default with ground truth, whose map shows a change at once (map_policy lowest); off with SegNet, whose fused map fills a change in over several views, where the check acted on half-mapped towels (README, Walking with eyes open)"/>
+  <arg name="map_change_views" default="0" doc="under map_policy fuse, consecutive views that must contradict a voxel's fused class probabilities, agreeing with each other, to replace them (planning.launch; 0 = off)"/>
+  <arg name="map_check" default="true" doc="with replan: after each new map the mission has the planner judge the steps the running plan has yet to take, and replans (or halts) before one that no longer holds (planning/plan_check.py). It acts on nothing a later seam replan would not read from the same map, only sooner. Measured with ground truth's map (lowest) and with the views pooled (fuse, one-hot rows: 7 of 7 towel walks since the 1 s lead; README, Walking with eyes open)"/>
   <arg name="force_alarm" default="0.95" doc="with replan: a loaded sole whose held force ratio reaches this share of the Q its plan counted on halts the robot (0: off)"/>
   <arg name="slip_limit" default="0.005" doc="[m] with replan: a loaded sole sliding this far since its touch-down makes the mission replan from the next double support"/>
   <arg name="use_mesh" default="true" doc="the whole-body planner's collision environment includes the mesh of the friction cloud (planning.launch)"/>
@@ -59,6 +60,7 @@
     <arg name="friction_closing" value="$(arg friction_closing)"/>
     <arg name="zero_veto" value="$(arg zero_veto)"/>
     <arg name="map_policy" value="$(arg map_policy)"/>
+    <arg name="map_change_views" value="$(arg map_change_views)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>
     <arg name="failed_plan_dir" value="$(arg failed_plan_dir)"/>
     <arg name="use_mesh" value="$(arg use_mesh)"/>

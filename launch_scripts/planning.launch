@@ -11,6 +11,8 @@
   <arg name="map_max_voxels" default="1000000" doc="voxels the friction map keeps (those observed longest ago go first)"/>
   <arg name="map_max_age" default="60.0" doc="[s] clouds stamped longer than this before the newest leave the map"/>
   <arg name="map_recency" default="2.0" doc="[s] under map_policy fuse, a cloud weighs exp(-age / map_recency) behind the newest: newer views outweigh older ones where the world changed (0 = every view alike)"/>
+  <arg name="map_change_views" default="0" doc="under map_policy fuse, this many consecutive views that contradict a voxel's fused class probabilities (total variation above map_change_distance) and agree with each other replace them: a change of the world (a towel dropped) shows at once, a segmentation's flicker stays pooled (0 = off)"/>
+  <arg name="map_change_distance" default="0.5" doc="total-variation distance between a view's class probabilities and the voxel's that counts as a contradiction, in (0, 1)"/>
   <arg name="map_policy" default="" doc="how a map voxel seen by several clouds is fused: fuse (the class probabilities of every view; the default when empty), or one observation wins: nearest (to the camera), newest or lowest (friction)"/>
   <arg name="sole_friction" default="" doc="the friction under a sole: mixture (the quantile of the sole's mean class probabilities) or minimum (the lowest point quantile); empty = config/planner.yaml terrain.sole_friction"/>
   <arg name="zero_veto" default="" doc="sole_friction mixture: a point whose zero-friction probability is at least this gives any sole over it Q = 0 (empty = config/planner.yaml terrain.zero_veto, 1.0: certain ground only; > 1: off)"/>
@@ -27,6 +29,8 @@
     <param name="map_max_voxels" value="$(arg map_max_voxels)"/>
     <param name="map_max_age" value="$(arg map_max_age)"/>
     <param name="map_recency" value="$(arg map_recency)"/>
+    <param name="map_change_views" value="$(arg map_change_views)"/>
+    <param name="map_change_distance" value="$(arg map_change_distance)"/>
     <param if="$(eval map_policy != '')" name="map_policy" value="$(arg map_policy)"/>
     <param name="self_filter" value="$(arg self_filter)"/>
     <param name="max_head_speed" value="$(arg max_head_speed)"/>

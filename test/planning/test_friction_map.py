@@ -336,7 +336,36 @@ def test_a_forgotten_voxel_seen_again_starts_afresh(compact):
     np.testing.assert_allclose(c.probabilities[here], np.broadcast_to(_row(wood=0.99), (8, K)), atol=1e-6)
 
 
-def _reference(views, policy: str, tau: float, eta: float = 0.95) -> dict[int, tuple]:
+def _mean(members) -> np.ndarray:
+    w = np.array([x[0] for x in members])
+    return (w[:, None] * np.array([x[2] for x in members])).sum(0) / w.sum()
+
+
+def _after_changes(o: list, change_views: int, change_distance: float) -> list:
+    """The observations of one voxel (arrival order) that its pool holds once the change rule has
+    run: a run of ``change_views`` consecutive rows farther than ``change_distance`` (total
+    variation) from the pool's mean, each as near the run's own mean, replaces the pool. Means are
+    taken with the final weights: the recency factor common to a voxel's sums cancels in them."""
+    if not change_views:
+        return o
+    members: list = []
+    run: list = []
+    for x in o:
+        if members and 0.5 * np.abs(x[2] - _mean(members)).sum() > change_distance:
+            if run and 0.5 * np.abs(x[2] - _mean(run)).sum() > change_distance:
+                run = []
+            run.append(x)
+            if len(run) >= change_views:
+                members, run = run, []
+                continue
+        else:
+            run = []
+        members.append(x)
+    return members
+
+
+def _reference(views, policy: str, tau: float, eta: float = 0.95, change_views: int = 2,
+               change_distance: float = 0.5) -> dict[int, tuple]:
     """Voxel key -> (xyz, probabilities, quantile) by the rule written out over every observation
     at once (the map keeps it incrementally): views are (cloud, origin, weight), in arrival order."""
     newest = max(c.stamp for c, _, _ in views)
@@ -354,6 +383,7 @@ def _reference(views, policy: str, tau: float, eta: float = 0.95) -> dict[int, t
     out = {}
     for key, o in obs.items():
         if policy == "fuse":
+            o = _after_changes(o, change_views, change_distance)
             w = np.array([x[0] for x in o])
             p = (w[:, None] * np.array([x[2] for x in o])).sum(0) / w.sum()
             out[key] = ((w[:, None] * np.array([x[1] for x in o])).sum(0) / w.sum(), p, _quantile(p, eta))
@@ -365,32 +395,135 @@ def _reference(views, policy: str, tau: float, eta: float = 0.95) -> dict[int, t
     return out
 
 
+def test_a_towel_replaces_the_tiles_after_two_views_of_it():
+    """The change rule: a towel dropped on tiles that ten views saw reads as the towel alone once
+    two views of it agree (its quantile the cloth's, the plan's check sees all of it at once);
+    after one view it is only pooled (recency's share), as any single view is."""
+    cloth, ceramic = _row(cloth=0.9), _row(ceramic=0.95)
+    m = _map(change_views=2)
+    o = np.array([0.0, 0.0, 1.0])
+    for t in range(10):
+        m.add(_floor(0.0, 0.3, 0.5, 0.5 * t, probs=ceramic), o)
+    m.add(_floor(0.0, 0.3, 0.0, 5.0, probs=cloth), o)
+    one = m.cloud()
+    assert m.changes == 0 and 0.1 < one.probabilities[:, CLOTH].mean() < 0.6
+    m.add(_floor(0.0, 0.3, 0.0, 5.5, probs=_row(cloth=0.85)), o)
+    two = m.cloud()
+    assert m.changes == len(two.xyz) == 12
+    w = np.exp(-0.5 / FrictionMapParams().recency)  # the first towel view, 0.5 s older than the second
+    np.testing.assert_allclose(two.probabilities, np.broadcast_to((w * cloth + _row(cloth=0.85)) / (w + 1), (12, K)),
+                               atol=1e-6)  # the two towel views alone
+    assert (two.material == CLOTH).all()
+
+
+def test_a_towel_picked_up_is_tiles_again_after_two_views_with_the_rule():
+    """Friction coming back: pooled, the towel's views keep the voxel at Q = 0 until their
+    recency-decayed share falls under 1 - η (~6 s of views of the tiles); with the rule, two views."""
+    cloth, ceramic = _row(cloth=1.0), _row(ceramic=1.0)
+    o = np.array([0.0, 0.0, 1.0])
+
+    def seconds_to_tiles(**kw):
+        m = _map(**kw)
+        for t in np.arange(0.0, 5.0, 0.2):  # the towel seen at 5 Hz
+            m.add(_floor(0.0, 0.1, 0.0, float(t), probs=cloth), o)
+        for i, t in enumerate(np.arange(5.0, 20.0, 0.2)):  # picked up: the tiles
+            m.add(_floor(0.0, 0.1, 0.0, float(t), probs=ceramic), o)
+            if m.cloud().friction_quantile.min() > 0.0:
+                return 0.2 * (i + 1)
+        return np.inf
+
+    assert seconds_to_tiles(change_views=2) == pytest.approx(0.4)
+    assert 5.0 < seconds_to_tiles() < 7.0
+
+
+def test_flicker_that_never_says_the_same_twice_is_pooled():
+    """Views that contradict the pool but not one another are noise: the pool keeps every view."""
+    wood = _row(wood=0.95)
+    flicker = [_row(paper=0.8), _row(snow=0.8), _row(paper=0.8), _row(metal=0.8)]
+    m = _map(recency=0.0, change_views=2)
+    o = np.array([0.0, 0.0, 1.0])
+    for t in range(6):
+        m.add(_floor(0.0, 0.1, 0.5, float(t), probs=wood), o)
+    for i, p in enumerate(flicker):  # paper, snow, paper, metal: each unlike the one before
+        m.add(_floor(0.0, 0.1, 0.0, 6.0 + i, probs=p), o)
+    assert m.changes == 0
+    np.testing.assert_allclose(m.cloud().probabilities[0], (6 * wood + sum(flicker)) / 10, atol=1e-6)
+
+
+def test_a_view_that_agrees_ends_a_run_of_contradictions():
+    wood, paper = _row(wood=0.95), _row(paper=0.9)
+    m = _map(recency=0.0, change_views=2)
+    o = np.array([0.0, 0.0, 1.0])
+    for t, p in enumerate([wood, wood, wood, wood, paper, wood, paper]):
+        m.add(_floor(0.0, 0.1, 0.0, float(t), probs=p), o)
+    assert m.changes == 0
+    np.testing.assert_allclose(m.cloud().probabilities[0], (5 * wood + 2 * paper) / 7, atol=1e-6)
+    m.add(_floor(0.0, 0.1, 0.0, 7.0, probs=paper), o)  # the second paper in a row: a change
+    assert m.changes == 4
+    np.testing.assert_allclose(m.cloud().probabilities[0], paper, atol=1e-6)
+
+
+def test_the_change_rule_off_is_the_plain_pool():
+    assert FrictionMapParams().change_views == 0  # off by default (friction_map.py says why)
+    m, off = _map(change_views=2), _map()
+    o = np.array([0.0, 0.0, 1.0])
+    for t, p in enumerate([_row(wood=0.95)] * 3 + [_row(cloth=0.9)] * 3):
+        for mm in (m, off):
+            mm.add(_floor(0.0, 0.2, 0.0, float(t), probs=p), o)
+    assert m.changes == 8 and off.changes == 0
+    assert (m.cloud().material == CLOTH).all()
+    assert off.cloud().probabilities[:, CLOTH].mean() < m.cloud().probabilities[:, CLOTH].mean()
+
+
 @pytest.mark.parametrize("policy", POLICIES)
 @pytest.mark.parametrize("tau", [0.0, 1.5])
-def test_the_incremental_map_equals_the_rule_over_all_views(policy, tau, rng=np.random.default_rng(11)):
+def test_the_incremental_map_equals_the_rule_over_all_views(policy, tau):
     """Random views (overlapping, out of stamp order, several points per voxel, random origins and
     weights): every voxel of the map matches the rule applied to all of its observations at once."""
-    for trial in range(4):
+    _check_against_reference(dict(policy=policy, recency=tau), np.random.default_rng(11))
+
+
+@pytest.mark.parametrize("change", [dict(change_views=2), dict(change_views=3),
+                                    dict(change_views=2, change_distance=0.3), dict(change_views=1, change_distance=0.7)])
+@pytest.mark.parametrize("tau", [0.0, 1.5])
+def test_the_change_rule_equals_its_reference(change, tau):
+    """The change rule on (the default, off, is in the test above)."""
+    _check_against_reference(dict(recency=tau, **change), np.random.default_rng(12))
+
+
+def _check_against_reference(params: dict, rng) -> None:
+    changes = 0
+    palette = rng.dirichlet(np.full(K, 0.3), 3)
+    for trial in range(6):
         views = []
-        for _ in range(int(rng.integers(3, 9))):
+        for _ in range(int(rng.integers(3, 14))):
             n = int(rng.integers(5, 60))
             xyz = np.column_stack([rng.uniform(0, 0.5, n), rng.uniform(0, 0.3, n), rng.choice([0.0, 0.3], n)])
-            probs = rng.dirichlet(np.full(K, 0.5), n).astype(np.float32) * rng.uniform(0.5, 2.0, (n, 1))
+            # rows near one of a few "materials" (views agree and disagree, so change runs occur), unnormalized
+            probs = 0.85 * palette[rng.integers(0, len(palette), n)] + 0.15 * rng.dirichlet(np.full(K, 0.5), n)
+            probs *= rng.uniform(0.5, 2.0, (n, 1))
             c = FrictionCloud(xyz.astype(np.float32), np.zeros((n, 3), np.uint8), np.zeros(n, np.uint8),
                               np.zeros(n, np.float32), np.zeros(n, np.float32), "map", float(rng.uniform(0, 5)),
                               probs.astype(np.float32))
             views.append((c, rng.uniform(-2, 2, 3) + [0, 0, 2], float(rng.uniform(0.5, 2))))
-        m = _map(policy=policy, recency=tau)
+        m = _map(**params)
         for c, origin, weight in views:
             m.add(c, origin, weight)
-        got, ref = m.cloud(), _reference(views, policy, tau)
+        changes += m.changes
+        p = m.params
+        got = m.cloud()
+        ref = _reference(views, p.policy, p.recency, change_views=p.change_views, change_distance=p.change_distance)
         keys = voxel_keys(got.xyz.astype(np.float64), VOXEL)
         assert sorted(keys.tolist()) == keys.tolist() == sorted(ref)  # one point per voxel, in key order
         for i, key in enumerate(keys):
-            xyz, p, q = ref[int(key)]
+            xyz, prob, q = ref[int(key)]
             np.testing.assert_allclose(got.xyz[i], xyz, atol=1e-5)
-            np.testing.assert_allclose(got.probabilities[i], p, atol=1e-5)
+            np.testing.assert_allclose(got.probabilities[i], prob, atol=1e-5)
             assert got.friction_quantile[i] == pytest.approx(q, abs=1e-4)
+    if p.policy == "fuse" and p.change_views:
+        assert changes > 0  # the random views exercised the rule
+    else:
+        assert changes == 0
 
 
 def test_time_going_backwards_restarts_the_map():
@@ -417,7 +550,9 @@ def test_empty_map_and_wrong_frame():
 
 @pytest.mark.parametrize("bad", [dict(voxel_size=0.0), dict(max_voxels=0), dict(max_age=-1.0),
                                  dict(policy="mean"), dict(eta=1.0), dict(recency=-1.0),
-                                 dict(recency=float("nan")), dict(recency=float("inf"))])
+                                 dict(recency=float("nan")), dict(recency=float("inf")), dict(change_views=-1),
+                                 dict(change_views=1.5), dict(change_views=True), dict(change_distance=0.0),
+                                 dict(change_distance=1.0), dict(change_distance=float("nan"))])
 def test_bad_parameters_are_named(bad):
     with pytest.raises(FrictionMapError, match=next(iter(bad))):
         FrictionMapParams(**bad)

@@ -39,6 +39,22 @@ it (DESIGN.md section 4, "Fusing views"):
     Weighing views by their age lets the new ones outweigh the old where they disagree, and
     changes nothing where a voxel has one view. A standing head scan's views are ~2 s apart,
     so its range weighting still counts (the calibration figures above hold).
+  * *A change, told from noise (optional).* With ``change_views`` = n > 0 a voxel's pool is
+    *replaced* once n consecutive views of it contradict it (class probabilities farther than
+    ``change_distance``, 0.5 in total variation, from the pool's) and agree with each other (one
+    as far from the run's own mean restarts the run; a view that agrees with the pool ends it).
+    Until a run is confirmed its views enter the pool as any other, so a run that was noise costs
+    nothing; ``changes`` counts the pools replaced. Off by default, measured: the pool already
+    lowers Q at the first view of a lower-friction change (a share of 1-η on a zero-friction
+    class is Q = 0, and recency gives the first towel view ~0.2), so what the rule speeds up is
+    mostly the other direction, friction coming *back* (a towel picked up: pooled, its voxels stay
+    at Q = 0 for ~6 s of views). That is the direction where consecutive views of a live camera,
+    taken from nearly the same pose, are weak evidence for each other: two such views of a cloth
+    misread as carpet would replace the pool's cautious mixture. On the lab and outdoor scenes,
+    16 views of a neck sweep through the shipped model at 160x120 confirmed changes on 0.04-0.6 %
+    of the ~60 k voxels (n = 2; n = 3: 0-7 voxels) and moved no material's calibration figure;
+    live, the one-hot towel walk pooled with the map check passed 4 of 4 with n = 2 and 3 of 3
+    without.
   * *Unknown is no evidence.* A row of zeros (no class probabilities: an obstacle surface of a
     ground-truth cloud) is left out of the pool; a voxel no observation knows stays unknown.
 
@@ -110,6 +126,12 @@ class FrictionMapParams:
     policy: str = "fuse"  # fuse | nearest | newest | lowest (see the module docstring)
     eta: float = DEFAULT_ETA  # chance-constraint level of the fused voxels' friction quantile
     recency: float = 2.0  # [s] under ``fuse``, a cloud weighs exp(-age / recency), age behind the newest; 0: off
+    # under ``fuse``: this many consecutive views that contradict a voxel's pool and agree with each
+    # other replace the pool (the world changed there); 0: off (the default: see the module
+    # docstring). A contradiction is a total-variation distance above ``change_distance`` between
+    # the view's class probabilities and the pool's.
+    change_views: int = 0
+    change_distance: float = 0.5
 
     def __post_init__(self) -> None:
         if not self.voxel_size > 0.0:
@@ -129,6 +151,12 @@ class FrictionMapParams:
             raise FrictionMapError(msg)
         if not (np.isfinite(self.recency) and self.recency >= 0.0):
             msg = f"friction map recency must be >= 0 s (0: off), got {self.recency}"
+            raise FrictionMapError(msg)
+        if isinstance(self.change_views, bool) or int(self.change_views) != self.change_views or self.change_views < 0:
+            msg = f"friction map change_views must be a whole number >= 0 (0: off), got {self.change_views}"
+            raise FrictionMapError(msg)
+        if not 0.0 < self.change_distance < 1.0:
+            msg = f"friction map change_distance must lie in (0, 1) (a total-variation distance), got {self.change_distance}"
             raise FrictionMapError(msg)
 
 
@@ -195,6 +223,10 @@ _POOL_FIELDS = {"w_all": ((), np.float64, 0.0), "w_known": ((), np.float64, 0.0)
                 "best": ((), np.float64, -1.0), "rgb": ((3,), np.uint8, 0), "dirty": ((), np.bool_, True),
                 "c_material": ((), np.uint8, NO_LABEL), "c_mean": ((), np.float32, 0.0),
                 "c_q": ((), np.float32, 0.0)}
+# the views that contradict the pool, summed as the pool is (a change not yet confirmed)
+_CHANGE_FIELDS = {"chg_n": ((), np.int32, 0), "chg_w_all": ((), np.float64, 0.0), "chg_w_known": ((), np.float64, 0.0),
+                  "chg_xyz_sum": ((3,), np.float64, 0.0), "chg_p_sum": (("K",), np.float64, 0.0),
+                  "chg_best": ((), np.float64, -1.0), "chg_rgb": ((3,), np.uint8, 0)}
 _COMMON_FIELDS = {"last": ((), np.float64, -np.inf), "plain": ((), np.bool_, False)}
 
 
@@ -206,6 +238,8 @@ class FrictionMap:
         fields = dict(_COMMON_FIELDS, **_WINNER_FIELDS)
         if params.policy == "fuse":
             fields.update(_POOL_FIELDS)
+            if params.change_views:
+                fields.update(_CHANGE_FIELDS)
         else:
             fields["win_probs"] = (("K",), np.float32, 0.0)
         self._fields = fields
@@ -226,6 +260,11 @@ class FrictionMap:
         return tuple(r[2] for r in self._records)
 
     @property
+    def changes(self) -> int:
+        """Voxel pools replaced by a confirmed change (``change_views``) since the map was cleared."""
+        return self._changed
+
+    @property
     def voxels(self) -> int:
         """Voxels the map remembers."""
         return int(np.count_nonzero(self._live()))
@@ -238,6 +277,7 @@ class FrictionMap:
         self._records: list[tuple[float, int, int]] = []  # (stamp, arrival, voxels observed)
         self._seq = 0
         self._newest = -np.inf
+        self._changed = 0
         self._fused: FrictionCloud | None = None
 
     # -- adding a cloud ---------------------------------------------------------------------------
@@ -274,9 +314,12 @@ class FrictionMap:
         if obs.probabilities is None:
             a["plain"][slots] = True
         if self.params.policy == "fuse" and obs.probabilities is not None:
-            _fuse_kernel(slots, obs.stamp, float(self.params.recency), obs.weight, obs.known, obs.xyz,
-                         obs.probabilities, obs.rgb, a["last"], a["w_all"], a["w_known"], a["xyz_sum"], a["p_sum"],
-                         a["best"], a["rgb"], a["dirty"])
+            change = tuple(a[name] if name in a else np.zeros((0, *(self._k if d == "K" else d for d in shape)), dtype)
+                           for name, (shape, dtype, _) in _CHANGE_FIELDS.items())
+            self._changed += _fuse_kernel(
+                slots, obs.stamp, float(self.params.recency), obs.weight, obs.known, obs.xyz, obs.probabilities,
+                obs.rgb, a["last"], a["w_all"], a["w_known"], a["xyz_sum"], a["p_sum"], a["best"], a["rgb"],
+                a["dirty"], int(self.params.change_views), float(self.params.change_distance), *change)
         else:  # one observation wins: every one under nearest / newest / lowest, the plain ones under fuse
             self._compete(slots, obs)
         self._records.append((obs.stamp, self._seq, len(obs.keys)))
@@ -526,14 +569,61 @@ def _voxelize_kernel(xyz, probs, q, voxel, bits, has_probs):
 
 
 @nb.njit(cache=True)
+def _distance_to_mean(row, sums, total):
+    """Total-variation distance between a probability row and the mean ``sums`` / ``total``."""
+    d = 0.0
+    for c in range(len(row)):
+        d += abs(row[c] - sums[c] / total)
+    return 0.5 * d
+
+
+@nb.njit(cache=True)
+def _scale_sums(v, f, w_all, w_known, best, xyz_sum, p_sum):
+    """Voxel ``v``'s sums (one pool: the voxel's, or its run of contradicting views) times ``f``."""
+    w_all[v] *= f
+    w_known[v] *= f
+    best[v] *= f
+    for c in range(3):
+        xyz_sum[v, c] *= f
+    for c in range(p_sum.shape[1]):
+        p_sum[v, c] *= f
+
+
+@nb.njit(cache=True)
+def _add_to_sums(v, wr, known, xyz, probs, rgb, w_all, w_known, xyz_sum, p_sum, best, rgb_out):
+    """One observation (weight ``wr``; its row counted only when ``known``) into voxel ``v``'s sums."""
+    w_all[v] += wr
+    for c in range(3):
+        xyz_sum[v, c] += wr * xyz[c]
+    if known:
+        w_known[v] += wr
+        for c in range(p_sum.shape[1]):
+            p_sum[v, c] += wr * probs[c]
+    if wr > best[v]:
+        best[v] = wr
+        for c in range(3):
+            rgb_out[v, c] = rgb[c]
+
+
+@nb.njit(cache=True)
 def _fuse_kernel(slots, stamp, tau, w, known, xyz, probs, rgb, last, w_all, w_known, xyz_sum, p_sum, best, rgb_out,
-                 dirty):
-    """Add one observation (voxel slots ``slots``, unique) to the pool's sums. Each voxel's sums are
-    kept relative to its newest observation (``last``): a newer one first scales them by
-    exp(-Δt / tau), an older one comes in at that factor; so every observation weighs
-    exp(-age / tau) behind the voxel's newest, the factor common to all cancels in the average, and
-    no weight ever exceeds 1 (tau 0: no decay)."""
-    k = probs.shape[1]
+                 dirty, change_views, change_distance, chg_n, chg_w_all, chg_w_known, chg_xyz_sum, chg_p_sum, chg_best,
+                 chg_rgb):
+    """Add one observation (voxel slots ``slots``, unique) to the pool's sums; returns how many
+    voxels' pools a confirmed change replaced.
+
+    Each voxel's sums are kept relative to its newest observation (``last``): a newer one first
+    scales them by exp(-Δt / tau), an older one comes in at that factor; so every observation
+    weighs exp(-age / tau) behind the voxel's newest, the factor common to all cancels in the
+    average, and no weight ever exceeds 1 (tau 0: no decay).
+
+    The change test (``change_views`` > 0): a known row farther than ``change_distance`` (total
+    variation) from the pool's mean contradicts it. Contradicting rows are also summed apart
+    (``chg_*``), and the run restarts with a row that disagrees with that run's own mean as much;
+    a row that agrees with the pool ends the run. The ``change_views``-th row of a run replaces
+    the pool's sums by the run's. Every row still enters the pool until then, so a run that is
+    noise costs nothing."""
+    changed = 0
     for r in range(slots.size):
         v = slots[r]
         wr = w[r]
@@ -543,28 +633,35 @@ def _fuse_kernel(slots, stamp, tau, w, known, xyz, probs, rgb, last, w_all, w_kn
         elif stamp > lv:
             if tau > 0.0:
                 f = math.exp(-(stamp - lv) / tau)
-                w_all[v] *= f
-                w_known[v] *= f
-                best[v] *= f
-                for c in range(3):
-                    xyz_sum[v, c] *= f
-                for c in range(k):
-                    p_sum[v, c] *= f
+                _scale_sums(v, f, w_all, w_known, best, xyz_sum, p_sum)
+                if change_views > 0 and chg_n[v] > 0:
+                    _scale_sums(v, f, chg_w_all, chg_w_known, chg_best, chg_xyz_sum, chg_p_sum)
             last[v] = stamp
         elif stamp < lv and tau > 0.0:
             wr *= math.exp(-(lv - stamp) / tau)
-        w_all[v] += wr
-        for c in range(3):
-            xyz_sum[v, c] += wr * xyz[r, c]
-        if known[r]:
-            w_known[v] += wr
-            for c in range(k):
-                p_sum[v, c] += wr * probs[r, c]
-        if wr > best[v]:
-            best[v] = wr
-            for c in range(3):
-                rgb_out[v, c] = rgb[r, c]
         dirty[v] = True
+        if change_views > 0 and known[r] and w_known[v] > 0.0:
+            if _distance_to_mean(probs[r], p_sum[v], w_known[v]) > change_distance:
+                if chg_n[v] > 0 and _distance_to_mean(probs[r], chg_p_sum[v], chg_w_known[v]) > change_distance:
+                    chg_n[v] = 0  # a contradiction unlike the run's: noise, the run restarts with it
+                if chg_n[v] == 0:
+                    _scale_sums(v, 0.0, chg_w_all, chg_w_known, chg_best, chg_xyz_sum, chg_p_sum)
+                    chg_best[v] = -1.0
+                chg_n[v] += 1
+                _add_to_sums(v, wr, True, xyz[r], probs[r], rgb[r], chg_w_all, chg_w_known, chg_xyz_sum, chg_p_sum,
+                             chg_best, chg_rgb)
+                if chg_n[v] >= change_views:  # confirmed: the run's views are the voxel's pool now
+                    w_all[v], w_known[v], best[v] = chg_w_all[v], chg_w_known[v], chg_best[v]
+                    xyz_sum[v] = chg_xyz_sum[v]
+                    rgb_out[v] = chg_rgb[v]
+                    p_sum[v] = chg_p_sum[v]
+                    chg_n[v] = 0
+                    changed += 1
+                    continue
+            else:
+                chg_n[v] = 0  # a view that agrees with the pool ends a run of contradictions
+        _add_to_sums(v, wr, known[r], xyz[r], probs[r], rgb[r], w_all, w_known, xyz_sum, p_sum, best, rgb_out)
+    return changed
 
 
 @nb.njit(cache=True)

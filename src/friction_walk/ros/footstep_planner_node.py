@@ -31,7 +31,10 @@ Each cloud, on arrival:
    ``fuse`` (default) fuses the class probabilities of every view that saw the voxel (at the
    planner's ``eta``, config/planner.yaml), so one view's noise does not decide a voxel alone,
    each view weighing exp(-age / ``~map_recency``) behind the newest (default 2 s; 0 = all alike),
-   so that where the world changed (a towel dropped) the new views outweigh the old ones;
+   so that where the world changed (a towel dropped) the new views outweigh the old ones, and
+   ``~map_change_views`` (default 0 = off; e.g. 2) consecutive views that contradict a voxel's pool
+   (total variation above ``~map_change_distance``, default 0.5) and agree with each other replace
+   it, so a change shows at once and a segmentation's flicker stays pooled;
    ``nearest`` (to the camera), ``newest`` or ``lowest`` (friction) let one observation win. The
    ground a walking robot has left keeps its fused reading (the body hides it from the camera),
    so a halted robot or a replan's start is read on the views of it from before.
@@ -195,6 +198,10 @@ class FootstepPlannerNode:
             max_age=get_param("~map_max_age", defaults.max_age, lambda t: t > 0, "> 0 s"),
             policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
             recency=get_param("~map_recency", defaults.recency, lambda r: 0 <= r < float("inf"), ">= 0 s (0 = off)"),
+            change_views=get_param("~map_change_views", defaults.change_views,
+                                   lambda n: not isinstance(n, bool) and int(n) == n >= 0, "a whole number >= 0 (0 = off)"),
+            change_distance=get_param("~map_change_distance", defaults.change_distance, lambda d: 0 < d < 1,
+                                      "in (0, 1)"),
             **eta,
         ), self.frame_id)
         if rospy.has_param("~map_max_clouds"):  # the map kept clouds until 2026-12-24
@@ -246,9 +253,11 @@ class FootstepPlannerNode:
         p = self.map.params
         rospy.loginfo("footstep_planner: %s planner in frame %s, budget %.1f s, sole friction %s%s; map of at most "
                       "%d voxels (each kept %.0f s after it was last seen), %.3f m voxels, policy %s (recency "
-                      "%.1f s); self filter %s; clouds dropped above %s",
+                      "%.1f s, %s); self filter %s; clouds dropped above %s",
                       planner, self.frame_id, budget, sole_rule, f" (closing {closing:.3f} m)" if closing > 0 else "",
-                      p.max_voxels, p.max_age, p.voxel_size, p.policy, p.recency, "on" if self_filter else "off",
+                      p.max_voxels, p.max_age, p.voxel_size, p.policy, p.recency,
+                      f"a change after {p.change_views} views" if p.change_views else "no change rule",
+                      "on" if self_filter else "off",
                       f"{max_head_speed:.2f} rad/s of the neck" if watch_head else "no head speed (check off)")
 
     def _on_joints(self, msg: JointState) -> None:

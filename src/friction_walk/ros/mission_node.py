@@ -54,12 +54,10 @@ robot stands after ``~retry_period`` s, ``~max_attempts`` times in all. ``/missi
    that begins at least ``~map_check_lead`` s ahead (default 1.0: the footstep and whole-body
    planners both plan it before it can be joined on; halting if none is found, as at a seam), or
    halt when there is none (the halt stops in the first double support it still can).
-   A step the next seam's replan takes over before is left to that replan. Off by default, and in
-   bringup with SegNet (on with ground truth): a fused map fills a change in over several views
-   (each voxel also weighs its old views of that ground), and a replan made at the first sign of a
-   dropped towel routed the one-hot towel walk beside the part not yet mapped, into a stance the
-   rest of the towel then boxed in (0 of 5 runs on the fused map; bringup runs ground truth's map
-   on the lowest observation, where a change shows at once).
+   A step the next seam's replan takes over before is left to that replan. Off by default here,
+   on in bringup (``map_check``), with either perception: the check acts on nothing a later seam
+   replan would not read from the same map, only sooner (on a fused map the one-hot towel walk
+   failed 5 of 5 with the old 0.5 s lead and passed 3 of 3 with the 1 s one).
 """
 
 from __future__ import annotations
