@@ -34,7 +34,8 @@ Each cloud, on arrival:
    so that where the world changed (a towel dropped) the new views outweigh the old ones, and
    ``~map_change_views`` (default 0 = off; e.g. 2) consecutive views that contradict a voxel's pool
    (total variation above ``~map_change_distance``, default 0.5) and agree with each other replace
-   it, so a change shows at once and a segmentation's flicker stays pooled;
+   it, while a segmentation's flicker stays pooled (friction that comes back, a towel picked up,
+   shows after 2 views instead of ~6 s of them; planning/friction_map.py says why it is off);
    ``nearest`` (to the camera), ``newest`` or ``lowest`` (friction) let one observation win. The
    ground a walking robot has left keeps its fused reading (the body hides it from the camera),
    so a halted robot or a replan's start is read on the views of it from before.
