@@ -551,7 +551,7 @@ def test_empty_map_and_wrong_frame():
 @pytest.mark.parametrize("bad", [dict(voxel_size=0.0), dict(max_voxels=0), dict(max_age=-1.0),
                                  dict(policy="mean"), dict(eta=1.0), dict(recency=-1.0),
                                  dict(recency=float("nan")), dict(recency=float("inf")), dict(change_views=-1),
-                                 dict(change_views=1.5), dict(change_views=True), dict(change_distance=0.0),
+                                 dict(change_views=1.5), dict(change_views=True), dict(change_views=float("nan")), dict(change_distance=0.0),
                                  dict(change_distance=1.0), dict(change_distance=float("nan"))])
 def test_bad_parameters_are_named(bad):
     with pytest.raises(FrictionMapError, match=next(iter(bad))):

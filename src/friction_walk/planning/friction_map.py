@@ -152,9 +152,12 @@ class FrictionMapParams:
         if not (np.isfinite(self.recency) and self.recency >= 0.0):
             msg = f"friction map recency must be >= 0 s (0: off), got {self.recency}"
             raise FrictionMapError(msg)
-        if isinstance(self.change_views, bool) or int(self.change_views) != self.change_views or self.change_views < 0:
-            msg = f"friction map change_views must be a whole number >= 0 (0: off), got {self.change_views}"
+        n = self.change_views
+        whole = isinstance(n, (int, np.integer)) or (isinstance(n, float) and n.is_integer())
+        if isinstance(n, bool) or not whole or n < 0:
+            msg = f"friction map change_views must be a whole number >= 0 (0: off), got {n}"
             raise FrictionMapError(msg)
+        object.__setattr__(self, "change_views", int(n))
         if not 0.0 < self.change_distance < 1.0:
             msg = f"friction map change_distance must lie in (0, 1) (a total-variation distance), got {self.change_distance}"
             raise FrictionMapError(msg)

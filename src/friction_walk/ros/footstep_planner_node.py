@@ -200,7 +200,7 @@ class FootstepPlannerNode:
             policy=get_param("~map_policy", defaults.policy, lambda p: p in POLICIES, f"one of {', '.join(POLICIES)}"),
             recency=get_param("~map_recency", defaults.recency, lambda r: 0 <= r < float("inf"), ">= 0 s (0 = off)"),
             change_views=get_param("~map_change_views", defaults.change_views,
-                                   lambda n: not isinstance(n, bool) and int(n) == n >= 0, "a whole number >= 0 (0 = off)"),
+                                   lambda n: isinstance(n, int) and not isinstance(n, bool) and n >= 0, "a whole number >= 0 (0 = off)"),
             change_distance=get_param("~map_change_distance", defaults.change_distance, lambda d: 0 < d < 1,
                                       "in (0, 1)"),
             **eta,
