@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from friction_walk.paths import DEFAULT_MODEL, SCENARIO_DIR
-from friction_walk.perception.calibration import FUSED_SCENES, FUSED_SEED, KINDS, ground_calibration
-from friction_walk.perception.commands import register
+from friction_walk.perception.calibration import (FUSED_SCENES, FUSED_SEED, KINDS, LAB_SCENARIOS, ground_calibration,
+                                                  held_out_scenes)
+from friction_walk.perception.commands import non_negative_int, register
 from friction_walk.perception.release import CALIBRATION, ETA
 from friction_walk.perception.synthetic import SEEDS_PER_SCENE, texture_block
 from friction_walk.planning.config import load_planner_config
@@ -100,6 +101,24 @@ def test_the_planner_plans_the_lab_from_the_fused_head_scan_and_keeps_off_the_cl
     320x176 input the shipped model plans this scan, and puts the right sole on the cloth twice.)"""
     lab = next(s for s in metrics["scenes"] if s["scenario"] == "lab_cloth.yaml")["planner"]
     assert lab["plan_found"] and not lab["footsteps_on_zero_friction"], lab
+
+
+def test_more_held_out_scans_are_lab_scenes_on_textures_of_their_own():
+    """``evaluate --fused-calibration-scenes N``: the two scans plus N lab scans, lab_cloth and
+    lab_wood_ceramic in turn, each on a texture block no other scan uses."""
+    assert held_out_scenes() == FUSED_SCENES
+    scenes = held_out_scenes(5)
+    assert scenes[:len(FUSED_SCENES)] == FUSED_SCENES and len(scenes) == len(FUSED_SCENES) + 5
+    assert len({s.index for s in scenes}) == len(scenes) and len({s.name for s in scenes}) == len(scenes)
+    extra = scenes[len(FUSED_SCENES):]
+    assert [s.scenario for s in extra] == [LAB_SCENARIOS[i % 2] for i in range(5)]
+    assert all((SCENARIO_DIR / s.scenario).is_file() for s in extra)
+    with pytest.raises(ValueError, match=">= 0"):
+        held_out_scenes(-1)
+    assert non_negative_int("3") == 3
+    for bad in ("-1", "2.5", "x"):
+        with pytest.raises(argparse.ArgumentTypeError, match="whole number"):
+            non_negative_int(bad)
 
 
 def test_ground_calibration_counts_voxels_against_the_true_friction():

@@ -141,6 +141,23 @@ class FusedScene:
 
 FUSED_SCENES = (FusedScene("lab wood + ceramic + cloth", "lab_cloth.yaml", 0),
                 FusedScene("outdoor asphalt + grass + water", "outdoor_puddle.yaml", 1))
+#: the lab scenarios more held-out scans are drawn from (``held_out_scenes``), in turn
+LAB_SCENARIOS = ("lab_cloth.yaml", "lab_wood_ceramic.yaml")
+
+
+def held_out_scenes(extra: int = 0) -> tuple[FusedScene, ...]:
+    """``FUSED_SCENES`` and ``extra`` more held-out lab head scans (lab_cloth and lab_wood_ceramic
+    in turn, each on its own test-split texture block after theirs). Why more: one scan is one
+    cloth texture and one start; a model that misses that one cloth, or reads that one start
+    cleanly, says little about the next (models/README.md, the 320x176 fine-tune)."""
+    if extra < 0:
+        raise ValueError(f"extra held-out scenes must be >= 0, got {extra}")
+    first = max(s.index for s in FUSED_SCENES) + 1
+    more = tuple(FusedScene(f"{LAB_SCENARIOS[i % 2][:-5]} #{first + i}", LAB_SCENARIOS[i % 2], first + i)
+                 for i in range(extra))
+    return FUSED_SCENES + more
+
+
 GROUND_TOLERANCE = 0.02  # [m] a point or voxel this close to z = 0 is ground
 #: what fused_map_calibration counts: every view's points (before fusion), every view's voxels
 #: (each view alone), the map where the nearest view wins a voxel, the fused map
@@ -336,4 +353,8 @@ def fused_calibration_table(result: dict) -> str:
         plan = (f"found, {r['stances']} stances, {len(unsafe)} footsteps on zero-friction ground"
                 if r["plan_found"] else f"refused: {r['reason']}")
         lines.append(f"  {scene['name']:28s} {soles}; {plan}")
+    planned = [s["planner"] for s in result["scenes"] if s.get("planner") and s["planner"]["plan_found"]]
+    unsafe = sum(1 for r in planned if r.get("footsteps_on_zero_friction"))
+    lines.append(f"plans found on {len(planned)} of {len(result['scenes'])} scans, {unsafe} of them with footsteps on "
+                 "zero-friction ground")
     return "\n".join(lines)

@@ -35,6 +35,17 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def non_negative_int(text: str) -> int:
+    """'3' -> 3; a negative or non-integer count is an argparse error (one line)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {n}")
+    return n
+
+
 def file_sha256(path: Path | str) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -258,13 +269,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
              "flip_average": not args.no_flip_average}
     fused = None
     if args.fused_calibration:
-        from friction_walk.perception.calibration import fused_map_calibration
+        from friction_walk.perception.calibration import fused_map_calibration, held_out_scenes
         from friction_walk.perception.pipeline import FrictionPerception, PerceptionParams
 
         t1 = time.perf_counter()
         perception = FrictionPerception(args.model, PerceptionParams(eta=args.eta, device=device,
                                                                      flip_average=not args.no_flip_average))
-        fused = fused_map_calibration(eta=args.eta, camera_size=args.fused_calibration_size, perception=perception)
+        fused = fused_map_calibration(held_out_scenes(args.fused_calibration_scenes), eta=args.eta,
+                                      camera_size=args.fused_calibration_size, perception=perception)
         extra["fused_map_calibration"] = {**fused, "seconds": round(time.perf_counter() - t1, 1)}
     metrics.write_json(out / "metrics.json", extra)
     plot_confusion(metrics.confusion, metrics.class_names, out / "confusion.png",
@@ -419,6 +431,9 @@ def register(subparsers) -> None:
                         "cloth, outdoor puddle): metrics.json 'fused_map_calibration'")
     p.add_argument("--fused-calibration-size", type=parse_size, default=(512, 272), metavar="WxH",
                    help="head camera size of those scans (default 512x272, bringup.launch's camera)")
+    p.add_argument("--fused-calibration-scenes", type=non_negative_int, default=0, metavar="N",
+                   help="with --fused-calibration: N more held-out lab scans (lab_cloth and lab_wood_ceramic in "
+                        "turn, each with its own held-out textures; about 20 s each), and how many of them plan")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_evaluate)
 
