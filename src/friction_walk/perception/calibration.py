@@ -25,6 +25,7 @@ traversable ground read as Q = 0. ``evaluate --fused-calibration`` writes it to 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.special import ndtr
@@ -153,7 +154,7 @@ def held_out_scenes(extra: int = 0) -> tuple[FusedScene, ...]:
     if extra < 0:
         raise ValueError(f"extra held-out scenes must be >= 0, got {extra}")
     first = max(s.index for s in FUSED_SCENES) + 1
-    more = tuple(FusedScene(f"{LAB_SCENARIOS[i % 2][:-5]} #{first + i}", LAB_SCENARIOS[i % 2], first + i)
+    more = tuple(FusedScene(f"{Path(LAB_SCENARIOS[i % 2]).stem} #{first + i}", LAB_SCENARIOS[i % 2], first + i)
                  for i in range(extra))
     return FUSED_SCENES + more
 
