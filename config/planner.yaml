@@ -15,6 +15,14 @@ terrain:
                            # water, ...: never stood on, not even with a corner); > 1 turns it off.
                            # /friction/cloud carries probabilities in steps of 1/255, so over ROS a
                            # point reads 1.0 from about 0.998 on
+  zero_border: 0.0         # [m] mixture rule: regions read as zero-friction (zero_region over a disc of
+                           # radius zero_speck) grown by this veto soles too (planning/zero_border.py):
+                           # a segmentation blurs a cloth's border, so a sole's corner on it would pass
+                           # the mixture. 0 = off: ground truth's borders are sharp; run-scenario and
+                           # bringup set 0.03 when planning from SegNet (SEGMENTATION_ZERO_BORDER)
+  zero_region: 0.3         # zero-friction probability from which a point belongs to a region (zero_border)
+  zero_speck: 0.06         # [m] a region must hold a disc of this radius (12 cm across; the smallest
+                           # piece laid before the robot in training views is 25 cm) to count; thinner ones are pixel noise
   friction_closing: 0.0    # [m] minimum rule only: radius of a closing of the quantiles before the
                            # minimum; low-friction specks thinner than twice this are ignored, wider
                            # regions kept to their borders (planning/friction_closing.py); 0 = none

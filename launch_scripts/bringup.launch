@@ -22,6 +22,7 @@
   <arg name="friction_closing" default="" doc="[m] sole_friction minimum only: closing of the friction quantiles before the minimum under a sole (planning.launch; empty = config/planner.yaml)"/>
   <arg name="failed_plan_dir" default="" doc="folder where the footstep planner writes each failed plan's map and request, for `friction_walk replan` ('' = off; planning.launch)"/>
   <arg name="zero_veto" default="$(eval '0.5' if perception == 'ground-truth' else '')" doc="sole_friction mixture: the zero-friction probability from which a point forbids any sole over it (planning.launch; empty = config/planner.yaml, 1.0). Ground truth's labels are certain, so a map voxel that is mostly cloth (one that straddles a border) is cloth: 0.5 there"/>
+  <arg name="zero_border" default="$(eval '0.03' if perception == 'segnet' else '')" doc="sole_friction mixture: [m] regions the map reads as zero-friction grown by this veto soles too (planning.launch; empty = config/planner.yaml, 0: off). A segmentation blurs a cloth's border to soft probabilities, so with SegNet 0.03 (planning/zero_border.py SEGMENTATION_ZERO_BORDER); ground truth's borders are sharp"/>
   <arg name="map_policy" default="$(eval 'lowest' if perception == 'ground-truth' else '')" doc="how the planner's map makes a voxel of the views that saw it (planning.launch; empty = fuse). Ground truth's labels are certain and a change in them is real: there the lowest observation wins, as it does for clouds without class probabilities (ground_truth_probabilities false), so a dropped towel is in the map the moment it is seen; pooling views is for a segmentation's noise, and pooled, a towel filled in over several views"/>
   <arg name="max_attempts" default="3" doc="head scan + plan attempts before the mission gives up"/>
   <arg name="replan" default="false" doc="replan while walking (receding horizon, issue 22: the mission replans at each seam on the newest map)"/>
@@ -59,6 +60,7 @@
     <arg name="sole_friction" value="$(arg sole_friction)"/>
     <arg name="friction_closing" value="$(arg friction_closing)"/>
     <arg name="zero_veto" value="$(arg zero_veto)"/>
+    <arg name="zero_border" value="$(arg zero_border)"/>
     <arg name="map_policy" value="$(arg map_policy)"/>
     <arg name="map_change_views" value="$(arg map_change_views)"/>
     <arg name="friction_memory" value="$(arg friction_memory)"/>

@@ -16,6 +16,7 @@
   <arg name="map_policy" default="" doc="how a map voxel seen by several clouds is fused: fuse (the class probabilities of every view; the default when empty), or one observation wins: nearest (to the camera), newest or lowest (friction)"/>
   <arg name="sole_friction" default="" doc="the friction under a sole: mixture (the quantile of the sole's mean class probabilities) or minimum (the lowest point quantile); empty = config/planner.yaml terrain.sole_friction"/>
   <arg name="zero_veto" default="" doc="sole_friction mixture: a point whose zero-friction probability is at least this gives any sole over it Q = 0 (empty = config/planner.yaml terrain.zero_veto, 1.0: certain ground only; > 1: off)"/>
+  <arg name="zero_border" default="" doc="sole_friction mixture: [m] regions the map reads as zero-friction are grown by this and veto soles too (empty = config/planner.yaml terrain.zero_border, 0: off; planning/zero_border.py)"/>
   <arg name="friction_closing" default="" doc="[m] (empty = config/planner.yaml terrain.friction_closing) sole_friction minimum only: radius of the closing of the friction quantiles before the minimum under a sole: low-friction specks thinner than twice this are ignored (0 = none, DESIGN.md's plain minimum)"/>
   <arg name="max_head_speed" default="0.2" doc="[rad/s] clouds taken while the neck moved faster than this are not fused (0 = no check)"/>
   <arg name="self_filter" default="true" doc="remove the robot's body from clouds (/joint_states + tf at each cloud's stamp)"/>
@@ -37,6 +38,7 @@
     <param if="$(eval sole_friction != '')" name="sole_friction" value="$(arg sole_friction)"/>
     <param if="$(eval friction_closing != '')" name="friction_closing" value="$(arg friction_closing)"/>
     <param if="$(eval zero_veto != '')" name="zero_veto" value="$(arg zero_veto)"/>
+    <param if="$(eval zero_border != '')" name="zero_border" value="$(arg zero_border)"/>
     <param if="$(eval oracle != '')" name="oracle" value="$(arg oracle)"/>
     <param name="friction_memory" value="$(arg friction_memory)"/>
     <param name="failed_plan_dir" value="$(arg failed_plan_dir)"/>

@@ -22,7 +22,7 @@ from friction_walk.knowledge.friction_memory import footstep_key
 from friction_walk.materials import MaterialTable, load_materials
 from friction_walk.model.dimensions import sole_size
 from friction_walk.paths import DEFAULT_MODEL
-from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.config import for_segmentation, load_planner_config
 from friction_walk.planning.footsteps import FootstepPlan
 from friction_walk.planning.friction_map import FrictionMap, FrictionMapParams
 from friction_walk.planning.ground_truth import ground_truth_cloud
@@ -261,7 +261,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         warm_up(oracle, config)
         timings["planner_setup"] = time.perf_counter() - t
         t = time.perf_counter()
-        planned = plan_on_cloud(cloud, scenario, planner, config, oracle, from_camera=perception != "ground-truth",
+        planned = plan_on_cloud(cloud, scenario, planner, config if perception == "ground-truth" else
+                                for_segmentation(config), oracle, from_camera=perception != "ground-truth",
                                 materials=materials, caps=memory)
         plan = planned.plan
         timings["footstep_planning"] = time.perf_counter() - t

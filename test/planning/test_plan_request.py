@@ -26,7 +26,7 @@ def test_a_request_file_keeps_the_map_and_the_request_exactly(tmp_path):
     cloud = ground_truth_cloud(scenario)
     assert cloud.probabilities is not None
     request = PlanRequest(cloud, scenario.start, scenario.goal, "r", (0.41, math.nan),
-                          {"zero_veto": 0.5, "time_budget": 7.0}, "no plan: because")
+                          {"zero_veto": 0.5, "zero_border": 0.03, "time_budget": 7.0}, "no plan: because")
     back = load_plan_request(save_plan_request(tmp_path / "req.npz", request))
     flat = cloud.flat_valid()
     for name in ("xyz", "rgb", "material", "friction_mean", "friction_quantile", "probabilities"):
@@ -35,7 +35,7 @@ def test_a_request_file_keeps_the_map_and_the_request_exactly(tmp_path):
         scenario.start, scenario.goal, "r", request.settings, request.reason)
     assert back.stood_friction[0] == 0.41 and math.isnan(back.stood_friction[1])
     config = configured(back.settings)
-    assert (config.terrain.zero_veto, config.search.time_budget) == (0.5, 7.0)
+    assert (config.terrain.zero_veto, config.terrain.zero_border, config.search.time_budget) == (0.5, 0.03, 7.0)
     with pytest.raises(PlanRequestError, match="unknown planner settings"):
         configured({"zero_vetoo": 0.5})
 

@@ -222,14 +222,14 @@ def planner_readiness(cloud, scenario, materials: MaterialTable | None = None) -
     from friction_walk.contact_records import sole_mixture
     from friction_walk.model.dimensions import sole_size
     from friction_walk.perception.friction import pixel_friction
-    from friction_walk.planning.config import load_planner_config
+    from friction_walk.planning.config import for_segmentation, load_planner_config
     from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
     from friction_walk.planning.sole_polygon import zero_friction_share
     from friction_walk.planning.start_region import fill_start_region
     from friction_walk.scenario import FootPose
 
     materials = materials or load_materials()
-    cfg, sole = load_planner_config(), sole_size()
+    cfg, sole = for_segmentation(load_planner_config()), sole_size()
     zero = np.array([not m.traversable for m in materials])
     filled, _ = fill_start_region(cloud, scenario.start, sole, cfg.start_margin, cfg.cloud_spacing,
                                   radius=cfg.start_radius, eta=cfg.eta, materials=materials)

@@ -54,6 +54,19 @@ class PlannerConfig:
 ORACLE_KINDS = ("physical", "tables")
 
 
+def for_segmentation(config: PlannerConfig) -> PlannerConfig:
+    """``config`` as planning on a segmentation's map uses it: the zero-friction regions' border
+    on (``SEGMENTATION_ZERO_BORDER``, planning/zero_border.py) unless the config sets its own. A
+    segmentation blurs a cloth's border; ground truth's labels are sharp, so the file's default is off."""
+    from dataclasses import replace
+
+    from friction_walk.planning.zero_border import SEGMENTATION_ZERO_BORDER
+
+    if config.terrain.zero_border > 0.0:
+        return config
+    return replace(config, terrain=replace(config.terrain, zero_border=SEGMENTATION_ZERO_BORDER))
+
+
 def package_path(value: str) -> Path:
     """``value`` as a path, relative ones taken from the package root (as config/ files name them)."""
     path = Path(value)
@@ -71,7 +84,10 @@ def load_planner_config(path: Path = CONFIG_DIR / "planner.yaml") -> PlannerConf
                                   height_tolerance=float(t["height_tolerance"]), support_cell=float(t["support_cell"]),
                                   friction_closing=float(t.get("friction_closing", 0.0)),
                                   sole_friction=str(t.get("sole_friction", "mixture")), eta=float(d["eta"]),
-                                  zero_veto=float(t.get("zero_veto", 1.0))),
+                                  zero_veto=float(t.get("zero_veto", 1.0)),
+                                  zero_border=float(t.get("zero_border", 0.0)),
+                                  zero_region=float(t.get("zero_region", 0.3)),
+                                  zero_speck=float(t.get("zero_speck", 0.06))),
             stance=StanceParams(
                 yaw_count=int(s["yaw_count"]),
                 reach=ReachRegion(tuple(map(float, s["step_x"])), tuple(map(float, s["step_y"])),

@@ -37,7 +37,7 @@ class PlanRequest:
     lift_first: str | None = None  # "l", "r" or None (the robot stands)
     stood_friction: tuple[float, float] = (math.nan, math.nan)  # what the running plan read under each start sole
     #: the planner settings the node overrode (``planner``, ``time_budget``, ``sole_friction``,
-    #: ``zero_veto``, ``friction_closing``, ``assume_ground_under_feet``), by those parameter names
+    #: ``zero_veto``, ``zero_border``, ``friction_closing``, ``assume_ground_under_feet``), by those parameter names
     settings: dict = field(default_factory=dict)
     reason: str = ""  # the live plan's failure, for the record
 
@@ -100,8 +100,8 @@ def configured(settings: dict, config=None):
     from friction_walk.planning.config import load_planner_config, package_path
 
     config = config or load_planner_config()
-    known = {"planner", "time_budget", "sole_friction", "zero_veto", "friction_closing", "oracle", "oracle_tables",
-             "assume_ground_under_feet"}
+    known = {"planner", "time_budget", "sole_friction", "zero_veto", "zero_border", "friction_closing", "oracle",
+             "oracle_tables", "assume_ground_under_feet"}
     if set(settings) - known:
         raise PlanRequestError(f"unknown planner settings {sorted(set(settings) - known)}; known: {sorted(known)}")
     t = config.terrain
@@ -109,7 +109,8 @@ def configured(settings: dict, config=None):
         config, search=replace(config.search, time_budget=float(settings.get("time_budget", config.search.time_budget))),
         terrain=replace(t, friction_closing=float(settings.get("friction_closing", t.friction_closing)),
                         sole_friction=str(settings.get("sole_friction", t.sole_friction)),
-                        zero_veto=float(settings.get("zero_veto", t.zero_veto))),
+                        zero_veto=float(settings.get("zero_veto", t.zero_veto)),
+                        zero_border=float(settings.get("zero_border", t.zero_border))),
         oracle_kind=str(settings.get("oracle", config.oracle_kind)),
         oracle_tables=package_path(str(settings.get("oracle_tables", config.oracle_tables))))
 

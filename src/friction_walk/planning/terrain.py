@@ -53,6 +53,7 @@ from friction_walk.materials import MaterialTable, load_materials
 from friction_walk.perception.friction import (DEFAULT_ETA, FrictionMixture, QuantileKernel, pixel_friction,
                                                quantile_kernel, rows_quantile)
 from friction_walk.planning.friction_closing import close_friction
+from friction_walk.planning.zero_border import zero_border_points
 
 #: how the friction under a sole is read from its points (DESIGN.md section 4)
 SOLE_FRICTION_RULES = ("mixture", "minimum")
@@ -80,6 +81,9 @@ class TerrainParams:
     sole_friction: str = "mixture"  # SOLE_FRICTION_RULES: the sole mixture's quantile, or the minimum quantile
     eta: float = DEFAULT_ETA  # chance-constraint level of the sole mixture's quantile
     zero_veto: float = 1.0  # mixture rule: a point whose zero-friction probability is >= this zeroes the sole (> 1: off)
+    zero_border: float = 0.0  # [m] mixture rule: zero-friction regions grown by this veto too (planning/zero_border.py; 0: off)
+    zero_region: float = 0.3  # a point this likely zero-friction belongs to a region, for zero_border
+    zero_speck: float = 0.06  # [m] regions that hold no disc of this radius are noise, for zero_border
 
     def __post_init__(self) -> None:
         for name in ("voxel_size", "normal_radius", "height_tolerance", "support_cell", "max_slope",
@@ -101,6 +105,14 @@ class TerrainParams:
                                "it was made for)")
         if not self.zero_veto > 0.0:
             raise TerrainError(f"terrain parameter zero_veto must be > 0 (> 1 turns it off), got {self.zero_veto}")
+        if not (self.zero_border >= 0.0 and self.zero_speck >= 0.0):
+            raise TerrainError(f"terrain parameters zero_border and zero_speck must be >= 0 m, got {self.zero_border}, "
+                               f"{self.zero_speck}")
+        if not 0.0 < self.zero_region <= 1.0:
+            raise TerrainError(f"terrain parameter zero_region must lie in (0, 1], got {self.zero_region}")
+        if self.zero_border > 0.0 and self.zero_veto > 1.0:
+            raise TerrainError("terrain parameter zero_border acts through the zero-friction veto, which zero_veto > 1 "
+                               "turns off: set zero_veto <= 1 or zero_border 0")
         if not 0.0 < self.eta < 1.0:
             raise TerrainError(f"terrain parameter eta must lie in (0, 1), got {self.eta}")
         if not self.obstacle_clearance >= 0.0:
@@ -174,6 +186,10 @@ class Terrain:
             mixture = quantile_kernel(params.eta, extended)
             zero = (extended.stds == 0) & (extended.means <= 0)
             zero_share = self.weights[:, zero].sum(axis=1, dtype=np.float64).astype(np.float32)
+            veto_share = zero_share.copy()
+            if params.zero_border > 0.0:  # the regions' borders veto as certain ground does
+                veto_share[zero_border_points(self.points[:, :2], zero_share, params.zero_region, params.zero_speck,
+                                              params.zero_border)] = 1.0
             cap = _caps(caps, self.points, cloud.probabilities[valid], params.eta)
         else:
             q = cloud.friction_quantile[valid].astype(np.float64).reshape(-1)
@@ -183,13 +199,13 @@ class Terrain:
             cap = np.zeros(0, np.float64)
             self.weights = np.zeros((0, 1), np.float64)
             mixture = quantile_kernel(params.eta)
-            zero_share = np.zeros(0, np.float32)
+            zero_share = veto_share = np.zeros(0, np.float32)
         self.frame_id = cloud.frame_id
         p = params
         self.kernel_data = SoleKernelData(self.points, self.friction, _point_grid(self.points[:, :2]),
                                           p.vertical_window, p.support_cell, p.height_tolerance, p.min_support,
                                           p.max_slope, p.max_roughness, self.sole_friction == "mixture",
-                                          self.weights, mixture, zero_share, float(params.zero_veto), cap)
+                                          self.weights, mixture, zero_share, veto_share, float(params.zero_veto), cap)
         #: (N,) the caps of the points (inf: none); the minimum rule folds them into ``friction``
         self.caps = cap if self.sole_friction == "mixture" else np.full(len(self.points), np.inf)
 
@@ -291,7 +307,7 @@ class Terrain:
         least cap); under the minimum rule a quantile ≤ floor."""
         d = self.kernel_data
         if d.use_mixture:
-            return (d.zero_share >= d.zero_veto) | (d.cap <= floor)
+            return (d.veto_share >= d.zero_veto) | (d.cap <= floor)
         return d.friction <= floor
 
     def mixture_friction_upper(self, xy: np.ndarray, inner: float, outer: float,
@@ -314,7 +330,8 @@ class Terrain:
             return np.full(len(xy), -np.inf), np.zeros(len(xy), np.int64)
         data = self.kernel_data
         return _mixture_friction_upper(xy, float(inner), float(outer), float(count_radius), self.points, self.friction,
-                                       data.zero_share, data.grid, float(data.zero_veto), 1.0 - float(self.params.eta))
+                                       data.zero_share, data.veto_share, data.grid, float(data.zero_veto),
+                                       1.0 - float(self.params.eta))
 
     def region_friction(self, x: float, y: float, radius: float) -> tuple[int, float]:
         """(points, friction) of the ground within ``radius`` [m] of (x, y) horizontally, by the sole
@@ -411,7 +428,8 @@ class SoleKernelData(NamedTuple):
     weights: np.ndarray  # (N, K + 1) float64 class probabilities, last column unknown (μ = 0); (0, 1) unused
     mixture: QuantileKernel  # the K classes' p.d.f.s plus the unknown point mass at 0, at level η
     zero_share: np.ndarray  # (N,) float32 probability of a zero-friction class (unknown included); (0,) unused
-    zero_veto: float  # a point with zero_share >= this under a sole gives it friction 0
+    veto_share: np.ndarray  # (N,) float32 what the veto reads: zero_share, 1 on a zero-friction region's border
+    zero_veto: float  # a point with veto_share >= this under a sole gives it friction 0
     cap: np.ndarray  # (N,) mixture rule: the most friction a sole over the point may read (inf: none); (0,) unused
 
 
@@ -522,7 +540,7 @@ def _friction_within(xy, radius, points, q, grid):
 
 
 @nb.njit(cache=True)
-def _mixture_friction_upper(xy, inner, outer, count_radius, points, q, zero_share, grid, veto, share):
+def _mixture_friction_upper(xy, inner, outer, count_radius, points, q, zero_share, veto_share, grid, veto, share):
     out = np.full(len(xy), -np.inf)
     count = np.zeros(len(xy), np.int64)
     r2, c2 = inner * inner, count_radius * count_radius
@@ -536,7 +554,7 @@ def _mixture_friction_upper(xy, inner, outer, count_radius, points, q, zero_shar
             dx, dy = points[p, 0] - xy[i, 0], points[p, 1] - xy[i, 1]
             d2 = dx * dx + dy * dy
             if d2 <= r2:
-                vetoed = vetoed or zero_share[p] >= veto
+                vetoed = vetoed or veto_share[p] >= veto
                 mass += zero_share[p]
             if d2 <= c2:  # _points_within's own test
                 count[i] += 1
@@ -617,7 +635,7 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
             if n > 0:
                 friction[k] = fmin
                 if n_cls:
-                    most_zero = _mean_row(cos[k], sin[k], dx, dy, near, weights, data.zero_share, half_l + margin,
+                    most_zero = _mean_row(cos[k], sin[k], dx, dy, near, weights, data.veto_share, half_l + margin,
                                           half_w + margin, mix[k])
                     vetoed[k] = most_zero >= data.zero_veto
             if ok:
@@ -637,10 +655,10 @@ def sole_batch_kernel(xs, ys, zs, group_start, cos, sin, half_l, half_w, margin,
 
 
 @nb.njit(cache=True)
-def _mean_row(cs, sn, dx, dy, near, weights, zero_share, half_l, half_w, out):
+def _mean_row(cs, sn, dx, dy, near, weights, veto_share, half_l, half_w, out):
     """``out`` = the mean of ``weights[near[i]]`` over the points (dx, dy) inside the rectangle of
     half sizes (half_l, half_w) at yaw (cos, sin), left 0 when none is; returns the largest
-    ``zero_share`` among those points (-1 without any)."""
+    ``veto_share`` among those points (-1 without any)."""
     n = 0
     most = -1.0
     for i in range(len(dx)):
@@ -651,7 +669,7 @@ def _mean_row(cs, sn, dx, dy, near, weights, zero_share, half_l, half_w, out):
             row = weights[near[i]]
             for c in range(len(out)):
                 out[c] += row[c]
-            most = max(most, zero_share[near[i]])
+            most = max(most, veto_share[near[i]])
     if n:
         for c in range(len(out)):
             out[c] /= n

@@ -52,7 +52,11 @@ mixture a point whose zero-friction probability is at least ``~zero_veto`` (defa
 config/planner.yaml's ``terrain.zero_veto``, 1.0: certain ground only) gives every sole over it
 Q = 0. Labels from the sim's ground truth are certain, so there the only mixing is a voxel that
 straddles a border or a view taken before the world changed: bringup sets 0.5 with
-``perception:=ground-truth`` (a voxel mostly cloth is cloth).
+``perception:=ground-truth`` (a voxel mostly cloth is cloth). ``~zero_border`` [m] (default
+config/planner.yaml's ``terrain.zero_border``, 0 = off) grows every region the map reads as
+zero-friction (planning/zero_border.py) by that much, and its points veto too: a segmentation's
+soft probabilities blur a cloth's border, so bringup sets ``SEGMENTATION_ZERO_BORDER`` (0.03 m)
+with ``perception:=segnet``.
 Costs and timings come from ``~oracle`` (default config/planner.yaml's ``oracle.kind``: ``tables``,
 the whole-body pipeline's tables at ``~oracle_tables``, default ``oracle.tables``; or ``physical``).
 
@@ -166,6 +170,12 @@ class FootstepPlannerNode:
                               lambda r: r in SOLE_FRICTION_RULES, f"one of {', '.join(SOLE_FRICTION_RULES)}")
         zero_veto = get_param("~zero_veto", float(self.config.terrain.zero_veto), lambda v: v > 0.0,
                               "> 0 (> 1 turns the veto off)")
+        zero_border = get_param("~zero_border", float(self.config.terrain.zero_border), lambda b: b >= 0.0,
+                                ">= 0 m (0 = off)")
+        if zero_border > 0.0 and zero_veto > 1.0:
+            raise ParameterError(f"parameter {rospy.resolve_name('~zero_border')} = {zero_border} acts through the "
+                                 f"zero-friction veto, which {rospy.resolve_name('~zero_veto')} = {zero_veto} turns "
+                                 f"off: set one or the other")
         if closing > 0.0 and sole_rule != "minimum":
             raise ParameterError(f"parameter {rospy.resolve_name('~friction_closing')} = {closing} needs "
                                  f"{rospy.resolve_name('~sole_friction')} minimum (it closes the per-point quantiles "
@@ -175,7 +185,8 @@ class FootstepPlannerNode:
         tables = get_param("~oracle_tables", str(self.config.oracle_tables), lambda p: bool(p), "a file path")
         # the settings a failed request's file records (plan_request.py), applied in one place
         self.settings = {"planner": planner, "time_budget": budget, "friction_closing": closing,
-                         "sole_friction": sole_rule, "zero_veto": zero_veto, "oracle": oracle_kind,
+                         "sole_friction": sole_rule, "zero_veto": zero_veto, "zero_border": zero_border,
+                         "oracle": oracle_kind,
                          "oracle_tables": tables}
         self.config = configured(self.settings, self.config)
         self.blind = planner == "blind"
