@@ -132,3 +132,42 @@ def test_bringup_turns_the_border_on_with_segnet_only():
             .findall("arg")}
     default = args["zero_border"].get("default")
     assert default == f"$(eval '{SEGMENTATION_ZERO_BORDER}' if perception == 'segnet' else '')"
+
+
+def test_a_sole_that_stands_next_to_a_cloth_is_not_vetoed_by_its_border():
+    """The border keeps steps off a soft cloth, but a start sole 2 cm from it already holds the
+    robot (StanceGraph.stands_on): it reads its own ground, so the robot walks around the cloth
+    instead of being refused where it stands; without the rule the plan crosses the cloth's edge."""
+    from friction_walk.model.dimensions import sole_size
+    from friction_walk.perception.friction import pixel_friction
+    from friction_walk.planning.ground_truth import ground_truth_cloud
+    from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
+    from friction_walk.planning.sole_polygon import zero_friction_share
+    from friction_walk.scenario import FootPose, parse_scenario
+
+    config = load_planner_config()
+    length, _ = sole_size()
+    x0 = length / 2 + 0.02  # the cloth begins 2 cm beyond the right toe
+    data = {"name": "soft_cloth", "floor": [{"material": "ceramic", "x": [-0.5, 1.5], "y": [-0.6, 0.6]}],
+            "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
+            "goal": {"left": [1.0, 0.1, 0.0], "right": [1.0, -0.1, 0.0]}}
+    scenario = parse_scenario(data)
+    cloud = ground_truth_cloud(scenario, config.cloud_spacing, config.eta)
+    on = _square(cloud.xyz[:, :2].astype(np.float64), x0, 0.5, -0.45, -0.02)
+    probs = cloud.probabilities.copy()
+    probs[on, CERAMIC], probs[on, CLOTH] = 0.65, 0.35  # read soft, as SegNet reads a cloth
+    fr = pixel_friction(probs[on].astype(np.float64), config.eta)
+    mean, q = cloud.friction_mean.copy(), cloud.friction_quantile.copy()
+    mean[on], q[on] = fr.mean, fr.quantile
+    cloud = replace(cloud, probabilities=probs, friction_mean=mean, friction_quantile=q)
+    truth = parse_scenario({**data, "floor": data["floor"] + [{"material": "cloth", "x": [x0, 0.5],
+                                                                 "y": [-0.45, -0.02]}]})
+    oracle = default_oracle(config=config)
+
+    def on_cloth(plan) -> int:
+        return sum(zero_friction_share(truth, FootPose(f.x, f.y, f.yaw), sole_size()) > 0.0
+                   for _, f in plan.footsteps())
+    plan = plan_on_cloud(cloud, scenario, config=for_segmentation(config), oracle=oracle).plan
+    assert plan.plan_found, plan.reason
+    assert on_cloth(plan) == 0
+    assert on_cloth(plan_on_cloud(cloud, scenario, config=config, oracle=oracle).plan) > 0

@@ -221,16 +221,17 @@ class StanceGraph:
         strip that the cloud's spacing may hide; this sole has landed and holds the robot's weight.
         Read with the margin, a robot halted beside a towel read the towel's border as its own
         ground and was refused every replan, although it stood on wood. Everything else about the
-        sole (support, slope, height) is read on the sole alone anyway. A step that lands back on
-        this very placement reads the same: it is ground the robot has stood on. ``friction``:
-        what is known of that ground otherwise (the Q the robot's last plan read there), taken as
-        is where the sole can be stood on."""
+        sole (support, slope, height) is read on the sole alone anyway. Nor does the border of
+        zero-friction regions (terrain ``zero_border``) veto it: only what lies under it does. A
+        step that lands back on this very placement reads the same: it is ground the robot has
+        stood on. ``friction``: what is known of that ground otherwise (the Q the robot's last
+        plan read there), taken as is where the sole can be stood on."""
         self._evaluate(np.array([key]))
         if friction is not None:
             if self._valid[key] == 1:
                 self._friction[key] = friction
-        elif self._valid[key] == 1 and self.params.friction_margin > 0.0:
-            own = self.terrain.sole_arrays(self.px[key], self.py[key], [self.pyaw[key]], *self.sole)
+        elif self._valid[key] == 1 and (self.params.friction_margin > 0.0 or self.terrain.params.zero_border > 0.0):
+            own = self.terrain.sole_arrays(self.px[key], self.py[key], [self.pyaw[key]], *self.sole, standing=True)
             self._friction[key] = float(own.friction[0])
 
     def unseen(self, key: int) -> bool:

@@ -81,7 +81,7 @@ class TerrainParams:
     sole_friction: str = "mixture"  # SOLE_FRICTION_RULES: the sole mixture's quantile, or the minimum quantile
     eta: float = DEFAULT_ETA  # chance-constraint level of the sole mixture's quantile
     zero_veto: float = 1.0  # mixture rule: a point whose zero-friction probability is >= this zeroes the sole (> 1: off)
-    zero_border: float = 0.0  # [m] mixture rule: zero-friction regions grown by this veto too (planning/zero_border.py; 0: off)
+    zero_border: float = 0.0  # [m] mixture rule: zero-friction regions grown by this veto too (0: off)
     zero_region: float = 0.3  # a point this likely zero-friction belongs to a region, for zero_border
     zero_speck: float = 0.06  # [m] regions that hold no disc of this radius are noise, for zero_border
 
@@ -206,6 +206,9 @@ class Terrain:
                                           p.vertical_window, p.support_cell, p.height_tolerance, p.min_support,
                                           p.max_slope, p.max_roughness, self.sole_friction == "mixture",
                                           self.weights, mixture, zero_share, veto_share, float(params.zero_veto), cap)
+        #: the same for a sole that already stands and holds the robot (``sole_batch(standing=True)``):
+        #: the zero-friction regions' border does not veto it, only what lies under it does
+        self.standing_data = self.kernel_data._replace(veto_share=zero_share)
         #: (N,) the caps of the points (inf: none); the minimum rule folds them into ``friction``
         self.caps = cap if self.sole_friction == "mixture" else np.full(len(self.points), np.inf)
 
@@ -256,19 +259,21 @@ class Terrain:
         return out
 
     def sole_arrays(self, x: float, y: float, yaws, sole_length: float, sole_width: float,
-                    z: float | None = None, friction_margin: float = 0.0) -> SoleArrays:
+                    z: float | None = None, friction_margin: float = 0.0, standing: bool = False) -> SoleArrays:
         """``evaluate_yaws`` as arrays, without a FootContact per yaw: the planner evaluates thousands
         of placements and needs only validity, friction and height of most of them. With a
         ``friction_margin`` [m] the friction is read over the sole grown by it on every side (a
-        slippery strip just outside the sole still counts); all else is the sole's own."""
+        slippery strip just outside the sole still counts); all else is the sole's own.
+        ``standing``: the sole already holds the robot, so the border of zero-friction regions
+        (``zero_border``) does not veto it, as the margin does not grow it."""
         yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
         return self.sole_batch(np.array([x], np.float64), np.array([y], np.float64),
                                np.array([0, len(yaws)], np.int64), yaws, sole_length, sole_width,
-                               None if z is None else np.array([z], np.float64), friction_margin)
+                               None if z is None else np.array([z], np.float64), friction_margin, standing)
 
     def sole_batch(self, xs: np.ndarray, ys: np.ndarray, group_start: np.ndarray, yaws: np.ndarray,
                    sole_length: float, sole_width: float, zs: np.ndarray | None = None,
-                   friction_margin: float = 0.0) -> SoleArrays:
+                   friction_margin: float = 0.0, standing: bool = False) -> SoleArrays:
         """``sole_arrays`` for many positions in one compiled call: position g = (xs[g], ys[g]) with
         the yaws ``yaws[group_start[g]:group_start[g + 1]]`` (one entry per yaw, in that order).
         Why: the planner asks for a few new yaws at many positions per expansion, and a Python
@@ -281,7 +286,7 @@ class Terrain:
         return SoleArrays(*sole_batch_kernel(
             np.ascontiguousarray(xs, dtype=np.float64), np.ascontiguousarray(ys, dtype=np.float64), zs,
             np.ascontiguousarray(group_start, dtype=np.int64), np.cos(yaws), np.sin(yaws), half_l, half_w,
-            friction_margin, self.kernel_data, NO_CACHE))
+            friction_margin, self.standing_data if standing else self.kernel_data, NO_CACHE))
 
     def sole_half_sizes(self, sole_length: float, sole_width: float, friction_margin: float) -> tuple[float, float]:
         """Half length and width of a sole, after checking them and the margin."""
