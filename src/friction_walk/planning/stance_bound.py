@@ -419,7 +419,7 @@ class StanceBound:
 
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
-                 stop_factor: float = 1.03, max_settled: int = 600_000, to_start: bool = True,
+                 stop_factor: float = 1.0, max_settled: int = 600_000, to_start: bool = True,
                  trunk: TrunkClearance | None = None, frictionless: np.ndarray | None = None) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), or (2, N) per side (-1 where that side's sole cannot be: planning/node_heights.py),
@@ -432,9 +432,12 @@ class StanceBound:
         single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
         frontier.
         The bound is ~1 % under the true cost to go on open floors (5 mm × 0.025 rad step boxes), so
-        the search hardly looks beyond 1.03; most of a map behind the start or off to the side is
-        never settled (1.03 against 1.1: the same expansions on 2 m and 4 m walks, the bound 30 %
-        faster). ``max_settled`` caps the search
+        the search need not look beyond the start; most of a map behind the start or off to the side
+        is never settled. Measured with bench_planner (AVX-512 EPYC, medians of 5, two runs each):
+        1.0 against 1.03 keeps the expansions within 6 % (box 1368 / 1287, the rest within 3) and
+        plans 15-25 % faster on the long walks (8 m 1.2 against 1.6 s, 2 m around water 0.50-0.54
+        against 0.63-0.64 s), the box alike (0.64-0.68 / 0.68-0.70 s); 1.03 against 1.1 had kept the
+        expansions on 2 m and 4 m walks with the bound 30 % faster. ``max_settled`` caps the search
         (about 3 s on a slow 2-core machine). ``to_start``: the backward search is an A* toward the
         start (module docstring); False: a plain Dijkstra, the same costs where either settles."""
         n_cand = graph.n_grid // graph.params.yaw_count
