@@ -21,8 +21,9 @@ terrain:
                            # the mixture. 0 = off: ground truth's borders are sharp; run-scenario and
                            # bringup set 0.03 when planning from SegNet (SEGMENTATION_ZERO_BORDER)
   zero_region: 0.3         # zero-friction probability from which a point belongs to a region (zero_border)
-  zero_speck: 0.06         # [m] a region must hold a disc of this radius (12 cm across; the smallest
-                           # piece laid before the robot in training views is 25 cm) to count; thinner ones are pixel noise
+  zero_speck: 0.06         # [m] a region must hold a disc of this radius to count (12 cm across; the
+                           # smallest piece laid before the robot in training views is 25 cm): thinner
+                           # ones are pixel noise
   friction_closing: 0.0    # [m] minimum rule only: radius of a closing of the quantiles before the
                            # minimum; low-friction specks thinner than twice this are ignored, wider
                            # regions kept to their borders (planning/friction_closing.py); 0 = none
