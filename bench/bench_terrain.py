@@ -3,7 +3,9 @@ support, and the friction under the sole) by the sole-mixture rule (DESIGN.md se
 quantile of the class probabilities averaged over the sole) against the minimum rule, on the
 lab_cloth ground-truth cloud (one-hot rows) and on the same cloud with dense SegNet-like rows.
 Medians of repeats; batches of 2000 random placements through ``Terrain.sole_batch``, as the
-planner evaluates them (a few yaws per position).
+planner evaluates them (a few yaws per position). Then the time to build the terrain of each cloud,
+with and without the border of zero-friction regions that planning from a segmentation adds
+(planning/zero_border.py).
 
 Usage: python bench/bench_terrain.py [--repeats 7]
 """
@@ -19,7 +21,7 @@ import numpy as np
 from friction_walk.benchmarking import machine_info, timed_runs
 from friction_walk.model.dimensions import sole_size
 from friction_walk.paths import SCENARIO_DIR
-from friction_walk.planning.config import load_planner_config
+from friction_walk.planning.config import for_segmentation, load_planner_config
 from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.terrain import Terrain
 from friction_walk.scenario import load_scenario
@@ -52,6 +54,13 @@ def main() -> None:
             times = timed_runs(lambda: terrain.sole_batch(xs, ys, group, yaws, length, width, None, margin),
                                args.repeats)
             print(f"{name:22s} {rule:8s} {1e6 * statistics.median(times) / len(yaws):8.2f}")
+    # what planning from a segmentation adds once per terrain: the border of zero-friction regions
+    bordered = for_segmentation(config).terrain
+    for name, cloud in (("ground truth (one-hot)", gt), ("SegNet-like (dense)", noisy)):
+        plain = statistics.median(timed_runs(lambda: Terrain(cloud, config.terrain), args.repeats))
+        border = statistics.median(timed_runs(lambda: Terrain(cloud, bordered), args.repeats))
+        print(f"{name:22s} terrain built in {1e3 * plain:6.1f} ms, with the zero-friction border "
+              f"({bordered.zero_border} m) {1e3 * border:6.1f} ms")
 
 
 if __name__ == "__main__":
