@@ -128,8 +128,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from friction_walk.planning.plan_plot import plot_plan
     from friction_walk.planning.scenario_planning import plan_on_cloud
     from friction_walk.knowledge.corrections import apply_corrections, load_corrections
-    from friction_walk.planning.config import for_segmentation, load_planner_config
-    from friction_walk.run_scenario import scenario_cloud
+    from friction_walk.planning.config import load_planner_config
+    from friction_walk.run_scenario import planning_config, scenario_cloud
     from friction_walk.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -138,10 +138,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     cloud = apply_corrections(scenario_cloud(scenario, args.perception, Path(args.model)), regions,
                               load_planner_config().eta)
-    segnet = args.perception == "segnet"
-    config = load_planner_config()
-    plan = plan_on_cloud(cloud, scenario, args.planner, for_segmentation(config) if segnet else config,
-                         from_camera=segnet).plan
+    plan = plan_on_cloud(cloud, scenario, args.planner, planning_config(args.perception),
+                         from_camera=args.perception == "segnet").plan
     plan.save(out / "plan.json")
     plot_plan(cloud, plan, scenario.start, scenario.goal, sole_size(), out / "plan.png",
               f"{scenario.name} ({args.planner} planner, {args.perception} perception)")

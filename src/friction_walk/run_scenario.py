@@ -89,6 +89,13 @@ def perceived_cloud(world: SimWorld, model: Path, eta: float, camera=None, perce
     return fused.cloud()
 
 
+def planning_config(perception: str, config=None):
+    """The planner config (default config/planner.yaml) for clouds of ``perception``: a
+    segmentation's with the border of zero-friction regions on (planning.config.for_segmentation)."""
+    config = config or load_planner_config()
+    return config if perception == "ground-truth" else for_segmentation(config)
+
+
 def scenario_cloud(scenario: Scenario, perception: str, model: Path, world: SimWorld | None = None,
                    materials: MaterialTable | None = None) -> FrictionCloud:
     """The friction cloud planning works on: the scenario's ground truth (its friction from
@@ -261,9 +268,8 @@ def run_scenario(path: Path | str, out: Path | str, perception: str = "ground-tr
         warm_up(oracle, config)
         timings["planner_setup"] = time.perf_counter() - t
         t = time.perf_counter()
-        planned = plan_on_cloud(cloud, scenario, planner, config if perception == "ground-truth" else
-                                for_segmentation(config), oracle, from_camera=perception != "ground-truth",
-                                materials=materials, caps=memory)
+        planned = plan_on_cloud(cloud, scenario, planner, planning_config(perception, config), oracle,
+                                from_camera=perception != "ground-truth", materials=materials, caps=memory)
         plan = planned.plan
         timings["footstep_planning"] = time.perf_counter() - t
         plan.save(out / "plan.json")

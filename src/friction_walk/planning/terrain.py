@@ -186,8 +186,9 @@ class Terrain:
             mixture = quantile_kernel(params.eta, extended)
             zero = (extended.stds == 0) & (extended.means <= 0)
             zero_share = self.weights[:, zero].sum(axis=1, dtype=np.float64).astype(np.float32)
-            veto_share = zero_share.copy()
+            veto_share = zero_share
             if params.zero_border > 0.0:  # the regions' borders veto as certain ground does
+                veto_share = zero_share.copy()
                 veto_share[zero_border_points(self.points[:, :2], zero_share, params.zero_region, params.zero_speck,
                                               params.zero_border)] = 1.0
             cap = _caps(caps, self.points, cloud.probabilities[valid], params.eta)

@@ -35,8 +35,9 @@ SEGMENTATION_ZERO_BORDER = 0.03
 
 def zero_border_points(xy: np.ndarray, zero_share: np.ndarray, region: float, speck: float, border: float,
                        cell: float = CELL) -> np.ndarray:
-    """Mask over the (N, 2) points ``xy`` lying in a zero-friction region (``zero_share`` ≥
-    ``region`` over a disc of radius ``speck``) grown by ``border`` [m] (module docstring)."""
+    """Mask over the (N, 2) points ``xy`` lying in a zero-friction region (connected cells at
+    ``zero_share`` ≥ ``region`` that hold a disc of radius ``speck``) grown by ``border`` [m]
+    (module docstring)."""
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     zero_share = np.asarray(zero_share, dtype=np.float64).reshape(-1)
     if len(xy) != len(zero_share):
@@ -47,7 +48,7 @@ def zero_border_points(xy: np.ndarray, zero_share: np.ndarray, region: float, sp
     hot = zero_share >= region
     if not hot.any():
         return out
-    pad = int(np.ceil((speck + border) / cell)) + 1
+    pad = int(np.ceil(border / cell)) + 1  # room for the growth (the core's transform needs none)
     origin = xy.min(axis=0) - (pad + 0.5) * cell  # a map's voxel centres fall mid-cell, not on an edge
     ij = np.floor((xy - origin) / cell).astype(np.int64)
     shape = tuple(ij.max(axis=0) + pad + 1)
