@@ -296,7 +296,12 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
         assert trunk is not None and (kept.H > blind.H + 1e-6).any()
     over = [s for s in checked if h(s) > ctg[s] + 1e-6]
     assert not over, f"{len(over)} states where h exceeds the cost to go, e.g. {over[0]}: {h(over[0])} > {ctg[over[0]]}"
-    assert all(h(s) >= per_sole(s) - 1e-6 for s in checked)
+    # the backward search settled the start, so the search reads the stance bound alone; on the
+    # states it settled that is never below the per-sole bound, which could not have raised them
+    assert isinstance(h, StanceBound) and h.exact(start)
+    settled = [s for s in checked if h.exact(s)]
+    assert len(settled) >= 20, len(settled)
+    assert all(h(s) >= per_sole(s) - 1e-6 for s in settled)
     assert all(whole(s) >= per_sole(s) - 1e-6 and whole(s) <= ctg[s] + 1e-6 for s in checked)
     # never below eq. (5)'s step count; over the whole map mostly above it
     assert all(per_sole(s) >= steps(s) - 1e-6 for s in checked)
@@ -304,6 +309,32 @@ def test_the_search_heuristic_never_exceeds_the_true_cost_to_go(oracle, seed):
     assert per_sole(start) == pytest.approx(whole(start), rel=1e-12)  # stopped past the start: exact there
     assert sum(h(s) > per_sole(s) + 1e-6 for s in checked) > len(checked) / 2  # the stance graph's, tighter still
     assert result.plan.plan_found and result.plan.cost == pytest.approx(ctg[start], rel=1e-9)  # ARA*'s optimum
+
+
+def test_a_backward_search_cut_short_brings_the_per_sole_bound_back(oracle, monkeypatch):
+    """Where the backward search stops before it settles the start (``max_settled``: a map too
+    large), the search's heuristic is the larger of the stance bound and the per-sole bound:
+    admissible, and never below either."""
+    import functools
+
+    import friction_walk.planning.planner as planner_module
+    monkeypatch.setattr(planner_module, "StanceBound", functools.partial(StanceBound, max_settled=40))
+    graph, goals, _ = _small_scene(oracle, 2)
+    scenario = parse_scenario(_random_scenario(2))
+    cfg = replace(CONFIG, terrain=replace(CONFIG.terrain, voxel_size=0.05), stance=replace(CONFIG.stance, yaw_count=16))
+    planner = plan_on_cloud(ground_truth_cloud(scenario, cfg.cloud_spacing, cfg.eta), scenario, config=cfg,
+                            oracle=oracle).planner
+    start = (graph.extra_keys[0], graph.extra_keys[1])
+    ctg = _true_cost_to_go(graph, start, goals)
+    h = planner.heuristic(graph, scenario.start, scenario.goal, goals.masks)
+    assert not isinstance(h, StanceBound)
+    per_sole = planner.goal_bound(graph, scenario.start, scenario.goal)
+    cut = StanceBound(graph, np.column_stack([per_sole.x, per_sole.y]), per_sole.level,
+                      np.asarray(per_sole.node_of_key, dtype=np.int64), goals.masks, planner.movement_bound, REACH,
+                      planner.lift_cost, max_settled=40)
+    assert not cut.exact(start)
+    assert all(per_sole(s) - 1e-6 <= h(s) <= ctg[s] + 1e-6 and h(s) >= cut(s) - 1e-6 for s in ctg)
+    assert sum(h(s) > cut(s) + 1e-6 for s in ctg) > len(ctg) / 2  # the per-sole bound raised most
 
 
 @pytest.mark.parametrize("stop_factor, max_settled", [(1.0, 10**9), (1.25, 40), (10.0, 10**9)])

@@ -216,12 +216,8 @@ class _Search(Generic[S]):
     def lower_bound(self) -> float:
         """min over OPEN ∪ INCONS of g + h, the virtual goal (h = 0) included: ≤ the optimal cost."""
         g, h = self.g, self.h
-        lb = self.g_goal
-        for e in self.open_entries():
-            lb = min(lb, e[3] + e[1])
-        for s in self.incons:
-            lb = min(lb, g[s] + h[s])
-        return lb
+        lb = min(self.g_goal, min((e[3] + e[1] for e in self.open if e[3] == g[e[4]]), default=INF))
+        return min(lb, min((g[s] + h[s] for s in self.incons), default=INF))
 
     def rekey(self) -> None:
         """OPEN ← OPEN ∪ INCONS keyed with the new ε; CLOSED ← ∅."""
@@ -262,7 +258,8 @@ class _Search(Generic[S]):
                 eps_done = self.eps
             found = self.g_goal < INF
             proven = eps_done if self.params.consistent_heuristic else INF  # ε bounds only with a consistent h
-            bound = self.bound(proven) if found else INF
+            # a completed ImprovePath at ε = 1 proves the plan optimal: no pass over OPEN needed
+            bound = (1.0 if proven <= 1.0 else self.bound(proven)) if found else INF
             if found and (stop is None or not iterations or self.g_goal < iterations[-1].cost):
                 iterations.append(Iteration(self.eps, bound, self.g_goal, time.perf_counter() - self.t0,
                                             self.expansions, stop is None))
@@ -280,7 +277,10 @@ class _Search(Generic[S]):
             self.rekey()
         elapsed = time.perf_counter() - self.t0
         found = self.g_goal < INF
-        lb = self.lower_bound() if stop != STOP_EXHAUSTED else INF
+        if stop == STOP_EXHAUSTED:
+            lb = INF
+        else:  # proven optimal: the plan's cost is the optimal cost itself
+            lb = self.g_goal if stop == STOP_OPTIMAL and bound <= 1.0 else self.lower_bound()
         return SearchResult(found=found, path=self.path() if found else (), cost=self.g_goal,
                             epsilon=bound, lower_bound=lb, expansions=self.expansions,
                             iterations=tuple(iterations), time=elapsed, stop=stop,

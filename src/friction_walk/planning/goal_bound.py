@@ -149,7 +149,9 @@ def landing_bound(kx, ky, kyaw, mirror, reach, x, y, level, dist, place, order, 
 class GoalBound:
     """Per goal sole, the cost-to-go over the nodes, and per stance sole placement the bound of the
     lifted sole's landing (computed for a position's yaws when the search first asks);
-    ``__call__`` gives the bound of a search state (left key, right key), -1 = not in contact."""
+    ``__call__`` gives the bound of a search state (left key, right key), -1 = not in contact.
+    The two Dijkstras run when first needed (``dist``): the planner reads the nodes' positions and
+    levels of every plan, the bound itself only where the stance bound is weak (planner.heuristic)."""
 
     #: [m] side of the node buckets the landing search scans
     CELL = 0.08
@@ -170,12 +172,9 @@ class GoalBound:
         level = bound.levels(friction_upper)
         level[~np.asarray(usable, bool)] = -1
         self.level, self.x, self.y = level, x, y
-        self.dist = []
-        for (gx, gy), target in zip(goals, starts):
-            source = np.hypot(x - gx, y - gy) <= tolerance
-            self.dist.append(cost_to_go(x, y, level, source, float(max_travel), bound.travel_step, bound.movement,
-                                        int(target), 1.03, (float(gx), float(gy), float(tolerance))))
-        self._dist = [float_table(d) for d in self.dist]
+        self._searches = (goals, starts, tolerance, float(max_travel), bound)
+        self._dists: list[np.ndarray] | None = None
+        self._dist: list | None = None
         self._buckets = _buckets(x, y, self.CELL)[2:] if len(x) else None
         self._place = bound.place
         self._reach = np.array(reach, dtype=np.float64)
@@ -185,6 +184,19 @@ class GoalBound:
         #: the node of each placement key (planning/lookup.py: the search indexes it per state)
         self.node_of_key = int_table(node_of_key(np.arange(n_keys)))
         self._position_keys = position_keys
+
+    @property
+    def dist(self) -> list[np.ndarray]:
+        """Per goal sole (left, right), D over the nodes (``cost_to_go``), computed on first use."""
+        if self._dists is None:
+            goals, starts, tolerance, max_travel, bound = self._searches
+            x, y, level = self.x, self.y, self.level
+            self._dists = [cost_to_go(x, y, level, np.hypot(x - gx, y - gy) <= tolerance, max_travel,
+                                      bound.travel_step, bound.movement, int(target), 1.03,
+                                      (float(gx), float(gy), float(tolerance)))
+                           for (gx, gy), target in zip(goals, starts)]
+            self._dist = [float_table(d) for d in self._dists]
+        return self._dists
 
     def landing(self, key: int, lifted: int) -> float:
         """The landing bound of the ``lifted`` sole (0 left, 1 right) next to the stance sole at ``key``."""
@@ -202,6 +214,8 @@ class GoalBound:
 
     def __call__(self, state: tuple[int, int]) -> float:
         left, right = state
+        if self._dist is None:
+            self.dist
         node, d = self.node_of_key, self._dist
         if left >= 0 and right >= 0:
             return d[0][node[left]] + d[1][node[right]]

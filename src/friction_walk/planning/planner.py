@@ -232,20 +232,26 @@ class FootstepPlanner:
 
     def heuristic(self, graph: StanceGraph, start: Stance, goal: Stance, at_goal: tuple[np.ndarray, np.ndarray],
                   nodes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
-        """The search's heuristic: the larger of the per-sole terrain bound (planning/goal_bound.py,
-        never below eq. (5)'s step count) and the relaxed stance graph's cost to go
-        (planning/stance_bound.py); both are admissible, 0 on goal states. Where the stance bound
-        is a state's settled relaxed cost, it alone is taken: the per-sole bound was larger there
-        in none of ~40 k heuristic calls over the bench and lab scenes (only where the backward
-        search left a state to the frontier's bound), and computing it took 5-8 % of a plan."""
+        """The search's heuristic: the relaxed stance graph's cost to go (planning/stance_bound.py),
+        and where its backward search could not settle the start (a map larger than its
+        ``max_settled``), the larger of that and the per-sole terrain bound (planning/goal_bound.py,
+        never below eq. (5)'s step count); both are admissible, 0 on goal states.
+
+        Why the per-sole bound is left out once the start is settled: a settled state's stance
+        bound is its exact relaxed cost, and the per-sole bound was larger there in none of ~40 k
+        heuristic calls over the bench and lab scenes; on the states left to the frontier's bound
+        it changed no expansion of any plan of the seven shipped scenes and five bench walks
+        (2026-12-25), while its two Dijkstras took 10-20 % of an open-floor plan (lab 14 ms, 4 m
+        90 ms, 8 m 170 ms on the AVX-512 EPYC). ``StanceBound.exact`` of the start tells."""
         per_sole = self.goal_bound(graph, start, goal, nodes)
         xy = np.column_stack([per_sole.x, per_sole.y])
         levels, trunk = self._obstacle_relaxation(graph, xy, per_sole.level)
         stance = StanceBound(graph, xy, levels, np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal,
                              self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk,
                              frictionless=graph.surely_frictionless(self.oracle.friction_floor()))
-
         exact = stance.exact
+        if exact((graph.extra_keys[0], graph.extra_keys[1])):
+            return stance
 
         def h(s: State) -> float:
             b = stance(s)
