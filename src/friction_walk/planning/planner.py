@@ -246,9 +246,11 @@ class FootstepPlanner:
         per_sole = self.goal_bound(graph, start, goal, nodes)
         xy = np.column_stack([per_sole.x, per_sole.y])
         levels, trunk = self._obstacle_relaxation(graph, xy, per_sole.level)
+        # keys no sole can take at their yaw: zero friction under it, or too little floor (the map's edge)
+        unusable = graph.surely_frictionless(self.oracle.friction_floor()) | graph.surely_unsupported()
         stance = StanceBound(graph, xy, levels, np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal,
                              self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk,
-                             frictionless=graph.surely_frictionless(self.oracle.friction_floor()))
+                             unusable=unusable)
         exact = stance.exact
         if exact((graph.extra_keys[0], graph.extra_keys[1])):
             return stance

@@ -420,13 +420,13 @@ class StanceBound:
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
                  stop_factor: float = 1.0, max_settled: int = 600_000, to_start: bool = True,
-                 trunk: TrunkClearance | None = None, frictionless: np.ndarray | None = None) -> None:
+                 trunk: TrunkClearance | None = None, unusable: np.ndarray | None = None) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), or (2, N) per side (-1 where that side's sole cannot be: planning/node_heights.py),
         ``node_of_key`` (n_keys,); ``trunk``: the steps whose double support surely has an
-        obstacle in its trunk box are left out (None: none); ``frictionless``: a mask over keys
-        where no sole can stand whatever its node's level (StanceGraph.surely_frictionless; None:
-        none); ``at_goal`` the planner's per-side goal masks over
+        obstacle in its trunk box are left out (None: none); ``unusable``: a mask over keys
+        where no sole can stand whatever its node's level (StanceGraph.surely_frictionless and
+        surely_unsupported; None: none); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
@@ -451,8 +451,8 @@ class StanceBound:
         if node_level.ndim == 1:
             node_level = np.vstack([node_level, node_level])
         key_level = np.ascontiguousarray(node_level[:, node_of_key], dtype=np.int64)
-        if frictionless is not None:
-            key_level[:, frictionless] = -1
+        if unusable is not None:
+            key_level[:, unusable] = -1
         n_l = len(bound.thresholds)
         levels_min = np.minimum.outer(np.arange(n_l), np.arange(n_l)).astype(np.int64)
         reach_arr = np.array([*reach.x, *reach.y, *reach.yaw], dtype=np.float64)

@@ -35,6 +35,7 @@ from friction_walk.planning.lookup import float_table
 from friction_walk.planning.obstacle_boxes import ObstacleBoxes, landing_region
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
+from friction_walk.planning.support_bound import surely_unsupported
 from friction_walk.planning.terrain import Terrain
 
 State = tuple[int, int]
@@ -292,6 +293,19 @@ class StanceGraph:
         nodes = np.flatnonzero(near)
         keys = (nodes[:, None] * self.params.yaw_count + np.arange(self.params.yaw_count)).ravel()
         out[keys] = counts.keys_hold(self.px, self.py, self.pyaw, keys, hl - 1e-9, hw - 1e-9)
+        return out
+
+    def surely_unsupported(self) -> np.ndarray:
+        """Mask over all keys: a sole at that grid key surely has fewer support cells holding a point
+        than a valid placement needs (planning/support_bound.py: its outer strips off the map's
+        edge or over a hole), so no transition puts a sole there. Without evaluating the keys,
+        like ``surely_frictionless``; False for the start and goal keys."""
+        out = np.zeros(len(self.px), bool)
+        if not self.n_grid or not len(self.terrain.points):
+            return out
+        data = self.terrain.kernel_data
+        out[:self.n_grid] = surely_unsupported(self.px, self.py, self.pyaw, np.arange(self.n_grid), *self._sole_half,
+                                               data.support_cell, data.min_support, self.terrain.points[:, :2])
         return out
 
     def contact_ok(self, key: int) -> bool:
