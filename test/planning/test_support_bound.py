@@ -18,7 +18,8 @@ from friction_walk.planning.ground_truth import ground_truth_cloud
 from friction_walk.planning.planner import FootstepPlanner
 from friction_walk.planning.scenario_planning import default_oracle, plan_on_cloud
 from friction_walk.planning.stance_graph import Placement, StanceGraph
-from friction_walk.planning.support_bound import support_cells, surely_unsupported
+from friction_walk.planning.support_bound import key_unsupported, support_cells, support_geometry
+from friction_walk.planning.terrain import _point_grid
 from friction_walk.scenario import parse_scenario
 
 CONFIG = load_planner_config()
@@ -39,12 +40,24 @@ def _occupied_share(points, x, y, yaw):
     return len(set(zip(i.tolist(), j.tolist()))) / (n_l * n_w)
 
 
+def _test_of(points):
+    """key_unsupported over 2-D ``points`` (given a height of 0), as the graph runs it."""
+    pts = np.column_stack([points, np.zeros(len(points))]).astype(np.float64)
+    grid = _point_grid(pts[:, :2])
+    geometry = support_geometry(HALF_L, HALF_W, SUPPORT_CELL, MIN_SUPPORT)
+
+    def unsupported(x, y, yaw):
+        return key_unsupported(x, y, math.cos(yaw), math.sin(yaw), geometry, pts, grid)
+    return unsupported
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10**6), spacing=st.sampled_from([0.01, 0.017, 0.025]), holes=st.integers(0, 4))
-def test_a_marked_sole_never_has_enough_cells_with_points(seed, spacing, holes):
+def test_a_sole_ruled_out_never_has_enough_cells_with_points(seed, spacing, holes):
     """Random floors (a rectangle of points at ``spacing``, jittered, with rectangular holes) and
-    random soles over and around them: every sole marked has less than min_support of its support
-    cells holding a point, and soles half off the floor are marked."""
+    random soles over and around them: every sole ruled out has less than min_support of its
+    support cells holding a point, the sole turned half a turn gets the same answer, and a sole
+    with enough cells held is never ruled out (the test is exact but for cell-edge rounding)."""
     rng = np.random.default_rng(seed)
     g = np.arange(-0.4, 0.4, spacing)
     pts = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -53,22 +66,23 @@ def test_a_marked_sole_never_has_enough_cells_with_points(seed, spacing, holes):
         cx, cy = rng.uniform(-0.4, 0.4, 2)
         hx, hy = rng.uniform(0.02, 0.15, 2)
         pts = pts[~((np.abs(pts[:, 0] - cx) < hx) & (np.abs(pts[:, 1] - cy) < hy))]
-    n = 400
+    unsupported = _test_of(pts)
+    n = 300
     px, py = rng.uniform(-0.55, 0.55, n), rng.uniform(-0.55, 0.55, n)
     pyaw = rng.uniform(-math.pi, math.pi, n)
-    marked = surely_unsupported(px, py, pyaw, np.arange(n), HALF_L, HALF_W, SUPPORT_CELL, MIN_SUPPORT, pts)
+    marked = np.array([unsupported(px[k], py[k], pyaw[k]) for k in range(n)])
+    turned = np.array([unsupported(px[k], py[k], pyaw[k] + math.pi) for k in range(n)])
     share = np.array([_occupied_share(pts, px[k], py[k], pyaw[k]) for k in range(n)])
     assert (share[marked] < MIN_SUPPORT).all(), share[marked].max()
+    assert (marked == (share < MIN_SUPPORT - 1e-9)).all()
+    assert (marked == turned).all()
     # a sole whose centre lies beyond the floor's edge (over half of it off) is always caught
     off = (np.abs(px) > 0.42) | (np.abs(py) > 0.42)
     assert marked[off].all()
 
 
-def test_no_points_support_nothing_and_no_keys_give_an_empty_mask():
-    assert surely_unsupported(np.zeros(2), np.zeros(2), np.zeros(2), np.arange(2), HALF_L, HALF_W, SUPPORT_CELL,
-                              MIN_SUPPORT, np.zeros((0, 2))).all()
-    assert surely_unsupported(np.zeros(0), np.zeros(0), np.zeros(0), np.arange(0), HALF_L, HALF_W, SUPPORT_CELL,
-                              MIN_SUPPORT, np.zeros((5, 2))).shape == (0,)
+def test_no_points_near_support_nothing():
+    assert _test_of(np.array([[5.0, 5.0]]))(0.0, 0.0, 0.3)
 
 
 @pytest.fixture(scope="module")
@@ -99,8 +113,8 @@ def test_the_graph_evaluates_every_marked_key_invalid(oracle):
     assert (graph._diagnosis[keys, 2] < cfg.terrain.min_support).all()  # for want of support
     every = np.arange(graph.n_grid)
     graph._evaluate(every)
-    short = (graph._valid[every] == 0) & (graph._diagnosis[every, 2] < 0.6)
-    assert marked[every][short].mean() > 0.9
+    short = (graph._valid[every] == 0) & (graph._diagnosis[every, 2] < cfg.terrain.min_support)
+    assert marked[every][short].mean() > 0.95  # the keys near an edge are tested exactly
     x, y = graph.px[every], graph.py[every]
     inside = (np.abs(y) < 0.45) & (((x > -0.15) & (x < 0.35)) | ((x > 0.75) & (x < 1.15)))
     assert not marked[every][inside].any()

@@ -246,11 +246,12 @@ class FootstepPlanner:
         per_sole = self.goal_bound(graph, start, goal, nodes)
         xy = np.column_stack([per_sole.x, per_sole.y])
         levels, trunk = self._obstacle_relaxation(graph, xy, per_sole.level)
-        # keys no sole can take at their yaw: zero friction under it, or too little floor (the map's edge)
-        unusable = graph.surely_frictionless(self.oracle.friction_floor()) | graph.surely_unsupported()
+        # keys no sole can take at their yaw: zero friction under it, or too little floor under it
+        # (the map's edge, a hole: tested where the backward search reaches them)
         stance = StanceBound(graph, xy, levels, np.asarray(per_sole.node_of_key, dtype=np.int64), at_goal,
                              self.movement_bound, self.config.stance.reach, self.lift_cost, trunk=trunk,
-                             unusable=unusable)
+                             unusable=graph.surely_frictionless(self.oracle.friction_floor()),
+                             support=graph.support_test())
         exact = stance.exact
         if exact((graph.extra_keys[0], graph.extra_keys[1])):
             return stance

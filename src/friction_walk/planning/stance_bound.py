@@ -43,6 +43,8 @@ from friction_walk.planning.lookup import flag_table, float_table
 from friction_walk.planning.movement_bound import MovementBound
 from friction_walk.planning.node_heights import TrunkClearance
 from friction_walk.planning.reachability import buckets, rectangle_cells
+from friction_walk.planning.support_bound import unsupported_at
+from friction_walk.planning.terrain import _point_grid
 
 TWO_PI = 2.0 * math.pi
 
@@ -192,7 +194,8 @@ def _state_of(key, side, n_grid, n_yaw, n_cand):
 @nb.njit(cache=True)
 def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, node_x, node_y, node_level, order,
                       start, nx, ny, x0, y0, cell, goal_left, goal_right, reach, step, step_place, grid, levels_min,
-                      stop_states, stop_factor, max_settled, toward, clearance, cgrid, prefix):
+                      stop_states, stop_factor, max_settled, toward, clearance, cgrid, prefix, sstate, sgeo, spoints,
+                      sgrid):
     """(H, exact, settled): H[2·key + side], the least relaxed cost from a single support on ``key``
     (side 0: the left sole stands there, 1: the right) to a goal double support, inf if none;
     exact[2·key + side], whether the search settled that state (H is then that cost itself, not
@@ -203,7 +206,10 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     keys ≥ n_grid (start and goal soles) are checked at every step. A step whose double support
     surely has an obstacle in its trunk box (``_trunk_blocked`` on ``clearance``, ``cgrid`` and
     ``prefix``) is left out. ``step`` is the step table with its axes as (level, yaw box, x box,
-    y box) (``StanceBound``: the boxes one yaw reads lie together).
+    y box) (``StanceBound``: the boxes one yaw reads lie together). A grid key whose sole surely
+    lacks support (``unsupported_at`` on ``sstate``, ``sgeo``, ``spoints``, ``sgrid``; an empty
+    ``sstate``: none) is left out, tested when its state is first popped (the test costs a range
+    search: most states pushed are never popped) and dropped then, before it lowers any bound.
     ``levels_min[a, b]`` = level of the lower of two soles. The search stops once every state of
     ``stop_states`` (as 2·key + side) is settled and the frontier's f passes ``stop_factor`` × the
     largest of their costs, or after ``max_settled`` states (a large open map). ``toward`` (rate, centre offset,
@@ -222,6 +228,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         for side in range(2):
             level[_state_of(key, side, n_grid, n_yaw, n_cand)] = key_level[side, key]
     hk, hv, where = new_indexed_heap(n_states, 1 << 16)
+    checks = len(sstate) > 0  # the support test of keys near an edge (planning/support_bound.py)
     size = 0
     stop_at = 0.0
     # seeds: the stance sole at its goal, the other put down at its goal within reach
@@ -229,7 +236,8 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
     for side in range(2):
         mine, other = (gl, gr) if side == 0 else (gr, gl)
         for a in mine:
-            if key_level[side, a] < 0:
+            if key_level[side, a] < 0 or (checks and a < n_grid and unsupported_at(a, sstate, kx, ky, kyaw, sgeo,
+                                                                                   spoints, sgrid)):
                 continue
             best = np.inf
             for b in other:
@@ -267,6 +275,12 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         if (settled == len(stops) and f > stop_factor * stop_at) or done >= max_settled:
             frontier = f  # the rest keep the frontier's bound
             break
+        if checks and st < base:  # a key near an edge is tested once it is reached: no sole there, no step
+            key = (st % n_cand) * n_yaw + (st // n_cand) % n_yaw
+            if unsupported_at(key, sstate, kx, ky, kyaw, sgeo, spoints, sgrid):
+                level[st] = -1  # never pushed again; its bound stays the frontier's
+                G[st] = np.inf
+                continue
         closed[st] = True
         d = G[st]
         done += 1
@@ -311,7 +325,7 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
                 sa_ = row + node
                 if node * n_yaw + j == b or level[sa_] < 0:  # the node is usable, but not at this yaw
                     continue
-                nd = d + step[levels_min[levels_a[node], lb], bk, pool_i[t], pool_j[t]]
+                nd = d + step[levels_min[level[sa_], lb], bk, pool_i[t], pool_j[t]]  # the key's own level
                 # the trunk only where the step would lower the bound: most steps do not
                 if nd < G[sa_] and not (trunks and _trunk_blocked(node_x[node], node_y[node], c, sn, bx, by,
                                                                   cb, sb, clearance, cgrid, prefix)):
@@ -420,13 +434,15 @@ class StanceBound:
     def __init__(self, graph, node_xy: np.ndarray, node_level: np.ndarray, node_of_key: np.ndarray,
                  at_goal: tuple[np.ndarray, np.ndarray], bound: MovementBound, reach, lift_min: float,
                  stop_factor: float = 1.0, max_settled: int = 600_000, to_start: bool = True,
-                 trunk: TrunkClearance | None = None, unusable: np.ndarray | None = None) -> None:
+                 trunk: TrunkClearance | None = None, unusable: np.ndarray | None = None,
+                 support: tuple | None = None) -> None:
         """``graph``: the StanceGraph (keys, yaws); ``node_level`` (N,) friction level of each node
         (-1: unusable), or (2, N) per side (-1 where that side's sole cannot be: planning/node_heights.py),
         ``node_of_key`` (n_keys,); ``trunk``: the steps whose double support surely has an
         obstacle in its trunk box are left out (None: none); ``unusable``: a mask over keys
         where no sole can stand whatever its node's level (StanceGraph.surely_frictionless and
-        surely_unsupported; None: none); ``at_goal`` the planner's per-side goal masks over
+        surely_unsupported; None: none); ``support``: StanceGraph.support_test, the keys whose sole surely
+        lacks support are left out where the search reaches them (None: not tested); ``at_goal`` the planner's per-side goal masks over
         keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
@@ -474,11 +490,18 @@ class StanceBound:
                                    _step_by_yaw(bound), bound.step_place, np.array(bound.step_grid), levels_min,
                                    np.array([2 * s_r + 1, 2 * s_l], dtype=np.int64), float(stop_factor),
                                    int(max_settled), toward, np.ascontiguousarray(clearance, dtype=np.float64),
-                                   cgrid, np.ascontiguousarray(prefix, dtype=np.int32))
+                                   cgrid, np.ascontiguousarray(prefix, dtype=np.int32), *self._support(support))
         self._H = float_table(self.H)
         self._exact = flag_table(exact)
         self._at_goal = (flag_table(at_goal[0]), flag_table(at_goal[1]))
         self._lift_min = lift_min
+
+    @staticmethod
+    def _support(support: tuple | None) -> tuple:
+        """The kernel's (sstate, sgeo, spoints, sgrid): ``support`` or a test of nothing."""
+        if support is not None:
+            return support
+        return np.zeros(0, np.int8), np.zeros(5), np.zeros((1, 3)), _point_grid(np.zeros((1, 2)))
 
     @staticmethod
     def _toward(graph, s_l: int, s_r: int, bound: MovementBound, top: int | None = None) -> np.ndarray:

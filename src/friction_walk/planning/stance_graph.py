@@ -35,7 +35,7 @@ from friction_walk.planning.lookup import float_table
 from friction_walk.planning.obstacle_boxes import ObstacleBoxes, landing_region
 from friction_walk.planning.oracle import Oracle, TransitionCost
 from friction_walk.planning.step_geometry import evaluate_keys, landing_keys, step_mask
-from friction_walk.planning.support_bound import surely_unsupported
+from friction_walk.planning.support_bound import support_geometry, support_state, surely_unsupported
 from friction_walk.planning.terrain import Terrain
 
 State = tuple[int, int]
@@ -295,17 +295,28 @@ class StanceGraph:
         out[keys] = counts.keys_hold(self.px, self.py, self.pyaw, keys, hl - 1e-9, hw - 1e-9)
         return out
 
+    def support_test(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, object]:
+        """(state, geometry, points, grid): planning/support_bound.py's test of the grid keys whose
+        sole surely has too few support cells holding a point (the map's edge, holes), as the
+        relaxed stance graph runs it on the keys it reaches; ``state`` (by grid key) keeps the
+        answers. Without evaluating the keys, like ``surely_frictionless``."""
+        data = self.terrain.kernel_data
+        n_yaw = self.params.yaw_count
+        nodes = self.terrain.candidates[:, :2] if self.n_grid else np.zeros((0, 2))
+        reach = math.hypot(*self._sole_half)
+        state = support_state(nodes, n_yaw, self.terrain.points[:, :2], reach)
+        return (state, support_geometry(*self._sole_half, data.support_cell, data.min_support, n_yaw),
+                np.ascontiguousarray(self.terrain.points, dtype=np.float64), data.grid)
+
     def surely_unsupported(self) -> np.ndarray:
-        """Mask over all keys: a sole at that grid key surely has fewer support cells holding a point
-        than a valid placement needs (planning/support_bound.py: its outer strips off the map's
-        edge or over a hole), so no transition puts a sole there. Without evaluating the keys,
-        like ``surely_frictionless``; False for the start and goal keys."""
+        """Mask over all keys: ``support_test`` run on every grid key near an edge or a hole (False
+        for the others and for the start and goal keys)."""
         out = np.zeros(len(self.px), bool)
         if not self.n_grid or not len(self.terrain.points):
             return out
-        data = self.terrain.kernel_data
-        out[:self.n_grid] = surely_unsupported(self.px, self.py, self.pyaw, np.arange(self.n_grid), *self._sole_half,
-                                               data.support_cell, data.min_support, self.terrain.points[:, :2])
+        state, geometry, points, grid = self.support_test()
+        out[:self.n_grid] = surely_unsupported(np.arange(self.n_grid), state, self.px, self.py, self.pyaw, geometry,
+                                               points, grid)
         return out
 
     def contact_ok(self, key: int) -> bool:

@@ -1,22 +1,22 @@
 """Keys where a sole surely lacks support: the relaxed stance graph's test of the map's edges and
-holes, without evaluating the keys (planning/stance_bound.py).
+holes (planning/stance_bound.py), run in its backward search on the keys it reaches there.
 
 Why: the relaxed graph takes a node as usable when a sole there has points under it and could read
 enough friction; it does not fit the sole at each yaw. Along the map's edge that lets a relaxed walk
 crab sideways with its soles half off the floor. On a suite scene whose water strip leaves only
 18 cm of floor at either end, the relaxed walk went round it that way (its soles 11 cm over the
 edge), so the bound never proved the goal unreachable, and the search expanded all 384 k states it
-could reach (34 s) before it said so.
+could reach (34 s) before it said so; on another the relaxed walk hugged the edge with soles 2-4 cm
+over it and the search took 11 k expansions where 0.7 k do.
 
 The test: a placement is valid only if at least ``min_support`` of the support cells over the sole
 (terrain.py: ``n_l`` × ``n_w`` cells tiling the sole, a cell supported when a point inside it lies
-on the sole's plane) are supported, and a cell holding no point is not. A cell whose centre lies
-farther than its half diagonal from every point holds none. The distance comes from a grid: each
-grid cell's distance to the nearest grid cell holding a point (an exact Euclidean transform), less
-a grid cell's diagonal, is a lower bound of the true distance from any position in it. If the cells
-surely empty leave less than ``min_support`` of the sole, no sole can be placed there at that yaw,
-whatever its height or friction. A key none of whose four corner cells is surely empty is passed
-over (four looks): it is then only not ruled out, which a lower bound allows.
+on the sole's plane) are supported. Here a cell counts as supported when any point lies inside it,
+by terrain.py's own cell arithmetic, so the count is never below the evaluation's: fewer than
+``min_support`` means no sole can be placed there at that yaw, whatever its height or friction.
+It costs a range search per key (~3 µs), so it runs only on keys near the map's edge or a hole (a
+coarse grid cell without points within the sole's reach) and only when the backward search would
+otherwise lower a state's bound through that key; each answer is kept.
 """
 
 from __future__ import annotations
@@ -26,53 +26,13 @@ import math
 import numba as nb
 import numpy as np
 
-#: [m] the distance grid's cells
-CELL = 0.01
+from friction_walk.planning.terrain import _points_within
 
-
-@nb.njit(cache=True)
-def _empty(x, y, reach, dist, grid):
-    """Whether no point lies within ``reach`` of (x, y): off the grid, none does (it spans the
-    points and a sole's reach beyond them)."""
-    i = int(math.floor((x - grid[0]) / grid[2]))
-    j = int(math.floor((y - grid[1]) / grid[2]))
-    if i < 0 or j < 0 or i >= dist.shape[0] or j >= dist.shape[1]:
-        return True
-    return dist[i, j] - math.sqrt(2.0) * grid[2] > reach
-
-
-@nb.njit(cache=True)
-def _unsupported(px, py, pyaw, keys, hl, hw, n_l, n_w, max_empty, dist, grid):
-    out = np.zeros(len(keys), np.bool_)
-    dl, dw = hl / n_l, hw / n_w  # half the length and width of a support cell
-    reach = math.hypot(dl, dw)
-    total = n_l * n_w
-    for t in range(len(keys)):
-        key = keys[t]
-        x, y, c, s = px[key], py[key], math.cos(pyaw[key]), math.sin(pyaw[key])
-        ca = cb = 0.0  # a corner cell surely empty, if any
-        for a in (-1.0, 1.0):
-            for b in (-1.0, 1.0):
-                u, v = a * (hl - dl), b * (hw - dw)
-                if ca == 0.0 and _empty(x + c * u - s * v, y + s * u + c * v, reach, dist, grid):
-                    ca, cb = a, b
-        if ca == 0.0:
-            continue
-        # the cells from that corner on: off an edge the empty cells lie there, so the count passes
-        # max_empty after a few (or the others rule it out)
-        empty = held = 0
-        for ii in range(n_l):
-            u = -hl + (2 * (ii if ca < 0.0 else n_l - 1 - ii) + 1) * dl
-            for jj in range(n_w):
-                v = -hw + (2 * (jj if cb < 0.0 else n_w - 1 - jj) + 1) * dw
-                if _empty(x + c * u - s * v, y + s * u + c * v, reach, dist, grid):
-                    empty += 1
-                else:
-                    held += 1
-            if empty > max_empty or held >= total - max_empty:
-                break
-        out[t] = empty > max_empty
-    return out
+#: [m] the coarse grid that tells the keys near an edge or a hole: a 1 cm cloud leaves none of its
+#: cells empty inside the floor
+EDGE_CELL = 0.04
+#: ``support_state`` of a key: not near an edge, still to test, tested and unsupported, supported
+FAR, UNKNOWN, UNSUPPORTED, SUPPORTED = 2, -1, 0, 1
 
 
 def support_cells(half_l: float, half_w: float, support_cell: float) -> tuple[int, int]:
@@ -81,30 +41,98 @@ def support_cells(half_l: float, half_w: float, support_cell: float) -> tuple[in
             max(1, math.ceil(2.0 * half_w / support_cell - 1e-9)))
 
 
-def surely_unsupported(px: np.ndarray, py: np.ndarray, pyaw: np.ndarray, keys: np.ndarray, half_l: float,
-                       half_w: float, support_cell: float, min_support: float, points_xy: np.ndarray,
-                       cell: float = CELL) -> np.ndarray:
-    """Mask over ``keys`` (indices into the pose arrays): a sole of half sizes (``half_l``,
-    ``half_w``) at that pose surely has less than ``min_support`` of its support cells (of
-    ``support_cell``) holding a point of ``points_xy`` (module docstring)."""
-    from scipy.ndimage import distance_transform_edt
-
-    keys = np.ascontiguousarray(keys, dtype=np.int64)
+def support_geometry(half_l: float, half_w: float, support_cell: float, min_support: float,
+                     yaw_count: int = 0) -> np.ndarray:
+    """(half_l, half_w, n_l, n_w, max_empty, yaw_count): what ``key_unsupported`` takes; a sole
+    with more than ``max_empty`` empty support cells has less than ``min_support`` of them. With an
+    even ``yaw_count`` (the grid keys' yaw set) a key's answer is also its half turn's."""
     n_l, n_w = support_cells(half_l, half_w, support_cell)
     total = n_l * n_w
-    max_empty = total - math.ceil(min_support * total - 1e-9)  # more empty cells than this: invalid
-    xy = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
-    if not len(keys):
-        return np.zeros(0, bool)
-    if not len(xy):
-        return np.ones(len(keys), bool)  # no point anywhere: no support anywhere
-    pad = math.hypot(half_l, half_w) + 2.0 * cell
-    x0, y0 = xy[:, 0].min() - pad, xy[:, 1].min() - pad
-    nx = int(math.ceil((xy[:, 0].max() + pad - x0) / cell)) + 1
-    ny = int(math.ceil((xy[:, 1].max() + pad - y0) / cell)) + 1
-    occupied = np.zeros((nx, ny), bool)
-    occupied[((xy[:, 0] - x0) / cell).astype(np.int64), ((xy[:, 1] - y0) / cell).astype(np.int64)] = True
-    dist = distance_transform_edt(~occupied) * cell
-    return _unsupported(np.ascontiguousarray(px, dtype=np.float64), np.ascontiguousarray(py, dtype=np.float64),
-                        np.ascontiguousarray(pyaw, dtype=np.float64), keys, float(half_l), float(half_w), n_l, n_w,
-                        int(max_empty), dist, np.array([x0, y0, cell]))
+    return np.array([half_l, half_w, n_l, n_w, total - math.ceil(min_support * total - 1e-9), yaw_count],
+                    dtype=np.float64)
+
+
+@nb.njit(cache=True)
+def key_unsupported(x, y, c, s, geometry, points, grid):
+    """Whether the sole at (x, y) with its yaw's cosine ``c`` and sine ``s`` has more than
+    ``max_empty`` support cells holding no point (``geometry`` = ``support_geometry``; ``points``
+    and ``grid`` the terrain's, as its sole kernel takes them). A point within rounding of a cell's
+    edge counts for the cells on both sides, so the count of cells held is never below terrain.py's
+    (whatever its rounding) and is the same for the sole turned by half a turn (the same rectangle,
+    its cells mirrored)."""
+    hl, hw = geometry[0], geometry[1]
+    n_l, n_w, max_empty = int(geometry[2]), int(geometry[3]), int(geometry[4])
+    scale_l, scale_w = n_l / (2.0 * hl), n_w / (2.0 * hw)
+    e = 1e-9  # [m] rounding
+    held = np.zeros(n_l * n_w, np.bool_)
+    count = 0
+    for p in _points_within(x, y, math.hypot(hl, hw) + e, points, grid):
+        dx, dy = points[p, 0] - x, points[p, 1] - y
+        u, v = c * dx + s * dy, c * dy - s * dx  # terrain._one_yaw's arithmetic
+        if abs(u) > hl + e or abs(v) > hw + e:
+            continue
+        fi, fj = (u + hl) * scale_l, (v + hw) * scale_w
+        i0, i1 = max(int(math.floor(fi - e * scale_l)), 0), min(int(math.floor(fi + e * scale_l)), n_l - 1)
+        j0, j1 = max(int(math.floor(fj - e * scale_w)), 0), min(int(math.floor(fj + e * scale_w)), n_w - 1)
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                if not held[i * n_w + j]:
+                    held[i * n_w + j] = True
+                    count += 1
+    return n_l * n_w - count > max_empty
+
+
+@nb.njit(cache=True)
+def unsupported_at(key, state, px, py, pyaw, geometry, points, grid):
+    """``key_unsupported`` of a grid key, answered from ``state`` (by key: FAR and SUPPORTED
+    False, UNSUPPORTED True, UNKNOWN tested now and kept, for its half turn too)."""
+    v = state[key]
+    if v == UNKNOWN:
+        v = UNSUPPORTED if key_unsupported(px[key], py[key], math.cos(pyaw[key]), math.sin(pyaw[key]), geometry,
+                                           points, grid) else SUPPORTED
+        state[key] = v
+        n_yaw = int(geometry[5])
+        if n_yaw > 0 and n_yaw % 2 == 0:
+            j = key % n_yaw
+            state[key - j + (j + n_yaw // 2) % n_yaw] = v
+    return v == UNSUPPORTED
+
+
+def support_state(node_xy: np.ndarray, yaw_count: int, points_xy: np.ndarray, reach: float,
+                  cell: float = EDGE_CELL) -> np.ndarray:
+    """(n_nodes · yaw_count,) int8 by grid key (node · yaw_count + yaw index): UNKNOWN where the
+    node lies within ``reach`` (the sole's half diagonal) and a cell diagonal of a ``cell`` grid
+    cell holding no point, or off that grid; FAR elsewhere, not tested (a key left untested is only
+    not ruled out: with points in every coarse cell around, a support cell is seldom empty)."""
+    from scipy.ndimage import distance_transform_edt
+
+    xy = np.asarray(node_xy, dtype=np.float64).reshape(-1, 2)
+    pts = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+    near = np.ones(len(xy), bool)
+    if len(pts) and len(xy):
+        pad = reach + 2.0 * cell
+        x0, y0 = pts[:, 0].min() - pad, pts[:, 1].min() - pad
+        nx = int(math.ceil((pts[:, 0].max() + pad - x0) / cell)) + 1
+        ny = int(math.ceil((pts[:, 1].max() + pad - y0) / cell)) + 1
+        occupied = np.zeros((nx, ny), bool)
+        occupied[((pts[:, 0] - x0) / cell).astype(np.int64), ((pts[:, 1] - y0) / cell).astype(np.int64)] = True
+        to_empty = distance_transform_edt(occupied) * cell  # from each cell's centre to the nearest empty one's
+        i = np.floor((xy[:, 0] - x0) / cell).astype(np.int64)
+        j = np.floor((xy[:, 1] - y0) / cell).astype(np.int64)
+        on = (i >= 0) & (j >= 0) & (i < nx) & (j < ny)
+        near[on] = to_empty[i[on], j[on]] <= reach + math.sqrt(2.0) * cell
+    return np.repeat(np.where(near, UNKNOWN, FAR).astype(np.int8), yaw_count)
+
+
+@nb.njit(cache=True)
+def _all_unsupported(keys, state, px, py, pyaw, geometry, points, grid):
+    out = np.zeros(len(keys), np.bool_)
+    for t in range(len(keys)):
+        out[t] = unsupported_at(keys[t], state, px, py, pyaw, geometry, points, grid)
+    return out
+
+
+def surely_unsupported(keys: np.ndarray, state: np.ndarray, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray,
+                       geometry: np.ndarray, points: np.ndarray, grid) -> np.ndarray:
+    """``unsupported_at`` of every key of ``keys`` (grid keys), all at once: the tests' view."""
+    return _all_unsupported(np.ascontiguousarray(keys, dtype=np.int64), state, px, py, pyaw, geometry, points, grid)
