@@ -215,7 +215,7 @@ class GoalBound:
     def __call__(self, state: tuple[int, int]) -> float:
         left, right = state
         if self._dist is None:
-            self.dist
+            _ = self.dist  # the Dijkstras, on first use
         node, d = self.node_of_key, self._dist
         if left >= 0 and right >= 0:
             return d[0][node[left]] + d[1][node[right]]

@@ -440,10 +440,10 @@ class StanceBound:
         (-1: unusable), or (2, N) per side (-1 where that side's sole cannot be: planning/node_heights.py),
         ``node_of_key`` (n_keys,); ``trunk``: the steps whose double support surely has an
         obstacle in its trunk box are left out (None: none); ``unusable``: a mask over keys
-        where no sole can stand whatever its node's level (StanceGraph.surely_frictionless and
-        surely_unsupported; None: none); ``support``: StanceGraph.support_test, the keys whose sole surely
-        lacks support are left out where the search reaches them (None: not tested); ``at_goal`` the planner's per-side goal masks over
-        keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
+        where no sole can stand whatever its node's level (StanceGraph.surely_frictionless; None:
+        none); ``support``: StanceGraph.support_test, whose keys where a sole surely lacks support
+        are left out when the search reaches them (None: not tested); ``at_goal`` the planner's
+        per-side goal masks over keys; ``reach`` the ReachRegion (left relative to right); ``lift_min`` the cheapest lift;
         ``stop_factor``: the backward search stops once the frontier passes this × the start's
         single supports' costs (``stance_cost_to_go``): the states beyond take a bound from the
         frontier.
@@ -501,7 +501,7 @@ class StanceBound:
         """The kernel's (sstate, sgeo, spoints, sgrid): ``support`` or a test of nothing."""
         if support is not None:
             return support
-        return np.zeros(0, np.int8), np.zeros(5), np.zeros((1, 3)), _point_grid(np.zeros((1, 2)))
+        return np.zeros(0, np.int8), np.zeros(6), np.zeros((1, 3)), _point_grid(np.zeros((1, 2)))
 
     @staticmethod
     def _toward(graph, s_l: int, s_r: int, bound: MovementBound, top: int | None = None) -> np.ndarray:
