@@ -275,12 +275,17 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
         if (settled == len(stops) and f > stop_factor * stop_at) or done >= max_settled:
             frontier = f  # the rest keep the frontier's bound
             break
-        if checks and st < base:  # a key near an edge is tested once it is reached: no sole there, no step
-            key = (st % n_cand) * n_yaw + (st // n_cand) % n_yaw
-            if unsupported_at(key, sstate, kx, ky, kyaw, sgeo, spoints, sgrid):
+        if st < base:
+            node_b = st % n_cand
+            side_b = (st // n_cand) // n_yaw
+            b = node_b * n_yaw + (st // n_cand) % n_yaw
+            # a key near an edge is tested once it is reached: no sole there, no step
+            if checks and unsupported_at(b, sstate, kx, ky, kyaw, sgeo, spoints, sgrid):
                 level[st] = -1  # never pushed again; its bound stays the frontier's
                 G[st] = np.inf
                 continue
+        else:
+            b, side_b = n_grid + (st - base) // 2, (st - base) % 2
         closed[st] = True
         d = G[st]
         done += 1
@@ -288,12 +293,6 @@ def stance_cost_to_go(kx, ky, kyaw, key_level, n_grid, n_yaw, cos_yaw, sin_yaw, 
             if st == stops[i]:
                 settled += 1
                 stop_at = d if settled == 1 else max(stop_at, d)
-        if st < base:
-            node_b = st % n_cand
-            side_b = (st // n_cand) // n_yaw
-            b = node_b * n_yaw + (st // n_cand) % n_yaw
-        else:
-            b, side_b = n_grid + (st - base) // 2, (st - base) % 2
         side_a = 1 - side_b  # the predecessor stands on the other sole and puts b down
         bx, by, byaw, lb = kx[b], ky[b], kyaw[b], level[st]
         cb, sb = math.cos(byaw), math.sin(byaw)

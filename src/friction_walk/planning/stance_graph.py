@@ -306,7 +306,7 @@ class StanceGraph:
         reach = math.hypot(*self._sole_half)
         state = support_state(nodes, n_yaw, self.terrain.points[:, :2], reach)
         return (state, support_geometry(*self._sole_half, data.support_cell, data.min_support, n_yaw),
-                np.ascontiguousarray(self.terrain.points, dtype=np.float64), data.grid)
+                data.points, data.grid)
 
     def surely_unsupported(self) -> np.ndarray:
         """Mask over all keys: ``support_test`` run on every grid key near an edge or a hole (False
